@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.16)
+project(asr_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TopoGraph.msg"
+  "msg/BevImage.msg"
+  "msg/EpisodeStatus.msg"
+  "msg/DecisionRecord.msg"
+  "msg/DecisionRequest.msg"
+  "msg/MapUpdated.msg"
+  "srv/ScoreViewpoints.srv"
+  "srv/ResetEpisode.srv"
+  "srv/GetFrameBudget.srv"
+  "srv/SaveMap.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,11 @@
+# Sent by asr_mapping after each integrated frame so that consumers can wait for it.
+
+std_msgs/Header header         # stamp of the newest integrated frame
+uint32 frames_integrated
+uint32 frames_dropped
+uint32 num_gaussians
+uint32 num_occupied
+uint32 num_free
+uint32 num_frontiers
+uint32 num_rois
+float64 update_time            # seconds spent integrating the newest frame

@@ -1,0 +1,115 @@
+"""Write an episode as a rosbag2 folder: metadata.yaml + one zstd-chunked .mcap.
+
+Completed chunks go to the operating system as soon as they close, and a chunk
+is closed once it holds 1 MiB or is older than ``flush_interval_s``; a writer
+killed with SIGKILL therefore loses at most its last chunk (see ``repair``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rosbags.rosbag2 import Writer, WriterError
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+
+from asr_sim_bridge.bag.errors import BagError
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from rosbags.interfaces import Connection, Qos
+    from rosbags.typesys.store import Typestore
+
+BAG_VERSION = 9
+
+
+def check_new_bag_folder(path: Path) -> None:
+    """Raise BagError unless ``path`` can become a new bag folder; touch nothing."""
+    if path.exists():
+        raise BagError(f"Bag folder '{path}' already exists; choose another output or remove it.")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise BagError(f"Cannot create bag folder '{path}': '{parent}' is not a writable folder.")
+
+
+class EpisodeBagWriter:
+    """A rosbag2 MCAP writer with per-topic message counts and timed chunk flushes."""
+
+    def __init__(
+        self,
+        path: Path | str,
+        *,
+        typestore: Typestore,
+        compress: bool = True,
+        flush_interval_s: float = 1.0,
+    ) -> None:
+        self.path = Path(path)
+        check_new_bag_folder(self.path)
+        self._typestore = typestore
+        self._flush_interval_s = flush_interval_s
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._connections: dict[str, Connection] = {}
+        self.counts: dict[str, int] = {}
+        self.bytes_written = 0
+        self._chunk_opened_at: float | None = None
+        try:
+            self._writer.open()
+        except (OSError, WriterError) as exc:
+            raise BagError(f"Cannot create bag folder '{self.path}': {exc}") from None
+
+    @property
+    def topics(self) -> list[str]:
+        """Topics that have a connection in the bag."""
+        return list(self._connections)
+
+    def add_topic(self, topic: str, msgtype: str, *, offered_qos: Sequence[Qos] = ()) -> None:
+        """Register a topic; its definition is embedded from the type store."""
+        if topic in self._connections:
+            raise BagError(f"Topic '{topic}' is already in the bag.")
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=self._typestore, offered_qos_profiles=list(offered_qos)
+        )
+        self.counts[topic] = 0
+
+    def write(self, topic: str, timestamp_ns: int, raw: bytes | memoryview) -> None:
+        """Append one CDR-serialised message received at ``timestamp_ns``."""
+        self._writer.write(self._connections[topic], timestamp_ns, raw)
+        self.counts[topic] += 1
+        self.bytes_written += len(raw)
+        if self._chunk_opened_at is None:
+            self._chunk_opened_at = time.monotonic()
+        if self._storage_chunk_size() == 0:  # the storage just closed a full chunk
+            self._after_chunk_closed()
+
+    def flush_if_stale(self) -> None:
+        """Close the pending chunk if it is older than the flush interval."""
+        if self._chunk_opened_at is None:
+            return
+        if time.monotonic() - self._chunk_opened_at >= self._flush_interval_s:
+            storage = self._writer.storage
+            if storage is not None and self._storage_chunk_size() > 0:
+                storage.close_chunk()
+            self._after_chunk_closed()
+
+    def close(self) -> None:
+        """Write the summary and metadata.yaml; the bag is complete afterwards."""
+        if self._writer.storage is None:
+            return
+        self._writer.close()
+
+    def _storage_chunk_size(self) -> int:
+        storage = self._writer.storage
+        return storage.chunk.bio.tell() if storage is not None else 0
+
+    def _after_chunk_closed(self) -> None:
+        storage = self._writer.storage
+        if storage is not None:
+            storage.bio.flush()
+        self._chunk_opened_at = None

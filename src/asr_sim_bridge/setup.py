@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'asr_sim_bridge'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='ASR maintainers',
+    maintainer_email='maintainers@active-scene-recon.org',
+    description='Simulator, episode recorder and bag tools, hardware profiles and the launcher.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            f'episode_recorder = {PACKAGE}.recorder_node:main',
+            f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
+            f'launch = {PACKAGE}.launch_cli:main',
+            f'bag_repair = {PACKAGE}.bag.repair_cli:main',
+        ],
+    },
+)
