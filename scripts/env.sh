@@ -17,3 +17,10 @@ export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export PYTHONUNBUFFERED=1
 unset _asr_root _asr_nounset
+# Every package's executables (nodes and tools: asr_launch, asr_bag_repair, ...) on PATH,
+# since ros2cli's `ros2 run` is not available from PyPI.
+for _asr_bin in "$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"/install/*/lib/*/; do
+  case ":$PATH:" in *":${_asr_bin%/}:"*) ;; *) PATH="${_asr_bin%/}:$PATH" ;; esac
+done
+export PATH
+unset _asr_bin

@@ -67,7 +67,7 @@ build_workspace() {
     # shellcheck source=/dev/null
     source "$VENV/bin/activate"
     export CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV"
-    colcon --log-base "$ROOT/log" build --base-paths src --metas colcon.meta \
+    colcon --log-base "$ROOT/log" build --symlink-install --base-paths src --metas colcon.meta \
       --build-base "$ROOT/build" --install-base "$ROOT/install" --event-handlers console_cohesion- summary+
   )
   echo "$stamp" > "$ROOT/install/.asr-stamp"

@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -23,8 +24,8 @@ setup(
         'console_scripts': [
             f'episode_recorder = {PACKAGE}.recorder_node:main',
             f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
-            f'launch = {PACKAGE}.launch_cli:main',
-            f'bag_repair = {PACKAGE}.bag.repair_cli:main',
+            f'asr_launch = {PACKAGE}.launch_cli:main',
+            f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
         ],
     },
 )

@@ -1,0 +1,139 @@
+"""Demo publisher: synthetic Azure-Kinect-style RGB-D frames, camera info, pose and episode status.
+
+It stands in for the simulated bridge in the main job and the recorder benchmark:
+it waits for its subscribers, publishes ``frames`` frames at ``rate`` Hz, waits until
+every reliable subscriber has acknowledged them and exits.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from asr_msgs.msg import EpisodeStatus
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
+
+from asr_sim_bridge.synthetic import Intrinsics, pinhole, synthetic_frames
+
+_NS = 1_000_000_000
+
+
+def stamp_at(nanoseconds: int) -> Time:
+    return Time(sec=nanoseconds // _NS, nanosec=nanoseconds % _NS)
+
+
+def camera_info_msg(k: Intrinsics, header) -> CameraInfo:
+    msg = CameraInfo(header=header, width=k.width, height=k.height, distortion_model='plumb_bob')
+    msg.d = [0.0] * 5
+    msg.k = [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def image_msg(array: np.ndarray, encoding: str, header) -> Image:
+    height, width = array.shape[:2]
+    data = np.ascontiguousarray(array)
+    return Image(
+        header=header, height=height, width=width, encoding=encoding, is_bigendian=0,
+        step=data.strides[0], data=data.tobytes(),
+    )
+
+
+class DemoPublisher(Node):
+    """Publishes synthetic frames on the Azure Kinect driver's topic names."""
+
+    def __init__(self) -> None:
+        super().__init__('demo_publisher')
+        width = self.declare_parameter('width', 512).value
+        height = self.declare_parameter('height', 512).value
+        self._rate = self.declare_parameter('rate', 30.0).value
+        self._frames_total = self.declare_parameter('frames', 90).value
+        self._wait_for = self.declare_parameter('wait_for_subscribers', 1).value
+        self._episode = self.declare_parameter('episode_id', 'demo').value
+        self._intrinsics = pinhole(width=width, height=height, hfov_deg=60.0, vfov_deg=60.0)
+        self._frames = synthetic_frames(self._intrinsics, count=8)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._rgb_pub = self.create_publisher(Image, 'rgb/image_raw', qos)
+        self._depth_pub = self.create_publisher(Image, 'depth_to_rgb/image_raw', qos)
+        self._info_pub = self.create_publisher(CameraInfo, 'rgb/camera_info', qos)
+        self._pose_pub = self.create_publisher(PoseStamped, 'camera_pose', qos)
+        self._status_pub = self.create_publisher(EpisodeStatus, 'episode_status', qos)
+        self._clock_pub = self.create_publisher(Clock, '/clock', qos)
+        self._publishers = [
+            self._rgb_pub, self._depth_pub, self._info_pub, self._pose_pub, self._status_pub, self._clock_pub,
+        ]
+        self.sent = 0
+        self.done = False
+        self._timer = self.create_timer(1.0 / self._rate, self._on_timer)
+        self.get_logger().info(
+            f'Waiting for {self._wait_for} subscriber(s), then {self._frames_total} frames '
+            f'{width}x{height} at {self._rate:g} Hz'
+        )
+
+    def _on_timer(self) -> None:
+        if self.sent == 0 and min(p.get_subscription_count() for p in self._publishers) < self._wait_for:
+            return
+        if self.sent >= self._frames_total:
+            self._finish()
+            return
+        self._publish_frame(self.sent)
+        self.sent += 1
+
+    def _publish_frame(self, index: int) -> None:
+        stamp = stamp_at(round(index * _NS / self._rate))
+        header = {'stamp': stamp, 'frame_id': 'rgb_camera_link'}
+        frame = self._frames[index % len(self._frames)]
+        depth_mm = np.round(frame.depth * 1000.0).astype(np.uint16)
+        self._clock_pub.publish(Clock(clock=stamp))
+        self._rgb_pub.publish(image_msg(frame.rgb, 'rgb8', Header(**header)))
+        self._depth_pub.publish(image_msg(depth_mm, '16UC1', Header(**header)))
+        self._info_pub.publish(camera_info_msg(self._intrinsics, Header(**header)))
+        pose = PoseStamped(header=Header(stamp=stamp, frame_id='map'))
+        pose.pose.position.x = 0.01 * index
+        pose.pose.orientation.w = 1.0
+        self._pose_pub.publish(pose)
+        self._status_pub.publish(
+            EpisodeStatus(
+                header=pose.header, episode_id=self._episode, scene='synthetic_plane',
+                frames_used=index + 1, frame_budget=self._frames_total, path_length=0.01 * index,
+                done=index + 1 == self._frames_total,
+                done_reason=EpisodeStatus.REASON_BUDGET if index + 1 == self._frames_total else 0,
+            )
+        )
+
+    def _finish(self) -> None:
+        self._timer.cancel()
+        acked = all(p.wait_for_all_acked(Duration(seconds=10.0)) for p in self._publishers)
+        outcome = 'every subscriber acknowledged them' if acked else 'not every subscriber acknowledged them'
+        self.get_logger().info(f'Published {self.sent} frames; {outcome}')
+        self.done = True
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = DemoPublisher()
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

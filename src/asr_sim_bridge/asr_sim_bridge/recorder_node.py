@@ -1,0 +1,152 @@
+"""Episode recorder: raw subscriptions to a topic list, written as a rosbag2 MCAP folder.
+
+Subscribes once a publisher of a listed topic appears, with QoS matched to the
+publishers, and closes the bag cleanly on SIGINT or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from functools import partial
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_sim_bridge.bag.qos import matched_subscription_qos
+from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
+from asr_sim_bridge.bag.typestore import build_typestore
+from asr_sim_bridge.bag.writer import EpisodeBagWriter
+
+_NS = 1_000_000_000
+
+
+def _to_bag_time(duration) -> QosTime:
+    sec, nsec = divmod(duration.nanoseconds, _NS)
+    return QosTime(min(sec, 0x7FFFFFFF), nsec)
+
+
+def to_bag_qos(profile: QoSProfile) -> Qos:
+    """rclpy QoS -> the rosbags QoS stored in the bag's metadata."""
+    return Qos(
+        history=QosHistory(int(profile.history)),
+        depth=profile.depth,
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=_to_bag_time(profile.deadline),
+        lifespan=_to_bag_time(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=_to_bag_time(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )
+
+
+def to_rclpy_qos(qos: Qos) -> QoSProfile:
+    """The subscription profile for a matched rosbags QoS."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=qos.depth,
+        reliability=ReliabilityPolicy(qos.reliability.value),
+        durability=DurabilityPolicy(qos.durability.value),
+    )
+
+
+class EpisodeRecorder(Node):
+    """Records the configured topics into one new bag folder."""
+
+    def __init__(self) -> None:
+        super().__init__('episode_recorder')
+        output = self.declare_parameter('output', 'bags/episode_%Y%m%d_%H%M%S').value
+        entries = self.declare_parameter('topics', ['']).value
+        self._depth = self.declare_parameter('qos_depth', 100).value
+        compress = self.declare_parameter('compress', True).value
+        flush_interval = self.declare_parameter('flush_interval', 1.0).value
+        discovery_period = self.declare_parameter('discovery_period', 0.05).value
+
+        specs = parse_topic_specs([e for e in entries if e.strip()])
+        self._classes = {spec.msgtype: import_message_class(spec.msgtype) for spec in specs}
+        typestore = build_typestore(self._classes)
+        self._pending = {self.resolve_topic_name(spec.name): spec for spec in specs}
+        self._writer = EpisodeBagWriter(
+            time.strftime(output), typestore=typestore, compress=compress, flush_interval_s=flush_interval
+        )
+        self._recorded: dict[str, object] = {}
+        self._warned: set[str] = set()
+        self.get_logger().info(f'Recording {len(specs)} topics into {self._writer.path}')
+        self._discover()
+        self._timer = self.create_timer(discovery_period, self._on_timer)
+
+    def _on_timer(self) -> None:
+        self._discover()
+        self._writer.flush_if_stale()
+
+    def _discover(self) -> None:
+        for topic, spec in list(self._pending.items()):
+            infos = self.get_publishers_info_by_topic(topic)
+            if infos:
+                self._subscribe(topic, spec, infos)
+
+    def _subscribe(self, topic: str, spec: TopicSpec, infos: list) -> None:
+        wrong = [i.topic_type for i in infos if i.topic_type != spec.msgtype]
+        if wrong:
+            if topic not in self._warned:
+                self._warned.add(topic)
+                self.get_logger().error(
+                    f"Not recording '{topic}': it carries {wrong[0]}, the topic list says {spec.msgtype}."
+                )
+            return
+        offered = [to_bag_qos(i.qos_profile) for i in infos]
+        qos = matched_subscription_qos(offered, depth=self._depth)
+        del self._pending[topic]
+        self._writer.add_topic(topic, spec.msgtype, offered_qos=offered)
+        self._recorded[topic] = self.create_subscription(
+            self._classes[spec.msgtype], topic, partial(self._on_message, topic), to_rclpy_qos(qos), raw=True
+        )
+        self.get_logger().info(
+            f"Recording '{topic}' ({spec.msgtype}, {qos.reliability.name.lower()}, "
+            f'{qos.durability.name.lower()})'
+        )
+
+    def _on_message(self, topic: str, raw: bytes) -> None:
+        self._writer.write(topic, self.get_clock().now().nanoseconds, raw)
+
+    def close(self) -> None:
+        """Close the bag and report what it holds."""
+        self._writer.close()
+        counts = self._writer.counts
+        total = sum(counts.values())
+        self.get_logger().info(f'Closed {self._writer.path}: {total} messages on {len(counts)} topics')
+        if self._pending:
+            self.get_logger().info(f"No publisher appeared on: {', '.join(sorted(self._pending))}")
+
+
+def main(args: list[str] | None = None) -> int:
+    # Python handles SIGINT and SIGTERM so that the context is still valid while the
+    # bag is closed and its summary logged.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    recorder = None
+    try:
+        recorder = EpisodeRecorder()
+        rclpy.spin(recorder)
+    except (ConfigError, BagError) as exc:
+        rclpy.logging.get_logger('episode_recorder').fatal(str(exc))
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if recorder is not None:
+            recorder.close()
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
