@@ -26,6 +26,7 @@ setup(
             f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
             f'asr_launch = {PACKAGE}.launch_cli:main',
             f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
+            f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
         ],
     },
 )

@@ -17,7 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
@@ -62,7 +62,14 @@ class DemoPublisher(Node):
         self._episode = self.declare_parameter('episode_id', 'demo').value
         self._intrinsics = pinhole(width=width, height=height, hfov_deg=60.0, vfov_deg=60.0)
         self._frames = synthetic_frames(self._intrinsics, count=8)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Reliable and transient local with a deep history: a subscriber that the publisher
+        # has matched before it matched the publisher (discovery is not symmetric) still
+        # receives the first frames, and one that fell behind can still be served.
+        qos = QoSProfile(
+            depth=self.declare_parameter('qos_depth', 100).value,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
         self._rgb_pub = self.create_publisher(Image, 'rgb/image_raw', qos)
         self._depth_pub = self.create_publisher(Image, 'depth_to_rgb/image_raw', qos)
         self._info_pub = self.create_publisher(CameraInfo, 'rgb/camera_info', qos)

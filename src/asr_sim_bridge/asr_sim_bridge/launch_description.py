@@ -18,6 +18,7 @@ user on a full ROS install can run by hand just the same.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -53,7 +54,7 @@ def resolve_path(text: str, *, base: Path) -> Path:
         package, _, rest = text[len(PACKAGE_SCHEME):].partition('/')
         path = package_share(package) / rest
     else:
-        path = (base / text).resolve()
+        path = Path(os.path.normpath(base / text))
     if not path.is_file():
         raise ConfigError(f"File '{text}' does not exist (looked for {path}).")
     return path
@@ -98,8 +99,8 @@ def _node_spec(entry: object, *, base: Path, index: int) -> NodeSpec:
 
 def resolve_command_word(word: str, *, base: Path) -> str:
     """Paths in a command that exist relative to the launch file are made absolute."""
-    candidate = base / word
-    return str(candidate.resolve()) if ('/' in word and candidate.exists()) else word
+    candidate = base / word  # no resolve(): a venv's python must stay the venv's symlink
+    return os.path.normpath(candidate) if ('/' in word and candidate.exists()) else word
 
 
 def load_launch_file(path: Path | str) -> list[NodeSpec]:

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 import time
 from functools import partial
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -116,34 +117,49 @@ class EpisodeRecorder(Node):
     def _on_message(self, topic: str, raw: bytes) -> None:
         self._writer.write(topic, self.get_clock().now().nanoseconds, raw)
 
+    def drain(self, executor: SingleThreadedExecutor, *, quiet_s: float = 0.2, limit_s: float = 5.0) -> None:
+        """Write what the subscriptions still hold, until they stay quiet for ``quiet_s``."""
+        deadline = time.monotonic() + limit_s
+        quiet_since = time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < quiet_s:
+            before = self._writer.message_count
+            executor.spin_once(timeout_sec=0.02)
+            if self._writer.message_count != before:
+                quiet_since = time.monotonic()
+
     def close(self) -> None:
         """Close the bag and report what it holds."""
         self._writer.close()
-        counts = self._writer.counts
-        total = sum(counts.values())
-        self.get_logger().info(f'Closed {self._writer.path}: {total} messages on {len(counts)} topics')
+        self.get_logger().info(
+            f'Closed {self._writer.path}: {self._writer.message_count} messages on {len(self._writer.counts)} topics'
+        )
         if self._pending:
             self.get_logger().info(f"No publisher appeared on: {', '.join(sorted(self._pending))}")
 
 
 def main(args: list[str] | None = None) -> int:
-    # Python handles SIGINT and SIGTERM so that the context is still valid while the
-    # bag is closed and its summary logged.
+    # SIGINT and SIGTERM only set a flag: no exception interrupts a write, the context
+    # stays valid, and messages already received are drained into the bag before it closes.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda _number, _frame: stop.set())
+    executor = SingleThreadedExecutor()
     recorder = None
     try:
         recorder = EpisodeRecorder()
-        rclpy.spin(recorder)
+        executor.add_node(recorder)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        recorder.drain(executor)
     except (ConfigError, BagError) as exc:
         rclpy.logging.get_logger('episode_recorder').fatal(str(exc))
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
         if recorder is not None:
             recorder.close()
             recorder.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown()
     return 0
 

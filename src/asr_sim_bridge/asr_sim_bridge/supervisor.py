@@ -147,7 +147,7 @@ class Supervisor:
             _signal_group(child.pid, signal.SIGKILL)  # grandchildren left in the group
             if name in self._reported:
                 continue
-            if code == 0:
+            if code in (0, -signal.SIGINT):  # ending on the forwarded SIGINT is a clean stop
                 self.say(f"node '{name}' stopped")
             else:
                 self.say(f"node '{name}' did not stop cleanly ({describe_exit(code)})")

@@ -7,4 +7,5 @@ demo_publisher:
     rate: 30.0                # Hz
     frames: 90
     wait_for_subscribers: 1   # start once every topic has this many subscribers
+    qos_depth: 100            # reliable, transient local history per topic
     episode_id: "demo"

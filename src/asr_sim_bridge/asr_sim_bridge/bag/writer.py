@@ -65,9 +65,9 @@ class EpisodeBagWriter:
             raise BagError(f"Cannot create bag folder '{self.path}': {exc}") from None
 
     @property
-    def topics(self) -> list[str]:
-        """Topics that have a connection in the bag."""
-        return list(self._connections)
+    def message_count(self) -> int:
+        """Messages written so far, over all topics."""
+        return sum(self.counts.values())
 
     def add_topic(self, topic: str, msgtype: str, *, offered_qos: Sequence[Qos] = ()) -> None:
         """Register a topic; its definition is embedded from the type store."""

@@ -1,0 +1,29 @@
+"""``asr_bag_info``: print what a recorded bag holds."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from asr_sim_bridge.bag.errors import BagError
+from asr_sim_bridge.bag.info import format_summary, summarize_bag
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog='asr_bag_info', description='Print the size, duration and per-topic message counts of a rosbag2 bag.'
+    )
+    parser.add_argument('bag', nargs='+', help='bag folder(s)')
+    args = parser.parse_args(argv)
+    status = 0
+    for bag in args.bag:
+        try:
+            print(format_summary(summarize_bag(bag)))
+        except BagError as exc:
+            print(f'asr_bag_info: {exc}', file=sys.stderr)
+            status = 1
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

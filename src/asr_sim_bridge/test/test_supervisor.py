@@ -1,0 +1,92 @@
+"""The supervisor on plain processes: crashes are named, stops escalate, nothing is left behind."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import sys
+import threading
+import time
+
+from asr_sim_bridge.launch_description import NodeSpec
+from asr_sim_bridge.supervisor import Outcome, Supervisor, describe_exit
+
+PY = sys.executable
+
+
+def python_node(name: str, code: str, *, required: bool = False) -> NodeSpec:
+    return NodeSpec(name, (PY, '-c', code), required)
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie still answers kill(0); it holds no resources and is not running.
+    with open(f'/proc/{pid}/stat') as stat:
+        return stat.read().split(')')[-1].split()[0] != 'Z'
+
+
+def test_crashing_child_is_named_and_others_are_stopped() -> None:
+    out = io.StringIO()
+    nodes = [
+        python_node('steady', 'import time; time.sleep(60)'),
+        python_node('crasher', 'import time; time.sleep(0.3); raise SystemExit(3)'),
+    ]
+    supervisor = Supervisor(nodes, stop_timeout=5.0, out=out)
+    result = supervisor.run()
+    assert result.outcome is Outcome.NODE_DIED
+    assert result.returncode != 0
+    assert result.failed == ('crasher',)
+    assert "node 'crasher' died (exit code 3)" in out.getvalue()
+    assert "node 'steady' stopped" in out.getvalue()
+
+
+def test_required_child_ends_the_launch_cleanly() -> None:
+    out = io.StringIO()
+    nodes = [python_node('server', 'import time; time.sleep(60)'), python_node('job', 'print("done")', required=True)]
+    result = Supervisor(nodes, out=out).run()
+    assert (result.outcome, result.returncode) == (Outcome.REQUIRED_EXITED, 0)
+    assert '[job] done' in out.getvalue()
+
+
+def test_child_ignoring_sigint_is_escalated_and_reported() -> None:
+    out = io.StringIO()
+    code = 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); print("ready", flush=True); time.sleep(60)'
+    supervisor = Supervisor([python_node('stubborn', code)], stop_timeout=0.5, out=out)
+    threading.Timer(1.0, supervisor.request_stop, args=(signal.SIGINT,)).start()
+    start = time.monotonic()
+    result = supervisor.run()
+    assert time.monotonic() - start < 10
+    assert result.outcome is Outcome.STOPPED
+    assert result.returncode == 1 and result.failed == ('stubborn',)
+    assert "node 'stubborn' did not stop cleanly (signal SIGTERM)" in out.getvalue()
+
+
+def test_grandchildren_are_not_left_behind(tmp_path) -> None:
+    pid_file = tmp_path / 'grandchild.pid'
+    code = (
+        'import subprocess, time; '
+        f'p = subprocess.Popen(["sleep", "300"]); open("{pid_file}", "w").write(str(p.pid)); time.sleep(60)'
+    )
+    supervisor = Supervisor([python_node('parent', code)], stop_timeout=2.0, out=io.StringIO())
+
+    def stop_when_started() -> None:
+        while not pid_file.exists() or not pid_file.read_text():
+            time.sleep(0.05)
+        supervisor.request_stop(signal.SIGINT)
+
+    threading.Thread(target=stop_when_started, daemon=True).start()
+    supervisor.run()
+    grandchild = int(pid_file.read_text())
+    deadline = time.monotonic() + 5
+    while alive(grandchild) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(grandchild)
+
+
+def test_describe_exit() -> None:
+    assert describe_exit(2) == 'exit code 2'
+    assert describe_exit(-signal.SIGSEGV) == 'signal SIGSEGV'

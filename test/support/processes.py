@@ -1,0 +1,65 @@
+"""Start and stop the project's nodes and commands as real processes in tests."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+ROOT = Path(__file__).resolve().parents[2]
+SUPPORT = Path(__file__).resolve().parent
+
+
+class Running(NamedTuple):
+    """A started process and the file its output goes to."""
+
+    process: subprocess.Popen
+    log: Path
+
+    def output(self) -> str:
+        return self.log.read_text(errors='replace')
+
+
+def start(argv: list[str], *, log: Path, cwd: Path | None = None) -> Running:
+    """Start ``argv`` in its own process group, stdout and stderr into ``log``."""
+    handle = log.open('wb')
+    process = subprocess.Popen(
+        argv, stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+        cwd=cwd, start_new_session=True, env={**os.environ, 'PYTHONUNBUFFERED': '1'},
+    )
+    handle.close()
+    return Running(process, log)
+
+
+def wait_for_text(running: Running, text: str, *, timeout: float = 30.0) -> None:
+    """Wait until ``text`` appears in the process output; fail if it exits or times out."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in running.output():
+            return
+        if running.process.poll() is not None:
+            raise AssertionError(f'process exited ({running.process.returncode}) before printing {text!r}:\n{running.output()}')
+        time.sleep(0.05)
+    raise AssertionError(f'{text!r} did not appear within {timeout} s:\n{running.output()}')
+
+
+def stop(running: Running, sig: int = signal.SIGINT, *, timeout: float = 20.0) -> int:
+    """Send ``sig`` and wait for the exit code; kill the group if it does not exit."""
+    if running.process.poll() is None:
+        os.kill(running.process.pid, sig)
+    try:
+        return running.process.wait(timeout=timeout)
+    finally:
+        try:
+            os.killpg(running.process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def recorder_argv(*, output: Path, topics: list[str], extra: list[str] = ()) -> list[str]:
+    """Command line of the recorder node with a topic list given on the command line."""
+    topic_list = '[' + ','.join(f'"{t}"' for t in topics) + ']'
+    return ['episode_recorder', '--ros-args', '-p', f'output:={output}', '-p', f'topics:={topic_list}', *extra]

@@ -1,0 +1,93 @@
+"""A recorder killed with SIGKILL loses at most its last chunk, and asr_bag_repair restores the bag."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from processes import recorder_argv, start, stop, wait_for_text  # noqa: E402
+
+TOPICS = [
+    'rgb/image_raw sensor_msgs/msg/Image',
+    'depth_to_rgb/image_raw sensor_msgs/msg/Image',
+    'rgb/camera_info sensor_msgs/msg/CameraInfo',
+    'camera_pose geometry_msgs/msg/PoseStamped',
+    'episode_status asr_msgs/msg/EpisodeStatus',
+    '/clock rosgraph_msgs/msg/Clock',
+]
+
+
+def record_then_kill(tmp_path: Path, *, size: int, frames: int, rate: float, linger: float) -> Path:
+    bag = tmp_path / 'killed'
+    recorder = start(recorder_argv(output=bag, topics=TOPICS), log=tmp_path / 'recorder.log')
+    wait_for_text(recorder, 'Recording')
+    publisher = start(
+        ['demo_publisher', '--ros-args', '-p', f'width:={size}', '-p', f'height:={size}',
+         '-p', f'frames:={frames}', '-p', f'rate:={rate}'],
+        log=tmp_path / 'publisher.log',
+    )
+    assert publisher.process.wait(timeout=60) == 0, publisher.output()
+    assert 'every subscriber acknowledged them' in publisher.output()
+    time.sleep(linger)  # lets the recorder's flush timer run (the property under test)
+    assert stop(recorder, signal.SIGKILL) == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    return bag
+
+
+def repair(bag: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(['asr_bag_repair', str(bag)], capture_output=True, text=True, timeout=120, check=False)
+
+
+def read_counts(bag: Path) -> tuple[dict[str, int], list[int]]:
+    counts: dict[str, int] = {}
+    stamps = []
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            if connection.topic == '/rgb/image_raw':
+                stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+    return counts, stamps
+
+
+def test_kill_during_large_frames_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
+    frames = 40
+    bag = record_then_kill(tmp_path, size=512, frames=frames, rate=30.0, linger=0.0)
+    result = repair(bag)
+    assert result.returncode == 0, result.stderr
+    assert 'Recovered' in result.stdout
+    counts, stamps = read_counts(bag)
+    # A 512x512 colour image alone exceeds the 1 MiB chunk size: the open chunk holds
+    # at most one frame's messages.
+    assert counts['/rgb/image_raw'] >= frames - 1
+    assert counts['/depth_to_rgb/image_raw'] >= frames - 1
+    assert stamps == sorted(stamps)
+    assert (bag / 'killed.mcap.damaged').exists()
+
+
+def test_kill_after_the_flush_interval_loses_nothing(tmp_path: Path) -> None:
+    frames = 20
+    bag = record_then_kill(tmp_path, size=32, frames=frames, rate=20.0, linger=2.0)
+    result = repair(bag)
+    assert result.returncode == 0, result.stderr
+    counts, _ = read_counts(bag)
+    assert counts == {f'/{t.split()[0].lstrip("/")}': frames for t in TOPICS}
+
+
+def test_repair_refuses_an_intact_bag_and_a_non_bag(tmp_path: Path) -> None:
+    bag = record_then_kill(tmp_path, size=32, frames=5, rate=20.0, linger=1.5)
+    assert repair(bag).returncode == 0
+    again = repair(bag)
+    assert again.returncode == 1
+    assert again.stderr.strip() == f"asr_bag_repair: Bag '{bag}' is intact; there is nothing to repair."
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    result = repair(empty)
+    assert result.returncode == 1
+    assert 'holds 0 .mcap files' in result.stderr and 'Traceback' not in result.stderr
