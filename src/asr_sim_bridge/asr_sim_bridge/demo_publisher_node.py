@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
+from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
 from asr_sim_bridge.synthetic import Intrinsics, pinhole, synthetic_frames
 
 _NS = 1_000_000_000
@@ -49,24 +50,35 @@ def image_msg(array: np.ndarray, encoding: str, header) -> Image:
     )
 
 
+PARAMS = {
+    'width': Param(512, 'image width in pixels'),
+    'height': Param(512, 'image height in pixels'),
+    'rate': Param(30.0, 'frames per second'),
+    'frames': Param(90, 'frames to publish before exiting'),
+    'wait_for_subscribers': Param(1, 'start once every topic has this many subscribers'),
+    'qos_depth': Param(100, 'history depth of each reliable, transient local publisher'),
+    'episode_id': Param('demo', 'episode id in the episode status'),
+}
+
+
 class DemoPublisher(Node):
     """Publishes synthetic frames on the Azure Kinect driver's topic names."""
 
     def __init__(self) -> None:
         super().__init__('demo_publisher')
-        width = self.declare_parameter('width', 512).value
-        height = self.declare_parameter('height', 512).value
-        self._rate = self.declare_parameter('rate', 30.0).value
-        self._frames_total = self.declare_parameter('frames', 90).value
-        self._wait_for = self.declare_parameter('wait_for_subscribers', 1).value
-        self._episode = self.declare_parameter('episode_id', 'demo').value
+        p = declare(self, PARAMS)
+        width, height = p['width'], p['height']
+        self._rate = p['rate']
+        self._frames_total = p['frames']
+        self._wait_for = p['wait_for_subscribers']
+        self._episode = p['episode_id']
         self._intrinsics = pinhole(width=width, height=height, hfov_deg=60.0, vfov_deg=60.0)
         self._frames = synthetic_frames(self._intrinsics, count=8)
         # Reliable and transient local with a deep history: a subscriber that the publisher
         # has matched before it matched the publisher (discovery is not symmetric) still
         # receives the first frames, and one that fell behind can still be served.
         qos = QoSProfile(
-            depth=self.declare_parameter('qos_depth', 100).value,
+            depth=p['qos_depth'],
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
@@ -127,6 +139,9 @@ class DemoPublisher(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    if wants_help(sys.argv if args is None else args):
+        print(help_text(executable='demo_publisher', summary=__doc__.strip(), params=PARAMS))
+        return 0
     rclpy.init(args=args)
     node = None
     try:

@@ -24,6 +24,7 @@ from asr_sim_bridge.bag.qos import matched_subscription_qos
 from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
 from asr_sim_bridge.bag.typestore import build_typestore
 from asr_sim_bridge.bag.writer import EpisodeBagWriter
+from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
 
 _NS = 1_000_000_000
 
@@ -58,30 +59,36 @@ def to_rclpy_qos(qos: Qos) -> QoSProfile:
     )
 
 
+PARAMS = {
+    'output': Param('bags/episode_%Y%m%d_%H%M%S', 'bag folder to create, a strftime pattern; must not exist'),
+    'topics': Param([''], 'entries "<topic> <package>/msg/<Type>" to record'),
+    'qos_depth': Param(100, 'subscription queue depth per topic'),
+    'compress': Param(True, 'zstd-compress the MCAP chunks'),
+    'flush_interval': Param(1.0, 'seconds after which an open chunk is written out'),
+    'discovery_period': Param(0.05, 'seconds between looks for new publishers'),
+}
+
+
 class EpisodeRecorder(Node):
     """Records the configured topics into one new bag folder."""
 
     def __init__(self) -> None:
         super().__init__('episode_recorder')
-        output = self.declare_parameter('output', 'bags/episode_%Y%m%d_%H%M%S').value
-        entries = self.declare_parameter('topics', ['']).value
-        self._depth = self.declare_parameter('qos_depth', 100).value
-        compress = self.declare_parameter('compress', True).value
-        flush_interval = self.declare_parameter('flush_interval', 1.0).value
-        discovery_period = self.declare_parameter('discovery_period', 0.05).value
-
-        specs = parse_topic_specs([e for e in entries if e.strip()])
+        p = declare(self, PARAMS)
+        self._depth = p['qos_depth']
+        specs = parse_topic_specs([e for e in p['topics'] if e.strip()])
         self._classes = {spec.msgtype: import_message_class(spec.msgtype) for spec in specs}
         typestore = build_typestore(self._classes)
         self._pending = {self.resolve_topic_name(spec.name): spec for spec in specs}
         self._writer = EpisodeBagWriter(
-            time.strftime(output), typestore=typestore, compress=compress, flush_interval_s=flush_interval
+            time.strftime(p['output']), typestore=typestore, compress=p['compress'],
+            flush_interval_s=p['flush_interval'],
         )
         self._recorded: dict[str, object] = {}
         self._warned: set[str] = set()
         self.get_logger().info(f'Recording {len(specs)} topics into {self._writer.path}')
         self._discover()
-        self._timer = self.create_timer(discovery_period, self._on_timer)
+        self._timer = self.create_timer(p['discovery_period'], self._on_timer)
 
     def _on_timer(self) -> None:
         self._discover()
@@ -138,6 +145,9 @@ class EpisodeRecorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    if wants_help(sys.argv if args is None else args):
+        print(help_text(executable='episode_recorder', summary=__doc__.strip(), params=PARAMS))
+        return 0
     # SIGINT and SIGTERM only set a flag: no exception interrupts a write, the context
     # stays valid, and messages already received are drained into the bag before it closes.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

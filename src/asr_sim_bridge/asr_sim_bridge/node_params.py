@@ -1,0 +1,42 @@
+"""Node parameters declared from one table, which also serves ``--help`` (no rclpy import)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+
+class Param(NamedTuple):
+    """A node parameter: its default and what it is for."""
+
+    default: Any
+    doc: str
+
+
+def wants_help(argv: Sequence[str]) -> bool:
+    """True when -h or --help comes before any --ros-args."""
+    head = list(argv[1:])
+    if '--ros-args' in head:
+        head = head[: head.index('--ros-args')]
+    return '-h' in head or '--help' in head
+
+
+def help_text(*, executable: str, summary: str, params: Mapping[str, Param]) -> str:
+    """Usage, summary and the parameter table of a node."""
+    width = max(len(name) for name in params)
+    lines = [
+        f'usage: {executable} [--ros-args [--params-file FILE] [-p NAME:=VALUE ...] [-r FROM:=TO ...]]',
+        '',
+        summary,
+        '',
+        'parameters:',
+    ]
+    lines += [f'  {name:<{width}}  {p.doc} (default: {p.default!r})' for name, p in params.items()]
+    return '\n'.join(lines)
+
+
+def declare(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:
+    """Declare every parameter on ``node`` and return the values it was given."""
+    return {name: node.declare_parameter(name, p.default).value for name, p in params.items()}
