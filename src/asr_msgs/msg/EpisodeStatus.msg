@@ -16,4 +16,16 @@ uint32 frame_budget
 float64 path_length            # metres travelled so far
 bool done
 uint8 done_reason              # REASON_* constants
+uint8 MOTION_IDLE = 0
+uint8 MOTION_MOVING = 1
+uint8 motion                   # MOTION_* constants
+
+uint8 OUTCOME_NONE = 0         # no motion yet in this episode
+uint8 OUTCOME_REACHED = 1
+uint8 OUTCOME_BLOCKED = 2      # stopped at the last safe step
+uint8 OUTCOME_REJECTED = 3     # the goal or path was not accepted
+uint8 OUTCOME_BUDGET = 4       # stopped because the frame budget is spent
+uint8 last_outcome             # of the latest goal or path
+uint64 motions                 # goals and paths received in this episode
+
 string message                 # human-readable detail

@@ -12,7 +12,6 @@ import sys
 import numpy as np
 import rclpy
 from asr_msgs.msg import EpisodeStatus
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
@@ -23,32 +22,8 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
 from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
-from asr_sim_bridge.synthetic import Intrinsics, pinhole, synthetic_frames
-
-_NS = 1_000_000_000
-
-
-def stamp_at(nanoseconds: int) -> Time:
-    return Time(sec=nanoseconds // _NS, nanosec=nanoseconds % _NS)
-
-
-def camera_info_msg(k: Intrinsics, header) -> CameraInfo:
-    msg = CameraInfo(header=header, width=k.width, height=k.height, distortion_model='plumb_bob')
-    msg.d = [0.0] * 5
-    msg.k = [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]
-    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    msg.p = [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-    return msg
-
-
-def image_msg(array: np.ndarray, encoding: str, header) -> Image:
-    height, width = array.shape[:2]
-    data = np.ascontiguousarray(array)
-    return Image(
-        header=header, height=height, width=width, encoding=encoding, is_bigendian=0,
-        step=data.strides[0], data=data.tobytes(),
-    )
-
+from asr_sim_bridge.ros_convert import camera_info_msg, image_msg, stamp_at
+from asr_sim_bridge.synthetic import pinhole, synthetic_frames
 
 PARAMS = {
     'width': Param(512, 'image width in pixels'),
@@ -109,7 +84,7 @@ class DemoPublisher(Node):
         self.sent += 1
 
     def _publish_frame(self, index: int) -> None:
-        stamp = stamp_at(round(index * _NS / self._rate))
+        stamp = stamp_at(index / self._rate)
         header = {'stamp': stamp, 'frame_id': 'rgb_camera_link'}
         frame = self._frames[index % len(self._frames)]
         depth_mm = np.round(frame.depth * 1000.0).astype(np.uint16)

@@ -1,0 +1,60 @@
+"""numpy <-> ROS message conversions shared by the node modules (message classes only, no Node)."""
+
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose as PoseMsg, Quaternion
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+
+from asr_sim_bridge.sim.geometry import Pose, quaternion_xyzw, rotation_from_quaternion
+from asr_sim_bridge.sim.kinect import POINT_FIELDS
+from asr_sim_bridge.synthetic import Intrinsics
+
+_NS = 1_000_000_000
+
+
+def stamp_at(seconds: float) -> Time:
+    nanoseconds = int(round(seconds * _NS))
+    return Time(sec=nanoseconds // _NS, nanosec=nanoseconds % _NS)
+
+
+def image_msg(array: np.ndarray, encoding: str, header) -> Image:
+    height, width = array.shape[:2]
+    data = np.ascontiguousarray(array)
+    return Image(header=header, height=height, width=width, encoding=encoding, is_bigendian=0,
+                 step=data.strides[0], data=data.tobytes())
+
+
+def camera_info_msg(k: Intrinsics, header) -> CameraInfo:
+    msg = CameraInfo(header=header, width=k.width, height=k.height, distortion_model='plumb_bob')
+    msg.d = [0.0] * 5
+    msg.k = [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
+    """An organised PointCloud2 from a structured array laid out as sim.kinect.POINT_DTYPE."""
+    height, width = cloud.shape
+    fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=f.count) for f in POINT_FIELDS]
+    return PointCloud2(header=header, height=height, width=width, fields=fields, is_bigendian=False,
+                       point_step=cloud.dtype.itemsize, row_step=cloud.dtype.itemsize * width,
+                       data=cloud.tobytes(), is_dense=False)
+
+
+def pose_msg(pose: Pose) -> PoseMsg:
+    x, y, z, w = quaternion_xyzw(pose.rotation)
+    p = pose.position
+    return PoseMsg(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                   orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
+
+
+def pose_from_msg(msg: PoseMsg) -> Pose:
+    """A camera pose from a geometry_msgs/Pose; raises ValueError for a degenerate orientation."""
+    q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
+    position = np.array([msg.position.x, msg.position.y, msg.position.z])
+    if not np.all(np.isfinite(position)):
+        return Pose(np.full((3, 3), np.nan), position)
+    return Pose(rotation_from_quaternion(q), position)

@@ -1,0 +1,104 @@
+"""Ray-cast RGB-D camera (Open3D RaycastingScene) with the paper's and the Azure Kinect's settings."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import open3d as o3d
+
+from asr_sim_bridge.synthetic import Intrinsics, pinhole
+
+if TYPE_CHECKING:
+    from asr_sim_bridge.sim.geometry import Pose
+    from asr_sim_bridge.sim.scene import Scene
+
+
+class CameraModel(NamedTuple):
+    """Image size, intrinsics, depth range and colour encoding of one camera profile."""
+
+    name: str
+    intrinsics: Intrinsics
+    depth_min: float
+    depth_max: float
+    colour_encoding: str  # 'rgb8' or 'bgra8'
+
+
+def sim_camera(*, width: int = 512, height: int = 512) -> CameraModel:
+    """The paper's simulation camera: 60x60 degrees, depth 0.3 to 4 m (512x512 by default)."""
+    return CameraModel('sim', pinhole(width=width, height=height, hfov_deg=60.0, vfov_deg=60.0), 0.3, 4.0, 'rgb8')
+
+
+def azure_kinect_720p() -> CameraModel:
+    """Azure Kinect 720P colour with depth registered to it (depth_to_rgb), NFOV depth range."""
+    fx = 640.0 / np.tan(np.radians(45.0))  # 90 degrees across 1280 pixels; 59 degrees across 720
+    k = Intrinsics(1280, 720, fx, fx, 639.5, 359.5)
+    return CameraModel('azure_kinect', k, 0.5, 3.86, 'bgra8')
+
+
+CAMERA_PROFILES = {'sim': sim_camera, 'azure_kinect': azure_kinect_720p}
+
+
+class DepthNoise(NamedTuple):
+    """Axial Gaussian noise sigma = base + quadratic * z^2 (metres) and a share of dropped pixels."""
+
+    base: float = 0.0015
+    quadratic: float = 0.0019
+    dropout: float = 0.002
+
+    def apply(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        valid = depth > 0
+        noisy = depth + rng.standard_normal(depth.shape).astype(np.float32) * (self.base + self.quadratic * depth**2)
+        noisy[rng.random(depth.shape) < self.dropout] = 0.0
+        noisy[~valid] = 0.0
+        return noisy.astype(np.float32)
+
+
+class RgbdFrame(NamedTuple):
+    """Colour (H, W, 3) uint8 RGB and depth (H, W) float32 metres along the optical axis, 0 = invalid."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+
+
+def pixel_rays(intrinsics: Intrinsics) -> np.ndarray:
+    """Optical-frame ray directions (H*W, 3) with unit z, so that hit distance = depth."""
+    u, v = np.meshgrid(np.arange(intrinsics.width), np.arange(intrinsics.height))
+    x = (u - intrinsics.cx) / intrinsics.fx
+    y = (v - intrinsics.cy) / intrinsics.fy
+    return np.stack([x, y, np.ones_like(x)], axis=-1).reshape(-1, 3).astype(np.float32)
+
+
+class RgbdCamera:
+    """Renders colour and depth of a scene from camera poses."""
+
+    def __init__(self, scene: Scene, model: CameraModel, *, noise: DepthNoise | None = None, seed: int = 0) -> None:
+        self.scene = scene
+        self.model = model
+        self._raycaster = scene.raycasting_scene()
+        self._rays = pixel_rays(model.intrinsics)
+        self._buffer = np.empty((len(self._rays), 6), dtype=np.float32)  # origins | directions, reused
+        self._noise = noise
+        self._rng = np.random.default_rng(seed)
+
+    def render(self, pose: Pose) -> RgbdFrame:
+        """The frame seen from ``pose``; pixels outside the depth range are invalid (0, black)."""
+        k = self.model.intrinsics
+        origin = pose.position.astype(np.float32)
+        self._buffer[:, :3] = origin
+        np.matmul(self._rays, pose.rotation.T.astype(np.float32), out=self._buffer[:, 3:])
+        hits = self._raycaster.cast_rays(o3d.core.Tensor.from_numpy(self._buffer))
+        depth = hits['t_hit'].numpy()
+        valid = (depth >= self.model.depth_min) & (depth <= self.model.depth_max)
+        # Colour every pixel (misses clamped to triangle 0) rather than gather the valid ones:
+        # indoors nearly every ray hits, and the gathers cost more than they save.
+        triangles = np.where(valid, hits['primitive_ids'].numpy(), 0).astype(np.int64)
+        reach = np.where(valid, depth, 0.0)[:, None]
+        points = origin + self._buffer[:, 3:] * reach
+        colour = self.scene.colour(triangles, hits['primitive_uvs'].numpy(), points, hits['primitive_normals'].numpy())
+        rgb = np.round(255.0 * colour).astype(np.uint8)
+        rgb[~valid] = 0
+        depth = np.where(valid, depth, 0.0).astype(np.float32).reshape(k.height, k.width)
+        if self._noise is not None:
+            depth = self._noise.apply(depth, self._rng)
+        return RgbdFrame(rgb.reshape(k.height, k.width, 3), depth)

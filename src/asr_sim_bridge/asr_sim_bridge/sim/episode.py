@@ -1,0 +1,150 @@
+"""An episode of the simulated robot: pose, frame budget, path length and sim time, honestly accumulated."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from asr_sim_bridge.sim.geometry import Pose, camera_pose
+from asr_sim_bridge.sim.robot import (
+    CollisionChecker,
+    Mode,
+    MotionProfile,
+    Outcome,
+    Step,
+    slerp_yaw_pitch,
+    step_durations,
+    step_positions,
+)
+
+STEP = 0.3
+FRAME_BUDGET = 200
+
+
+class EpisodeState(NamedTuple):
+    """What the episode status reports."""
+
+    frames_used: int
+    frame_budget: int
+    path_length: float
+    sim_time: float
+    pose: Pose
+
+
+class Plan(NamedTuple):
+    """Planned steps towards a goal; ``problem`` says why the plan stops short ('' if it does not)."""
+
+    poses: list[Pose]
+    distances: list[float]
+    durations: list[float]
+    problem: str
+
+
+class SimRobot:
+    """Moves the camera through a scene in fixed steps, one frame per step, within a frame budget."""
+
+    def __init__(
+        self, checker: CollisionChecker, *, profile: MotionProfile, mode: Mode, step: float = STEP,
+        frame_budget: int = FRAME_BUDGET, camera_height: float = 1.2, max_climb: float = 0.35,
+    ) -> None:
+        self.checker = checker
+        self.profile = profile
+        self.mode = mode
+        self.step = step
+        self.frame_budget = frame_budget
+        self.camera_height = camera_height
+        self.max_climb = max_climb
+        self.reset(checker.scene.start_pose)
+
+    def reset(self, pose: Pose) -> None:
+        """Start a new episode at ``pose``; its first frame counts against the budget."""
+        self.pose = pose
+        self.pose = self._constrained(pose.position, *slerp_yaw_pitch(pose, pose, 0.0)) or pose
+        self.frames_used = 1
+        self.path_length = 0.0
+        self.sim_time = 0.0
+
+    @property
+    def state(self) -> EpisodeState:
+        return EpisodeState(self.frames_used, self.frame_budget, self.path_length, self.sim_time, self.pose)
+
+    @property
+    def budget_left(self) -> int:
+        return self.frame_budget - self.frames_used
+
+    def check_goal(self, pose: Pose) -> str:
+        """Why a goal cannot be accepted, or '' when it can."""
+        if not (np.all(np.isfinite(pose.position)) and np.all(np.isfinite(pose.rotation))):
+            return 'the goal has NaN or infinite values'
+        low, high = self.checker.scene.bounds
+        if np.any(pose.position < low) or np.any(pose.position > high):
+            return f'the goal {np.round(pose.position, 2).tolist()} lies outside the scene bounds'
+        target = pose.position if self.mode is Mode.FREE_FLYING else self._on_floor(pose.position)
+        if target is None or not self.checker.free(target)[0]:
+            return f'the goal {np.round(pose.position, 2).tolist()} lies inside an obstacle or outside free space'
+        return ''
+
+    def plan(self, waypoints: list[Pose]) -> Plan:
+        """The steps that would follow ``waypoints`` (the last is the goal); rejected goals have no steps."""
+        if not waypoints:
+            return Plan([], [], [], 'the path is empty')
+        rejected = self.check_goal(waypoints[-1])
+        if rejected:
+            return Plan([], [], [], rejected)
+        positions = step_positions(self.pose.position, [w.position for w in waypoints], step=self.step)
+        start, goal = self.pose, waypoints[-1]
+        poses: list[Pose] = []
+        problem = ''
+        for k, position in enumerate(positions):
+            pose = self._constrained(position, *slerp_yaw_pitch(start, goal, (k + 1) / len(positions)))
+            if pose is None:
+                problem = f'there is no floor under {np.round(position, 2).tolist()} for a ground robot'
+                break
+            poses.append(pose)
+        distances = [float(np.linalg.norm(b.position - a.position)) for a, b in zip([self.pose, *poses[:-1]], poses)]
+        return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem)
+
+    def advance(self, pose: Pose, distance: float, duration: float) -> str:
+        """Take one planned step, or say why not ('' when taken): budget spent or path blocked."""
+        if self.budget_left <= 0:
+            return f'the frame budget of {self.frame_budget} frames is spent'
+        if not self.checker.move_is_free(self.pose.position, pose.position):
+            return f'the path is blocked before {np.round(pose.position, 2).tolist()}'
+        self.pose = pose
+        self.frames_used += 1
+        self.path_length += distance
+        self.sim_time += duration
+        return ''
+
+    def follow(self, waypoints: list[Pose]) -> Outcome:
+        """Move along ``waypoints`` until the goal is reached, the path is blocked or the budget is spent."""
+        plan = self.plan(waypoints)
+        if not plan.poses and plan.problem:
+            return Outcome([], False, plan.problem)
+        steps: list[Step] = []
+        for pose, distance, duration in zip(plan.poses, plan.distances, plan.durations):
+            reason = self.advance(pose, distance, duration)
+            if reason:
+                return Outcome(steps, False, f'{reason}; stopped after {len(steps)} steps')
+            steps.append(Step(pose, distance, duration))
+        return Outcome(steps, not plan.problem, plan.problem)
+
+    def _on_floor(self, position: np.ndarray) -> np.ndarray | None:
+        probe = np.array([position[0], position[1], self.pose.position[2] + self.max_climb])
+        floor = self.checker.floor_below(probe, reach=self.camera_height + 2 * self.max_climb)
+        if floor is None:
+            return None
+        return np.array([position[0], position[1], floor + self.camera_height])
+
+    def _constrained(self, position: np.ndarray, yaw: float, pitch: float) -> Pose | None:
+        position = np.asarray(position, float)
+        if self.mode is Mode.GROUND:
+            position = self._on_floor(position)
+            if position is None:
+                return None
+        if self.profile.height_range is not None and self.mode is Mode.FREE_FLYING:
+            position = np.array([*position[:2], np.clip(position[2], *self.profile.height_range)])
+        if self.profile.pitch_limit is not None:
+            pitch = float(np.clip(pitch, -self.profile.pitch_limit, self.profile.pitch_limit))
+        return camera_pose(position, yaw=yaw, pitch=pitch)

@@ -1,0 +1,72 @@
+"""A scene: triangle mesh, surface colour, free space and ground truth for evaluation."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple, Protocol
+
+import numpy as np
+import open3d as o3d
+
+if TYPE_CHECKING:
+    from asr_sim_bridge.sim.geometry import Box, Pose
+
+
+class SurfaceColour(Protocol):
+    """Colour (N, 3) in [0, 1] of ray hits given triangle ids, barycentric uvs, points, normals."""
+
+    def __call__(self, triangles: np.ndarray, uvs: np.ndarray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        ...
+
+
+class FreeSpace(NamedTuple):
+    """Voxel grid of free space; ``exact`` for built-in scenes, estimated for mesh files."""
+
+    origin: np.ndarray  # world position of the corner of voxel (0, 0, 0)
+    resolution: float
+    free: np.ndarray  # bool (nx, ny, nz)
+    exact: bool
+
+    def index(self, points: np.ndarray) -> np.ndarray:
+        """Voxel indices (N, 3) of world points (may be out of the grid)."""
+        return np.floor((np.asarray(points) - self.origin) / self.resolution).astype(np.int64)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Which of the (N, 3) points lie in free voxels."""
+        idx = self.index(np.atleast_2d(points))
+        inside = np.all((idx >= 0) & (idx < np.array(self.free.shape)), axis=1)
+        result = np.zeros(len(idx), dtype=bool)
+        result[inside] = self.free[tuple(idx[inside].T)]
+        return result
+
+    def centres(self) -> np.ndarray:
+        """World centres (N, 3) of the free voxels."""
+        return self.origin + (np.argwhere(self.free) + 0.5) * self.resolution
+
+
+class Scene(NamedTuple):
+    """Everything the simulator and the evaluation need to know about one scene."""
+
+    name: str
+    seed: int | None
+    mesh: o3d.geometry.TriangleMesh
+    colour: SurfaceColour
+    free_space: FreeSpace
+    start_pose: Pose
+    rooms: tuple[Box, ...]  # room interiors of built-in scenes; empty for mesh files
+    doors: tuple[Box, ...]  # door and stairwell openings of built-in scenes
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        vertices = np.asarray(self.mesh.vertices)
+        return vertices.min(axis=0), vertices.max(axis=0)
+
+    def raycasting_scene(self) -> o3d.t.geometry.RaycastingScene:
+        """An Open3D ray-casting scene of the mesh (geometry id 0)."""
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(self.mesh))
+        return scene
+
+    def surface_points(self, count: int, *, seed: int = 0) -> np.ndarray:
+        """Points sampled uniformly on the surface: the completeness ground truth."""
+        o3d.utility.random.seed(seed)
+        return np.asarray(self.mesh.sample_points_uniformly(number_of_points=count).points)
