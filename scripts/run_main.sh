@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
-# The main job: set up what is missing, then run the node set on the default scene and
-# leave a bag under bags/. Until the simulated bridge exists the "scene" is the demo
-# publisher's synthetic RGB-D stream (README, "Main job"). Extra arguments go to asr_launch,
-# e.g. --param demo_publisher:frames:=300
+# The main job: set up what is missing, then start the simulated Kinect/robot bridge on
+# the default built-in scene with the episode recorder, drive a scripted tour through
+# every room and leave the bag under bags/. Extra arguments go to asr_launch, e.g.
+#   --param sim_bridge:scene:=two_storey --param scripted_tour:scene:=two_storey
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
-bag="bags/demo_$(date +%Y%m%d_%H%M%S)"
-asr_launch asr_sim_bridge demo.yaml --param "episode_recorder:output:=$bag" "$@"
+bag="bags/tour_$(date +%Y%m%d_%H%M%S)"
+asr_launch asr_sim_bridge tour.yaml --param "episode_recorder:output:=$bag" "$@"
 asr_bag_info "$bag"

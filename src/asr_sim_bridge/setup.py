@@ -24,6 +24,8 @@ setup(
         'console_scripts': [
             f'episode_recorder = {PACKAGE}.recorder_node:main',
             f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
+            f'sim_bridge = {PACKAGE}.sim_bridge_node:main',
+            f'scripted_tour = {PACKAGE}.tour_node:main',
             f'asr_launch = {PACKAGE}.launch_cli:main',
             f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
             f'asr_bag_info = {PACKAGE}.bag.info_cli:main',

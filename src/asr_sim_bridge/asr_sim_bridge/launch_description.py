@@ -77,15 +77,16 @@ def _node_spec(entry: object, *, base: Path, index: int) -> NodeSpec:
     if unknown:
         raise ConfigError(f"Node '{name}' has unknown keys: {', '.join(sorted(unknown))}.")
     if 'command' in entry:
-        command = entry['command']
+        command = entry['command']  # any program; ROS nodes among them keep their own name
         if not isinstance(command, list) or not command or not all(isinstance(c, str) for c in command):
             raise ConfigError(f"Node '{name}': command must be a non-empty list of strings.")
         argv = [resolve_command_word(c, base=base) for c in command]
+        ros_args = []
     elif isinstance(entry.get('package'), str) and isinstance(entry.get('executable'), str):
         argv = [str(find_executable(entry['package'], entry['executable']))]
+        ros_args = ['-r', f'__node:={name}']  # the label is the node's name, as ros2 launch's name= makes it
     else:
         raise ConfigError(f"Node '{name}' needs either package and executable, or command.")
-    ros_args = []
     for param in entry.get('parameters', []) or []:
         ros_args += ['--params-file', str(resolve_path(str(param), base=base))]
     arguments = entry.get('arguments', []) or []
@@ -123,7 +124,11 @@ def load_launch_file(path: Path | str) -> list[NodeSpec]:
 
 
 def with_parameter(nodes: list[NodeSpec], override: str) -> list[NodeSpec]:
-    """Apply ``NODE:NAME:=VALUE`` to that node's command line as ``-p NAME:=VALUE``."""
+    """Apply ``NODE:NAME:=VALUE`` to that node's command line as ``-p NODE:NAME:=VALUE``.
+
+    The override names the node: rcl lets a node-specific entry of a parameter file
+    beat a plain ``-p NAME:=VALUE`` when the file also has a ``/**`` section.
+    """
     node, sep, assignment = override.partition(':')
     if not sep or ':=' not in assignment:
         raise ConfigError(f"Parameter override '{override}' must look like NODE:NAME:=VALUE.")
@@ -132,7 +137,8 @@ def with_parameter(nodes: list[NodeSpec], override: str) -> list[NodeSpec]:
     result = []
     for spec in nodes:
         if spec.name == node:
-            extra = ('-p', assignment) if '--ros-args' in spec.argv else ('--ros-args', '-p', assignment)
+            scoped = f'{node}:{assignment}'
+            extra = ('-p', scoped) if '--ros-args' in spec.argv else ('--ros-args', '-p', scoped)
             spec = spec._replace(argv=spec.argv + extra)
         result.append(spec)
     return result

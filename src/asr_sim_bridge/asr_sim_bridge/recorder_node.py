@@ -6,19 +6,17 @@ publishers, and closes the bag cleanly on SIGINT or SIGTERM.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 from functools import partial
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
+from asr_sim_bridge import node_runtime
 from asr_sim_bridge.bag.errors import BagError, ConfigError
 from asr_sim_bridge.bag.qos import matched_subscription_qos
 from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
@@ -148,20 +146,13 @@ def main(args: list[str] | None = None) -> int:
     if wants_help(sys.argv if args is None else args):
         print(help_text(executable='episode_recorder', summary=__doc__.strip(), params=PARAMS))
         return 0
-    # SIGINT and SIGTERM only set a flag: no exception interrupts a write, the context
-    # stays valid, and messages already received are drained into the bag before it closes.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda _number, _frame: stop.set())
-    executor = SingleThreadedExecutor()
+    stop = node_runtime.init(args)
     recorder = None
     try:
         recorder = EpisodeRecorder()
-        executor.add_node(recorder)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        recorder.drain(executor)
+        executor = node_runtime.spin(recorder, stop)
+        recorder.drain(executor)  # what the subscriptions already hold goes into the bag
+        executor.shutdown()
     except (ConfigError, BagError) as exc:
         rclpy.logging.get_logger('episode_recorder').fatal(str(exc))
         return 2
@@ -169,7 +160,6 @@ def main(args: list[str] | None = None) -> int:
         if recorder is not None:
             recorder.close()
             recorder.destroy_node()
-        executor.shutdown()
         rclpy.try_shutdown()
     return 0
 

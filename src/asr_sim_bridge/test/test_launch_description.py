@@ -30,13 +30,13 @@ nodes:
 """)
     rec, tool = load_launch_file(path)
     assert rec.argv[0].endswith('lib/asr_sim_bridge/episode_recorder')
-    assert rec.argv[1:4] == ('--ros-args', '--params-file', str(tmp_path / 'p.yaml'))
-    assert rec.argv[5].endswith('share/asr_sim_bridge/config/recorder.yaml')
+    assert rec.argv[1:6] == ('--ros-args', '-r', '__node:=rec', '--params-file', str(tmp_path / 'p.yaml'))
+    assert rec.argv[7].endswith('share/asr_sim_bridge/config/recorder.yaml')
     assert rec.required and not tool.required
     assert tool.argv == ('echo', 'hi')
     rec2, tool2 = with_parameter([rec, tool], 'tool:greeting:=hello')
     assert rec2 == rec
-    assert tool2.argv == ('echo', 'hi', '--ros-args', '-p', 'greeting:=hello')
+    assert tool2.argv == ('echo', 'hi', '--ros-args', '-p', 'tool:greeting:=hello')
 
 
 @pytest.mark.parametrize(

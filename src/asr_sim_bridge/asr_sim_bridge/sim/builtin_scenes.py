@@ -53,7 +53,7 @@ def make_layout(name: str, seed: int) -> lay.Layout:
     rng = np.random.default_rng([BUILTIN_SCENES.index(name), seed])
     storeys = 2 if name == 'two_storey' else 1
     cols, rows = {'two_room': (2, 1), 'apartment': (int(rng.integers(2, 4)), 2), 'two_storey': (2, 2)}[name]
-    xs = _grid(rng, cols, 4.4 if storeys == 2 else 3.0, 5.0)
+    xs = _grid(rng, cols, 5.0 if storeys == 2 else 3.0, 5.5 if storeys == 2 else 5.0)  # the flight needs 3.6 m
     ys = _grid(rng, rows, 3.0, 4.5)
     pitch = lay.HEIGHT + lay.SLAB
     low = np.array([xs[0] - lay.WALL, ys[0] - lay.WALL])

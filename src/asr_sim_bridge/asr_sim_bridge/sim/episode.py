@@ -97,7 +97,8 @@ class SimRobot:
         poses: list[Pose] = []
         problem = ''
         for k, position in enumerate(positions):
-            pose = self._constrained(position, *slerp_yaw_pitch(start, goal, (k + 1) / len(positions)))
+            height = poses[-1].position[2] if poses else None
+            pose = self._constrained(position, *slerp_yaw_pitch(start, goal, (k + 1) / len(positions)), from_height=height)
             if pose is None:
                 problem = f'there is no floor under {np.round(position, 2).tolist()} for a ground robot'
                 break
@@ -130,17 +131,20 @@ class SimRobot:
             steps.append(Step(pose, distance, duration))
         return Outcome(steps, not plan.problem, plan.problem)
 
-    def _on_floor(self, position: np.ndarray) -> np.ndarray | None:
-        probe = np.array([position[0], position[1], self.pose.position[2] + self.max_climb])
+    def _on_floor(self, position: np.ndarray, *, from_height: float | None = None) -> np.ndarray | None:
+        """The camera position above the floor under ``position``, reached from a camera at ``from_height``."""
+        reference = self.pose.position[2] if from_height is None else from_height
+        probe = np.array([position[0], position[1], reference + self.max_climb])
         floor = self.checker.floor_below(probe, reach=self.camera_height + 2 * self.max_climb)
         if floor is None:
             return None
         return np.array([position[0], position[1], floor + self.camera_height])
 
-    def _constrained(self, position: np.ndarray, yaw: float, pitch: float) -> Pose | None:
+    def _constrained(self, position: np.ndarray, yaw: float, pitch: float, *,
+                     from_height: float | None = None) -> Pose | None:
         position = np.asarray(position, float)
         if self.mode is Mode.GROUND:
-            position = self._on_floor(position)
+            position = self._on_floor(position, from_height=from_height)
             if position is None:
                 return None
         if self.profile.height_range is not None and self.mode is Mode.FREE_FLYING:

@@ -17,8 +17,8 @@ SLAB = 0.15
 HEIGHT = 2.6
 DOOR_WIDTH = 0.9
 DOOR_HEIGHT = 2.05
-STEP_RISE = 0.175
-STEP_RUN = 0.28
+STEP_RISE = 0.196
+STEP_RUN = 0.26
 STAIR_WIDTH = 1.0
 
 
@@ -166,7 +166,8 @@ def stairs(x0: float, y0: float, z0: float, *, rise_total: float) -> tuple[list[
         for k in range(steps)
     ]
     length = steps * STEP_RUN
-    opening = _box([x0 - 0.1, y0, z0 + HEIGHT], [x0 + length + 0.1, y0 + STAIR_WIDTH, z0 + HEIGHT + SLAB])
+    # The top step is flush with the upper floor, so the opening ends where the flight does.
+    opening = _box([x0 - 0.1, y0, z0 + HEIGHT], [x0 + length, y0 + STAIR_WIDTH, z0 + HEIGHT + SLAB])
     return solids, opening
 
 

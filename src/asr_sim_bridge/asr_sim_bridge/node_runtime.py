@@ -1,0 +1,46 @@
+"""How the package's nodes start and stop: SIGINT and SIGTERM end the spin without an exception.
+
+With rclpy's own handlers a signal shuts the context down at once, so a node can no
+longer drain its subscriptions or wait until its reliable subscribers have what it
+published. Here a signal only sets a flag; the node finishes its work, then exits.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from typing import TYPE_CHECKING
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterable
+
+    from rclpy.node import Node
+    from rclpy.publisher import Publisher
+
+
+def init(args: list[str] | None) -> threading.Event:
+    """rclpy.init without its signal handlers; the returned event is set by SIGINT or SIGTERM."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda _number, _frame: stop.set())
+    return stop
+
+
+def spin(node: Node, stop: threading.Event, *, until: Callable[[], bool] = lambda: False) -> SingleThreadedExecutor:
+    """Spin ``node`` until a stop signal or ``until()``; returns the executor for any draining."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while not stop.is_set() and rclpy.ok() and not until():
+        executor.spin_once(timeout_sec=0.1)
+    return executor
+
+
+def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:
+    """Wait until every reliable subscriber has acknowledged what was published."""
+    return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in publishers)

@@ -1,0 +1,22 @@
+# The simulated Azure Kinect + robot (sim_bridge) and the scripted tour that drives it.
+# `/**` applies to both nodes, so that they simulate the same scene.
+/**:
+  ros__parameters:
+    scene: "apartment"          # two_room, apartment, two_storey, or a .ply/.obj/.glb file
+    seed: 0                     # 0..999999 training family, 1000000.. held-out test family
+sim_bridge:
+  ros__parameters:
+    up_axis: "z"                # of a mesh file (Habitat GLB: "y")
+    camera_profile: "sim"       # sim: 512x512 60x60 deg 0.3-4 m; azure_kinect: 1280x720 bgra8 0.5-3.86 m
+    width: 0                    # sim profile image size (0: 512)
+    height: 0
+    depth_encoding: "16UC1"     # 16UC1 millimetres (0 invalid) or 32FC1 metres (NaN invalid)
+    depth_noise: false
+    motion_profile: "sim"       # sim: 1 m/s; real: 0.5 m/s, 0.2 m/s^2, camera height 0.4-1.5 m, pitch +-30 deg
+    mode: "free_flying"         # or ground
+    step: 0.3                   # metres per step, one frame per step
+    frame_budget: 200
+    real_time_factor: 0.0       # 0: as fast as rendering allows
+    publish_points: true
+    wait_for_subscribers: 1     # hold the first frame until the recorder listens
+    qos_depth: 100

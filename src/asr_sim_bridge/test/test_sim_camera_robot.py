@@ -1,0 +1,127 @@
+"""Camera geometry against the mesh, depth encodings, and robot motion against obstacles."""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+import pytest
+
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.geometry import camera_pose
+from asr_sim_bridge.sim.kinect import back_project, depth_image, depth_metres, organised_cloud
+from asr_sim_bridge.sim.robot import REAL_MOTION, SIM_MOTION, CollisionChecker, Mode, step_durations, step_positions
+
+SCENE = builtin_scene('apartment', 4)
+
+
+def world_points(depth: np.ndarray, model, pose) -> np.ndarray:
+    points = back_project(depth, model.intrinsics).reshape(-1, 3)
+    points = points[np.isfinite(points[:, 2])]
+    return points @ pose.rotation.T + pose.position
+
+
+@pytest.mark.parametrize('model', [sim_camera(), azure_kinect_720p()], ids=['sim', 'azure_kinect'])
+def test_depth_back_projected_through_camera_info_lands_on_the_mesh(model) -> None:
+    pose = camera_pose(SCENE.start_pose.position, yaw=0.7, pitch=0.3)
+    frame = RgbdCamera(SCENE, model).render(pose)
+    assert frame.depth.shape == (model.intrinsics.height, model.intrinsics.width)
+    valid = frame.depth > 0
+    assert valid.mean() > 0.5
+    assert frame.depth[valid].min() >= model.depth_min and frame.depth[valid].max() <= model.depth_max
+    points = world_points(frame.depth, model, pose)
+    distance = SCENE.raycasting_scene().compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+    assert np.abs(distance).max() < 1e-3
+
+
+def test_16uc1_and_32fc1_agree() -> None:
+    frame = RgbdCamera(SCENE, sim_camera()).render(SCENE.start_pose)
+    mm = depth_image(frame.depth, '16UC1')
+    metres = depth_image(frame.depth, '32FC1')
+    assert mm.dtype == np.uint16 and metres.dtype == np.float32
+    assert np.array_equal(mm == 0, np.isnan(metres))
+    assert np.abs(depth_metres(mm, '16UC1') - depth_metres(metres, '32FC1')).max() <= 0.0005 + 1e-6
+
+
+def test_points2_layout_matches_the_driver() -> None:
+    frame = RgbdCamera(SCENE, sim_camera(width=64, height=48)).render(SCENE.start_pose)
+    cloud = organised_cloud(frame.depth, frame.rgb, sim_camera(width=64, height=48).intrinsics)
+    assert cloud.shape == (48, 64) and cloud.dtype.itemsize == 32
+    raw = np.frombuffer(cloud.tobytes(), dtype=np.uint8).reshape(48, 64, 32)
+    z = raw[..., 8:12].copy().view('<f4')[..., 0]
+    rgb = raw[..., 16:20].copy().view('<u4')[..., 0]
+    assert np.allclose(z, np.where(frame.depth > 0, frame.depth, np.nan), equal_nan=True)
+    assert np.array_equal((rgb >> 16) & 0xFF, frame.rgb[..., 0])
+
+
+def free_point_near(scene, target: np.ndarray) -> np.ndarray:
+    centres = scene.free_space.centres()
+    checker = CollisionChecker(scene)
+    order = np.argsort(np.linalg.norm(centres - target, axis=1))
+    return next(centres[i] for i in order[:400] if checker.free(centres[i])[0])
+
+
+def test_blocked_path_stops_before_the_obstacle() -> None:
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    wall_x = (scene.rooms[0].high[0] + scene.rooms[1].low[0]) / 2
+    door = scene.doors[0]
+    # A goal in the other room, straight through the wall beside the door.
+    y = door.low[1] - 0.8 if door.low[1] - 0.8 > scene.rooms[0].low[1] + 0.3 else door.high[1] + 0.8
+    start = free_point_near(scene, np.array([wall_x + 1.0, y, 1.2]))
+    goal = free_point_near(scene, np.array([wall_x - 1.0, y, 1.2]))
+    robot.reset(camera_pose(start, yaw=np.pi))
+    outcome = robot.follow([camera_pose(goal, yaw=np.pi)])
+    assert not outcome.reached and 'blocked' in outcome.reason
+    assert outcome.steps, 'the robot should move up to the wall'
+    assert robot.pose.position[0] > wall_x + CollisionChecker(scene).radius - 1e-6
+    assert robot.frames_used == 1 + len(outcome.steps)
+    assert robot.path_length == pytest.approx(sum(s.distance for s in outcome.steps))
+
+
+def test_steps_are_03_m_and_end_on_the_goal() -> None:
+    positions = step_positions(np.zeros(3), [np.array([1.0, 0, 0]), np.array([1.0, 1.0, 0])], step=0.3)
+    gaps = np.linalg.norm(np.diff([np.zeros(3), *positions], axis=0), axis=1)
+    assert np.allclose(gaps[:-1], 0.3, atol=1e-9) or np.all(gaps <= 0.3 + 1e-9)
+    assert np.allclose(positions[-1], [1.0, 1.0, 0.0])
+    assert len(positions) == 7
+
+
+def test_real_robot_profile_takes_acceleration_into_account() -> None:
+    # 3 m: 2.5 s up to 0.5 m/s over 0.625 m, 3.5 s at speed, 2.5 s down.
+    assert sum(step_durations([0.3] * 10, REAL_MOTION)) == pytest.approx(8.5, rel=1e-6)
+    # 1 m never reaches 0.5 m/s: accelerate over half, brake over the other half.
+    assert sum(step_durations([0.25] * 4, REAL_MOTION)) == pytest.approx(2 * np.sqrt(2 * 0.5 / 0.2), rel=1e-6)
+    assert sum(step_durations([0.3] * 10, SIM_MOTION)) == pytest.approx(3.0)
+
+
+def test_budget_stops_the_robot() -> None:
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=4)
+    goal = free_point_near(scene, scene.rooms[0].centre + [0, 0, 1.2 - scene.rooms[0].centre[2]])
+    outcome = robot.follow([camera_pose(goal, yaw=0.0)])
+    assert not outcome.reached and 'budget' in outcome.reason
+    assert robot.frames_used == 4 and len(outcome.steps) == 3
+
+
+@pytest.mark.parametrize('bad', [np.array([np.nan, 1.0, 1.0]), np.array([100.0, 0.0, 1.0])])
+def test_nan_and_out_of_scene_goals_are_refused(bad: np.ndarray) -> None:
+    robot = SimRobot(CollisionChecker(SCENE), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    assert robot.check_goal(camera_pose(bad, yaw=0.0))
+    assert not robot.follow([camera_pose(bad, yaw=0.0)]).steps
+
+
+def test_ground_robot_climbs_the_stairs() -> None:
+    scene = builtin_scene('two_storey', 0)
+    hole = scene.doors[0]  # the stairwell opening comes first
+    y = (hole.low[1] + hole.high[1]) / 2
+    foot = np.array([hole.low[0] - 0.05, y, 1.2])  # the flight starts 0.36 m from the wall
+    top = np.array([hole.high[0] + 0.5, y, hole.high[2] + 1.2])
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.GROUND, frame_budget=1000)
+    robot.reset(camera_pose(foot, yaw=0.0))
+    outcome = robot.follow([camera_pose(top, yaw=0.0)])
+    assert outcome.reached, outcome.reason
+    heights = np.array([s.pose.position[2] for s in outcome.steps])
+    assert heights[-1] == pytest.approx(top[2], abs=0.01)
+    assert np.all(np.diff(heights) <= robot.max_climb + 1e-9)  # climbs step by step, never jumps

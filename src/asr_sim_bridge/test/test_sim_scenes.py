@@ -1,0 +1,63 @@
+"""Built-in scenes: deterministic by seed, every room reachable through free space, textured."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from asr_sim_bridge.bag.errors import ConfigError
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, builtin_scene, family_of, seed_for
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+
+
+@pytest.mark.parametrize('name', BUILTIN_SCENES)
+def test_same_seed_same_scene_other_seed_other_scene(name: str) -> None:
+    a, b, c = builtin_scene(name, 5), builtin_scene(name, 5), builtin_scene(name, 6)
+    assert np.array_equal(np.asarray(a.mesh.vertices), np.asarray(b.mesh.vertices))
+    assert np.array_equal(a.free_space.free, b.free_space.free)
+    assert np.array_equal(a.colour.tiles, b.colour.tiles)
+    assert not np.array_equal(np.asarray(a.mesh.vertices).shape, np.asarray(c.mesh.vertices).shape) or \
+        not np.allclose(np.asarray(a.mesh.vertices), np.asarray(c.mesh.vertices))
+
+
+@pytest.mark.parametrize(('name', 'seed'), [(n, s) for n in BUILTIN_SCENES for s in (0, 1, 1_000_000)])
+def test_every_room_is_reachable_through_free_space(name: str, seed: int) -> None:
+    scene = builtin_scene(name, seed)
+    labels, _ = ndimage.label(scene.free_space.free)  # 6-connectivity: no squeezing through corners
+    start = labels[tuple(scene.free_space.index(scene.start_pose.position[None])[0])]
+    assert start > 0
+    for room in scene.rooms:
+        centre = np.array([*room.centre[:2], room.low[2] + 1.2])
+        assert labels[tuple(scene.free_space.index(centre[None])[0])] == start, f'room at {room.centre} unreachable'
+    if name == 'two_storey':
+        heights = scene.free_space.centres()[labels[scene.free_space.free] == start][:, 2]
+        assert heights.min() < 1.0 and heights.max() > 4.0  # the stairwell joins both floors
+
+
+def test_free_space_is_exact_at_walls_and_furniture() -> None:
+    scene = builtin_scene('apartment', 2)
+    checker_points = scene.free_space.centres()
+    raycaster = scene.raycasting_scene()
+    import open3d as o3d
+
+    distance = raycaster.compute_distance(o3d.core.Tensor(checker_points.astype(np.float32))).numpy()
+    assert distance.min() >= scene.free_space.resolution / 2 - 1e-3  # no free voxel touches a surface
+
+
+def test_seed_families_are_disjoint() -> None:
+    assert family_of(seed_for(SeedFamily.TRAIN, 7)) is SeedFamily.TRAIN
+    assert family_of(seed_for(SeedFamily.TEST, 7)) is SeedFamily.TEST
+    assert seed_for(SeedFamily.TEST, 0) > seed_for(SeedFamily.TRAIN, 999_999)
+
+
+def test_surfaces_carry_high_frequency_texture() -> None:
+    scene = builtin_scene('two_room', 0)
+    frame = RgbdCamera(scene, sim_camera(width=128, height=128)).render(scene.start_pose)
+    gradient = np.abs(np.diff(frame.rgb.astype(float), axis=1)).mean()
+    assert gradient > 8.0  # neighbouring pixels differ by several grey levels on average
+
+
+def test_unknown_scene_is_a_clear_error() -> None:
+    with pytest.raises(ConfigError, match="Unknown built-in scene 'castle'"):
+        builtin_scene('castle', 0)

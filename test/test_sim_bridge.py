@@ -1,0 +1,173 @@
+"""The simulated bridge over real DDS: a recorded scripted tour, and bad goals that leave it running."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from asr_msgs.msg import EpisodeStatus
+from asr_msgs.srv import GetFrameBudget, ResetEpisode
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path as PathMsg
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
+from asr_sim_bridge.sim.tour import scripted_tour
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from processes import start, stop, wait_for_text  # noqa: E402
+
+SIZE = 96
+
+
+def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> None:
+    bag = tmp_path / 'tour'
+    result = subprocess.run(
+        ['asr_launch', 'asr_sim_bridge', 'tour.yaml', '--param', f'episode_recorder:output:={bag}',
+         '--param', 'sim_bridge:scene:=two_room', '--param', 'scripted_tour:scene:=two_room',
+         '--param', f'sim_bridge:width:={SIZE}', '--param', f'sim_bridge:height:={SIZE}'],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert result.returncode == 0, result.stdout[-3000:]
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    expected = [scene.start_pose.position] + [s.pose.position for s in robot.follow(scripted_tour(scene)).steps]
+    frames = len(expected)
+
+    topics: dict[str, list] = {}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            topics.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    for name in ('/rgb/image_raw', '/depth_to_rgb/image_raw', '/rgb/camera_info', '/depth_to_rgb/camera_info',
+                 '/points2', '/camera_pose', '/odom', '/clock'):
+        assert len(topics[name]) == frames, name
+    for colour, depth, info, cloud in zip(topics['/rgb/image_raw'], topics['/depth_to_rgb/image_raw'],
+                                          topics['/rgb/camera_info'], topics['/points2']):
+        assert (colour.encoding, colour.width, colour.height, colour.step) == ('rgb8', SIZE, SIZE, 3 * SIZE)
+        assert (depth.encoding, depth.width, depth.height, depth.step) == ('16UC1', SIZE, SIZE, 2 * SIZE)
+        assert (info.width, info.height) == (SIZE, SIZE) and info.k[0] == pytest.approx(SIZE / 2 / np.tan(np.pi / 6))
+        assert (cloud.width, cloud.height, cloud.point_step) == (SIZE, SIZE, 32)
+        assert colour.header.stamp == depth.header.stamp == info.header.stamp == cloud.header.stamp
+        assert colour.header.frame_id == 'rgb_camera_link'
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in topics['/rgb/image_raw']]
+    assert all(a < b for a, b in zip(stamps, stamps[1:]))
+    moves = np.linalg.norm(np.diff(np.array(expected), axis=0), axis=1)
+    assert np.all(moves <= 0.3 + 1e-9)  # 0.3 m steps along the path (shorter at its corners and end)
+    assert np.diff(stamps) / 1e9 == pytest.approx(moves / 1.0, abs=1e-6)  # sim time at 1 m/s
+    positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
+    assert np.allclose(positions, np.array(expected), atol=1e-9)
+    status = topics['/episode_status'][-1]
+    assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
+    assert status.path_length == pytest.approx(np.linalg.norm(np.diff(expected, axis=0), axis=1).sum())
+
+
+class Driver:
+    """A test-side node that sends goals to the bridge and watches its status."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node('bridge_test_driver')
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.statuses: list[EpisodeStatus] = []
+        self.node.create_subscription(EpisodeStatus, 'episode_status', self.statuses.append, latched)
+        self.goal = self.node.create_publisher(PoseStamped, 'goal_pose', 10)
+        self.path = self.node.create_publisher(PathMsg, 'plan', 10)
+        self.reset = self.node.create_client(ResetEpisode, 'reset_episode')
+        self.budget = self.node.create_client(GetFrameBudget, 'get_frame_budget')
+
+    def spin_until(self, predicate, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            assert time.monotonic() < deadline, 'timed out'
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def send(self, publisher, msg) -> EpisodeStatus:
+        """Publish and wait for the status that answers this motion."""
+        self.spin_until(lambda: publisher.get_subscription_count() > 0)
+        motions = self.statuses[-1].motions if self.statuses else 0
+        publisher.publish(msg)
+        self.spin_until(lambda: self.statuses and self.statuses[-1].motions > motions
+                        and self.statuses[-1].motion == EpisodeStatus.MOTION_IDLE)
+        return self.statuses[-1]
+
+    def call(self, client, request):
+        assert client.wait_for_service(timeout_sec=30)
+        future = client.call_async(request)
+        self.spin_until(future.done)
+        return future.result()
+
+
+def goal(x: float, y: float, z: float, w: float = 1.0) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = 'map'
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, z
+    msg.pose.orientation.w = w
+    return msg
+
+
+@pytest.fixture
+def bridge(tmp_path: Path):
+    running = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=64', '-p', 'height:=64'],
+                    log=tmp_path / 'bridge.log')
+    wait_for_text(running, "Scene 'two_room'", timeout=60)
+    rclpy.init()
+    driver = Driver()
+    yield running, driver
+    driver.node.destroy_node()
+    rclpy.try_shutdown()
+    assert stop(running) == 0, running.output()
+
+
+def test_bad_goals_are_rejected_and_the_bridge_keeps_running(bridge) -> None:
+    running, driver = bridge
+    driver.spin_until(lambda: driver.statuses)
+    scene = builtin_scene('two_room', 0)
+    room = scene.rooms[0]
+    inside_wall = (scene.rooms[0].high[0] + scene.rooms[1].low[0]) / 2
+    cases = {
+        'NaN or infinite': goal(float('nan'), 1.0, 1.2),
+        'outside the scene bounds': goal(50.0, 1.0, 1.2),
+        'inside an obstacle': goal(inside_wall, room.low[1] + 0.2, 1.2),
+        'not a valid quaternion': goal(*room.centre[:2], 1.2, w=0.0),
+    }
+    for phrase, msg in cases.items():
+        status = driver.send(driver.goal, msg)
+        assert status.last_outcome == EpisodeStatus.OUTCOME_REJECTED and phrase in status.message, status.message
+        assert f'Rejected goal: ' in running.output()
+    empty = driver.send(driver.path, PathMsg())
+    assert empty.last_outcome == EpisodeStatus.OUTCOME_REJECTED and 'the path is empty' in empty.message
+    assert empty.frames_used == 1  # nothing moved, no frame spent
+    reached = driver.send(driver.goal, goal(room.centre[0], room.centre[1], 1.2))
+    assert reached.last_outcome == EpisodeStatus.OUTCOME_REACHED, reached.message
+    budget = driver.call(driver.budget, GetFrameBudget.Request())
+    assert budget.frames_used == reached.frames_used and budget.frames_left == 200 - reached.frames_used
+    assert running.process.poll() is None
+
+
+def test_reset_with_an_unreadable_mesh_is_refused_and_a_valid_reset_works(bridge, tmp_path: Path) -> None:
+    running, driver = bridge
+    broken = tmp_path / 'broken.ply'
+    broken.write_text('this is not a ply file\n')
+    refused = driver.call(driver.reset, ResetEpisode.Request(scene=str(broken), seed=0))
+    assert not refused.success and 'broken.ply' in refused.message
+    unsupported = driver.call(driver.reset, ResetEpisode.Request(scene=str(tmp_path / 'scene.stl'), seed=0))
+    assert not unsupported.success
+    reset = driver.call(driver.reset, ResetEpisode.Request(episode_id='second', scene='two_room', seed=3))
+    assert reset.success and reset.status.episode_id == 'second' and reset.status.frames_used == 1
+    driver.spin_until(lambda: driver.statuses and driver.statuses[-1].episode_id == 'second')
+    assert running.process.poll() is None
+
+
+def test_unreadable_mesh_at_start_is_one_sentence(tmp_path: Path) -> None:
+    result = subprocess.run(['sim_bridge', '--ros-args', '-p', f'scene:={tmp_path / "missing.obj"}'],
+                            capture_output=True, text=True, timeout=60, check=False)
+    text = result.stdout + result.stderr
+    assert result.returncode == 2 and 'Traceback' not in text
+    assert len([line for line in text.splitlines() if '[FATAL]' in line]) == 1
