@@ -64,6 +64,7 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     assert np.diff(stamps) / 1e9 == pytest.approx(moves / 1.0, abs=1e-6)  # sim time at 1 m/s
     positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
     assert np.allclose(positions, np.array(expected), atol=1e-9)
+    assert len(topics['/plan']) == 1  # the tour waited for the recorder before sending it
     status = topics['/episode_status'][-1]
     assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
     assert status.path_length == pytest.approx(np.linalg.norm(np.diff(expected, axis=0), axis=1).sum())

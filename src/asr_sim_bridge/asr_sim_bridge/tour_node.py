@@ -12,11 +12,11 @@ import rclpy
 from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
+from asr_sim_bridge import node_runtime
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
 from asr_sim_bridge.ros_convert import pose_msg
@@ -29,6 +29,7 @@ PARAMS = {
     'map_frame': Param('map', 'frame of the path'),
     'path_topic': Param('plan', 'where the bridge takes paths'),
     'status_topic': Param('episode_status', 'where the bridge reports the episode'),
+    'wait_for_subscribers': Param(1, 'send the path once the path topic has this many subscribers (bridge, recorder)'),
 }
 
 
@@ -50,7 +51,7 @@ class ScriptedTour(Node):
 
     def _on_status(self, status: EpisodeStatus) -> None:
         if not self._sent:
-            if self._path_pub.get_subscription_count() > 0:
+            if self._path_pub.get_subscription_count() >= self.p['wait_for_subscribers']:
                 self._send()
             return
         if status.motions >= 1 and status.motion == EpisodeStatus.MOTION_IDLE and \
@@ -72,18 +73,15 @@ def main(args: list[str] | None = None) -> int:
     if wants_help(sys.argv if args is None else args):
         print(help_text(executable='scripted_tour', summary=__doc__.strip(), params=PARAMS))
         return 0
-    rclpy.init(args=args)
+    stop = node_runtime.init(args)
     node = None
     try:
         node = ScriptedTour()
-        while rclpy.ok() and node.result is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        node_runtime.spin(node, stop, until=lambda: node.result is not None).shutdown()
         return node.result if node.result is not None else 0
     except ConfigError as exc:
         rclpy.logging.get_logger('scripted_tour').fatal(str(exc))
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
     finally:
         if node is not None:
             node.destroy_node()

@@ -20,3 +20,6 @@ sim_bridge:
     publish_points: true
     wait_for_subscribers: 1     # hold the first frame until the recorder listens
     qos_depth: 100
+scripted_tour:
+  ros__parameters:
+    wait_for_subscribers: 2     # the bridge and the recorder, so that the bag holds the path

@@ -85,18 +85,20 @@ class RgbdCamera:
         """The frame seen from ``pose``; pixels outside the depth range are invalid (0, black)."""
         k = self.model.intrinsics
         origin = pose.position.astype(np.float32)
+        directions = self._rays @ pose.rotation.T.astype(np.float32)
         self._buffer[:, :3] = origin
-        np.matmul(self._rays, pose.rotation.T.astype(np.float32), out=self._buffer[:, 3:])
+        self._buffer[:, 3:] = directions
         hits = self._raycaster.cast_rays(o3d.core.Tensor.from_numpy(self._buffer))
         depth = hits['t_hit'].numpy()
         valid = (depth >= self.model.depth_min) & (depth <= self.model.depth_max)
         # Colour every pixel (misses clamped to triangle 0) rather than gather the valid ones:
         # indoors nearly every ray hits, and the gathers cost more than they save.
-        triangles = np.where(valid, hits['primitive_ids'].numpy(), 0).astype(np.int64)
-        reach = np.where(valid, depth, 0.0)[:, None]
-        points = origin + self._buffer[:, 3:] * reach
+        triangles = np.where(valid, hits['primitive_ids'].numpy(), 0).astype(np.intp)
+        reach = np.where(valid, depth, np.float32(0.0))
+        points = directions * reach[:, None]
+        points += origin
         colour = self.scene.colour(triangles, hits['primitive_uvs'].numpy(), points, hits['primitive_normals'].numpy())
-        rgb = np.round(255.0 * colour).astype(np.uint8)
+        rgb = colour if colour.dtype == np.uint8 else np.round(255.0 * colour).astype(np.uint8)
         rgb[~valid] = 0
         depth = np.where(valid, depth, 0.0).astype(np.float32).reshape(k.height, k.width)
         if self._noise is not None:

@@ -81,19 +81,22 @@ def texture_tile(material: Material, *, salt: int) -> np.ndarray:
 
 
 class ProceduralMaterials:
-    """Surface colour of a mesh whose triangles each carry a material index: tiled texture lookup."""
+    """Surface colour (uint8) of a mesh whose triangles each carry a material index: tiled texture lookup."""
 
     def __init__(self, triangle_material: np.ndarray, triangle_axis: np.ndarray, materials: list[Material]) -> None:
-        self._triangle_material = np.asarray(triangle_material, dtype=np.int64)
-        self._triangle_axis = np.asarray(triangle_axis, dtype=np.int64)  # dominant normal axis per triangle
+        self._triangle_material = np.asarray(triangle_material, dtype=np.int32)
+        self._triangle_axis = np.asarray(triangle_axis, dtype=np.int8)  # dominant normal axis per triangle
         self.tiles = np.stack([texture_tile(m, salt=k) for k, m in enumerate(materials)])
+        self._texels = self.tiles.reshape(-1, 3)  # flat (material, row, column) for one np.take
 
     def __call__(self, triangles: np.ndarray, uvs: np.ndarray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
         material = self._triangle_material[triangles]
         axis = self._triangle_axis[triangles]
-        u = np.where(axis == 0, points[:, 1], points[:, 0])
-        v = np.where(axis == 2, points[:, 1], points[:, 2])
-        scale = TILE_TEXELS / TILE_METRES
-        iu = np.floor(u * scale).astype(np.int64) % TILE_TEXELS
-        iv = np.floor(v * scale).astype(np.int64) % TILE_TEXELS
-        return self.tiles[material, iv, iu].astype(np.float32) / 255.0
+        scale = np.float32(TILE_TEXELS / TILE_METRES)
+        u = np.where(axis == 0, points[:, 1], points[:, 0]) * scale
+        v = np.where(axis == 2, points[:, 1], points[:, 2]) * scale
+        # Texel indices wrap with a mask (TILE_TEXELS is a power of two), also for negative coordinates.
+        iu = np.floor(u).astype(np.int32) & (TILE_TEXELS - 1)
+        iv = np.floor(v).astype(np.int32) & (TILE_TEXELS - 1)
+        flat = (material * TILE_TEXELS + iv) * TILE_TEXELS + iu
+        return np.take(self._texels, flat, axis=0)

@@ -12,7 +12,10 @@ if TYPE_CHECKING:
 
 
 class SurfaceColour(Protocol):
-    """Colour (N, 3) in [0, 1] of ray hits given triangle ids, barycentric uvs, points, normals."""
+    """Colour (N, 3) of ray hits given triangle ids, barycentric uvs, points, normals.
+
+    Either float in [0, 1] or uint8 (0-255), whichever the provider computes natively.
+    """
 
     def __call__(self, triangles: np.ndarray, uvs: np.ndarray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
         ...
