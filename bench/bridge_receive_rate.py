@@ -17,16 +17,16 @@ import subprocess
 import time
 
 import rclpy
-from asr_msgs.msg import EpisodeStatus
+from asr_sim_bridge.ros_convert import pose_msg
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.tour import scripted_tour
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Header
 
-from asr_sim_bridge.ros_convert import pose_msg
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_msgs.msg import EpisodeStatus
 
 TOPICS = {'rgb/image_raw': Image, 'depth_to_rgb/image_raw': Image, 'points2': PointCloud2}
 

@@ -54,7 +54,6 @@ def run_once(*, rate: float, frames: int, size: int, compress: bool, workdir: Pa
     wall = time.monotonic() - started
     with (bag / f'{bag.name}.mcap').open('rb') as stream:
         reader = make_reader(stream)
-        channels = {c.id: c.topic for c in reader.get_summary().channels.values()}
         counts: dict[str, int] = {}
         payload = 0
         first = last = None

@@ -14,7 +14,6 @@ import time
 
 import numpy as np
 import open3d as o3d
-
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
 from asr_sim_bridge.sim.tour import scripted_tour

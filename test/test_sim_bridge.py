@@ -10,17 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from asr_msgs.msg import EpisodeStatus
-from asr_msgs.srv import GetFrameBudget, ResetEpisode
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
+from asr_sim_bridge.sim.tour import scripted_tour
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_msgs.msg import EpisodeStatus
+from asr_msgs.srv import GetFrameBudget, ResetEpisode
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
@@ -141,7 +141,7 @@ def test_bad_goals_are_rejected_and_the_bridge_keeps_running(bridge) -> None:
     for phrase, msg in cases.items():
         status = driver.send(driver.goal, msg)
         assert status.last_outcome == EpisodeStatus.OUTCOME_REJECTED and phrase in status.message, status.message
-        assert f'Rejected goal: ' in running.output()
+        assert 'Rejected goal: ' in running.output()
     empty = driver.send(driver.path, PathMsg())
     assert empty.last_outcome == EpisodeStatus.OUTCOME_REJECTED and 'the path is empty' in empty.message
     assert empty.frames_used == 1  # nothing moved, no frame spent

@@ -3,6 +3,7 @@
 import time
 
 import rclpy
+
 from asr_msgs.msg import EpisodeStatus
 
 

@@ -10,18 +10,17 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
-from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
-from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
+from asr_msgs.msg import EpisodeStatus
+from asr_sim_bridge import node_runtime
+from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import camera_info_msg, image_msg, stamp_at
 from asr_sim_bridge.synthetic import pinhole, synthetic_frames
 
@@ -105,6 +104,9 @@ class DemoPublisher(Node):
             )
         )
 
+    def finished(self) -> bool:
+        return self.done
+
     def _finish(self) -> None:
         self._timer.cancel()
         acked = all(p.wait_for_all_acked(Duration(seconds=10.0)) for p in self._publishers)
@@ -114,22 +116,8 @@ class DemoPublisher(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if wants_help(sys.argv if args is None else args):
-        print(help_text(executable='demo_publisher', summary=__doc__.strip(), params=PARAMS))
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DemoPublisher()
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node_runtime.run_node(args, executable='demo_publisher', summary=__doc__.strip(), params=PARAMS,
+                                 factory=DemoPublisher)
 
 
 if __name__ == '__main__':

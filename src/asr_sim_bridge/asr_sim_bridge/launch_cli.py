@@ -8,7 +8,11 @@ import sys
 from pathlib import Path
 
 from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.launch_description import load_launch_file, package_share, with_parameter
+from asr_sim_bridge.launch_description import (
+    load_launch_file,
+    package_share,
+    with_parameter,
+)
 from asr_sim_bridge.supervisor import Supervisor
 
 

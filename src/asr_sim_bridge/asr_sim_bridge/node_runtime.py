@@ -8,6 +8,7 @@ published. Here a signal only sets a flag; the node finishes its work, then exit
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from typing import TYPE_CHECKING
 
@@ -44,3 +45,37 @@ def spin(node: Node, stop: threading.Event, *, until: Callable[[], bool] = lambd
 def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:
     """Wait until every reliable subscriber has acknowledged what was published."""
     return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in publishers)
+
+
+def run_node(args: list[str] | None, *, executable: str, summary: str, params: dict, factory: Callable[[], Node]) -> int:
+    """The ``main`` of every node of the package: ``--help``, start, spin, stop, exit status.
+
+    The node may define ``finished()`` (end the spin by itself), ``on_stop(executor)``
+    (drain or flush after the spin), ``close()`` (always, also after an error) and
+    ``exit_code()``. A ConfigError or BagError while starting is one FATAL line and exit 2.
+    """
+    from asr_sim_bridge.bag.errors import BagError, ConfigError
+    from asr_sim_bridge.node_params import help_text, wants_help
+
+    if wants_help(sys.argv if args is None else args):
+        print(help_text(executable=executable, summary=summary, params=params))
+        return 0
+    stop = init(args)
+    node = None
+    try:
+        node = factory()
+        finished = getattr(node, 'finished', lambda: False)
+        executor = spin(node, stop, until=finished)
+        if hasattr(node, 'on_stop'):
+            node.on_stop(executor)
+        executor.shutdown()
+        return node.exit_code() if hasattr(node, 'exit_code') else 0
+    except (ConfigError, BagError) as exc:
+        rclpy.logging.get_logger(executable).fatal(str(exc))
+        return 2
+    finally:
+        if node is not None:
+            if hasattr(node, 'close'):
+                node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -10,19 +10,24 @@ import sys
 import time
 from functools import partial
 
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 
 from asr_sim_bridge import node_runtime
-from asr_sim_bridge.bag.errors import BagError, ConfigError
 from asr_sim_bridge.bag.qos import matched_subscription_qos
 from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
 from asr_sim_bridge.bag.typestore import build_typestore
 from asr_sim_bridge.bag.writer import EpisodeBagWriter
-from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
+from asr_sim_bridge.node_params import Param, declare
 
 _NS = 1_000_000_000
 
@@ -122,7 +127,7 @@ class EpisodeRecorder(Node):
     def _on_message(self, topic: str, raw: bytes) -> None:
         self._writer.write(topic, self.get_clock().now().nanoseconds, raw)
 
-    def drain(self, executor: SingleThreadedExecutor, *, quiet_s: float = 0.2, limit_s: float = 5.0) -> None:
+    def on_stop(self, executor: SingleThreadedExecutor, *, quiet_s: float = 0.2, limit_s: float = 10.0) -> None:
         """Write what the subscriptions still hold, until they stay quiet for ``quiet_s``."""
         deadline = time.monotonic() + limit_s
         quiet_since = time.monotonic()
@@ -143,25 +148,8 @@ class EpisodeRecorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if wants_help(sys.argv if args is None else args):
-        print(help_text(executable='episode_recorder', summary=__doc__.strip(), params=PARAMS))
-        return 0
-    stop = node_runtime.init(args)
-    recorder = None
-    try:
-        recorder = EpisodeRecorder()
-        executor = node_runtime.spin(recorder, stop)
-        recorder.drain(executor)  # what the subscriptions already hold goes into the bag
-        executor.shutdown()
-    except (ConfigError, BagError) as exc:
-        rclpy.logging.get_logger('episode_recorder').fatal(str(exc))
-        return 2
-    finally:
-        if recorder is not None:
-            recorder.close()
-            recorder.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node_runtime.run_node(args, executable='episode_recorder', summary=__doc__.strip(), params=PARAMS,
+                                 factory=EpisodeRecorder)
 
 
 if __name__ == '__main__':

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose as PoseMsg, Quaternion
+from geometry_msgs.msg import Point, Quaternion
+from geometry_msgs.msg import Pose as PoseMsg
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 
 from asr_sim_bridge.sim.geometry import Pose, quaternion_xyzw, rotation_from_quaternion

@@ -14,9 +14,6 @@ import time
 from collections import deque
 
 import numpy as np
-import rclpy
-from asr_msgs.msg import EpisodeStatus
-from asr_msgs.srv import GetFrameBudget, ResetEpisode
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -25,10 +22,19 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
+from asr_msgs.msg import EpisodeStatus
+from asr_msgs.srv import GetFrameBudget, ResetEpisode
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
-from asr_sim_bridge.ros_convert import camera_info_msg, cloud_msg, image_msg, pose_from_msg, pose_msg, stamp_at
+from asr_sim_bridge.node_params import Param, declare
+from asr_sim_bridge.ros_convert import (
+    camera_info_msg,
+    cloud_msg,
+    image_msg,
+    pose_from_msg,
+    pose_msg,
+    stamp_at,
+)
 from asr_sim_bridge.sim.kinect import depth_image, organised_cloud
 from asr_sim_bridge.sim.world import BridgeConfig, load_scene, make_world
 
@@ -91,6 +97,11 @@ class SimBridge(Node):
         self._timer = self.create_timer(0.002, self._on_tick)
         self.get_logger().info(f"Scene '{self.scene.name}' (seed {p['seed']}), camera {self.camera.model.name}, "
                                f"{self.robot.mode.value} robot, {self.robot.frame_budget}-frame budget")
+
+    def on_stop(self, _executor) -> None:
+        """Frames still in flight to a slower subscriber (the recorder) are delivered before exit."""
+        if not node_runtime.flush([*self.outputs.values(), self.clock_publisher], timeout_s=30.0):
+            self.get_logger().warning('Not every subscriber acknowledged the last frames before shutdown')
 
     def _load(self, config: BridgeConfig) -> None:
         self.scene = load_scene(config.scene, seed=config.seed, up_axis=config.up_axis)
@@ -226,25 +237,7 @@ class SimBridge(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    if wants_help(sys.argv if args is None else args):
-        print(help_text(executable='sim_bridge', summary=__doc__.strip(), params=PARAMS))
-        return 0
-    stop = node_runtime.init(args)
-    node = None
-    try:
-        node = SimBridge()
-        node_runtime.spin(node, stop).shutdown()
-        # Frames still in flight to a slower subscriber (the recorder) are delivered before exit.
-        if not node_runtime.flush([*node.outputs.values(), node.clock_publisher], timeout_s=30.0):
-            node.get_logger().warning('Not every subscriber acknowledged the last frames before shutdown')
-    except ConfigError as exc:
-        rclpy.logging.get_logger('sim_bridge').fatal(str(exc))
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node_runtime.run_node(args, executable='sim_bridge', summary=__doc__.strip(), params=PARAMS, factory=SimBridge)
 
 
 if __name__ == '__main__':

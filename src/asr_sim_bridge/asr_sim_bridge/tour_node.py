@@ -8,17 +8,15 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
-from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
+from asr_msgs.msg import EpisodeStatus
 from asr_sim_bridge import node_runtime
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.node_params import Param, declare, help_text, wants_help
+from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_msg
 from asr_sim_bridge.sim.tour import scripted_tour
 from asr_sim_bridge.sim.world import load_scene
@@ -46,14 +44,22 @@ class ScriptedTour(Node):
         status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, status_qos)
         self._sent = False
+        self._bridge_up = False
         self.result: int | None = None
+        # Sending waits for both the bridge's first status and enough subscribers, which
+        # can come in either order: a timer looks, not only the status callback.
+        self._timer = self.create_timer(0.1, self._send_when_ready)
         self.get_logger().info(f"Tour of '{scene.name}' seed {p['seed']}: {len(self._poses)} waypoints")
 
+    def _send_when_ready(self) -> None:
+        if not self._sent and self._bridge_up and \
+                self._path_pub.get_subscription_count() >= self.p['wait_for_subscribers']:
+            self._send()
+
     def _on_status(self, status: EpisodeStatus) -> None:
+        self._bridge_up = True
         if not self._sent:
-            if self._path_pub.get_subscription_count() >= self.p['wait_for_subscribers']:
-                self._send()
-            return
+            return self._send_when_ready()
         if status.motions >= 1 and status.motion == EpisodeStatus.MOTION_IDLE and \
                 status.last_outcome != EpisodeStatus.OUTCOME_NONE:
             reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED
@@ -61,31 +67,24 @@ class ScriptedTour(Node):
             log(f'Tour ended: {status.message}; {status.frames_used} frames, {status.path_length:.2f} m')
             self.result = 0 if reached else 1
 
+    def finished(self) -> bool:
+        return self.result is not None
+
+    def exit_code(self) -> int:
+        return self.result if self.result is not None else 0
+
     def _send(self) -> None:
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
         path = Path(header=header, poses=[PoseStamped(header=header, pose=pose_msg(p)) for p in self._poses])
         self._path_pub.publish(path)
         self._sent = True
+        self._timer.cancel()
         self.get_logger().info('Tour path sent')
 
 
 def main(args: list[str] | None = None) -> int:
-    if wants_help(sys.argv if args is None else args):
-        print(help_text(executable='scripted_tour', summary=__doc__.strip(), params=PARAMS))
-        return 0
-    stop = node_runtime.init(args)
-    node = None
-    try:
-        node = ScriptedTour()
-        node_runtime.spin(node, stop, until=lambda: node.result is not None).shutdown()
-        return node.result if node.result is not None else 0
-    except ConfigError as exc:
-        rclpy.logging.get_logger('scripted_tour').fatal(str(exc))
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return node_runtime.run_node(args, executable='scripted_tour', summary=__doc__.strip(), params=PARAMS,
+                                 factory=ScriptedTour)
 
 
 if __name__ == '__main__':

@@ -7,13 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-from rosbags.highlevel import AnyReader
-
 from asr_sim_bridge.bag.errors import BagError
 from asr_sim_bridge.bag.repair import is_intact, repair_bag
 from asr_sim_bridge.bag.typestore import build_typestore
 from asr_sim_bridge.bag.writer import EpisodeBagWriter, check_new_bag_folder
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
 
 STORE = build_typestore(['sensor_msgs/msg/Image', 'asr_msgs/msg/EpisodeStatus'])
 

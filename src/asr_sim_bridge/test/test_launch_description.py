@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.launch_description import load_launch_file, with_parameter
 

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 import pytest
-
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.sim.geometry import camera_pose
 from asr_sim_bridge.sim.mesh_files import (

@@ -5,7 +5,6 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-
 from asr_sim_bridge.node_params import Param, help_text, wants_help
 
 EXECUTABLES = ['episode_recorder', 'demo_publisher', 'asr_launch', 'asr_bag_repair', 'asr_bag_info']

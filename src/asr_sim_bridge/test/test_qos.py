@@ -1,8 +1,14 @@
 """QoS matching: the recorder must hear every publisher and keep latched maps."""
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-
 from asr_sim_bridge.bag.qos import matched_subscription_qos
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 
 T = QosTime(0, 0)
 

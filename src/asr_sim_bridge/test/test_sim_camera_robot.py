@@ -5,13 +5,24 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 import pytest
-
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.geometry import camera_pose
-from asr_sim_bridge.sim.kinect import back_project, depth_image, depth_metres, organised_cloud
-from asr_sim_bridge.sim.robot import REAL_MOTION, SIM_MOTION, CollisionChecker, Mode, step_durations, step_positions
+from asr_sim_bridge.sim.kinect import (
+    back_project,
+    depth_image,
+    depth_metres,
+    organised_cloud,
+)
+from asr_sim_bridge.sim.robot import (
+    REAL_MOTION,
+    SIM_MOTION,
+    CollisionChecker,
+    Mode,
+    step_durations,
+    step_positions,
+)
 
 SCENE = builtin_scene('apartment', 4)
 

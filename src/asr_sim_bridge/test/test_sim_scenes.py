@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import ndimage
-
 from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, builtin_scene, family_of, seed_for
+from asr_sim_bridge.sim.builtin_scenes import (
+    BUILTIN_SCENES,
+    SeedFamily,
+    builtin_scene,
+    family_of,
+    seed_for,
+)
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from scipy import ndimage
 
 
 @pytest.mark.parametrize('name', BUILTIN_SCENES)

@@ -5,9 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.bag.topics import TopicSpec, canonical_msgtype, import_message_class, parse_topic_specs
+from asr_sim_bridge.bag.topics import (
+    TopicSpec,
+    canonical_msgtype,
+    import_message_class,
+    parse_topic_specs,
+)
 from asr_sim_bridge.bag.typestore import build_typestore
 
 

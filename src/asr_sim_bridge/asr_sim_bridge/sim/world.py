@@ -7,7 +7,13 @@ from typing import NamedTuple
 
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, builtin_scene
-from asr_sim_bridge.sim.camera import CAMERA_PROFILES, CameraModel, DepthNoise, RgbdCamera, sim_camera
+from asr_sim_bridge.sim.camera import (
+    CAMERA_PROFILES,
+    CameraModel,
+    DepthNoise,
+    RgbdCamera,
+    sim_camera,
+)
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.robot import MOTION_PROFILES, CollisionChecker, Mode
 from asr_sim_bridge.sim.scene import Scene
