@@ -160,6 +160,14 @@ def test_reset_with_an_unreadable_mesh_is_refused_and_a_valid_reset_works(bridge
     assert not refused.success and 'broken.ply' in refused.message
     unsupported = driver.call(driver.reset, ResetEpisode.Request(scene=str(tmp_path / 'scene.stl'), seed=0))
     assert not unsupported.success
+    budget = driver.call(driver.budget, GetFrameBudget.Request())
+    assert budget.frames_used == 1  # the refused resets left the running episode alone
+    blocked_start = ResetEpisode.Request(scene='apartment', seed=1, use_start_pose=True)
+    blocked_start.start_pose.position.x = 500.0
+    blocked_start.start_pose.orientation.w = 1.0
+    refused_start = driver.call(driver.reset, blocked_start)
+    assert not refused_start.success and 'start pose refused' in refused_start.message
+    assert driver.statuses[-1].scene == 'two_room'
     reset = driver.call(driver.reset, ResetEpisode.Request(episode_id='second', scene='two_room', seed=3))
     assert reset.success and reset.status.episode_id == 'second' and reset.status.frames_used == 1
     driver.spin_until(lambda: driver.statuses and driver.statuses[-1].episode_id == 'second')

@@ -104,9 +104,13 @@ class SimBridge(Node):
             self.get_logger().warning('Not every subscriber acknowledged the last frames before shutdown')
 
     def _load(self, config: BridgeConfig) -> None:
-        self.scene = load_scene(config.scene, seed=config.seed, up_axis=config.up_axis)
-        self.camera, self.robot = make_world(config, self.scene)
+        self.scene, self.camera, self.robot = self._world(config)
         self._config = config
+
+    @staticmethod
+    def _world(config: BridgeConfig) -> tuple:
+        scene = load_scene(config.scene, seed=config.seed, up_axis=config.up_axis)
+        return (scene, *make_world(config, scene))
 
     # --- inputs -------------------------------------------------------------------------------
     def _on_goal(self, msg: PoseStamped) -> None:
@@ -137,21 +141,20 @@ class SimBridge(Node):
         self._finish(EpisodeStatus.OUTCOME_REJECTED, f'rejected {kind}: {reason}')
 
     def _on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
+        """Start a new episode; a refused reset leaves the running episode as it was."""
         config = self._config._replace(scene=request.scene or self._config.scene, seed=request.seed)
         try:
-            if config != self._config:
-                self._load(config)
-            start = pose_from_msg(request.start_pose) if request.use_start_pose else self.scene.start_pose
+            scene, camera, robot = self._world(config) if config != self._config else (self.scene, self.camera, self.robot)
+            start = pose_from_msg(request.start_pose) if request.use_start_pose else scene.start_pose
+            problem = robot.check_goal(start) if request.use_start_pose else ''
+            if problem:
+                raise ValueError(f'start pose refused: {problem}')
         except (ConfigError, ValueError) as exc:
             response.success, response.message = False, str(exc)
             self.get_logger().error(f'Reset refused: {exc}')
             return response
-        problem = self.robot.check_goal(start) if request.use_start_pose else ''
-        if problem:
-            response.success, response.message = False, f'start pose refused: {problem}'
-            self.get_logger().error(f'Reset refused: {response.message}')
-            return response
         self._clock_base += self.robot.sim_time + 1.0
+        self.scene, self.camera, self.robot, self._config = scene, camera, robot, config
         self.robot.reset(start)
         self._episode = request.episode_id or f'episode_{time.time_ns()}'
         self._steps.clear()
