@@ -22,16 +22,6 @@ STEP = 0.3
 FRAME_BUDGET = 200
 
 
-class EpisodeState(NamedTuple):
-    """What the episode status reports."""
-
-    frames_used: int
-    frame_budget: int
-    path_length: float
-    sim_time: float
-    pose: Pose
-
-
 class Plan(NamedTuple):
     """Planned steps towards a goal; ``problem`` says why the plan stops short ('' if it does not)."""
 
@@ -64,10 +54,6 @@ class SimRobot:
         self.frames_used = 1
         self.path_length = 0.0
         self.sim_time = 0.0
-
-    @property
-    def state(self) -> EpisodeState:
-        return EpisodeState(self.frames_used, self.frame_budget, self.path_length, self.sim_time, self.pose)
 
     @property
     def budget_left(self) -> int:
