@@ -1,0 +1,152 @@
+"""Log-odds voxel occupancy from depth frames, with frontiers, and bounds that grow with what is seen.
+
+Rays are integrated vectorised: every second valid pixel marks its end voxel as hit,
+a subsample of the rays marks the voxels it passes as missed (every 8th pixel in
+each direction: at 512 pixels over 60 degrees that is 7 cm apart at 4 m, well
+inside a 0.3 m voxel), and each voxel is updated at most once per frame. The grid grows when a frame sees beyond it; nothing about the
+scene is known in advance.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from scipy import ndimage
+
+
+class VoxelState(IntEnum):
+    """What the map knows about a voxel."""
+
+    UNKNOWN = 0
+    FREE = 1
+    OCCUPIED = 2
+
+
+class LogOdds(NamedTuple):
+    """Sensor model and clamping of the log-odds occupancy."""
+
+    hit: float = 0.85
+    miss: float = -0.4
+    minimum: float = -2.0
+    maximum: float = 3.5
+    occupied_above: float = 0.0
+
+
+class Pinhole(NamedTuple):
+    """Intrinsics of the depth image, pixels."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+class IntegrationStats(NamedTuple):
+    """Voxels touched by one frame."""
+
+    hit: int
+    missed: int
+    grew: bool
+
+
+_NEIGHBOURS_6 = ndimage.generate_binary_structure(3, 1)
+
+
+class VoxelMap:
+    """A dense, growing log-odds grid; ``origin`` is the corner of voxel (0, 0, 0)."""
+
+    def __init__(self, *, resolution: float = 0.3, log_odds: LogOdds = LogOdds(), margin: int = 2) -> None:
+        self.resolution = resolution
+        self.model = log_odds
+        self._margin = margin
+        self.origin = np.zeros(3)
+        self.log_odds = np.zeros((0, 0, 0), dtype=np.float32)
+        self.observed = np.zeros((0, 0, 0), dtype=bool)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.log_odds.shape
+
+    def index_of(self, points: np.ndarray) -> np.ndarray:
+        """Voxel indices (N, 3) of world points."""
+        return np.floor((points - self.origin) / self.resolution).astype(np.int64)
+
+    def centres(self, indices: np.ndarray) -> np.ndarray:
+        """World centres (N, 3) of voxel indices."""
+        return self.origin + (np.asarray(indices) + 0.5) * self.resolution
+
+    def states(self) -> np.ndarray:
+        """VoxelState per voxel (uint8 array of the grid's shape)."""
+        states = np.full(self.shape, VoxelState.UNKNOWN, dtype=np.uint8)
+        states[self.observed] = VoxelState.FREE
+        states[self.observed & (self.log_odds > self.model.occupied_above)] = VoxelState.OCCUPIED
+        return states
+
+    def frontiers(self) -> np.ndarray:
+        """Indices (N, 3) of free voxels next to an unknown one (outside the grid is unknown)."""
+        states = self.states()
+        unknown = np.pad(states == VoxelState.UNKNOWN, 1, constant_values=True)
+        near_unknown = ndimage.binary_dilation(unknown, structure=_NEIGHBOURS_6)[1:-1, 1:-1, 1:-1]
+        return np.argwhere((states == VoxelState.FREE) & near_unknown)
+
+    def integrate(
+        self, depth: np.ndarray, intrinsics: Pinhole, rotation: np.ndarray, position: np.ndarray, *,
+        ray_stride: int = 8, hit_stride: int = 2,
+    ) -> IntegrationStats:
+        """Fuse one depth frame (metres along the optical axis, 0 = no return) taken from a camera pose."""
+        rows, cols = np.nonzero(depth[::hit_stride, ::hit_stride] > 0)
+        rows, cols = rows * hit_stride, cols * hit_stride
+        ends = self._world_points(depth, intrinsics, rotation, position, rows, cols)
+        ray_rows, ray_cols = np.nonzero(depth[::ray_stride, ::ray_stride] > 0)
+        ray_ends = self._world_points(depth, intrinsics, rotation, position, ray_rows * ray_stride, ray_cols * ray_stride)
+        grew = self._cover(np.vstack([ends, position[None]]))
+        hit = np.zeros(self.shape, dtype=bool)
+        hit[tuple(self.index_of(ends).T)] = True
+        missed = np.zeros(self.shape, dtype=bool)
+        if len(ray_ends):
+            missed[tuple(self.index_of(self._ray_samples(position, ray_ends)).T)] = True
+        missed &= ~hit
+        self.log_odds[missed] += self.model.miss
+        self.log_odds[hit] += self.model.hit
+        np.clip(self.log_odds, self.model.minimum, self.model.maximum, out=self.log_odds)
+        self.observed |= hit | missed
+        return IntegrationStats(int(hit.sum()), int(missed.sum()), grew)
+
+    def _world_points(self, depth, intrinsics: Pinhole, rotation, position, rows, cols) -> np.ndarray:
+        z = depth[rows, cols].astype(np.float64)
+        camera = np.stack([(cols - intrinsics.cx) / intrinsics.fx * z, (rows - intrinsics.cy) / intrinsics.fy * z, z], 1)
+        return camera @ rotation.T + position
+
+    def _ray_samples(self, origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Points every half voxel from ``origin`` to just before each end voxel (float32)."""
+        offsets = (ends - origin).astype(np.float32)
+        lengths = np.linalg.norm(offsets, axis=1)
+        step = np.float32(self.resolution / 2)
+        t = np.arange(0.0, lengths.max() + step, step, dtype=np.float32)
+        keep = t[None, :] < (lengths[:, None] - step)
+        directions = offsets / np.maximum(lengths, 1e-9)[:, None]
+        samples = origin.astype(np.float32) + directions[:, None, :] * t[None, :, None]
+        return samples[keep]
+
+    def _cover(self, points: np.ndarray) -> bool:
+        """Grow the grid (keeping its contents) so that it holds ``points`` with a margin."""
+        low = np.floor(points.min(axis=0) / self.resolution) - self._margin
+        high = np.ceil(points.max(axis=0) / self.resolution) + self._margin
+        if self.log_odds.size:
+            old_low = np.round(self.origin / self.resolution)
+            old_high = old_low + np.array(self.shape)
+            if np.all(low >= old_low) and np.all(high <= old_high):
+                return False
+            low, high = np.minimum(low, old_low), np.maximum(high, old_high)
+        shape = (high - low).astype(int)
+        log_odds = np.zeros(shape, dtype=np.float32)
+        observed = np.zeros(shape, dtype=bool)
+        if self.log_odds.size:
+            at = (old_low - low).astype(int)
+            region = tuple(slice(a, a + s) for a, s in zip(at, self.shape))
+            log_odds[region], observed[region] = self.log_odds, self.observed
+        self.origin = low * self.resolution
+        self.log_odds, self.observed = log_odds, observed
+        return True

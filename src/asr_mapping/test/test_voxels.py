@@ -1,0 +1,81 @@
+"""Voxel integration: a known plane, growing bounds, frontiers, and a real rendered frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from asr_mapping.voxels import LogOdds, Pinhole, VoxelMap, VoxelState
+
+# Camera looking along world +x (optical z), y down = world -z, x right = world -y.
+LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+K = Pinhole(fx=100.0, fy=100.0, cx=63.5, cy=63.5)
+
+
+def plane_depth(distance: float, size: int = 128) -> np.ndarray:
+    return np.full((size, size), distance, dtype=np.float32)
+
+
+def test_plane_marks_the_right_voxels_free_and_occupied() -> None:
+    grid = VoxelMap(resolution=0.3)
+    position = np.array([0.15, 0.15, 0.15])  # a voxel centre
+    grid.integrate(plane_depth(2.1), K, LOOK_X, position)
+    states = grid.states()
+    centre_line = grid.index_of(np.array([[x, 0.15, 0.15] for x in np.arange(0.15, 3.0, 0.3)]))
+    along = [VoxelState(states[tuple(i)]) for i in centre_line]
+    # The plane at x = 2.25 lies in the voxel spanning [2.1, 2.4); everything before it is free.
+    assert along[:7] == [VoxelState.FREE] * 7
+    assert along[7] is VoxelState.OCCUPIED
+    assert all(s is VoxelState.UNKNOWN for s in along[8:])
+    occupied = grid.centres(np.argwhere(states == VoxelState.OCCUPIED))
+    assert np.allclose(occupied[:, 0], 2.25)  # a single wall of voxels
+    assert len(occupied) > 20
+
+
+def test_repeated_views_saturate_at_the_clamps() -> None:
+    model = LogOdds()
+    grid = VoxelMap(resolution=0.3, log_odds=model)
+    for _ in range(10):
+        grid.integrate(plane_depth(2.1), K, LOOK_X, np.array([0.15, 0.15, 0.15]))
+    assert grid.log_odds.max() == pytest.approx(model.maximum)
+    assert grid.log_odds.min() == pytest.approx(model.minimum)
+
+
+def test_bounds_grow_with_what_is_seen_and_keep_the_map() -> None:
+    grid = VoxelMap(resolution=0.3)
+    grid.integrate(plane_depth(1.0), K, LOOK_X, np.array([0.15, 0.15, 0.15]))
+    before_shape, before_occupied = grid.shape, grid.centres(np.argwhere(grid.states() == VoxelState.OCCUPIED))
+    stats = grid.integrate(plane_depth(1.0), K, LOOK_X, np.array([10.15, 0.15, 0.15]))
+    assert stats.grew and grid.shape[0] > before_shape[0]
+    after = grid.centres(np.argwhere(grid.states() == VoxelState.OCCUPIED))
+    assert {tuple(np.round(p, 6)) for p in before_occupied} <= {tuple(np.round(p, 6)) for p in after}
+
+
+def test_frontiers_are_free_voxels_next_to_unknown_ones() -> None:
+    grid = VoxelMap(resolution=0.3)
+    grid.integrate(plane_depth(2.1), K, LOOK_X, np.array([0.15, 0.15, 0.15]))
+    states = grid.states()
+    frontiers = grid.frontiers()
+    assert len(frontiers) > 0
+    assert np.all(states[tuple(frontiers.T)] == VoxelState.FREE)
+    # The free voxel in front of the camera, deep inside the viewing frustum, is not a frontier.
+    inner = tuple(grid.index_of(np.array([[1.35, 0.15, 0.15]]))[0])
+    assert states[inner] == VoxelState.FREE
+    assert inner not in {tuple(f) for f in frontiers}
+
+
+def test_rendered_frame_of_a_built_in_scene_agrees_with_its_free_space() -> None:
+    from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+    from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+
+    scene = builtin_scene('apartment', 0)
+    model = sim_camera()
+    frame = RgbdCamera(scene, model).render(scene.start_pose)
+    k = model.intrinsics
+    grid = VoxelMap(resolution=0.3)
+    grid.integrate(frame.depth, Pinhole(k.fx, k.fy, k.cx, k.cy), scene.start_pose.rotation, scene.start_pose.position)
+    states = grid.states()
+    free_centres = grid.centres(np.argwhere(states == VoxelState.FREE))
+    # Voxels the map calls free lie in the scene's free space (their centres, give or take a voxel at surfaces).
+    inside = scene.free_space.contains(free_centres)
+    assert inside.mean() > 0.9
