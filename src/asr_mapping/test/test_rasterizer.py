@@ -7,8 +7,14 @@ import math
 import numpy as np
 import pytest
 import torch
-
-from asr_mapping.rasterizer import ALPHA_MAX, ALPHA_MIN, Camera, Surfels, project, rasterize
+from asr_mapping.rasterizer import (
+    ALPHA_MAX,
+    ALPHA_MIN,
+    Camera,
+    Surfels,
+    project,
+    rasterize,
+)
 
 torch.set_default_dtype(torch.float64)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from asr_mapping.voxels import LogOdds, Pinhole, VoxelMap, VoxelState
 
 # Camera looking along world +x (optical z), y down = world -z, x right = world -y.

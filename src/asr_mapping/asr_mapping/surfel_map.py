@@ -1,0 +1,262 @@
+"""Incremental Gaussian surfel map (paper III.B, ActiveGS-style): spawn, optimise a little, prune.
+
+Per frame, at a reduced training resolution: render the map, spawn surfels where it
+does not explain the frame (colour error, low opacity, or new geometry in front),
+voxel-downsampled; run a fixed number of Adam iterations on the newest frame and
+some history frames (L1 colour + depth, normal consistency with the depth's normals);
+update every seen surfel's confidence; prune transparent surfels every few frames.
+The amount of work per frame is fixed, so a frame sequence maps deterministically.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+import torch
+
+from asr_mapping import confidence as conf
+from asr_mapping.rasterizer import (
+    Camera,
+    Render,
+    Surfels,
+    quaternion_matrices,
+    rasterize,
+)
+
+
+class MapConfig(NamedTuple):
+    """Mapping settings; the defaults are the reduced CPU ones (ActiveGS: 2 cm spacing, 10 x 8 frames)."""
+
+    train_width: int = 64
+    train_height: int = 64
+    iterations: int = 3
+    history: int = 1  # history frames per iteration besides the newest
+    spawn_spacing: float = 0.04
+    initial_opacity: float = 0.5
+    max_scale: float = 0.05
+    spawn_rgb_error: float = 0.25
+    spawn_opacity: float = 0.5
+    spawn_ahead: float = 0.05  # new geometry this share in front of the rendered depth
+    depth_weight: float = 0.8
+    normal_weight: float = 0.1
+    lr_means: float = 5e-4
+    lr_rotations: float = 5e-4
+    lr_opacities: float = 1e-2
+    lr_scales: float = 1e-2
+    lr_colours: float = 1e-4
+    prune_every: int = 5
+    prune_opacity: float = 0.1
+    depth_max: float = 4.0
+    seed: int = 0
+
+
+class Keyframe(NamedTuple):
+    """A frame at the training resolution."""
+
+    rgb: torch.Tensor  # (h, w, 3) in [0, 1]
+    depth: torch.Tensor  # (h, w) metres, 0 invalid
+    normals: torch.Tensor  # (h, w, 3) camera frame, from the depth
+    camera: Camera
+
+
+class FrameStats(NamedTuple):
+    """What one frame did to the map."""
+
+    spawned: int
+    pruned: int
+    surfels: int
+    loss: float
+
+
+def training_camera(intrinsics: tuple[float, float, float, float], size: tuple[int, int], train: tuple[int, int],
+                    rotation: np.ndarray, position: np.ndarray, *, dtype=torch.float32, device=None) -> Camera:
+    """Intrinsics (fx, fy, cx, cy) of a (width, height) image scaled to the training (width, height)."""
+    fx, fy, cx, cy = intrinsics
+    sx, sy = train[0] / size[0], train[1] / size[1]
+    return Camera(train[0], train[1], fx * sx, fy * sy, (cx + 0.5) * sx - 0.5, (cy + 0.5) * sy - 0.5,
+                  torch.as_tensor(rotation, dtype=dtype, device=device), torch.as_tensor(position, dtype=dtype, device=device))
+
+
+def back_project(depth: torch.Tensor, camera: Camera) -> torch.Tensor:
+    """Camera-frame points (h, w, 3) of a depth image."""
+    h, w = depth.shape
+    v, u = torch.meshgrid(torch.arange(h, dtype=depth.dtype), torch.arange(w, dtype=depth.dtype), indexing='ij')
+    return torch.stack([(u - camera.cx) / camera.fx * depth, (v - camera.cy) / camera.fy * depth, depth], -1)
+
+
+def depth_normals(points: torch.Tensor) -> torch.Tensor:
+    """Unit normals (h, w, 3) facing the camera from neighbouring points; zero at the border."""
+    dx = torch.zeros_like(points)
+    dy = torch.zeros_like(points)
+    dx[:, 1:-1] = points[:, 2:] - points[:, :-2]
+    dy[1:-1] = points[2:] - points[:-2]
+    n = torch.cross(dx, dy, dim=-1)
+    n = n / n.norm(dim=-1, keepdim=True).clamp(min=1e-12)
+    return torch.where(((n * points).sum(-1) > 0)[..., None], -n, n)
+
+
+def quaternions_from_normals(normals: torch.Tensor) -> torch.Tensor:
+    """Quaternions (w, x, y, z) rotating +z onto each unit normal (N, 3)."""
+    z = torch.tensor([0.0, 0.0, 1.0], dtype=normals.dtype)
+    axis = torch.cross(z.expand_as(normals), normals, dim=1)
+    w = 1.0 + normals[:, 2]
+    q = torch.cat([w[:, None], axis], 1)
+    flipped = w < 1e-6  # normal along -z: half a turn about x
+    q[flipped] = torch.tensor([0.0, 1.0, 0.0, 0.0], dtype=normals.dtype)
+    return q / q.norm(dim=1, keepdim=True)
+
+
+class SurfelMap:
+    """The Gaussian surfel map and its optimiser state."""
+
+    def __init__(self, config: MapConfig = MapConfig(), *, device: str | torch.device = 'cpu') -> None:
+        self.config = config
+        self.device = torch.device(device)
+        self._rng = np.random.default_rng(config.seed)
+        empty = torch.zeros(0, 3, device=self.device)
+        self.means, self.colours = empty.clone(), empty.clone()
+        self.quaternions = torch.zeros(0, 4, device=self.device)
+        self.log_scales = torch.zeros(0, 2, device=self.device)
+        self.opacity_logits = torch.zeros(0, device=self.device)
+        self.views = conf.empty_record(0, device=self.device)
+        self.keyframes: list[Keyframe] = []
+        self._errors: list[float] = []
+
+    def __len__(self) -> int:
+        return len(self.means)
+
+    def surfels(self) -> Surfels:
+        """The current surfels, differentiable in the trained fields."""
+        scales = torch.exp(self.log_scales).clamp(max=self.config.max_scale)
+        return Surfels(self.means, self.quaternions, scales, self.colours.clamp(0, 1),
+                       torch.sigmoid(self.opacity_logits), conf.confidence(self.views))
+
+    def render(self, camera: Camera) -> Render:
+        return rasterize(self.surfels(), camera)
+
+    def add_frame(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: tuple[float, float, float, float],
+                  rotation: np.ndarray, position: np.ndarray) -> FrameStats:
+        """Integrate one RGB-D frame (uint8 RGB, metres) taken with ``intrinsics`` from a camera pose."""
+        frame = self._keyframe(rgb, depth, intrinsics, rotation, position)
+        spawned = self._spawn(frame)
+        self.keyframes.append(frame)
+        self._errors.append(1.0)
+        loss = self._optimise()
+        self._update_confidence(frame)
+        pruned = self._prune() if len(self.keyframes) % self.config.prune_every == 0 else 0
+        return FrameStats(spawned, pruned, len(self), loss)
+
+    def _keyframe(self, rgb, depth, intrinsics, rotation, position) -> Keyframe:
+        c = self.config
+        size = (rgb.shape[1], rgb.shape[0])
+        small_rgb = cv2.resize(rgb, (c.train_width, c.train_height), interpolation=cv2.INTER_AREA)
+        small_depth = cv2.resize(depth.astype(np.float32), (c.train_width, c.train_height), interpolation=cv2.INTER_NEAREST)
+        camera = training_camera(intrinsics, size, (c.train_width, c.train_height), rotation, position, device=self.device)
+        depth_t = torch.as_tensor(small_depth, device=self.device)
+        normals = depth_normals(back_project(depth_t, camera)) * (depth_t > 0)[..., None]
+        return Keyframe(torch.as_tensor(small_rgb, device=self.device).float() / 255.0, depth_t, normals, camera)
+
+    def _spawn(self, frame: Keyframe) -> int:
+        c = self.config
+        valid = frame.depth > 0
+        if len(self):
+            with torch.no_grad():
+                r = self.render(frame.camera)
+            rendered_depth = r.depth / r.opacity.clamp(min=1e-6)
+            unexplained = (r.opacity < c.spawn_opacity) | ((r.colour - frame.rgb).abs().mean(-1) > c.spawn_rgb_error) | \
+                          (frame.depth < rendered_depth * (1 - c.spawn_ahead))
+            valid &= unexplained
+        if not valid.any():
+            return 0
+        points = back_project(frame.depth, frame.camera)[valid] @ frame.camera.rotation.T + frame.camera.position
+        normals = frame.normals[valid] @ frame.camera.rotation.T
+        cells = torch.floor(points / c.spawn_spacing).to(torch.int64)
+        _, first = np.unique(cells.cpu().numpy(), axis=0, return_index=True)
+        keep = torch.as_tensor(np.sort(first), device=self.device)
+        points, normals, colours = points[keep], normals[keep], frame.rgb[valid][keep]
+        ok = normals.norm(dim=1) > 0.5
+        points, normals, colours = points[ok], normals[ok], colours[ok]
+        n = len(points)
+        self.means = torch.cat([self.means.detach(), points])
+        self.colours = torch.cat([self.colours.detach(), colours])
+        self.quaternions = torch.cat([self.quaternions.detach(), quaternions_from_normals(normals)])
+        scale = np.log(c.spawn_spacing / 2)
+        self.log_scales = torch.cat([self.log_scales.detach(), torch.full((n, 2), scale, device=self.device)])
+        logit = float(np.log(c.initial_opacity / (1 - c.initial_opacity)))
+        self.opacity_logits = torch.cat([self.opacity_logits.detach(), torch.full((n,), logit, device=self.device)])
+        self.views = conf.concatenate(self.views, conf.empty_record(n, device=self.device))
+        return n
+
+    def _frame_loss(self, frame: Keyframe) -> torch.Tensor:
+        c = self.config
+        r = self.render(frame.camera)
+        valid = frame.depth > 0
+        loss = (r.colour - frame.rgb).abs().mean()
+        if valid.any():
+            loss = loss + c.depth_weight * (r.depth - frame.depth * r.opacity)[valid].abs().mean()
+            normal = r.normal / r.normal.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+            cosine = (normal * frame.normals).sum(-1)  # both in the camera frame
+            loss = loss + c.normal_weight * (1 - cosine)[valid].mean()
+        return loss
+
+    def _optimise(self) -> float:
+        c = self.config
+        if not len(self):
+            return 0.0
+        fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
+        for field in fields:
+            field.requires_grad_(True)
+        optimiser = torch.optim.Adam([
+            {'params': [self.means], 'lr': c.lr_means}, {'params': [self.quaternions], 'lr': c.lr_rotations},
+            {'params': [self.log_scales], 'lr': c.lr_scales}, {'params': [self.colours], 'lr': c.lr_colours},
+            {'params': [self.opacity_logits], 'lr': c.lr_opacities},
+        ])
+        total = 0.0
+        newest = len(self.keyframes) - 1
+        for _ in range(c.iterations):
+            picks = [newest] + self._history(c.history)
+            optimiser.zero_grad()
+            losses = [self._frame_loss(self.keyframes[k]) for k in picks]
+            loss = torch.stack(losses).mean()
+            loss.backward()
+            optimiser.step()
+            for k, value in zip(picks, losses):
+                self._errors[k] = float(value.detach())
+            total = float(loss.detach())
+        for field in fields:
+            field.requires_grad_(False)
+        return total
+
+    def _history(self, count: int) -> list[int]:
+        older = len(self.keyframes) - 1
+        if older <= 0 or count <= 0:
+            return []
+        errors = np.array(self._errors[:older]) + 1e-6
+        return list(self._rng.choice(older, size=min(count, older), replace=False, p=errors / errors.sum()))
+
+    def _update_confidence(self, frame: Keyframe) -> None:
+        """A surfel is seen when it projects into the frame in front of (or on) the observed surface."""
+        with torch.no_grad():
+            cam = frame.camera
+            p = (self.means - cam.position) @ cam.rotation
+            u = torch.round(cam.fx * p[:, 0] / p[:, 2].clamp(min=1e-6) + cam.cx).long()
+            v = torch.round(cam.fy * p[:, 1] / p[:, 2].clamp(min=1e-6) + cam.cy).long()
+            inside = (p[:, 2] > 0) & (u >= 0) & (u < cam.width) & (v >= 0) & (v < cam.height)
+            observed = torch.zeros_like(p[:, 2])
+            observed[inside] = frame.depth[v[inside], u[inside]]
+            seen = inside & (observed > 0) & (p[:, 2] <= observed + 2 * self.config.spawn_spacing)
+            normals = quaternion_matrices(self.quaternions)[:, :, 2]
+            self.views = conf.add_view(self.views, means=self.means, normals=normals, camera_position=cam.position,
+                                       seen=seen.float(), d_max=self.config.depth_max)
+
+    def _prune(self) -> int:
+        keep = torch.sigmoid(self.opacity_logits) >= self.config.prune_opacity
+        removed = int((~keep).sum())
+        if removed:
+            self.means, self.colours = self.means[keep], self.colours[keep]
+            self.quaternions, self.log_scales = self.quaternions[keep], self.log_scales[keep]
+            self.opacity_logits = self.opacity_logits[keep]
+            self.views = conf.select(self.views, keep)
+        return removed
