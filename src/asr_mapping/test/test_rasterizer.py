@@ -16,7 +16,15 @@ from asr_mapping.rasterizer import (
     rasterize,
 )
 
-torch.set_default_dtype(torch.float64)
+
+
+@pytest.fixture(autouse=True)
+def float64():
+    """These tests compare to 1e-9 and check gradients numerically: float64, restored afterwards."""
+    previous = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    yield
+    torch.set_default_dtype(previous)
 
 
 def camera(width: int = 24, height: int = 20, f: float = 20.0) -> Camera:
