@@ -1,0 +1,83 @@
+"""Reconstruction metrics against a scene's ground truth: PSNR, SSIM, depth MAE, completeness, accuracy.
+
+Test views are sampled uniformly in the scene's free space with uniformly random
+orientation, away from the trajectory. Completeness and accuracy compare surfel
+centres with points sampled on the ground-truth surface (HGS-Planner's protocol) at
+5 cm. LPIPS needs backbone weights that no package ships offline and is not
+computed here; ``Metrics.lpips`` stays None.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from asr_sim_bridge.sim.geometry import Pose
+
+
+class Metrics(NamedTuple):
+    """The paper's Table I columns for one map (path length and timing come from the episode)."""
+
+    psnr: float
+    ssim: float
+    depth_mae: float
+    completeness: float
+    accuracy: float
+    lpips: float | None = None
+
+
+def sample_test_views(free_space, count: int, *, seed: int, trajectory: np.ndarray | None = None,
+               min_distance: float = 0.3) -> list[Pose]:
+    """``count`` camera poses uniform in free space, random rotations, ``min_distance`` from the trajectory."""
+    rng = np.random.default_rng(seed)
+    centres = free_space.centres()
+    poses: list[Pose] = []
+    tree = cKDTree(trajectory) if trajectory is not None and len(trajectory) else None
+    while len(poses) < count:
+        picks = centres[rng.integers(0, len(centres), size=count)]
+        positions = picks + rng.uniform(-0.5, 0.5, size=picks.shape) * free_space.resolution
+        positions = positions[free_space.contains(positions)]
+        if tree is not None:
+            positions = positions[tree.query(positions)[0] >= min_distance]
+        rotations = Rotation.random(len(positions), random_state=rng).as_matrix()
+        poses += [Pose(r, p) for r, p in zip(rotations, positions)]
+    return poses[:count]
+
+
+def psnr(prediction: np.ndarray, truth: np.ndarray) -> float:
+    """Peak signal-to-noise ratio of images in [0, 1]."""
+    mse = float(np.mean((prediction.astype(np.float64) - truth) ** 2))
+    return float('inf') if mse == 0 else 10.0 * np.log10(1.0 / mse)
+
+
+def ssim(prediction: np.ndarray, truth: np.ndarray, *, sigma: float = 1.5) -> float:
+    """Structural similarity of (H, W, 3) images in [0, 1], Gaussian window, averaged over channels."""
+    c1, c2 = 0.01**2, 0.03**2
+    values = []
+    for channel in range(prediction.shape[-1]):
+        x, y = prediction[..., channel].astype(np.float64), truth[..., channel].astype(np.float64)
+        mx, my = gaussian_filter(x, sigma), gaussian_filter(y, sigma)
+        vx = gaussian_filter(x * x, sigma) - mx * mx
+        vy = gaussian_filter(y * y, sigma) - my * my
+        cov = gaussian_filter(x * y, sigma) - mx * my
+        values.append(((2 * mx * my + c1) * (2 * cov + c2) / ((mx**2 + my**2 + c1) * (vx + vy + c2))).mean())
+    return float(np.mean(values))
+
+
+def depth_mae(prediction: np.ndarray, truth: np.ndarray) -> float:
+    """Mean absolute depth error (metres) where the truth is valid; a missing prediction counts as 0 m."""
+    valid = truth > 0
+    return float(np.abs(np.where(np.isfinite(prediction), prediction, 0.0)[valid] - truth[valid]).mean()) if valid.any() else 0.0
+
+
+def completeness_accuracy(centres: np.ndarray, surface: np.ndarray, *, threshold: float = 0.05) -> tuple[float, float]:
+    """Share of surface points with a centre within ``threshold``, and of centres within it of the surface."""
+    if len(centres) == 0:
+        return 0.0, 0.0
+    completeness = float((cKDTree(centres).query(surface)[0] <= threshold).mean())
+    accuracy = float((cKDTree(surface).query(centres)[0] <= threshold).mean())
+    return completeness, accuracy
