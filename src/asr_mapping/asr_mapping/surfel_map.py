@@ -152,7 +152,11 @@ class SurfelMap:
         c = self.config
         size = (rgb.shape[1], rgb.shape[0])
         small_rgb = cv2.resize(rgb, (c.train_width, c.train_height), interpolation=cv2.INTER_AREA)
-        small_depth = cv2.resize(depth.astype(np.float32), (c.train_width, c.train_height), interpolation=cv2.INTER_NEAREST)
+        # Depth is sampled, not averaged (no mixed depths at edges), at the source pixel under each
+        # training pixel's centre, which is where the scaled intrinsics put it.
+        rows = np.minimum(((np.arange(c.train_height) + 0.5) * depth.shape[0] / c.train_height).astype(int), depth.shape[0] - 1)
+        cols = np.minimum(((np.arange(c.train_width) + 0.5) * depth.shape[1] / c.train_width).astype(int), depth.shape[1] - 1)
+        small_depth = np.ascontiguousarray(depth.astype(np.float32)[np.ix_(rows, cols)])
         camera = training_camera(intrinsics, size, (c.train_width, c.train_height), rotation, position, device=self.device)
         depth_t = torch.as_tensor(small_depth, device=self.device)
         normals = depth_normals(back_project(depth_t, camera)) * (depth_t > 0)[..., None]

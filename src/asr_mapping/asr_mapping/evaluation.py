@@ -1,0 +1,50 @@
+"""Evaluate a surfel map against a simulated scene's ground truth (the bridge's renderer and mesh)."""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+import torch
+
+from asr_mapping.metrics import Metrics, completeness_accuracy, depth_mae, psnr, ssim
+from asr_mapping.rasterizer import Camera, Surfels, rasterize
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.geometry import Pose
+from asr_sim_bridge.sim.scene import Scene
+
+
+def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 64, height: int = 64,
+             surface_points: int = 100_000, threshold: float = 0.05) -> Metrics:
+    """Image metrics averaged over ``views`` at width x height (sim camera, 60x60 degrees) and geometry metrics."""
+    model = sim_camera(width=width, height=height)
+    truth_camera = RgbdCamera(scene, model)
+    k = model.intrinsics
+    scores = []
+    for pose in views:
+        truth = truth_camera.render(pose)
+        camera = Camera(width, height, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(pose.rotation, dtype=torch.float32),
+                        torch.as_tensor(pose.position, dtype=torch.float32))
+        with torch.no_grad():
+            render = rasterize(surfels, camera) if len(surfels.means) else None
+        if render is None:
+            colour, depth = np.zeros((height, width, 3)), np.zeros((height, width))
+        else:
+            colour = render.colour.numpy()
+            depth = (render.depth / render.opacity.clamp(min=1e-6)).numpy() * (render.opacity.numpy() > 0.5)
+        reference = truth.rgb.astype(np.float64) / 255.0
+        scores.append((psnr(colour, reference), ssim(colour, reference), depth_mae(depth, truth.depth)))
+    centres = surfels.means.detach().cpu().numpy()
+    completeness, _ = completeness_accuracy(centres, scene.surface_points(surface_points), threshold=threshold)
+    # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
+    # from it wherever the samples are sparser than the threshold.
+    distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
+    accuracy = float((distance <= threshold).mean()) if len(centres) else 0.0
+    finite = np.array(scores)
+    return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()), float(finite[:, 2].mean()),
+                   completeness, accuracy)
+
+
+def blank_surfels() -> Surfels:
+    """A map with nothing in it, the baseline every map must beat."""
+    empty = torch.zeros(0, 3)
+    return Surfels(empty, torch.zeros(0, 4), torch.zeros(0, 2), empty, torch.zeros(0), torch.zeros(0))

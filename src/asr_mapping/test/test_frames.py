@@ -1,0 +1,87 @@
+"""Frame decoding and matching: every bad input is one reason, good frames decode exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields, decode_colour, decode_depth
+
+K = (50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0)
+EYE = (np.eye(3), np.zeros(3))
+
+
+def colour(w=64, h=48, encoding='rgb8') -> ImageFields:
+    channels = 4 if encoding.endswith('a8') else 3
+    data = np.arange(w * h * channels, dtype=np.uint32).astype(np.uint8).tobytes()
+    return ImageFields(encoding, w, h, w * channels, data)
+
+
+def depth(values: np.ndarray, encoding='16UC1') -> ImageFields:
+    h, w = values.shape
+    array = (values * 1000).astype('<u2') if encoding == '16UC1' else values.astype('<f4')
+    return ImageFields(encoding, w, h, w * array.itemsize, array.tobytes())
+
+
+def test_colour_encodings_agree() -> None:
+    rgb = decode_colour(colour(encoding='rgb8'))
+    raw = np.frombuffer(colour(encoding='bgra8').data, np.uint8).reshape(48, 64, 4)
+    assert np.array_equal(decode_colour(colour(encoding='bgra8')), raw[..., [2, 1, 0]])
+    assert rgb.shape == (48, 64, 3)
+
+
+def test_depth_encodings_agree_and_invalid_values_become_zero() -> None:
+    values = np.full((48, 64), 1.5, np.float32)
+    assert np.allclose(decode_depth(depth(values, '16UC1')), decode_depth(depth(values, '32FC1')))
+    values[0, :3] = [np.nan, np.inf, -np.inf]
+    decoded = decode_depth(depth(values, '32FC1'))
+    assert np.all(decoded[0, :3] == 0) and decoded[1, 1] == pytest.approx(1.5)
+
+
+def assemble(colour_img, depth_img, *, pose_stamp=100, info=(K, (64, 48))) -> list:
+    a = FrameAssembler(max_pose_age_ns=50)
+    if info is not None:
+        a.add('info', 0, info)
+    a.add('pose', pose_stamp, EYE)
+    return a.add('colour', 100, colour_img) + a.add('depth', 100, depth_img)
+
+
+def test_a_good_frame_matches_by_stamp() -> None:
+    (frame,) = assemble(colour(), depth(np.full((48, 64), 2.0, np.float32)))
+    assert isinstance(frame, Frame) and frame.stamp_ns == 100 and frame.intrinsics == (50.0, 50.0, 31.5, 23.5)
+
+
+def test_intrinsics_scale_to_the_image_size() -> None:
+    (frame,) = assemble(colour(32, 24), depth(np.full((24, 32), 2.0, np.float32)))
+    assert frame.intrinsics == pytest.approx((25.0, 25.0, 15.5, 11.5))
+
+
+@pytest.mark.parametrize(('case', 'phrase'), [
+    ('all_nan', 'no valid pixel'), ('all_zero', 'no valid pixel'), ('sizes', 'but depth is'),
+    ('encoding', "depth encoding 'mono16'"), ('colour_encoding', "colour encoding 'yuv422'"),
+    ('no_info', 'no camera info'), ('old_pose', 'away from the frame'), ('short', 'too few for its size'),
+])
+def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
+    good_depth = depth(np.full((48, 64), 2.0, np.float32))
+    args = {
+        'all_nan': (colour(), depth(np.full((48, 64), np.nan, np.float32), '32FC1')),
+        'all_zero': (colour(), depth(np.zeros((48, 64), np.float32))),
+        'sizes': (colour(32, 24), good_depth),
+        'encoding': (colour(), good_depth._replace(encoding='mono16')),
+        'colour_encoding': (colour()._replace(encoding='yuv422'), good_depth),
+        'no_info': (colour(), good_depth),
+        'old_pose': (colour(), good_depth),
+        'short': (colour()._replace(data=b'\x00' * 10), good_depth),
+    }[case]
+    kwargs = {'info': None} if case == 'no_info' else {'pose_stamp': -10_000} if case == 'old_pose' else {}
+    (result,) = assemble(*args, **kwargs)
+    assert isinstance(result, FrameError) and phrase in str(result)
+
+
+def test_a_frame_waits_for_its_own_pose() -> None:
+    a = FrameAssembler(max_pose_age_ns=50)
+    a.add('info', 0, (K, (64, 48)))
+    a.add('pose', 90, EYE)  # close before the frame: its own pose may still come
+    assert a.add('colour', 100, colour()) + a.add('depth', 100, depth(np.full((48, 64), 2.0, np.float32))) == []
+    (frame,) = a.add('pose', 100, (np.eye(3), np.ones(3)))
+    assert np.array_equal(frame.position, np.ones(3))

@@ -1,0 +1,46 @@
+"""ROIs: frontiers with normals towards free space, crowded low-confidence voxels touching free space."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from asr_mapping.rois import RoiKind, regions_of_interest
+from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+
+LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def mapped_plane() -> VoxelMap:
+    grid = VoxelMap(resolution=0.3)
+    grid.integrate(np.full((128, 128), 2.1, np.float32), Pinhole(100.0, 100.0, 63.5, 63.5), LOOK_X, np.array([0.15, 0.15, 0.15]))
+    return grid
+
+
+def test_frontier_rois_point_into_free_space() -> None:
+    grid = mapped_plane()
+    none = np.zeros((0, 3))
+    rois = regions_of_interest(grid, means=none, normals=none, opacities=np.zeros(0), confidences=np.zeros(0))
+    assert len(rois.indices) == len(grid.frontiers()) and np.all(rois.kinds == RoiKind.FRONTIER)
+    states = grid.states()
+    for index, normal in zip(rois.indices, rois.normals):
+        step = np.round(normal / np.abs(normal).max()).astype(int) if np.abs(normal).max() > 0 else np.zeros(3, int)
+        neighbour = index + np.sign(step) * (np.abs(normal) == np.abs(normal).max())
+        if np.all((neighbour >= 0) & (neighbour < np.array(states.shape))):
+            assert states[tuple(neighbour)] == VoxelState.FREE
+
+
+def test_crowded_low_confidence_voxels_touching_free_space_are_rois() -> None:
+    grid = mapped_plane()
+    wall_voxel = grid.index_of(np.array([[2.25, 0.15, 0.15]]))[0]
+    centre = grid.centres(wall_voxel[None])[0]
+    rng = np.random.default_rng(0)
+    means = centre + rng.uniform(-0.1, 0.1, size=(8, 3))
+    normals = np.tile([-1.0, 0.0, 0.0], (8, 1))
+    rois = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9), confidences=np.full(8, 0.1))
+    low = rois.indices[rois.kinds == RoiKind.LOW_CONFIDENCE]
+    assert [tuple(x) for x in low] == [tuple(wall_voxel)]
+    assert np.allclose(rois.normals[rois.kinds == RoiKind.LOW_CONFIDENCE], [[-1.0, 0.0, 0.0]])
+    few = regions_of_interest(grid, means=means[:5], normals=normals[:5], opacities=np.full(5, 0.9), confidences=np.full(5, 0.1))
+    confident = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9), confidences=np.full(8, 0.5))
+    for rois in (few, confident):
+        assert not np.any(rois.kinds == RoiKind.LOW_CONFIDENCE)
