@@ -19,5 +19,5 @@ setup(
     maintainer_email='maintainers@active-scene-recon.org',
     description='Voxel occupancy and Gaussian surfel mapping, ROIs, viewpoint scoring and metrics.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [f'mapping = {PACKAGE}.mapping_node:main']},
 )

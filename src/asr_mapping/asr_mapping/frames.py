@@ -88,7 +88,11 @@ def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tup
 
 
 class FrameAssembler:
-    """Matches colour, depth and pose by stamp; keeps the latest camera info."""
+    """Matches colour, depth and pose by stamp; keeps the latest camera info.
+
+    A frame is decided once a pose at or after its stamp has arrived: it takes the nearest
+    pose if that is within ``max_pose_age_ns`` and is dropped with the reason otherwise.
+    """
 
     def __init__(self, *, max_pose_age_ns: int = 50_000_000, keep: int = 64) -> None:
         self._max_pose_age_ns = max_pose_age_ns
@@ -114,9 +118,8 @@ class FrameAssembler:
         for stamp in sorted(set(self.colour) & set(self.depth)):
             if not self.poses:
                 continue
-            newest = max(self.poses)
-            if stamp - self._max_pose_age_ns <= newest < stamp:
-                continue  # the pose of this frame may still come
+            if max(self.poses) < stamp:
+                continue  # a pose at or after the frame may still come (cameras publish it after the images)
             colour, depth = self.colour.pop(stamp), self.depth.pop(stamp)
             nearest = min(self.poses, key=lambda s: abs(s - stamp))
             if abs(nearest - stamp) > self._max_pose_age_ns:

@@ -43,7 +43,8 @@ def assemble(colour_img, depth_img, *, pose_stamp=100, info=(K, (64, 48))) -> li
     if info is not None:
         a.add('info', 0, info)
     a.add('pose', pose_stamp, EYE)
-    return a.add('colour', 100, colour_img) + a.add('depth', 100, depth_img)
+    results = a.add('colour', 100, colour_img) + a.add('depth', 100, depth_img)
+    return results + (a.add('pose', 1000, EYE) if pose_stamp < 100 else [])  # a later pose decides it
 
 
 def test_a_good_frame_matches_by_stamp() -> None:
@@ -81,7 +82,7 @@ def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
 def test_a_frame_waits_for_its_own_pose() -> None:
     a = FrameAssembler(max_pose_age_ns=50)
     a.add('info', 0, (K, (64, 48)))
-    a.add('pose', 90, EYE)  # close before the frame: its own pose may still come
+    a.add('pose', 90, EYE)  # before the frame: its own pose may still come
     assert a.add('colour', 100, colour()) + a.add('depth', 100, depth(np.full((48, 64), 2.0, np.float32))) == []
     (frame,) = a.add('pose', 100, (np.eye(3), np.ones(3)))
     assert np.array_equal(frame.position, np.ones(3))

@@ -1,0 +1,180 @@
+"""Mapping node: RGB-D frames in, voxel occupancy and Gaussian surfel map out.
+
+Subscribes to colour (rgb8/bgra8/...), depth (16UC1 mm or 32FC1 m), camera info
+(any resolution) and the camera pose, matched by stamp. Each frame is queued and
+integrated by a timer, so slow mapping never blocks the subscriptions. Publishes
+occupancy, frontiers, ROIs and the Gaussians as PointCloud2 with named fields
+(reliable, transient local) and a map_updated message with the frame count; the
+save_map service writes the Gaussians as a 3DGS PLY and the voxel grid.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+from asr_msgs.msg import MapUpdated
+from asr_msgs.srv import SaveMap
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from std_msgs.msg import Header
+
+from asr_mapping.clouds import FLOAT32, Cloud, pack
+from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields
+from asr_mapping.ply import write_ply
+from asr_mapping.rasterizer import quaternion_matrices
+from asr_mapping.rois import regions_of_interest
+from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_sim_bridge import node_runtime
+from asr_sim_bridge.node_params import Param, declare
+from asr_sim_bridge.sim.geometry import rotation_from_quaternion
+
+PARAMS = {
+    'resolution': Param(0.3, 'voxel size, metres'),
+    'train_width': Param(64, 'training resolution of the surfel map'), 'train_height': Param(64, ''),
+    'iterations': Param(3, 'optimisation steps per frame'), 'history': Param(1, 'history frames per step'),
+    'spawn_spacing': Param(0.04, 'voxel-downsampling of new surfels, metres'),
+    'device': Param('cuda' if torch.cuda.is_available() else 'cpu', 'torch device'),
+    'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
+    'map_frame': Param('map', ''),
+    'colour_topic': Param('rgb/image_raw', ''), 'depth_topic': Param('depth_to_rgb/image_raw', ''),
+    'info_topic': Param('rgb/camera_info', ''), 'pose_topic': Param('camera_pose', ''),
+    'occupancy_topic': Param('occupancy', ''), 'frontiers_topic': Param('frontiers', ''),
+    'rois_topic': Param('rois', ''), 'gaussians_topic': Param('gaussians', ''),
+    'updated_topic': Param('map_updated', ''), 'save_service': Param('save_map', ''),
+}
+
+
+def _stamp_ns(header: Header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _fields(msg: Image) -> ImageFields:
+    return ImageFields(msg.encoding, msg.width, msg.height, msg.step, bytes(msg.data), bool(msg.is_bigendian))
+
+
+class MappingNode(Node):
+    """Holds the maps and their topics; the algorithms live in the core modules."""
+
+    def __init__(self) -> None:
+        super().__init__('mapping')
+        self.p = p = declare(self, PARAMS)
+        self.voxels = VoxelMap(resolution=p['resolution'])
+        config = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
+                           history=p['history'], spawn_spacing=p['spawn_spacing'])
+        self.surfels = SurfelMap(config, device=p['device'])
+        self._assembler = FrameAssembler(max_pose_age_ns=int(p['max_pose_age'] * 1e9))
+        self._queue: deque[Frame] = deque()
+        self.frames, self.dropped, self._last_stamp = 0, 0, None
+        sensors = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(Image, p['colour_topic'], lambda m: self._add('colour', m.header, _fields(m)), sensors)
+        self.create_subscription(Image, p['depth_topic'], lambda m: self._add('depth', m.header, _fields(m)), sensors)
+        self.create_subscription(CameraInfo, p['info_topic'], self._on_info, sensors)
+        self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, sensors)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched)
+                        for k in ('occupancy', 'frontiers', 'rois', 'gaussians')}
+        self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)
+        self.create_service(SaveMap, p['save_service'], self._on_save)
+        self.create_timer(0.01, self._on_tick)
+        self.get_logger().info(f"Mapping at {p['resolution']} m voxels, surfels at {p['train_width']}x{p['train_height']} "
+                               f"on {p['device']}")
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        self._assembler.add('info', _stamp_ns(msg.header), (tuple(msg.k), (msg.width, msg.height)))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        o, q = msg.pose.position, msg.pose.orientation
+        try:
+            rotation = rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
+        except ValueError as exc:
+            self.dropped += 1
+            return self.get_logger().error(f'Dropped a pose: {exc}.')
+        self._add('pose', msg.header, (rotation, np.array([o.x, o.y, o.z])))
+
+    def _add(self, kind: str, header: Header, value) -> None:
+        for result in self._assembler.add(kind, _stamp_ns(header), value):
+            if isinstance(result, FrameError):
+                self.dropped += 1
+                self.get_logger().error(f'Dropped a frame: {result}.')
+            else:
+                self._queue.append(result)
+
+    def _on_tick(self) -> None:
+        if not self._queue:
+            return
+        frame = self._queue.popleft()
+        start = time.perf_counter()
+        fx, fy, cx, cy = frame.intrinsics
+        self.voxels.integrate(frame.depth, Pinhole(fx, fy, cx, cy), frame.rotation, frame.position)
+        self.surfels.add_frame(frame.rgb, frame.depth, frame.intrinsics, frame.rotation, frame.position)
+        self.frames += 1
+        self._last_stamp = frame.stamp_ns
+        self._publish(time.perf_counter() - start)
+
+    def _publish(self, seconds: float) -> None:
+        stamp_ns = self._last_stamp or 0
+        header = Header(frame_id=self.p['map_frame'])
+        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        states = self.voxels.states()
+        occupied = self.voxels.centres(np.argwhere(states == VoxelState.OCCUPIED))
+        frontier_idx = self.voxels.frontiers()
+        s = self.surfels.surfels()
+        means, opac, confs = (s.means.cpu().numpy(), s.opacities.detach().cpu().numpy(), s.confidences.cpu().numpy())
+        normals = quaternion_matrices(s.quaternions.detach()).cpu().numpy()[:, :, 2] if len(means) else np.zeros((0, 3))
+        rois = regions_of_interest(self.voxels, means=means, normals=normals, opacities=opac, confidences=confs)
+        roi_xyz = self.voxels.centres(rois.indices)
+        colours = s.colours.detach().cpu().numpy()
+        scales = s.scales.detach().cpu().numpy()
+        clouds = {
+            'occupancy': pack({'x': occupied[:, 0], 'y': occupied[:, 1], 'z': occupied[:, 2]}),
+            'frontiers': pack(dict(zip('xyz', self.voxels.centres(frontier_idx).T))),
+            'rois': pack({**dict(zip('xyz', roi_xyz.T)), **dict(zip(('nx', 'ny', 'nz'), rois.normals.T)),
+                          'kind': rois.kinds, 'id': np.arange(len(rois.kinds))}),
+            'gaussians': pack({**dict(zip('xyz', means.T)), 'opacity': opac, 'confidence': confs,
+                               **dict(zip(('r', 'g', 'b'), colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
+        }
+        for name, cloud in clouds.items():
+            self._clouds[name].publish(self._cloud_msg(cloud, header))
+        self._updated.publish(MapUpdated(
+            header=header, frames_integrated=self.frames, frames_dropped=self.dropped, num_gaussians=len(means),
+            num_occupied=len(occupied), num_free=int((states == VoxelState.FREE).sum()), num_frontiers=len(frontier_idx),
+            num_rois=len(rois.kinds), update_time=seconds))
+
+    @staticmethod
+    def _cloud_msg(cloud: Cloud, header: Header) -> PointCloud2:
+        fields = [PointField(name=n, offset=o, datatype=FLOAT32, count=1) for n, o in cloud.fields]
+        return PointCloud2(header=header, height=1, width=cloud.count, fields=fields, is_bigendian=False,
+                           point_step=cloud.point_step, row_step=cloud.point_step * cloud.count, data=cloud.data,
+                           is_dense=True)
+
+    def _on_save(self, request: SaveMap.Request, response: SaveMap.Response) -> SaveMap.Response:
+        folder = Path(request.directory or '.')
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            ply = write_ply(self.surfels.surfels(), folder / 'map.ply')
+            grid = folder / 'voxels.npz'
+            np.savez_compressed(grid, log_odds=self.voxels.log_odds, observed=self.voxels.observed,
+                                origin=self.voxels.origin, resolution=self.voxels.resolution)
+        except OSError as exc:
+            response.success, response.message = False, f'Cannot save the map in {folder}: {exc.strerror}'
+            self.get_logger().error(response.message)
+            return response
+        response.success, response.message, response.files = True, f'saved {self.frames} frames', [str(ply), str(grid)]
+        self.get_logger().info(f'Saved the map: {ply}, {grid}')
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    return node_runtime.run_node(args, executable='mapping', summary=__doc__.strip(), params=PARAMS, factory=MappingNode)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
