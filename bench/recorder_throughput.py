@@ -21,16 +21,10 @@ import time
 from pathlib import Path
 
 import psutil
+from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 from mcap.reader import make_reader
 
-TOPICS = [
-    'rgb/image_raw sensor_msgs/msg/Image',
-    'depth_to_rgb/image_raw sensor_msgs/msg/Image',
-    'rgb/camera_info sensor_msgs/msg/CameraInfo',
-    'camera_pose geometry_msgs/msg/PoseStamped',
-    'episode_status asr_msgs/msg/EpisodeStatus',
-    '/clock rosgraph_msgs/msg/Clock',
-]
+TOPICS = PUBLISHED_TOPICS
 
 
 def run_once(*, rate: float, frames: int, size: int, compress: bool, workdir: Path) -> dict:

@@ -8,19 +8,13 @@ import sys
 import time
 from pathlib import Path
 
+from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import recorder_argv, start, stop, wait_for_text  # noqa: E402
 
-TOPICS = [
-    'rgb/image_raw sensor_msgs/msg/Image',
-    'depth_to_rgb/image_raw sensor_msgs/msg/Image',
-    'rgb/camera_info sensor_msgs/msg/CameraInfo',
-    'camera_pose geometry_msgs/msg/PoseStamped',
-    'episode_status asr_msgs/msg/EpisodeStatus',
-    '/clock rosgraph_msgs/msg/Clock',
-]
+TOPICS = PUBLISHED_TOPICS
 
 
 def record_then_kill(tmp_path: Path, *, size: int, frames: int, rate: float, linger: float) -> Path:

@@ -24,6 +24,16 @@ from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import camera_info_msg, image_msg, stamp_at
 from asr_sim_bridge.synthetic import pinhole, synthetic_frames
 
+# What the demo publisher publishes, as recorder topic-list entries.
+PUBLISHED_TOPICS = [
+    'rgb/image_raw sensor_msgs/msg/Image',
+    'depth_to_rgb/image_raw sensor_msgs/msg/Image',
+    'rgb/camera_info sensor_msgs/msg/CameraInfo',
+    'camera_pose geometry_msgs/msg/PoseStamped',
+    'episode_status asr_msgs/msg/EpisodeStatus',
+    '/clock rosgraph_msgs/msg/Clock',
+]
+
 PARAMS = {
     'width': Param(512, 'image width in pixels'),
     'height': Param(512, 'image height in pixels'),
