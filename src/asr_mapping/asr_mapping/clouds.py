@@ -5,6 +5,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import torch
+
+from asr_mapping.rasterizer import Surfels, quaternion_matrices
+from asr_mapping.rois import regions_of_interest
+from asr_mapping.voxels import VoxelMap, VoxelState
 
 FLOAT32 = 7  # sensor_msgs/PointField datatype
 
@@ -32,3 +37,38 @@ def unpack(cloud: Cloud) -> dict[str, np.ndarray]:
     """The columns of a cloud made by ``pack``."""
     table = np.frombuffer(cloud.data, dtype='<f4').reshape(cloud.count, cloud.point_step // 4)
     return {name: table[:, offset // 4] for name, offset in cloud.fields}
+
+
+class MapClouds(NamedTuple):
+    """The published maps as clouds, and the counts map_updated reports."""
+
+    clouds: dict[str, Cloud]  # occupancy, frontiers, rois, gaussians
+    num_free: int
+    num_occupied: int
+    num_frontiers: int
+    num_rois: int
+    num_gaussians: int
+
+
+def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
+    """Occupied voxels, frontiers, ROIs (with normals, kind and id) and Gaussians as named-field clouds."""
+    states = voxels.states()
+    occupied = voxels.centres(np.argwhere(states == VoxelState.OCCUPIED))
+    frontiers = voxels.centres(voxels.frontiers())
+    with torch.no_grad():
+        means, opacities = surfels.means.cpu().numpy(), surfels.opacities.cpu().numpy()
+        confidences, colours = surfels.confidences.cpu().numpy(), surfels.colours.cpu().numpy()
+        scales = surfels.scales.cpu().numpy()
+        normals = quaternion_matrices(surfels.quaternions).cpu().numpy()[:, :, 2] if len(means) else np.zeros((0, 3))
+    rois = regions_of_interest(voxels, means=means, normals=normals, opacities=opacities, confidences=confidences)
+    roi_centres = voxels.centres(rois.indices)
+    clouds = {
+        'occupancy': pack(dict(zip('xyz', occupied.T))),
+        'frontiers': pack(dict(zip('xyz', frontiers.T))),
+        'rois': pack({**dict(zip('xyz', roi_centres.T)), **dict(zip(('nx', 'ny', 'nz'), rois.normals.T)),
+                      'kind': rois.kinds, 'id': np.arange(len(rois.kinds))}),
+        'gaussians': pack({**dict(zip('xyz', means.T)), 'opacity': opacities, 'confidence': confidences,
+                           **dict(zip('rgb', colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
+    }
+    return MapClouds(clouds, int((states == VoxelState.FREE).sum()), len(occupied), len(frontiers), len(rois.kinds),
+                     len(means))

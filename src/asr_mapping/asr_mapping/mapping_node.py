@@ -25,13 +25,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
-from asr_mapping.clouds import FLOAT32, Cloud, pack
+from asr_mapping.clouds import FLOAT32, Cloud, map_clouds
 from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields
 from asr_mapping.ply import write_ply
-from asr_mapping.rasterizer import quaternion_matrices
-from asr_mapping.rois import regions_of_interest
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_mapping.voxels import Pinhole, VoxelMap
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.sim.geometry import rotation_from_quaternion
@@ -120,33 +118,15 @@ class MappingNode(Node):
         self._publish(time.perf_counter() - start)
 
     def _publish(self, seconds: float) -> None:
-        stamp_ns = self._last_stamp or 0
         header = Header(frame_id=self.p['map_frame'])
-        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        states = self.voxels.states()
-        occupied = self.voxels.centres(np.argwhere(states == VoxelState.OCCUPIED))
-        frontier_idx = self.voxels.frontiers()
-        s = self.surfels.surfels()
-        means, opac, confs = (s.means.cpu().numpy(), s.opacities.detach().cpu().numpy(), s.confidences.cpu().numpy())
-        normals = quaternion_matrices(s.quaternions.detach()).cpu().numpy()[:, :, 2] if len(means) else np.zeros((0, 3))
-        rois = regions_of_interest(self.voxels, means=means, normals=normals, opacities=opac, confidences=confs)
-        roi_xyz = self.voxels.centres(rois.indices)
-        colours = s.colours.detach().cpu().numpy()
-        scales = s.scales.detach().cpu().numpy()
-        clouds = {
-            'occupancy': pack({'x': occupied[:, 0], 'y': occupied[:, 1], 'z': occupied[:, 2]}),
-            'frontiers': pack(dict(zip('xyz', self.voxels.centres(frontier_idx).T))),
-            'rois': pack({**dict(zip('xyz', roi_xyz.T)), **dict(zip(('nx', 'ny', 'nz'), rois.normals.T)),
-                          'kind': rois.kinds, 'id': np.arange(len(rois.kinds))}),
-            'gaussians': pack({**dict(zip('xyz', means.T)), 'opacity': opac, 'confidence': confs,
-                               **dict(zip(('r', 'g', 'b'), colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
-        }
-        for name, cloud in clouds.items():
+        header.stamp.sec, header.stamp.nanosec = divmod(self._last_stamp or 0, 1_000_000_000)
+        maps = map_clouds(self.voxels, self.surfels.surfels())
+        for name, cloud in maps.clouds.items():
             self._clouds[name].publish(self._cloud_msg(cloud, header))
         self._updated.publish(MapUpdated(
-            header=header, frames_integrated=self.frames, frames_dropped=self.dropped, num_gaussians=len(means),
-            num_occupied=len(occupied), num_free=int((states == VoxelState.FREE).sum()), num_frontiers=len(frontier_idx),
-            num_rois=len(rois.kinds), update_time=seconds))
+            header=header, frames_integrated=self.frames, frames_dropped=self.dropped, num_gaussians=maps.num_gaussians,
+            num_occupied=maps.num_occupied, num_free=maps.num_free, num_frontiers=maps.num_frontiers,
+            num_rois=maps.num_rois, update_time=seconds))
 
     @staticmethod
     def _cloud_msg(cloud: Cloud, header: Header) -> PointCloud2:

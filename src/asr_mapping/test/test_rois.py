@@ -44,3 +44,23 @@ def test_crowded_low_confidence_voxels_touching_free_space_are_rois() -> None:
     confident = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9), confidences=np.full(8, 0.5))
     for rois in (few, confident):
         assert not np.any(rois.kinds == RoiKind.LOW_CONFIDENCE)
+
+
+def test_map_clouds_carry_named_fields_and_counts() -> None:
+    import torch
+
+    from asr_mapping.clouds import map_clouds, unpack
+    from asr_mapping.rasterizer import Surfels
+
+    grid = mapped_plane()
+    n = 3
+    surfels = Surfels(torch.zeros(n, 3), torch.tensor([[1.0, 0, 0, 0]] * n), torch.full((n, 2), 0.02),
+                      torch.full((n, 3), 0.5), torch.full((n,), 0.9), torch.full((n,), 0.2))
+    maps = map_clouds(grid, surfels)
+    assert maps.num_gaussians == 3 and maps.num_frontiers == len(grid.frontiers())
+    gaussians = unpack(maps.clouds['gaussians'])
+    assert list(gaussians) == ['x', 'y', 'z', 'opacity', 'confidence', 'r', 'g', 'b', 'scale_u', 'scale_v']
+    assert np.allclose(gaussians['opacity'], 0.9)
+    rois = unpack(maps.clouds['rois'])
+    assert len(rois['id']) == maps.num_rois and np.array_equal(rois['id'], np.arange(maps.num_rois))
+    assert len(unpack(maps.clouds['occupancy'])['x']) == maps.num_occupied
