@@ -59,7 +59,8 @@ class ScriptedTour(Node):
     def _on_status(self, status: EpisodeStatus) -> None:
         self._bridge_up = True
         if not self._sent:
-            return self._send_when_ready()
+            self._send_when_ready()
+            return
         if status.motions >= 1 and status.motion == EpisodeStatus.MOTION_IDLE and \
                 status.last_outcome != EpisodeStatus.OUTCOME_NONE:
             reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED

@@ -15,6 +15,7 @@ from asr_sim_bridge.sim.camera import (
     sim_camera,
 )
 from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.mesh_files import load_mesh_scene
 from asr_sim_bridge.sim.robot import MOTION_PROFILES, CollisionChecker, Mode
 from asr_sim_bridge.sim.scene import Scene
 
@@ -41,8 +42,6 @@ def load_scene(name: str, *, seed: int, up_axis: str = 'z') -> Scene:
         return builtin_scene(name, seed)
     if not Path(name).suffix:
         raise ConfigError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
-    from asr_sim_bridge.sim.mesh_files import load_mesh_scene
-
     return load_mesh_scene(Path(name), up_axis=up_axis)
 
 
