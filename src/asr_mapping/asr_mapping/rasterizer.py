@@ -4,13 +4,15 @@ A surfel is a flat Gaussian: centre, rotation, two scales along its tangent axes
 (the third axis is its normal). Its covariance R diag(s_u^2, s_v^2, 0) R^T is
 projected to the image with the perspective Jacobian (EWA splatting), dilated by
 ``dilation`` pixels^2 for stability, and surfels are alpha-composited front to
-back per 16x16 tile:
+back per pixel:
 
     w_i = alpha_i * prod_{j<i} (1 - alpha_j),   alpha_i = min(0.99, o_i exp(-d^T S_i^-1 d / 2))
 
 giving colour, depth, confidence and normal maps (sum of w_i f_i) and the opacity
-map (sum of w_i). Gradients come from autograd; each tile is recomputed in the
-backward pass (checkpointing), so memory stays that of one tile.
+map (sum of w_i). Work and memory grow with the (pixel, surfel) pairs where a
+surfel's alpha reaches 1/255, as in 3DGS's per-tile lists but with one-pixel tiles,
+which plain tensor operations handle without a Python loop over tiles; gradients
+come from autograd.
 """
 
 from __future__ import annotations
@@ -18,10 +20,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import torch
-from torch.utils.checkpoint import checkpoint
 
 ALPHA_MIN = 1.0 / 255.0
 ALPHA_MAX = 0.99
+FRUSTUM_MARGIN = 1.3
 
 
 class Camera(NamedTuple):
@@ -88,9 +90,15 @@ def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: f
     rotation = world_to_camera @ quaternion_matrices(surfels.quaternions)
     tangents = rotation[:, :, :2] * surfels.scales[:, None, :]  # (N, 3, 2) in the camera frame
     zeros = torch.zeros_like(z)
+    # The perspective Jacobian is a poor linearisation far outside the view (3DGS clamps it
+    # at 1.3 times the half field of view); surfels centred out there are culled below.
+    limit_x = FRUSTUM_MARGIN * max(camera.cx + 0.5, camera.width - 0.5 - camera.cx) / camera.fx
+    limit_y = FRUSTUM_MARGIN * max(camera.cy + 0.5, camera.height - 0.5 - camera.cy) / camera.fy
+    tx = (x / z_safe).clamp(-limit_x, limit_x)
+    ty = (y / z_safe).clamp(-limit_y, limit_y)
     jacobian = torch.stack([
-        camera.fx / z_safe, zeros, -camera.fx * x / z_safe**2,
-        zeros, camera.fy / z_safe, -camera.fy * y / z_safe**2,
+        camera.fx / z_safe, zeros, -camera.fx * tx / z_safe,
+        zeros, camera.fy / z_safe, -camera.fy * ty / z_safe,
     ], dim=1).reshape(-1, 2, 3)
     m = jacobian @ tangents
     cov = m @ m.transpose(1, 2)
@@ -105,54 +113,76 @@ def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: f
     with torch.no_grad():
         inside = (centres[:, 0] + radii > -0.5) & (centres[:, 0] - radii < camera.width - 0.5) & \
                  (centres[:, 1] + radii > -0.5) & (centres[:, 1] - radii < camera.height - 0.5)
-        visible = (z > near) & inside
+        in_frustum = ((x / z_safe).abs() <= limit_x) & ((y / z_safe).abs() <= limit_y)
+        visible = (z > near) & inside & in_frustum
     return Projected(centres, conics, z, radii, normals, visible)
 
 
-def _composite(pixels: torch.Tensor, centres: torch.Tensor, conics: torch.Tensor, opacities: torch.Tensor,
-               features: torch.Tensor) -> torch.Tensor:
-    """Front-to-back compositing of depth-sorted surfels at ``pixels`` (P, 2) -> (P, F + 1)."""
-    d = pixels[:, None, :] - centres[None, :, :]
-    power = -0.5 * (conics[:, 0] * d[..., 0] ** 2 + 2 * conics[:, 1] * d[..., 0] * d[..., 1] + conics[:, 2] * d[..., 1] ** 2)
-    alpha = (opacities[None, :] * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
-    alpha = torch.where(alpha < ALPHA_MIN, torch.zeros_like(alpha), alpha)
-    transmittance = torch.cumprod(1.0 - alpha, dim=1)
-    transmittance = torch.cat([torch.ones_like(transmittance[:, :1]), transmittance[:, :-1]], dim=1)
-    weights = alpha * transmittance
-    return torch.cat([weights @ features, weights.sum(1, keepdim=True)], dim=1)
+def _pairs(projected: Projected, opacities: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every (pixel, surfel) pair where the surfel's alpha reaches ALPHA_MIN, by pixel then depth."""
+    ids = torch.nonzero(projected.visible & (opacities.detach() >= ALPHA_MIN)).squeeze(1)
+    if not len(ids):
+        empty = torch.zeros(0, dtype=torch.int64, device=ids.device)
+        return empty, empty
+    centres, conics, o = projected.centres.detach()[ids], projected.conics.detach()[ids], opacities.detach()[ids]
+    # alpha = o exp(-q/2) >= ALPHA_MIN needs q <= 2 ln(o / ALPHA_MIN): the box half-size in sigmas.
+    sigma = projected.radii.detach()[ids] / 3.0
+    half = torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0))).clamp(max=width + height).long()
+    pixel_ids, surfel_ids = [], []
+    base = torch.round(centres).long()
+    for size in torch.unique(half).tolist():
+        group = torch.nonzero(half == size).squeeze(1)
+        span = torch.arange(-size, size + 1, device=ids.device)
+        dy, dx = torch.meshgrid(span, span, indexing='ij')
+        px = base[group, 0, None] + dx.reshape(1, -1)
+        py = base[group, 1, None] + dy.reshape(1, -1)
+        ddx, ddy = px - centres[group, 0, None], py - centres[group, 1, None]
+        c = conics[group]
+        q = c[:, 0, None] * ddx**2 + 2 * c[:, 1, None] * ddx * ddy + c[:, 2, None] * ddy**2
+        keep = (px >= 0) & (px < width) & (py >= 0) & (py < height) & \
+               (torch.clamp(o[group, None] * torch.exp(-0.5 * q), max=ALPHA_MAX) >= ALPHA_MIN)
+        rows, cols = torch.nonzero(keep, as_tuple=True)
+        pixel_ids.append(py[rows, cols] * width + px[rows, cols])
+        surfel_ids.append(ids[group[rows]])
+    pixel_ids, surfel_ids = torch.cat(pixel_ids), torch.cat(surfel_ids)
+    rank = torch.empty_like(projected.depths, dtype=torch.int64)
+    rank[torch.argsort(projected.depths.detach())] = torch.arange(len(rank), device=rank.device)
+    order = torch.argsort(pixel_ids * len(rank) + rank[surfel_ids])
+    return pixel_ids[order], surfel_ids[order]
 
 
-def rasterize(surfels: Surfels, camera: Camera, *, tile: int = 16, background: float = 0.0) -> Render:
-    """Render colour, depth, opacity, confidence and normal maps of ``surfels`` seen from ``camera``."""
+def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0) -> Render:
+    """Render colour, depth, opacity, confidence and normal maps of ``surfels`` seen from ``camera``.
+
+    Surfels are binned per pixel (a pixel is its own tile) by the box where their
+    alpha can reach ALPHA_MIN, so the work grows with the pairs that matter, not with
+    tiles times surfels; each pixel's list is composited front to back.
+    """
     projected = project(surfels, camera)
-    features = torch.cat([surfels.colours, projected.depths[:, None], surfels.confidences[:, None], projected.normals], 1)
-    order = torch.argsort(projected.depths.detach())
-    order = order[projected.visible[order]]
-    dtype, device = surfels.means.dtype, surfels.means.device
-    ys, xs = torch.meshgrid(torch.arange(tile, device=device), torch.arange(tile, device=device), indexing='ij')
-    offsets = torch.stack([xs.reshape(-1), ys.reshape(-1)], 1).to(dtype)
+    features = torch.cat([surfels.colours, projected.depths[:, None], surfels.confidences[:, None], projected.normals,
+                          torch.ones_like(projected.depths)[:, None]], 1)
     width, height = camera.width, camera.height
-    tiles_x, tiles_y = -(-width // tile), -(-height // tile)
-    rows = []
-    centres, radii = projected.centres.detach(), projected.radii.detach()
-    for ty in range(tiles_y):
-        row = []
-        for tx in range(tiles_x):
-            x0, y0 = tx * tile, ty * tile  # pixel (i, j) is centred on image coordinates (i, j)
-            hit = (centres[order, 0] + radii[order] > x0 - 0.5) & (centres[order, 0] - radii[order] < x0 + tile - 0.5) & \
-                  (centres[order, 1] + radii[order] > y0 - 0.5) & (centres[order, 1] - radii[order] < y0 + tile - 0.5)
-            ids = order[hit]
-            if len(ids) == 0:
-                row.append(torch.zeros(tile * tile, features.shape[1] + 1, dtype=dtype, device=device))
-                continue
-            pixels = offsets + torch.tensor([x0, y0], dtype=dtype, device=device)
-            args = (pixels, projected.centres[ids], projected.conics[ids], surfels.opacities[ids], features[ids])
-            if torch.is_grad_enabled():
-                row.append(checkpoint(_composite, *args, use_reentrant=False))
-            else:
-                row.append(_composite(*args))
-        rows.append(torch.stack(row).reshape(tiles_x, tile, tile, -1).permute(1, 0, 2, 3).reshape(tile, tiles_x * tile, -1))
-    out = torch.cat(rows, 0)[:height, :width]
+    pixel_ids, surfel_ids = _pairs(projected, surfels.opacities, width, height)
+    dtype, device = surfels.means.dtype, surfels.means.device
+    out = torch.zeros(width * height, features.shape[1], dtype=dtype, device=device)
+    if len(pixel_ids):
+        counts = torch.bincount(pixel_ids, minlength=width * height)
+        starts = torch.cumsum(counts, 0) - counts
+        slot = torch.arange(len(pixel_ids), device=device) - starts[pixel_ids]
+        xs = (pixel_ids % width).to(dtype)
+        ys = torch.div(pixel_ids, width, rounding_mode='floor').to(dtype)
+        dx, dy = xs - projected.centres[surfel_ids, 0], ys - projected.centres[surfel_ids, 1]
+        c = projected.conics[surfel_ids]
+        power = -0.5 * (c[:, 0] * dx**2 + 2 * c[:, 1] * dx * dy + c[:, 2] * dy**2)
+        alpha = (surfels.opacities[surfel_ids] * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
+        alpha = torch.where(alpha < ALPHA_MIN, torch.zeros_like(alpha), alpha)
+        # Per pixel, surfels in depth order along a row: w_i = alpha_i prod_{j<i} (1 - alpha_j).
+        keep = torch.ones(width * height, int(counts.max()) + 1, dtype=dtype, device=device)
+        keep = keep.index_put((pixel_ids, slot + 1), 1.0 - alpha)
+        transmittance = torch.cumprod(keep, dim=1)[pixel_ids, slot]
+        weights = alpha * transmittance
+        out = out.index_add(0, pixel_ids, weights[:, None] * features[surfel_ids])
+    out = out.reshape(height, width, -1)
     opacity = out[..., -1]
     colour = out[..., :3] + background * (1.0 - opacity[..., None])
     return Render(colour, out[..., 3], opacity, out[..., 4], out[..., 5:8])

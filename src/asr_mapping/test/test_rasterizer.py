@@ -63,11 +63,11 @@ def brute_force(surfels: Surfels, cam: Camera) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize('tile', [4, 8, 16])
-def test_tiles_match_the_brute_force_reference(tile: int) -> None:
-    surfels, cam = random_surfels(12, seed=tile), camera()
+@pytest.mark.parametrize('seed', [4, 8, 16])
+def test_the_render_matches_the_brute_force_reference(seed: int) -> None:
+    surfels, cam = random_surfels(12, seed=seed), camera()
     with torch.no_grad():
-        render = rasterize(surfels, cam, tile=tile)
+        render = rasterize(surfels, cam)
     reference = brute_force(surfels, cam)
     ours = torch.cat([render.colour, render.depth[..., None], render.confidence[..., None], render.normal,
                       render.opacity[..., None]], -1).numpy()
@@ -81,7 +81,7 @@ def test_gradients_match_finite_differences() -> None:
     weights = torch.rand(10, 12, 9, generator=torch.Generator().manual_seed(0))
 
     def loss(means, quaternions, scales, colours, opacities):
-        r = rasterize(Surfels(means, quaternions, scales, colours, opacities, base.confidences), cam, tile=8)
+        r = rasterize(Surfels(means, quaternions, scales, colours, opacities, base.confidences), cam)
         maps = torch.cat([r.colour, r.depth[..., None], r.confidence[..., None], r.normal, r.opacity[..., None]], -1)
         return (maps * weights).sum()
 

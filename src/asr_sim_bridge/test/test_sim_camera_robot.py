@@ -8,7 +8,7 @@ import pytest
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.geometry import camera_pose
+from asr_sim_bridge.sim.geometry import camera_pose, yaw_pitch
 from asr_sim_bridge.sim.kinect import (
     back_project,
     depth_image,
@@ -23,6 +23,7 @@ from asr_sim_bridge.sim.robot import (
     step_durations,
     step_positions,
 )
+from asr_sim_bridge.sim.tour import scripted_tour
 
 SCENE = builtin_scene('apartment', 4)
 
@@ -136,3 +137,31 @@ def test_ground_robot_climbs_the_stairs() -> None:
     heights = np.array([s.pose.position[2] for s in outcome.steps])
     assert heights[-1] == pytest.approx(top[2], abs=0.01)
     assert np.all(np.diff(heights) <= robot.max_climb + 1e-9)  # climbs step by step, never jumps
+
+
+def test_each_waypoint_of_a_path_sets_the_heading_of_its_segment() -> None:
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    start = scene.start_pose.position
+    robot.reset(camera_pose(start, yaw=0.0))
+    east, north = start + np.array([0.6, 0.0, 0.0]), start + np.array([0.6, 0.6, 0.0])
+    steps = robot.follow([camera_pose(east, yaw=0.0), camera_pose(north, yaw=np.pi / 2)]).steps
+    yaws = [yaw_pitch(s.pose)[0] for s in steps]
+    assert len(steps) == 4
+    assert yaws[:2] == pytest.approx([0.0, 0.0], abs=1e-9)  # the first segment keeps the first waypoint's heading
+    assert yaws[2:] == pytest.approx([np.pi / 4, np.pi / 2], abs=1e-9)  # the second turns toward the second's
+
+
+def test_the_scripted_tour_looks_around_every_room() -> None:
+    scene = builtin_scene('apartment', 0)
+    tour = scripted_tour(scene)
+    for room in scene.rooms:
+        inside = [p for p in tour if np.all(p.position[:2] > room.low[:2]) and np.all(p.position[:2] < room.high[:2])]
+        yaws = np.array([yaw_pitch(p)[0] for p in inside])
+        headings = np.stack([np.cos(yaws), np.sin(yaws)], 1)
+        for direction in ([1, 0], [0, 1], [-1, 0], [0, -1]):  # every way out of the room is looked at
+            assert (headings @ np.array(direction) > np.cos(np.radians(45))).any()
+        pitches = {round(yaw_pitch(p)[1], 2) for p in inside}
+        assert max(pitches) > 0.3 and min(pitches) < -0.3  # both down at the floor and up at the ceiling
+    outcome = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000).follow(tour)
+    assert outcome.reached, outcome.reason

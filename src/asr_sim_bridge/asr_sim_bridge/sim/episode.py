@@ -15,7 +15,7 @@ from asr_sim_bridge.sim.robot import (
     Step,
     slerp_yaw_pitch,
     step_durations,
-    step_positions,
+    step_marks,
 )
 
 STEP = 0.3
@@ -78,15 +78,18 @@ class SimRobot:
         rejected = self.check_goal(waypoints[-1])
         if rejected:
             return Plan([], [], [], rejected)
-        positions = step_positions(self.pose.position, [w.position for w in waypoints], step=self.step)
-        start, goal = self.pose, waypoints[-1]
+        marks = step_marks(self.pose.position, [w.position for w in waypoints], step=self.step)
+        # Each pose of a path carries its orientation: a step turns from the orientation of
+        # its segment's first waypoint (the robot's own at the start) toward the next one's.
+        headings = [self.pose, *waypoints]
         poses: list[Pose] = []
         problem = ''
-        for k, position in enumerate(positions):
+        for mark in marks:
             height = poses[-1].position[2] if poses else None
-            pose = self._constrained(position, *slerp_yaw_pitch(start, goal, (k + 1) / len(positions)), from_height=height)
+            turn = slerp_yaw_pitch(headings[mark.segment], headings[mark.segment + 1], mark.fraction)
+            pose = self._constrained(mark.position, *turn, from_height=height)
             if pose is None:
-                problem = f'there is no floor under {np.round(position, 2).tolist()} for a ground robot'
+                problem = f'there is no floor under {np.round(mark.position, 2).tolist()} for a ground robot'
                 break
             poses.append(pose)
         distances = [float(np.linalg.norm(b.position - a.position)) for a, b in zip([self.pose, *poses[:-1]], poses)]

@@ -65,8 +65,16 @@ def slerp_yaw_pitch(start: Pose, goal: Pose, fraction: float) -> tuple[float, fl
     return y0 + fraction * turn, p0 + fraction * (p1 - p0)
 
 
-def step_positions(start: np.ndarray, waypoints: list[np.ndarray], *, step: float) -> list[np.ndarray]:
-    """Positions every ``step`` metres along the polyline start -> waypoints, ending on the last."""
+class PathMark(NamedTuple):
+    """A step's position on a polyline, the segment it lies on and how far along that segment."""
+
+    position: np.ndarray
+    segment: int
+    fraction: float
+
+
+def step_marks(start: np.ndarray, waypoints: list[np.ndarray], *, step: float) -> list[PathMark]:
+    """Marks every ``step`` metres along the polyline start -> waypoints, ending on the last."""
     points = [np.asarray(start, float)] + [np.asarray(w, float) for w in waypoints]
     lengths = [float(np.linalg.norm(b - a)) for a, b in zip(points[:-1], points[1:])]
     total = sum(lengths)
@@ -79,9 +87,16 @@ def step_positions(start: np.ndarray, waypoints: list[np.ndarray], *, step: floa
     result = []
     for s in marks:
         k = min(int(np.searchsorted(cumulative, s, side='right')) - 1, len(lengths) - 1)
-        t = (s - cumulative[k]) / lengths[k] if lengths[k] > 0 else 1.0
-        result.append(points[k] + t * (points[k + 1] - points[k]))
+        while lengths[k] <= 0 and k > 0:  # a mark at a zero-length segment belongs to the one before
+            k -= 1
+        t = min((s - cumulative[k]) / lengths[k], 1.0) if lengths[k] > 0 else 1.0
+        result.append(PathMark(points[k] + t * (points[k + 1] - points[k]), k, float(t)))
     return result
+
+
+def step_positions(start: np.ndarray, waypoints: list[np.ndarray], *, step: float) -> list[np.ndarray]:
+    """Positions every ``step`` metres along the polyline start -> waypoints, ending on the last."""
+    return [mark.position for mark in step_marks(start, waypoints, step=step)]
 
 
 def step_durations(distances: list[float], profile: MotionProfile) -> list[float]:

@@ -6,6 +6,8 @@ to voxels with enough clearance, then thinned to waypoints every ``spacing`` met
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
@@ -59,6 +61,11 @@ class VoxelPaths:
         centres = self.free_space.origin + (self._cells[chain[::-1]] + 0.5) * self.free_space.resolution
         return self._thin(centres, spacing=spacing)
 
+    def is_clear(self, point: np.ndarray) -> bool:
+        """Whether ``point`` lies in free space with the planner's clearance."""
+        idx = self.free_space.index(np.asarray(point, float)[None])[0]
+        return bool(np.all((idx >= 0) & (idx < np.array(self.mask.shape))) and self.mask[tuple(idx)])
+
     def _clear_line(self, a: np.ndarray, b: np.ndarray) -> bool:
         count = max(2, int(np.ceil(np.linalg.norm(b - a) / (self.free_space.resolution / 2))) + 1)
         samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
@@ -89,19 +96,56 @@ def _with_headings(points: list[np.ndarray], start: np.ndarray) -> list[Pose]:
     return poses
 
 
-def scripted_tour(scene: Scene, *, clearance: float = 0.3) -> list[Pose]:
-    """A path from the start pose through the centre of every room, nearest room first."""
+def look_around(centre: np.ndarray, *, entry: np.ndarray, radius: float, count: int,
+                pitches: tuple[float, ...]) -> list[Pose]:
+    """A ring of ``count`` poses around ``centre`` facing outward, starting nearest ``entry``, pitches in turn.
+
+    The robot takes one frame per step and none while turning on the spot, so it looks
+    around by walking a small ring rather than by rotating in place.
+    """
+    first = float(np.arctan2(*(entry - centre)[1::-1]))
+    angles = first + np.arange(count) * 2 * np.pi / count
+    return [camera_pose(centre + radius * np.array([np.cos(a), np.sin(a), 0.0]), yaw=float(a),
+                        pitch=pitches[k % len(pitches)]) for k, a in enumerate(angles)]
+
+
+class TourStyle(NamedTuple):
+    """How a scripted tour looks at each room: a ring of ``count`` views at ``pitches`` (radians, + down)."""
+
+    count: int = 6
+    radius: float = 0.3  # a hexagon of 0.3 m sides: one 0.3 m step per view
+    pitches: tuple[float, ...] = (0.35, -0.35)
+
+
+def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | None = TourStyle()) -> list[Pose]:
+    """A path from the start pose through every room, nearest room first, looking around in each.
+
+    Between rooms the camera faces the way it moves; in each room it walks a ring of
+    outward views (``style``; None passes through the room centres without looking).
+    """
     if not scene.rooms:
         raise ConfigError(f"Scene '{scene.name}' is a mesh file; scripted tours exist for built-in scenes only.")
     planner = VoxelPaths(scene.free_space, clearance=clearance)
     position = scene.start_pose.position
     remaining = [np.array([*r.centre[:2], r.low[2] + CAMERA_HEIGHT]) for r in scene.rooms]
-    points: list[np.ndarray] = []
+    poses: list[Pose] = []
     while remaining:
         nearest = int(np.argmin([np.linalg.norm(c - position) for c in remaining]))
         target = remaining.pop(nearest)
-        if np.linalg.norm(target - position) < 0.5:
+        if style is None:
+            if np.linalg.norm(target - position) < 0.5:
+                continue
+            travel = planner.path(position, target)
+            poses += _with_headings(travel, position)
+            position = travel[-1]
             continue
-        points += planner.path(position, target)
-        position = points[-1]
-    return _with_headings(points, scene.start_pose.position)
+        ring = [p for p in look_around(target, entry=position, radius=style.radius, count=style.count,
+                                       pitches=style.pitches) if planner.is_clear(p.position)]
+        if not ring:
+            continue
+        if np.linalg.norm(ring[0].position - position) > 1e-6:
+            travel = planner.path(position, ring[0].position)
+            poses += _with_headings(travel[:-1], position)
+        poses += ring
+        position = ring[-1].position
+    return poses
