@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import open3d as o3d
 import torch
@@ -14,14 +15,21 @@ from asr_sim_bridge.sim.scene import Scene
 
 
 def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 64, height: int = 64,
-             surface_points: int = 100_000, threshold: float = 0.05) -> Metrics:
-    """Image metrics averaged over ``views`` at width x height (sim camera, 60x60 degrees) and geometry metrics."""
+             surface_points: int = 100_000, threshold: float = 0.05, supersample: int = 4) -> Metrics:
+    """Image metrics averaged over ``views`` at width x height (sim camera, 60x60 degrees) and geometry metrics.
+
+    The true images are rendered ``supersample`` times larger and area-averaged, as a
+    camera's pixels integrate light (and as the mapper downsizes its frames); the true
+    depth is sampled at each pixel's centre, as the mapper samples its depth.
+    """
     model = sim_camera(width=width, height=height)
-    truth_camera = RgbdCamera(scene, model)
+    # The truth has no depth range: a real view shows colour near and far, whatever the sensor's depth range.
+    truth_model = sim_camera(width=width * supersample, height=height * supersample)._replace(depth_min=0.0, depth_max=1e3)
+    truth_camera = RgbdCamera(scene, truth_model)
     k = model.intrinsics
     scores = []
     for pose in views:
-        truth = truth_camera.render(pose)
+        truth = _antialiased(truth_camera.render(pose), width, height)
         camera = Camera(width, height, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(pose.rotation, dtype=torch.float32),
                         torch.as_tensor(pose.position, dtype=torch.float32))
         with torch.no_grad():
@@ -34,7 +42,7 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
         reference = truth.rgb.astype(np.float64) / 255.0
         scores.append((psnr(colour, reference), ssim(colour, reference), depth_mae(depth, truth.depth)))
     centres = surfels.means.detach().cpu().numpy()
-    completeness, _ = completeness_accuracy(centres, scene.surface_points(surface_points), threshold=threshold)
+    completeness, _ = completeness_accuracy(centres, scene.observable_surface_points(surface_points), threshold=threshold)
     # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
     # from it wherever the samples are sparser than the threshold.
     distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
@@ -42,6 +50,12 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
     finite = np.array(scores)
     return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()), float(finite[:, 2].mean()),
                    completeness, accuracy)
+
+
+def _antialiased(frame, width: int, height: int):
+    factor = frame.rgb.shape[1] // width
+    rgb = cv2.resize(frame.rgb, (width, height), interpolation=cv2.INTER_AREA)
+    return frame._replace(rgb=rgb, depth=frame.depth[factor // 2::factor, factor // 2::factor])
 
 
 def blank_surfels() -> Surfels:

@@ -1,7 +1,7 @@
 """Reconstruction metrics against a scene's ground truth: PSNR, SSIM, depth MAE, completeness, accuracy.
 
-Test views are sampled uniformly in the scene's free space with uniformly random
-orientation, away from the trajectory. Completeness and accuracy compare surfel
+Test views are sampled uniformly in the scene's free space (at least 0.5 m from any
+obstacle) with uniformly random orientation, away from the trajectory. Completeness and accuracy compare surfel
 centres with points sampled on the ground-truth surface (HGS-Planner's protocol) at
 5 cm. LPIPS needs backbone weights that no package ships offline and is not
 computed here; ``Metrics.lpips`` stays None.
@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy import ndimage
 from scipy.ndimage import gaussian_filter
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
@@ -31,20 +32,31 @@ class Metrics(NamedTuple):
 
 
 def sample_test_views(free_space, count: int, *, seed: int, trajectory: np.ndarray | None = None,
-               min_distance: float = 0.3) -> list[Pose]:
-    """``count`` camera poses uniform in free space, random rotations, ``min_distance`` from the trajectory."""
+                      min_distance: float = 0.3, clearance: float = 0.5) -> list[Pose]:
+    """``count`` camera poses uniform in free space, random rotations, ``min_distance`` from the trajectory.
+
+    Views keep ``clearance`` from every obstacle: a camera pressed against a wall sees
+    less than a depth sensor's minimum range, which says nothing about the map.
+    """
     rng = np.random.default_rng(seed)
-    centres = free_space.centres()
+    distance = ndimage.distance_transform_edt(free_space.free) * free_space.resolution
+    cells = np.argwhere(distance - free_space.resolution / 2 >= clearance)
+    if not len(cells):
+        raise ValueError(f'No free space with {clearance} m clearance to sample test views in.')
+    centres = free_space.origin + (cells + 0.5) * free_space.resolution
     poses: list[Pose] = []
     tree = cKDTree(trajectory) if trajectory is not None and len(trajectory) else None
-    while len(poses) < count:
+    for _ in range(1000):
+        if len(poses) >= count:
+            break
         picks = centres[rng.integers(0, len(centres), size=count)]
         positions = picks + rng.uniform(-0.5, 0.5, size=picks.shape) * free_space.resolution
-        positions = positions[free_space.contains(positions)]
         if tree is not None:
             positions = positions[tree.query(positions)[0] >= min_distance]
         rotations = Rotation.random(len(positions), random_state=rng).as_matrix()
         poses += [Pose(r, p) for r, p in zip(rotations, positions)]
+    if len(poses) < count:
+        raise ValueError(f'Only {len(poses)} of {count} test views lie {min_distance} m from the trajectory.')
     return poses[:count]
 
 

@@ -34,9 +34,10 @@ class MapConfig(NamedTuple):
     iterations: int = 3
     history: int = 1  # history frames per iteration besides the newest
     spawn_spacing: float = 0.04
-    initial_opacity: float = 0.5
+    spawn_scale: float = 0.6  # initial surfel scale per neighbour distance
+    initial_opacity: float = 0.9
     max_scale: float = 0.05
-    spawn_rgb_error: float = 0.25
+    spawn_rgb_error: float = 0.15
     spawn_opacity: float = 0.5
     spawn_ahead: float = 0.05  # new geometry this share in front of the rendered depth
     depth_weight: float = 0.8
@@ -87,11 +88,10 @@ def back_project(depth: torch.Tensor, camera: Camera) -> torch.Tensor:
 
 
 def depth_normals(points: torch.Tensor) -> torch.Tensor:
-    """Unit normals (h, w, 3) facing the camera from neighbouring points; zero at the border."""
-    dx = torch.zeros_like(points)
-    dy = torch.zeros_like(points)
-    dx[:, 1:-1] = points[:, 2:] - points[:, :-2]
-    dy[1:-1] = points[2:] - points[:-2]
+    """Unit normals (h, w, 3) facing the camera from neighbouring points (one-sided at the border)."""
+    padded = torch.nn.functional.pad(points.permute(2, 0, 1)[None], (1, 1, 1, 1), mode='replicate')[0].permute(1, 2, 0)
+    dx = padded[1:-1, 2:] - padded[1:-1, :-2]
+    dy = padded[2:, 1:-1] - padded[:-2, 1:-1]
     n = torch.cross(dx, dy, dim=-1)
     n = n / n.norm(dim=-1, keepdim=True).clamp(min=1e-12)
     return torch.where(((n * points).sum(-1) > 0)[..., None], -n, n)
@@ -176,18 +176,21 @@ class SurfelMap:
             return 0
         points = back_project(frame.depth, frame.camera)[valid] @ frame.camera.rotation.T + frame.camera.position
         normals = frame.normals[valid] @ frame.camera.rotation.T
+        footprints = frame.depth[valid] / frame.camera.fx  # a training pixel's width on the surface
         cells = torch.floor(points / c.spawn_spacing).to(torch.int64)
         _, first = np.unique(cells.cpu().numpy(), axis=0, return_index=True)
         keep = torch.as_tensor(np.sort(first), device=self.device)
-        points, normals, colours = points[keep], normals[keep], frame.rgb[valid][keep]
+        points, normals, colours, footprints = points[keep], normals[keep], frame.rgb[valid][keep], footprints[keep]
         ok = normals.norm(dim=1) > 0.5
-        points, normals, colours = points[ok], normals[ok], colours[ok]
+        points, normals, colours, footprints = points[ok], normals[ok], colours[ok], footprints[ok]
         n = len(points)
         self.means = torch.cat([self.means.detach(), points])
         self.colours = torch.cat([self.colours.detach(), colours])
         self.quaternions = torch.cat([self.quaternions.detach(), quaternions_from_normals(normals)])
-        scale = np.log(c.spawn_spacing / 2)
-        self.log_scales = torch.cat([self.log_scales.detach(), torch.full((n, 2), scale, device=self.device)])
+        # Neighbours lie a spacing or a pixel's footprint apart, whichever is wider: a scale of
+        # c.spawn_scale times that closes the gaps between them (a smaller one lets walls show through).
+        scales = torch.log(c.spawn_scale * footprints.clamp(min=c.spawn_spacing).clamp(max=c.max_scale / c.spawn_scale))
+        self.log_scales = torch.cat([self.log_scales.detach(), scales[:, None].expand(n, 2)])
         logit = float(np.log(c.initial_opacity / (1 - c.initial_opacity)))
         self.opacity_logits = torch.cat([self.opacity_logits.detach(), torch.full((n,), logit, device=self.device)])
         self.views = conf.concatenate(self.views, conf.empty_record(n, device=self.device))
@@ -197,13 +200,15 @@ class SurfelMap:
         c = self.config
         r = self.render(frame.camera)
         valid = frame.depth > 0
-        loss = (r.colour - frame.rgb).abs().mean()
-        if valid.any():
-            loss = loss + c.depth_weight * (r.depth - frame.depth * r.opacity)[valid].abs().mean()
-            normal = r.normal / r.normal.norm(dim=-1, keepdim=True).clamp(min=1e-6)
-            cosine = (normal * frame.normals).sum(-1)  # both in the camera frame
-            loss = loss + c.normal_weight * (1 - cosine)[valid].mean()
-        return loss
+        if not valid.any():
+            return (r.colour * 0).sum()
+        # Colour counts where depth is valid only: the sensor may blank colour outside its
+        # depth range, and a black pixel there says nothing about the surface.
+        colour = (r.colour - frame.rgb).abs()[valid].mean()
+        depth = (r.depth - frame.depth * r.opacity)[valid].abs().mean()
+        normal = r.normal / r.normal.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+        cosine = (normal * frame.normals).sum(-1)  # both in the camera frame
+        return colour + c.depth_weight * depth + c.normal_weight * (1 - cosine)[valid].mean()
 
     def _optimise(self) -> float:
         c = self.config

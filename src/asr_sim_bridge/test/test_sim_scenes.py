@@ -66,3 +66,16 @@ def test_surfaces_carry_high_frequency_texture() -> None:
 def test_unknown_scene_is_a_clear_error() -> None:
     with pytest.raises(ConfigError, match="Unknown built-in scene 'castle'"):
         builtin_scene('castle', 0)
+
+
+def test_observable_surface_leaves_out_what_free_space_cannot_see() -> None:
+    scene = builtin_scene('two_room', 0)
+    everything = scene.surface_points(20_000)
+    observable = scene.observable_surface_points(20_000)
+    assert len(observable) == 20_000
+    low = np.min([r.low for r in scene.rooms], axis=0) - 1e-3  # corners: the sample may lie on the edge
+    high = np.max([r.high for r in scene.rooms], axis=0) + 1e-3
+    inside = np.all((everything >= low) & (everything <= high), axis=1)
+    assert inside.mean() < 0.8  # the outer faces of the shell are a good part of the mesh
+    assert np.all((observable >= low) & (observable <= high))  # and none of them is observable
+    assert (observable[:, 2] < 0.01).mean() > 0.05  # the floor is, seen from above

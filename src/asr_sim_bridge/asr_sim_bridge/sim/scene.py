@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 if TYPE_CHECKING:
     from asr_sim_bridge.sim.geometry import Box, Pose
@@ -70,6 +71,27 @@ class Scene(NamedTuple):
         return scene
 
     def surface_points(self, count: int, *, seed: int = 0) -> np.ndarray:
-        """Points sampled uniformly on the surface: the completeness ground truth."""
+        """Points sampled uniformly on the whole surface."""
         o3d.utility.random.seed(seed)
         return np.asarray(self.mesh.sample_points_uniformly(number_of_points=count).points)
+
+    def observable_surface_points(self, count: int, *, seed: int = 0, reach: float = 0.3) -> np.ndarray:
+        """Points sampled uniformly on the surface that can be seen from free space: the completeness truth.
+
+        A point counts when the free voxel nearest to ``reach`` off its face (either side)
+        sees it along a clear line; the outside of the outer walls, the floor's underside
+        and faces buried in other solids are seen from nowhere the robot may go.
+        """
+        o3d.utility.random.seed(seed)
+        cloud = self.mesh.sample_points_uniformly(number_of_points=4 * count, use_triangle_normal=True)
+        points, normals = np.asarray(cloud.points), np.asarray(cloud.normals)
+        centres = self.free_space.centres()
+        tree = cKDTree(centres)
+        caster = self.raycasting_scene()
+        seen = np.zeros(len(points), dtype=bool)
+        for side in (1.0, -1.0):
+            eyes = centres[tree.query(points + side * reach * normals)[1]]
+            rays = np.concatenate([eyes, points - eyes], 1).astype(np.float32)  # unit t = the point itself
+            hit = caster.cast_rays(o3d.core.Tensor(rays))['t_hit'].numpy()
+            seen |= hit >= 1.0 - 1e-3 / np.maximum(np.linalg.norm(points - eyes, axis=1), 1e-6)
+        return points[seen][:count]

@@ -114,7 +114,7 @@ class TourStyle(NamedTuple):
 
     count: int = 6
     radius: float = 0.3  # a hexagon of 0.3 m sides: one 0.3 m step per view
-    pitches: tuple[float, ...] = (0.35, -0.35)
+    pitches: tuple[float, ...] = (0.6, -0.6)
 
 
 def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | None = TourStyle()) -> list[Pose]:
