@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import rclpy
 from asr_msgs.msg import MapUpdated
-from asr_msgs.srv import SaveMap
+from asr_msgs.srv import SaveMap, ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
@@ -18,6 +18,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.ros_convert import pose_msg
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.geometry import camera_pose, quaternion_xyzw
 from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode, slerp_yaw_pitch
@@ -83,6 +84,8 @@ def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: Watc
         taken = [scene.start_pose] + robot.plan([turned]).poses
         views = [camera_pose((a.position + b.position) / 2, yaw=slerp_yaw_pitch(a, b, 0.5)[0])
                  for a, b in zip(taken[:-1], taken[1:])]
+        check_scoring(ros, frames=ros.updates[-1].frames_integrated, seen=turned,
+                      unseen=camera_pose(turned.position, yaw=0.0, pitch=-1.2))  # back at the start, up at the ceiling
         mapped = evaluate(surfels, scene, views, surface_points=20_000)
         blank = evaluate(blank_surfels(), scene, views, surface_points=20_000)
         assert mapped.psnr > blank.psnr + 5 and mapped.depth_mae < 0.5 * blank.depth_mae
@@ -90,6 +93,25 @@ def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: Watc
     finally:
         assert stop(bridge) == 0, bridge.output()
         assert stop(mapping) == 0, mapping.output()
+
+
+def check_scoring(ros: Watcher, *, frames: int, seen, unseen) -> None:
+    client = ros.node.create_client(ScoreViewpoints, 'score_viewpoints')
+    request = ScoreViewpoints.Request(candidate_poses=[pose_msg(seen), pose_msg(unseen)], frames_required=frames)
+    scores = ros.call(client, request)
+    assert scores.success, scores.message
+    assert len(scores.visible_frontiers) == len(scores.opacity_sum) == len(scores.exploitation) == 2
+    assert len(scores.roi_offsets) == 3 and scores.roi_offsets[-1] == len(scores.roi_ids)
+    # The mapped view renders the map; the unseen one looks at unknown space and sees frontiers.
+    assert scores.opacity_sum[0] > 2 * scores.opacity_sum[1]
+    assert scores.unexplored_share[1] > scores.unexplored_share[0]
+    assert scores.visible_frontiers[1] > 0 and scores.scoring_time > 0
+    early = ros.call(client, ScoreViewpoints.Request(candidate_poses=[pose_msg(seen)], frames_required=frames + 100))
+    assert not early.success and f'{frames + 100} required' in early.message
+    broken = pose_msg(seen)
+    broken.position.x = float('nan')
+    refused = ros.call(client, ScoreViewpoints.Request(candidate_poses=[broken]))
+    assert not refused.success and 'invalid' in refused.message
 
 
 def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: Watcher) -> None:
@@ -124,6 +146,7 @@ def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_pat
             depth.publish(d)
 
         cases = [
+            (dict(sec=9, with_info=False), 'no camera info has arrived yet'),  # before any camera info
             (dict(sec=10, depth_value=float('nan'), encoding='32FC1'), 'no valid pixel'),
             (dict(sec=11, depth_value=float('inf'), encoding='32FC1'), 'no valid pixel'),
             (dict(sec=12, depth_value=0.0), 'no valid pixel'),

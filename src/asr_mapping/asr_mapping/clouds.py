@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from asr_mapping.rasterizer import Surfels, quaternion_matrices
-from asr_mapping.rois import regions_of_interest
+from asr_mapping.rois import Rois, regions_of_interest
 from asr_mapping.voxels import VoxelMap, VoxelState
 
 FLOAT32 = 7  # sensor_msgs/PointField datatype
@@ -48,6 +48,7 @@ class MapClouds(NamedTuple):
     num_frontiers: int
     num_rois: int
     num_gaussians: int
+    rois: Rois  # row k is the ROI with id k in the rois cloud
 
 
 def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
@@ -71,4 +72,4 @@ def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
                            **dict(zip('rgb', colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
     }
     return MapClouds(clouds, int((states == VoxelState.FREE).sum()), len(occupied), len(frontiers), len(rois.kinds),
-                     len(means))
+                     len(means), rois)

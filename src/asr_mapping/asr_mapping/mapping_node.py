@@ -4,8 +4,10 @@ Subscribes to colour (rgb8/bgra8/...), depth (16UC1 mm or 32FC1 m), camera info
 (any resolution) and the camera pose, matched by stamp. Each frame is queued and
 integrated by a timer, so slow mapping never blocks the subscriptions. Publishes
 occupancy, frontiers, ROIs and the Gaussians as PointCloud2 with named fields
-(reliable, transient local) and a map_updated message with the frame count; the
-save_map service writes the Gaussians as a 3DGS PLY and the voxel grid.
+(reliable, transient local) and a map_updated message with the frame count. The
+score_viewpoints service scores candidate camera poses against the map (ROI ids
+refer to the latest rois cloud); save_map writes the Gaussians as a 3DGS PLY and
+the voxel grid.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from asr_msgs.msg import MapUpdated
-from asr_msgs.srv import SaveMap
+from asr_msgs.srv import SaveMap, ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -28,10 +30,13 @@ from std_msgs.msg import Header
 from asr_mapping.clouds import FLOAT32, Cloud, map_clouds
 from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields
 from asr_mapping.ply import write_ply
+from asr_mapping.rois import Rois
+from asr_mapping.scoring import ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import Pinhole, VoxelMap
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
+from asr_sim_bridge.ros_convert import pose_from_msg
 from asr_sim_bridge.sim.geometry import rotation_from_quaternion
 
 PARAMS = {
@@ -39,7 +44,7 @@ PARAMS = {
     'train_width': Param(64, 'training resolution of the surfel map'), 'train_height': Param(64, ''),
     'iterations': Param(3, 'optimisation steps per frame'), 'history': Param(1, 'history frames per step'),
     'spawn_spacing': Param(0.04, 'voxel-downsampling of new surfels, metres'),
-    'device': Param('cuda' if torch.cuda.is_available() else 'cpu', 'torch device'),
+    'device': Param('auto', 'torch device: auto (CUDA when present), cpu or cuda[:N]'),
     'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
     'map_frame': Param('map', ''),
     'colour_topic': Param('rgb/image_raw', ''), 'depth_topic': Param('depth_to_rgb/image_raw', ''),
@@ -47,6 +52,9 @@ PARAMS = {
     'occupancy_topic': Param('occupancy', ''), 'frontiers_topic': Param('frontiers', ''),
     'rois_topic': Param('rois', ''), 'gaussians_topic': Param('gaussians', ''),
     'updated_topic': Param('map_updated', ''), 'save_service': Param('save_map', ''),
+    'score_service': Param('score_viewpoints', ''),
+    'scoring_width': Param(32, 'render and ray grid of the viewpoint scoring'), 'scoring_height': Param(32, ''),
+    'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
 }
 
 
@@ -66,11 +74,15 @@ class MappingNode(Node):
         self.p = p = declare(self, PARAMS)
         self.voxels = VoxelMap(resolution=p['resolution'])
         config = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
-                           history=p['history'], spawn_spacing=p['spawn_spacing'])
-        self.surfels = SurfelMap(config, device=p['device'])
+                           history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'])
+        self.scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'])
+        device = ('cuda' if torch.cuda.is_available() else 'cpu') if p['device'] == 'auto' else p['device']
+        self.surfels = SurfelMap(config, device=device)
         self._assembler = FrameAssembler(max_pose_age_ns=int(p['max_pose_age'] * 1e9))
         self._queue: deque[Frame] = deque()
         self.frames, self.dropped, self._last_stamp = 0, 0, None
+        self._camera: tuple[tuple[float, float, float, float], tuple[int, int]] | None = None
+        self._rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
         sensors = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Image, p['colour_topic'], lambda m: self._add('colour', m.header, _fields(m)), sensors)
         self.create_subscription(Image, p['depth_topic'], lambda m: self._add('depth', m.header, _fields(m)), sensors)
@@ -81,9 +93,10 @@ class MappingNode(Node):
                         for k in ('occupancy', 'frontiers', 'rois', 'gaussians')}
         self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)
         self.create_service(SaveMap, p['save_service'], self._on_save)
+        self.create_service(ScoreViewpoints, p['score_service'], self._on_score)
         self.create_timer(0.01, self._on_tick)
         self.get_logger().info(f"Mapping at {p['resolution']} m voxels, surfels at {p['train_width']}x{p['train_height']} "
-                               f"on {p['device']}")
+                               f"on {device}")
 
     def _on_info(self, msg: CameraInfo) -> None:
         self._assembler.add('info', _stamp_ns(msg.header), (tuple(msg.k), (msg.width, msg.height)))
@@ -115,12 +128,14 @@ class MappingNode(Node):
         self.surfels.add_frame(frame.rgb, frame.depth, frame.intrinsics, frame.rotation, frame.position)
         self.frames += 1
         self._last_stamp = frame.stamp_ns
+        self._camera = (frame.intrinsics, (frame.rgb.shape[1], frame.rgb.shape[0]))
         self._publish(time.perf_counter() - start)
 
     def _publish(self, seconds: float) -> None:
         header = Header(frame_id=self.p['map_frame'])
         header.stamp.sec, header.stamp.nanosec = divmod(self._last_stamp or 0, 1_000_000_000)
         maps = map_clouds(self.voxels, self.surfels.surfels())
+        self._rois = maps.rois
         for name, cloud in maps.clouds.items():
             self._clouds[name].publish(self._cloud_msg(cloud, header))
         self._updated.publish(MapUpdated(
@@ -134,6 +149,34 @@ class MappingNode(Node):
         return PointCloud2(header=header, height=1, width=cloud.count, fields=fields, is_bigendian=False,
                            point_step=cloud.point_step, row_step=cloud.point_step * cloud.count, data=cloud.data,
                            is_dense=True)
+
+    def _on_score(self, request: ScoreViewpoints.Request, response: ScoreViewpoints.Response) -> ScoreViewpoints.Response:
+        response.frames_integrated = self.frames
+        if self.frames < request.frames_required or self._camera is None:
+            response.message = f'the map holds {self.frames} frames, {max(request.frames_required, 1)} required'
+            return response
+        try:
+            poses = [pose_from_msg(m) for m in request.candidate_poses]
+            if not all(np.all(np.isfinite(p.position)) for p in poses):
+                raise ValueError('NaN or infinite position')
+        except ValueError as exc:
+            response.message = f'a candidate pose is invalid: {exc}'
+            self.get_logger().error(f'Refused to score: {response.message}.')
+            return response
+        start = time.perf_counter()
+        intrinsics, size = self._camera
+        scores = score_viewpoints(self.voxels, self.surfels.surfels(), self._rois, poses, intrinsics=intrinsics, size=size,
+                                  config=self.scoring)
+        response.visible_frontiers = scores.visible_frontiers.astype(np.uint32).tolist()
+        response.unexplored_share = scores.unexplored_share.astype(np.float32).tolist()
+        response.confidence_sum = scores.confidence_sum.astype(np.float32).tolist()
+        response.opacity_sum = scores.opacity_sum.astype(np.float32).tolist()
+        response.exploitation = scores.exploitation.astype(np.float32).tolist()
+        response.roi_ids = np.concatenate([np.zeros(0, np.uint32), *scores.roi_ids]).astype(np.uint32).tolist()
+        response.roi_offsets = np.cumsum([0] + [len(ids) for ids in scores.roi_ids]).astype(np.uint32).tolist()
+        response.scoring_time = time.perf_counter() - start
+        response.success, response.message = True, f'scored {len(poses)} candidates'
+        return response
 
     def _on_save(self, request: SaveMap.Request, response: SaveMap.Response) -> SaveMap.Response:
         folder = Path(request.directory or '.')

@@ -151,6 +151,54 @@ def _pairs(projected: Projected, opacities: torch.Tensor, width: int, height: in
     return pixel_ids[order], surfel_ids[order]
 
 
+class _PairTerms(NamedTuple):
+    """Per (pixel, surfel) pair, sorted by pixel then depth: what compositing needs."""
+
+    pixel_ids: torch.Tensor  # into the stacked images: camera * H * W + row * W + column
+    dx: torch.Tensor  # pixel centre minus projected centre
+    dy: torch.Tensor
+    conics: torch.Tensor  # (P, 3)
+    opacities: torch.Tensor
+    features: torch.Tensor  # (P, F)
+
+
+def _pair_terms(surfels: Surfels, camera: Camera, first_pixel: int) -> _PairTerms:
+    projected = project(surfels, camera)
+    features = torch.cat([surfels.colours, projected.depths[:, None], surfels.confidences[:, None], projected.normals,
+                          torch.ones_like(projected.depths)[:, None]], 1)
+    pixel_ids, surfel_ids = _pairs(projected, surfels.opacities, camera.width, camera.height)
+    dtype = surfels.means.dtype
+    xs = (pixel_ids % camera.width).to(dtype)
+    ys = torch.div(pixel_ids, camera.width, rounding_mode='floor').to(dtype)
+    return _PairTerms(pixel_ids + first_pixel, xs - projected.centres[surfel_ids, 0], ys - projected.centres[surfel_ids, 1],
+                      projected.conics[surfel_ids], surfels.opacities[surfel_ids], features[surfel_ids])
+
+
+def _composite(terms: _PairTerms, pixels: int, channels: int, *, dtype, device) -> torch.Tensor:
+    """Front-to-back compositing of every pixel's pairs: (pixels, channels) of sum w_i f_i."""
+    out = torch.zeros(pixels, channels, dtype=dtype, device=device)
+    if not len(terms.pixel_ids):
+        return out
+    counts = torch.bincount(terms.pixel_ids, minlength=pixels)
+    starts = torch.cumsum(counts, 0) - counts
+    slot = torch.arange(len(terms.pixel_ids), device=device) - starts[terms.pixel_ids]
+    c, dx, dy = terms.conics, terms.dx, terms.dy
+    power = -0.5 * (c[:, 0] * dx**2 + 2 * c[:, 1] * dx * dy + c[:, 2] * dy**2)
+    alpha = (terms.opacities * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
+    alpha = torch.where(alpha < ALPHA_MIN, torch.zeros_like(alpha), alpha)
+    # Each pixel's pairs along a row, in depth order: w_i = alpha_i prod_{j<i} (1 - alpha_j).
+    keep = torch.ones(pixels, int(counts.max()) + 1, dtype=dtype, device=device)
+    keep = keep.index_put((terms.pixel_ids, slot + 1), 1.0 - alpha)
+    transmittance = torch.cumprod(keep, dim=1)[terms.pixel_ids, slot]
+    return out.index_add(0, terms.pixel_ids, (alpha * transmittance)[:, None] * terms.features)
+
+
+def _maps(out: torch.Tensor, background: float) -> Render:
+    opacity = out[..., -1]
+    colour = out[..., :3] + background * (1.0 - opacity[..., None])
+    return Render(colour, out[..., 3], opacity, out[..., 4], out[..., 5:8])
+
+
 def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0) -> Render:
     """Render colour, depth, opacity, confidence and normal maps of ``surfels`` seen from ``camera``.
 
@@ -158,31 +206,17 @@ def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0) -> R
     alpha can reach ALPHA_MIN, so the work grows with the pairs that matter, not with
     tiles times surfels; each pixel's list is composited front to back.
     """
-    projected = project(surfels, camera)
-    features = torch.cat([surfels.colours, projected.depths[:, None], surfels.confidences[:, None], projected.normals,
-                          torch.ones_like(projected.depths)[:, None]], 1)
-    width, height = camera.width, camera.height
-    pixel_ids, surfel_ids = _pairs(projected, surfels.opacities, width, height)
-    dtype, device = surfels.means.dtype, surfels.means.device
-    out = torch.zeros(width * height, features.shape[1], dtype=dtype, device=device)
-    if len(pixel_ids):
-        counts = torch.bincount(pixel_ids, minlength=width * height)
-        starts = torch.cumsum(counts, 0) - counts
-        slot = torch.arange(len(pixel_ids), device=device) - starts[pixel_ids]
-        xs = (pixel_ids % width).to(dtype)
-        ys = torch.div(pixel_ids, width, rounding_mode='floor').to(dtype)
-        dx, dy = xs - projected.centres[surfel_ids, 0], ys - projected.centres[surfel_ids, 1]
-        c = projected.conics[surfel_ids]
-        power = -0.5 * (c[:, 0] * dx**2 + 2 * c[:, 1] * dx * dy + c[:, 2] * dy**2)
-        alpha = (surfels.opacities[surfel_ids] * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
-        alpha = torch.where(alpha < ALPHA_MIN, torch.zeros_like(alpha), alpha)
-        # Per pixel, surfels in depth order along a row: w_i = alpha_i prod_{j<i} (1 - alpha_j).
-        keep = torch.ones(width * height, int(counts.max()) + 1, dtype=dtype, device=device)
-        keep = keep.index_put((pixel_ids, slot + 1), 1.0 - alpha)
-        transmittance = torch.cumprod(keep, dim=1)[pixel_ids, slot]
-        weights = alpha * transmittance
-        out = out.index_add(0, pixel_ids, weights[:, None] * features[surfel_ids])
-    out = out.reshape(height, width, -1)
-    opacity = out[..., -1]
-    colour = out[..., :3] + background * (1.0 - opacity[..., None])
-    return Render(colour, out[..., 3], opacity, out[..., 4], out[..., 5:8])
+    return Render(*(maps[0] for maps in rasterize_many(surfels, [camera], background=background)))
+
+
+def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float = 0.0) -> Render:
+    """Render from several cameras of one image size at once: maps with a leading camera axis."""
+    width, height = cameras[0].width, cameras[0].height
+    if any((c.width, c.height) != (width, height) for c in cameras):
+        raise ValueError('rasterize_many needs cameras of one image size')
+    size = width * height
+    parts = [_pair_terms(surfels, camera, k * size) for k, camera in enumerate(cameras)]
+    terms = _PairTerms(*(torch.cat(fields) for fields in zip(*parts)))
+    out = _composite(terms, len(cameras) * size, terms.features.shape[1], dtype=surfels.means.dtype,
+                     device=surfels.means.device)
+    return _maps(out.reshape(len(cameras), height, width, -1), background)

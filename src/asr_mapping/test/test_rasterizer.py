@@ -14,6 +14,7 @@ from asr_mapping.rasterizer import (
     Surfels,
     project,
     rasterize,
+    rasterize_many,
 )
 
 
@@ -124,3 +125,16 @@ def test_surfels_behind_the_camera_are_invisible() -> None:
     surfels = random_surfels(5, seed=1)
     behind = surfels._replace(means=surfels.means * torch.tensor([1.0, 1.0, -1.0]))
     assert not project(behind, camera()).visible.any()
+
+
+def test_a_batch_of_cameras_renders_as_each_camera_alone() -> None:
+    surfels = random_surfels(30, seed=5)
+    turned = torch.tensor([[0.9950042, 0.0, 0.0998334], [0.0, 1.0, 0.0], [-0.0998334, 0.0, 0.9950042]])
+    cameras = [camera(), camera()._replace(rotation=turned), camera()._replace(position=torch.tensor([0.1, 0.0, -0.3]))]
+    with torch.no_grad():
+        batch = rasterize_many(surfels, cameras)
+        for k, cam in enumerate(cameras):
+            alone = rasterize(surfels, cam)
+            for together, single in zip(batch, alone):
+                assert torch.allclose(together[k], single, atol=1e-12)
+    assert not torch.allclose(batch.colour[0], batch.colour[1])

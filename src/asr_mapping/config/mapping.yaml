@@ -1,0 +1,28 @@
+# The mapping node: voxel occupancy and the Gaussian surfel map, viewpoint scoring.
+# The surfel settings are the reduced CPU ones; on a GPU raise train_width/height
+# (ActiveGS trains at full resolution), iterations (ActiveGS: 10) and history (7).
+mapping:
+  ros__parameters:
+    resolution: 0.3             # voxel size, metres
+    train_width: 64             # surfel map training resolution (camera info is scaled to it)
+    train_height: 64
+    iterations: 3               # Adam steps per frame: a fixed amount, so mapping is deterministic
+    history: 1                  # history frames per step besides the newest
+    spawn_spacing: 0.04         # voxel-downsampling of new surfels, metres (ActiveGS: 0.02)
+    device: "auto"              # auto: CUDA when present; or cpu, cuda, cuda:1
+    depth_max: 4.0              # camera depth range, metres (confidence and scoring)
+    max_pose_age: 0.05          # seconds a pose may be from its frame's stamp
+    scoring_width: 32           # viewpoint scoring image (ActiveGS: 128x128)
+    scoring_height: 32
+    map_frame: "map"
+    colour_topic: "rgb/image_raw"
+    depth_topic: "depth_to_rgb/image_raw"
+    info_topic: "rgb/camera_info"
+    pose_topic: "camera_pose"
+    occupancy_topic: "occupancy"
+    frontiers_topic: "frontiers"
+    rois_topic: "rois"
+    gaussians_topic: "gaussians"
+    updated_topic: "map_updated"
+    save_service: "save_map"
+    score_service: "score_viewpoints"
