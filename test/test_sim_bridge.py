@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -33,8 +34,9 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     result = subprocess.run(
         ['asr_launch', 'asr_sim_bridge', 'tour.yaml', '--param', f'episode_recorder:output:={bag}',
          '--param', 'sim_bridge:scene:=two_room', '--param', 'scripted_tour:scene:=two_room',
-         '--param', f'sim_bridge:width:={SIZE}', '--param', f'sim_bridge:height:={SIZE}'],
-        capture_output=True, text=True, timeout=300, check=False,
+         '--param', f'sim_bridge:width:={SIZE}', '--param', f'sim_bridge:height:={SIZE}',
+         '--param', f'scripted_tour:map_directory:={tmp_path / "tour_map"}', '--param', 'mapping:iterations:=1'],
+        capture_output=True, text=True, timeout=600, check=False,
     )
     assert result.returncode == 0, result.stdout[-3000:]
     scene = builtin_scene('two_room', 0)
@@ -68,6 +70,18 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     status = topics['/episode_status'][-1]
     assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
     assert status.path_length == pytest.approx(np.linalg.norm(np.diff(expected, axis=0), axis=1).sum())
+    # The mapping node took every frame before the tour had it save the map beside the bag.
+    assert topics['/map_updated'][-1].frames_integrated == frames and topics['/map_updated'][-1].frames_dropped == 0
+    assert len(topics['/gaussians']) >= 2 and topics['/gaussians'][-1].width == topics['/map_updated'][-1].num_gaussians
+    metrics = subprocess.run(['asr_map_metrics', str(tmp_path / 'tour_map' / 'map.ply'), '--bag', str(bag), '--views', '10',
+                              '--json', str(tmp_path / 'metrics.json')], capture_output=True, text=True, timeout=300)
+    assert metrics.returncode == 0, metrics.stderr
+    result = json.loads((tmp_path / 'metrics.json').read_text())
+    assert (result['scene'], result['seed'], result['gaussians']) == ('two_room', 0, topics['/map_updated'][-1].num_gaussians)
+    mapped, blank = result['metrics'], result['blank']
+    assert mapped['psnr'] > blank['psnr'] + 5 and mapped['completeness'] > 0.3 and mapped['lpips'] is None
+    assert 'LPIPS not computed (no weights given)' in metrics.stdout
+    assert (tmp_path / 'tour_map' / 'voxels.npz').exists()
 
 
 class Driver:

@@ -11,7 +11,7 @@
   <exec_depend>asr_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <test_depend>asr_sim_bridge</test_depend>
+  <exec_depend>asr_sim_bridge</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

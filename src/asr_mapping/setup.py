@@ -19,5 +19,8 @@ setup(
     maintainer_email='maintainers@active-scene-recon.org',
     description='Voxel occupancy and Gaussian surfel mapping, ROIs, viewpoint scoring and metrics.',
     license='Apache-2.0',
-    entry_points={'console_scripts': [f'mapping = {PACKAGE}.mapping_node:main']},
+    entry_points={'console_scripts': [
+        f'mapping = {PACKAGE}.mapping_node:main',
+        f'asr_map_metrics = {PACKAGE}.metrics_cli:main',
+    ]},
 )

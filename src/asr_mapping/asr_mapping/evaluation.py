@@ -6,7 +6,9 @@ import cv2
 import numpy as np
 import open3d as o3d
 import torch
+from tqdm import tqdm
 
+from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, completeness_accuracy, depth_mae, psnr, ssim
 from asr_mapping.rasterizer import Camera, Surfels, rasterize
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
@@ -15,12 +17,14 @@ from asr_sim_bridge.sim.scene import Scene
 
 
 def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 64, height: int = 64,
-             surface_points: int = 100_000, threshold: float = 0.05, supersample: int = 4) -> Metrics:
+             surface_points: int = 100_000, threshold: float = 0.05, supersample: int = 4,
+             lpips: Lpips | None = None, progress: bool = False) -> Metrics:
     """Image metrics averaged over ``views`` at width x height (sim camera, 60x60 degrees) and geometry metrics.
 
     The true images are rendered ``supersample`` times larger and area-averaged, as a
     camera's pixels integrate light (and as the mapper downsizes its frames); the true
-    depth is sampled at each pixel's centre, as the mapper samples its depth.
+    depth is sampled at each pixel's centre, as the mapper samples its depth. LPIPS is
+    computed only with a network made from the user's weights.
     """
     model = sim_camera(width=width, height=height)
     # The truth has no depth range: a real view shows colour near and far, whatever the sensor's depth range.
@@ -28,7 +32,8 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
     truth_camera = RgbdCamera(scene, truth_model)
     k = model.intrinsics
     scores = []
-    for pose in views:
+    distances = []
+    for pose in tqdm(views, desc='test views', unit='view', disable=not progress):
         truth = _antialiased(truth_camera.render(pose), width, height)
         camera = Camera(width, height, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(pose.rotation, dtype=torch.float32),
                         torch.as_tensor(pose.position, dtype=torch.float32))
@@ -41,6 +46,10 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
             depth = (render.depth / render.opacity.clamp(min=1e-6)).numpy() * (render.opacity.numpy() > 0.5)
         reference = truth.rgb.astype(np.float64) / 255.0
         scores.append((psnr(colour, reference), ssim(colour, reference), depth_mae(depth, truth.depth)))
+        if lpips is not None:
+            with torch.no_grad():
+                pair = [torch.as_tensor(np.ascontiguousarray(x))[None] for x in (colour, reference)]
+                distances.append(float(lpips(*pair)[0]))
     centres = surfels.means.detach().cpu().numpy()
     completeness, _ = completeness_accuracy(centres, scene.observable_surface_points(surface_points), threshold=threshold)
     # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
@@ -49,7 +58,7 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
     accuracy = float((distance <= threshold).mean()) if len(centres) else 0.0
     finite = np.array(scores)
     return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()), float(finite[:, 2].mean()),
-                   completeness, accuracy)
+                   completeness, accuracy, float(np.mean(distances)) if distances else None)
 
 
 def _antialiased(frame, width: int, height: int):

@@ -53,6 +53,7 @@ PARAMS = {
     'rois_topic': Param('rois', ''), 'gaussians_topic': Param('gaussians', ''),
     'updated_topic': Param('map_updated', ''), 'save_service': Param('save_map', ''),
     'score_service': Param('score_viewpoints', ''),
+    'gaussians_every': Param(5, 'publish the Gaussians cloud every N frames (and on saving): it is large'),
     'scoring_width': Param(32, 'render and ray grid of the viewpoint scoring'), 'scoring_height': Param(32, ''),
     'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
 }
@@ -80,7 +81,7 @@ class MappingNode(Node):
         self.surfels = SurfelMap(config, device=device)
         self._assembler = FrameAssembler(max_pose_age_ns=int(p['max_pose_age'] * 1e9))
         self._queue: deque[Frame] = deque()
-        self.frames, self.dropped, self._last_stamp = 0, 0, None
+        self.frames, self.dropped, self._last_stamp, self._last_seconds = 0, 0, None, 0.0
         self._camera: tuple[tuple[float, float, float, float], tuple[int, int]] | None = None
         self._rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
         sensors = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -131,13 +132,16 @@ class MappingNode(Node):
         self._camera = (frame.intrinsics, (frame.rgb.shape[1], frame.rgb.shape[0]))
         self._publish(time.perf_counter() - start)
 
-    def _publish(self, seconds: float) -> None:
+    def _publish(self, seconds: float, *, with_gaussians: bool = False) -> None:
+        self._last_seconds = seconds
         header = Header(frame_id=self.p['map_frame'])
         header.stamp.sec, header.stamp.nanosec = divmod(self._last_stamp or 0, 1_000_000_000)
         maps = map_clouds(self.voxels, self.surfels.surfels())
         self._rois = maps.rois
+        every = max(self.p['gaussians_every'], 1)
         for name, cloud in maps.clouds.items():
-            self._clouds[name].publish(self._cloud_msg(cloud, header))
+            if name != 'gaussians' or with_gaussians or (self.frames - 1) % every == 0:
+                self._clouds[name].publish(self._cloud_msg(cloud, header))
         self._updated.publish(MapUpdated(
             header=header, frames_integrated=self.frames, frames_dropped=self.dropped, num_gaussians=maps.num_gaussians,
             num_occupied=maps.num_occupied, num_free=maps.num_free, num_frontiers=maps.num_frontiers,
@@ -191,6 +195,8 @@ class MappingNode(Node):
             self.get_logger().error(response.message)
             return response
         response.success, response.message, response.files = True, f'saved {self.frames} frames', [str(ply), str(grid)]
+        if self.frames:
+            self._publish(self._last_seconds, with_gaussians=True)  # the saved map is also the last one on the topics
         self.get_logger().info(f'Saved the map: {ply}, {grid}')
         return response
 

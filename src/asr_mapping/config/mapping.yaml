@@ -26,3 +26,4 @@ mapping:
     updated_topic: "map_updated"
     save_service: "save_map"
     score_service: "score_viewpoints"
+    gaussians_every: 5          # publish the (large) Gaussians cloud every N frames, and on saving

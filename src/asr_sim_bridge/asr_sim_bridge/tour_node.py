@@ -1,7 +1,9 @@
 """Scripted tour: sends the bridge a path through every room of a built-in scene and waits for the outcome.
 
-Stands in for the planner in the main job until the closed loop exists. Exits 0 when
-the bridge reports the path reached, 1 when it was blocked or rejected.
+Stands in for the planner in the main job until the closed loop exists. With a
+``map_directory`` it then waits until the mapping node has taken every frame the
+bridge sent (by frame count, from map_updated) and has it save the map there. Exits 0
+when the path was reached (and the map saved), 1 otherwise.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
-from asr_msgs.msg import EpisodeStatus
+from asr_msgs.msg import EpisodeStatus, MapUpdated
+from asr_msgs.srv import SaveMap
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_msg
@@ -28,6 +31,9 @@ PARAMS = {
     'path_topic': Param('plan', 'where the bridge takes paths'),
     'status_topic': Param('episode_status', 'where the bridge reports the episode'),
     'wait_for_subscribers': Param(1, 'send the path once the path topic has this many subscribers (bridge, recorder)'),
+    'map_directory': Param('', 'when set: wait for the mapping node to take every frame, then save the map here'),
+    'map_updated_topic': Param('map_updated', 'where the mapping node reports its frame count'),
+    'save_service': Param('save_map', "the mapping node's map-saving service"),
 }
 
 
@@ -45,7 +51,14 @@ class ScriptedTour(Node):
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, status_qos)
         self._sent = False
         self._bridge_up = False
+        self._frames_sent: int | None = None  # known once the tour has ended
+        self._mapped = 0
+        self._saving = False
+        self._reached = False
         self.result: int | None = None
+        if p['map_directory']:
+            self.create_subscription(MapUpdated, p['map_updated_topic'], self._on_map_updated, status_qos)
+            self._save_client = self.create_client(SaveMap, p['save_service'])
         # Sending waits for both the bridge's first status and enough subscribers, which
         # can come in either order: a timer looks, not only the status callback.
         self._timer = self.create_timer(0.1, self._send_when_ready)
@@ -63,10 +76,41 @@ class ScriptedTour(Node):
             return
         if status.motions >= 1 and status.motion == EpisodeStatus.MOTION_IDLE and \
                 status.last_outcome != EpisodeStatus.OUTCOME_NONE:
-            reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED
+            if self._frames_sent is not None:
+                return
+            self._reached = reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED
             log = self.get_logger().info if reached else self.get_logger().error
             log(f'Tour ended: {status.message}; {status.frames_used} frames, {status.path_length:.2f} m')
-            self.result = 0 if reached else 1
+            self._frames_sent = status.frames_used
+            if not self.p['map_directory']:
+                self.result = 0 if reached else 1
+                return
+            self.get_logger().info(f'Waiting for the mapping node to take all {status.frames_used} frames')
+            self._save_when_mapped()
+
+    def _on_map_updated(self, update: MapUpdated) -> None:
+        self._mapped = update.frames_integrated + update.frames_dropped
+        self._save_when_mapped()
+
+    def _save_when_mapped(self) -> None:
+        if self._saving or self._frames_sent is None or self._mapped < self._frames_sent:
+            return
+        if not self._save_client.service_is_ready():
+            self.get_logger().error(f"The mapping node's {self.p['save_service']} service is not up; the map is not saved")
+            self.result = 1
+            return
+        self._saving = True
+        future = self._save_client.call_async(SaveMap.Request(directory=self.p['map_directory']))
+        future.add_done_callback(self._on_saved)
+
+    def _on_saved(self, future) -> None:
+        response = future.result()
+        if response is None or not response.success:
+            self.get_logger().error(f"The map was not saved: {response.message if response else 'no answer'}")
+            self.result = 1
+            return
+        self.get_logger().info(f"Map saved: {', '.join(response.files)}")
+        self.result = 0 if self._reached else 1
 
     def finished(self) -> bool:
         return self.result is not None

@@ -1,11 +1,18 @@
-# Main job: the simulated bridge on a built-in scene, the episode recorder, and a
-# scripted tour through every room. The tour is required: when the bridge reports the
-# path done, the launch stops the others and the recorder closes the bag.
+# Main job: the simulated bridge on a built-in scene, the mapping node, the episode
+# recorder, and a scripted tour through every room. The tour is required: when the
+# bridge reports the path done and the mapping node has taken every frame, the tour
+# has the map saved (map_directory) and exits; the launch then stops the others and
+# the recorder closes the bag.
 nodes:
   - name: sim_bridge
     package: asr_sim_bridge
     executable: sim_bridge
     parameters: [package://asr_sim_bridge/config/sim_bridge.yaml]
+    arguments: ["-p", "sim_bridge:wait_for_subscribers:=2"]  # the recorder and the mapping node
+  - name: mapping
+    package: asr_mapping
+    executable: mapping
+    parameters: [package://asr_mapping/config/mapping.yaml]
   - name: episode_recorder
     package: asr_sim_bridge
     executable: episode_recorder
