@@ -2,7 +2,9 @@
 
 Renders the first ``--frames`` frames of the scripted tour of a built-in scene,
 feeds them to the surfel map at its default (CPU) settings, then evaluates the map
-and a blank map on test views sampled in free space away from the trajectory.
+and a blank map on test views sampled in free space away from the trajectory. Also
+prints the completeness of the frames' own depth points (at 128x128), the most any
+map made from these frames could reach.
 
     source scripts/env.sh && python bench/mapping_tour.py --scene apartment --frames 60
 """
@@ -14,11 +16,14 @@ import time
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from tqdm import tqdm
 
+from asr_mapping.clouds import map_clouds
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.metrics import sample_test_views
 from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.voxels import Pinhole, VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
@@ -26,11 +31,24 @@ from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
 from asr_sim_bridge.sim.tour import scripted_tour
 
 
+def seen_surface(scene, poses, *, size: int = 128) -> float:
+    model = sim_camera(width=size, height=size)
+    k, camera = model.intrinsics, RgbdCamera(scene, model)
+    points = []
+    for pose in poses:
+        depth = camera.render(pose).depth
+        v, u = np.nonzero(depth > 0)
+        z = depth[v, u]
+        points.append(np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], 1) @ pose.rotation.T + pose.position)
+    surface = scene.observable_surface_points(100_000)
+    return float((cKDTree(np.concatenate(points)).query(surface)[0] <= 0.05).mean())
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--scene', default='apartment')
     parser.add_argument('--frames', type=int, default=60)
-    parser.add_argument('--views', type=int, default=30, help='test views for the image metrics')
+    parser.add_argument('--views', type=int, default=100, help='test views for the image metrics')
     parser.add_argument('--device', default='cuda' if torch.cuda.is_available() else 'cpu')
     args = parser.parse_args()
     scene = builtin_scene(args.scene, 0)
@@ -41,12 +59,20 @@ def main() -> int:
     camera = RgbdCamera(scene, model)
     config = MapConfig()
     surfel_map = SurfelMap(config, device=args.device)
-    times = []
+    voxels = VoxelMap()
+    parts = []  # per frame: voxel integration, surfel map, map clouds (what the node does per frame)
     for pose in tqdm(poses, desc='mapping', unit='frame'):
         frame = camera.render(pose)
         start = time.perf_counter()
+        voxels.integrate(frame.depth, Pinhole(k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
+        integrated = time.perf_counter()
         surfel_map.add_frame(frame.rgb, frame.depth, (k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
-        times.append(time.perf_counter() - start)
+        mapped_at = time.perf_counter()
+        map_clouds(voxels, surfel_map.surfels())
+        parts.append((integrated - start, mapped_at - integrated, time.perf_counter() - mapped_at))
+    parts = np.array(parts)
+    times = parts.sum(1)
+    bound = seen_surface(scene, poses)
     views = sample_test_views(scene.free_space, args.views, seed=7, trajectory=np.array([p.position for p in poses]))
     size = dict(width=config.train_width, height=config.train_height)
     mapped = evaluate(surfel_map.surfels(), scene, views, **size)
@@ -54,7 +80,11 @@ def main() -> int:
     print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, mapped at {config.train_width}x{config.train_height} '
           f'on {args.device}: {len(surfel_map)} surfels')
     print(f'mapping time per frame: median {np.median(times):.2f} s, mean {np.mean(times):.2f} s '
-          f'({1 / np.median(times):.2f} frames/s against the aim of 1)')
+          f'({1 / np.mean(times):.2f} frames/s against the aim of 1); first 10 frames {np.mean(times[:10]):.2f} s, '
+          f'last 10 {np.mean(times[-10:]):.2f} s')
+    voxel_s, surfel_s, cloud_s = parts.mean(0)
+    print(f'  of which voxel integration {voxel_s:.3f} s, surfel map {surfel_s:.3f} s, map clouds and ROIs {cloud_s:.3f} s')
+    print(f"completeness of the frames' own depth points: {bound:.3f} (the most a map of these frames can reach)")
     for name, m in (('map', mapped), ('blank map', blank)):
         print(f'{name:>9}: PSNR {m.psnr:5.2f} dB  SSIM {m.ssim:.3f}  depth MAE {m.depth_mae:.3f} m  '
               f'completeness {m.completeness:.3f}  accuracy {m.accuracy:.3f}  (LPIPS: no backbone weights given)')

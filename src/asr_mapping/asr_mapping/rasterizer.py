@@ -81,19 +81,28 @@ def quaternion_matrices(q: torch.Tensor) -> torch.Tensor:
     ], dim=1).reshape(-1, 3, 3)
 
 
-def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: float = 0.3) -> Projected:
-    """Project surfels into ``camera`` (differentiable in every surfel field)."""
+def _frustum_limits(camera: Camera) -> tuple[float, float]:
+    """Largest |x/z| and |y/z| of a surfel centre that counts as in view (3DGS: 1.3 x the half view)."""
+    return (FRUSTUM_MARGIN * max(camera.cx + 0.5, camera.width - 0.5 - camera.cx) / camera.fx,
+            FRUSTUM_MARGIN * max(camera.cy + 0.5, camera.height - 0.5 - camera.cy) / camera.fy)
+
+
+def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: float = 0.3,
+            rotations: torch.Tensor | None = None) -> Projected:
+    """Project surfels into ``camera`` (differentiable in every surfel field).
+
+    ``rotations`` are the surfels' rotation matrices when the caller has them already.
+    """
     world_to_camera = camera.rotation.T
     p = (surfels.means - camera.position) @ world_to_camera.T
     x, y, z = p.unbind(1)
     z_safe = z.clamp(min=near)
-    rotation = world_to_camera @ quaternion_matrices(surfels.quaternions)
+    rotation = world_to_camera @ (quaternion_matrices(surfels.quaternions) if rotations is None else rotations)
     tangents = rotation[:, :, :2] * surfels.scales[:, None, :]  # (N, 3, 2) in the camera frame
     zeros = torch.zeros_like(z)
     # The perspective Jacobian is a poor linearisation far outside the view (3DGS clamps it
     # at 1.3 times the half field of view); surfels centred out there are culled below.
-    limit_x = FRUSTUM_MARGIN * max(camera.cx + 0.5, camera.width - 0.5 - camera.cx) / camera.fx
-    limit_y = FRUSTUM_MARGIN * max(camera.cy + 0.5, camera.height - 0.5 - camera.cy) / camera.fy
+    limit_x, limit_y = _frustum_limits(camera)
     tx = (x / z_safe).clamp(-limit_x, limit_x)
     ty = (y / z_safe).clamp(-limit_y, limit_y)
     jacobian = torch.stack([
@@ -118,21 +127,57 @@ def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: f
     return Projected(centres, conics, z, radii, normals, visible)
 
 
-def _pairs(projected: Projected, opacities: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Every (pixel, surfel) pair where the surfel's alpha reaches ALPHA_MIN, by pixel then depth."""
-    ids = torch.nonzero(projected.visible & (opacities.detach() >= ALPHA_MIN)).squeeze(1)
-    if not len(ids):
-        empty = torch.zeros(0, dtype=torch.int64, device=ids.device)
+def _in_view(surfels: Surfels, camera: Camera, *, near: float = 0.05) -> torch.Tensor:
+    """Indices of the surfels whose centres lie in front of ``camera`` and within its frustum margin."""
+    with torch.no_grad():
+        p = (surfels.means - camera.position) @ camera.rotation
+        z = p[:, 2].clamp(min=near)
+        limit_x, limit_y = _frustum_limits(camera)
+        return torch.nonzero((p[:, 2] > near) & ((p[:, 0] / z).abs() <= limit_x) & ((p[:, 1] / z).abs() <= limit_y) &
+                             (surfels.opacities >= ALPHA_MIN)).squeeze(1)
+
+
+class _Splats(NamedTuple):
+    """Projected surfels of one or more cameras, each row tagged with its camera's first pixel."""
+
+    centres: torch.Tensor  # (M, 2)
+    conics: torch.Tensor  # (M, 3)
+    radii: torch.Tensor  # (M,)
+    depths: torch.Tensor  # (M,)
+    opacities: torch.Tensor  # (M,)
+    features: torch.Tensor  # (M, F)
+    first_pixel: torch.Tensor  # (M,) int64: camera index x H x W
+
+
+def _splats(surfels: Surfels, camera: Camera, camera_index: int, rotations: torch.Tensor) -> _Splats:
+    # Projecting only the surfels in view (a cheap test first) keeps the cost of a camera
+    # that sees a small part of a large map small.
+    ids = _in_view(surfels, camera)
+    surfels = Surfels(*(field[ids] for field in surfels))
+    p = project(surfels, camera, rotations=rotations[ids])
+    keep = torch.nonzero(p.visible).squeeze(1)
+    features = torch.cat([surfels.colours, p.depths[:, None], surfels.confidences[:, None], p.normals,
+                          torch.ones_like(p.depths)[:, None]], 1)
+    first = torch.full((len(keep),), camera_index * camera.width * camera.height, dtype=torch.int64, device=ids.device)
+    return _Splats(p.centres[keep], p.conics[keep], p.radii[keep], p.depths[keep], surfels.opacities[keep],
+                   features[keep], first)
+
+
+def _pairs(splats: _Splats, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every (pixel, splat) pair where the splat's alpha reaches ALPHA_MIN, by pixel then depth."""
+    device = splats.first_pixel.device
+    if not len(splats.depths):
+        empty = torch.zeros(0, dtype=torch.int64, device=device)
         return empty, empty
-    centres, conics, o = projected.centres.detach()[ids], projected.conics.detach()[ids], opacities.detach()[ids]
+    centres, conics, o = splats.centres.detach(), splats.conics.detach(), splats.opacities.detach()
     # alpha = o exp(-q/2) >= ALPHA_MIN needs q <= 2 ln(o / ALPHA_MIN): the box half-size in sigmas.
-    sigma = projected.radii.detach()[ids] / 3.0
+    sigma = splats.radii.detach() / 3.0
     half = torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0))).clamp(max=width + height).long()
-    pixel_ids, surfel_ids = [], []
+    pixel_ids, splat_ids = [], []
     base = torch.round(centres).long()
     for size in torch.unique(half).tolist():
         group = torch.nonzero(half == size).squeeze(1)
-        span = torch.arange(-size, size + 1, device=ids.device)
+        span = torch.arange(-size, size + 1, device=device)
         dy, dx = torch.meshgrid(span, span, indexing='ij')
         px = base[group, 0, None] + dx.reshape(1, -1)
         py = base[group, 1, None] + dy.reshape(1, -1)
@@ -142,55 +187,37 @@ def _pairs(projected: Projected, opacities: torch.Tensor, width: int, height: in
         keep = (px >= 0) & (px < width) & (py >= 0) & (py < height) & \
                (torch.clamp(o[group, None] * torch.exp(-0.5 * q), max=ALPHA_MAX) >= ALPHA_MIN)
         rows, cols = torch.nonzero(keep, as_tuple=True)
-        pixel_ids.append(py[rows, cols] * width + px[rows, cols])
-        surfel_ids.append(ids[group[rows]])
-    pixel_ids, surfel_ids = torch.cat(pixel_ids), torch.cat(surfel_ids)
-    rank = torch.empty_like(projected.depths, dtype=torch.int64)
-    rank[torch.argsort(projected.depths.detach())] = torch.arange(len(rank), device=rank.device)
-    order = torch.argsort(pixel_ids * len(rank) + rank[surfel_ids])
-    return pixel_ids[order], surfel_ids[order]
+        pixel_ids.append(splats.first_pixel[group[rows]] + py[rows, cols] * width + px[rows, cols])
+        splat_ids.append(group[rows])
+    pixel_ids, splat_ids = torch.cat(pixel_ids), torch.cat(splat_ids)
+    rank = torch.empty_like(splats.first_pixel)
+    rank[torch.argsort(splats.depths.detach())] = torch.arange(len(rank), device=device)
+    order = torch.argsort(pixel_ids * len(rank) + rank[splat_ids])
+    return pixel_ids[order], splat_ids[order]
 
 
-class _PairTerms(NamedTuple):
-    """Per (pixel, surfel) pair, sorted by pixel then depth: what compositing needs."""
-
-    pixel_ids: torch.Tensor  # into the stacked images: camera * H * W + row * W + column
-    dx: torch.Tensor  # pixel centre minus projected centre
-    dy: torch.Tensor
-    conics: torch.Tensor  # (P, 3)
-    opacities: torch.Tensor
-    features: torch.Tensor  # (P, F)
-
-
-def _pair_terms(surfels: Surfels, camera: Camera, first_pixel: int) -> _PairTerms:
-    projected = project(surfels, camera)
-    features = torch.cat([surfels.colours, projected.depths[:, None], surfels.confidences[:, None], projected.normals,
-                          torch.ones_like(projected.depths)[:, None]], 1)
-    pixel_ids, surfel_ids = _pairs(projected, surfels.opacities, camera.width, camera.height)
-    dtype = surfels.means.dtype
-    xs = (pixel_ids % camera.width).to(dtype)
-    ys = torch.div(pixel_ids, camera.width, rounding_mode='floor').to(dtype)
-    return _PairTerms(pixel_ids + first_pixel, xs - projected.centres[surfel_ids, 0], ys - projected.centres[surfel_ids, 1],
-                      projected.conics[surfel_ids], surfels.opacities[surfel_ids], features[surfel_ids])
-
-
-def _composite(terms: _PairTerms, pixels: int, channels: int, *, dtype, device) -> torch.Tensor:
-    """Front-to-back compositing of every pixel's pairs: (pixels, channels) of sum w_i f_i."""
-    out = torch.zeros(pixels, channels, dtype=dtype, device=device)
-    if not len(terms.pixel_ids):
+def _composite(splats: _Splats, pixel_ids: torch.Tensor, splat_ids: torch.Tensor, *, width: int, pixels: int) -> torch.Tensor:
+    """Front-to-back compositing of every pixel's pairs: (pixels, F) of sum w_i f_i."""
+    dtype, device = splats.features.dtype, splats.features.device
+    out = torch.zeros(pixels, splats.features.shape[1], dtype=dtype, device=device)
+    if not len(pixel_ids):
         return out
-    counts = torch.bincount(terms.pixel_ids, minlength=pixels)
-    starts = torch.cumsum(counts, 0) - counts
-    slot = torch.arange(len(terms.pixel_ids), device=device) - starts[terms.pixel_ids]
-    c, dx, dy = terms.conics, terms.dx, terms.dy
+    local = pixel_ids - splats.first_pixel[splat_ids]
+    dx = (local % width).to(dtype) - splats.centres[splat_ids, 0]
+    dy = torch.div(local, width, rounding_mode='floor').to(dtype) - splats.centres[splat_ids, 1]
+    c = splats.conics[splat_ids]
     power = -0.5 * (c[:, 0] * dx**2 + 2 * c[:, 1] * dx * dy + c[:, 2] * dy**2)
-    alpha = (terms.opacities * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
+    alpha = (splats.opacities[splat_ids] * torch.exp(power.clamp(max=0.0))).clamp(max=ALPHA_MAX)
     alpha = torch.where(alpha < ALPHA_MIN, torch.zeros_like(alpha), alpha)
-    # Each pixel's pairs along a row, in depth order: w_i = alpha_i prod_{j<i} (1 - alpha_j).
-    keep = torch.ones(pixels, int(counts.max()) + 1, dtype=dtype, device=device)
-    keep = keep.index_put((terms.pixel_ids, slot + 1), 1.0 - alpha)
-    transmittance = torch.cumprod(keep, dim=1)[terms.pixel_ids, slot]
-    return out.index_add(0, terms.pixel_ids, (alpha * transmittance)[:, None] * terms.features)
+    # Per pixel, in depth order: w_i = alpha_i prod_{j<i} (1 - alpha_j), the product as the
+    # exponential of a running sum of logs (float64: it runs over every pair of every pixel),
+    # less the sum at the pixel's first pair.
+    logs = torch.log1p(-alpha.double())
+    running = torch.cumsum(logs, 0) - logs  # exclusive
+    counts = torch.bincount(pixel_ids, minlength=pixels)
+    starts = torch.cumsum(counts, 0) - counts
+    transmittance = torch.exp(running - running[starts[pixel_ids]]).to(dtype)
+    return out.index_add(0, pixel_ids, (alpha * transmittance)[:, None] * splats.features[splat_ids])
 
 
 def _maps(out: torch.Tensor, background: float) -> Render:
@@ -214,9 +241,9 @@ def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float
     width, height = cameras[0].width, cameras[0].height
     if any((c.width, c.height) != (width, height) for c in cameras):
         raise ValueError('rasterize_many needs cameras of one image size')
-    size = width * height
-    parts = [_pair_terms(surfels, camera, k * size) for k, camera in enumerate(cameras)]
-    terms = _PairTerms(*(torch.cat(fields) for fields in zip(*parts)))
-    out = _composite(terms, len(cameras) * size, terms.features.shape[1], dtype=surfels.means.dtype,
-                     device=surfels.means.device)
+    rotations = quaternion_matrices(surfels.quaternions)
+    splats = _Splats(*(torch.cat(fields) for fields in zip(*(
+        _splats(surfels, camera, k, rotations) for k, camera in enumerate(cameras)))))
+    pixel_ids, splat_ids = _pairs(splats, width, height)
+    out = _composite(splats, pixel_ids, splat_ids, width=width, pixels=len(cameras) * width * height)
     return _maps(out.reshape(len(cameras), height, width, -1), background)

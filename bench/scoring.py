@@ -1,0 +1,89 @@
+"""Viewpoint scoring time for 100 candidates on a map of a scripted tour (the planning path).
+
+Maps the first ``--frames`` frames of the apartment tour (voxels and surfels, CPU
+defaults), then scores ``--candidates`` random camera poses in the known free space,
+as the skeleton's candidate generation would, and reports the time split into the
+voxel ray marching and the batched surfel renders.
+
+    source scripts/env.sh && python bench/scoring.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from asr_mapping import scoring
+from asr_mapping.clouds import map_clouds
+from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.geometry import Pose
+from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
+from asr_sim_bridge.sim.tour import scripted_tour
+
+
+def timed(function, repeats: int) -> tuple[float, object]:
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), result
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--frames', type=int, default=30)
+    parser.add_argument('--candidates', type=int, default=100)
+    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--width', type=int, default=32, help='scoring image size (ActiveGS: 128)')
+    parser.add_argument('--device', default='cuda' if torch.cuda.is_available() else 'cpu')
+    args = parser.parse_args()
+    scene = builtin_scene('apartment', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000)
+    poses = ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[: args.frames]
+    model = sim_camera()
+    k = model.intrinsics
+    intrinsics = (k.fx, k.fy, k.cx, k.cy)
+    camera, voxels, surfel_map = RgbdCamera(scene, model), VoxelMap(), SurfelMap(MapConfig(), device=args.device)
+    for pose in tqdm(poses, desc='mapping', unit='frame'):
+        frame = camera.render(pose)
+        voxels.integrate(frame.depth, Pinhole(*intrinsics), pose.rotation, pose.position)
+        surfel_map.add_frame(frame.rgb, frame.depth, intrinsics, pose.rotation, pose.position)
+    surfels = surfel_map.surfels()
+    rois = map_clouds(voxels, surfels).rois
+    rng = np.random.default_rng(0)
+    free = voxels.centres(np.argwhere(voxels.states() == VoxelState.FREE))
+    picks = free[rng.integers(0, len(free), args.candidates)]
+    rotations = Rotation.random(args.candidates, random_state=rng).as_matrix()
+    candidates = [Pose(r, p) for r, p in zip(rotations, picks)]
+    config = scoring.ScoringConfig(width=args.width, height=args.width, batch=args.candidates)
+    total, scores = timed(lambda: scoring.score_viewpoints(voxels, surfels, rois, candidates, intrinsics=intrinsics,
+                                                           size=(k.width, k.height), config=config), args.repeats)
+    grid = scoring._grid(voxels, rois)
+    directions = scoring._ray_directions(scoring.training_camera(intrinsics, (k.width, k.height), (args.width, args.width),
+                                                                 np.eye(3), np.zeros(3)))
+    rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, config), args.repeats)
+    cameras = [scoring.training_camera(intrinsics, (k.width, k.height), (args.width, args.width), c.rotation, c.position,
+                                       device=args.device) for c in candidates]
+    renders, _ = timed(lambda: scoring._render_scores(surfels, cameras, config.depth_max), args.repeats)
+    print(f'map of {len(poses)} frames: {voxels.shape} voxels, {len(surfels.means)} surfels, {len(rois.kinds)} ROIs; '
+          f'{args.candidates} candidates at {args.width}x{args.width} on {args.device}')
+    print(f'scoring time: {total:.3f} s for {args.candidates} candidates ({1000 * total / args.candidates:.1f} ms each), '
+          f'median of {args.repeats}')
+    print(f'  voxel ray marching {rays:.3f} s, surfel renders {renders:.3f} s')
+    print(f'  candidates seeing a frontier: {(scores.visible_frontiers > 0).mean():.2f}, '
+          f'seeing an ROI: {np.mean([len(r) > 0 for r in scores.roi_ids]):.2f}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
