@@ -1,0 +1,1 @@
+"""Skeleton graph of free space, candidate viewpoints, node features and the BEV image."""

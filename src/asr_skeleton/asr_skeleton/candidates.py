@@ -1,0 +1,124 @@
+"""Candidate viewpoints (paper IV.A.2): ROI-driven sampling as ActiveGS does it, Jaccard clustering, insertion.
+
+Sampling: ROIs nearest the robot first; for each, free voxel centres 0.3-2.0 m from it
+inside the cone around its normal (cos >= 0.5), at most 5 per ROI and 30 in all, each
+looking at its ROI; the rest of the 100 are free voxel centres within 0.5 m of the
+robot with a random heading and pitch (the robot's camera cannot roll, so "random
+rotation" is a random yaw and a pitch within the tour's +-0.6 rad).
+
+Clustering: candidates by ROI coverage, largest first; one joins the first kept
+candidate whose visible ROI set it resembles (Jaccard >= threshold) and is dropped,
+else it is kept. Below ``min_for_merging`` candidates nothing is merged. Candidates
+that see no ROI are dropped.
+
+Insertion: each kept candidate and the robot connect to the nearest skeleton node
+reachable by a straight segment through free voxels; a candidate with none is
+unreachable and left out.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from asr_sim_bridge.sim.geometry import Pose, camera_pose
+from asr_skeleton.graph import Graph, line_is_free
+
+
+class CandidateConfig(NamedTuple):
+    """ActiveGS's sampling numbers and the paper's clustering threshold."""
+
+    count: int = 100
+    roi_candidates: int = 30
+    per_roi: int = 5
+    min_distance: float = 0.3
+    max_distance: float = 2.0
+    cone_cos: float = 0.5
+    near_robot: float = 0.5
+    max_pitch: float = 0.6
+    jaccard: float = 0.5
+    min_for_merging: int = 10
+    links: int = 8  # nearest skeleton nodes tried when connecting a point
+
+
+def looking_at(position: np.ndarray, target: np.ndarray) -> Pose:
+    """The camera pose at ``position`` looking at ``target`` (no roll)."""
+    d = target - position
+    yaw = float(np.arctan2(d[1], d[0]))
+    pitch = float(-np.arctan2(d[2], np.linalg.norm(d[:2])))
+    return camera_pose(position, yaw=yaw, pitch=pitch)
+
+
+def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
+                      robot: np.ndarray, *, rng: np.random.Generator, config: CandidateConfig = CandidateConfig()) -> list[Pose]:
+    """Candidate camera poses: ROI-driven ones first, then random ones near the robot."""
+    poses: list[Pose] = []
+    if len(free_centres) and len(roi_centres):
+        tree = cKDTree(free_centres)
+        for roi in np.argsort(np.linalg.norm(roi_centres - robot, axis=1)):
+            if len(poses) >= config.roi_candidates:
+                break
+            near = np.array(tree.query_ball_point(roi_centres[roi], config.max_distance), dtype=np.int64)
+            if not len(near):
+                continue
+            offsets = free_centres[near] - roi_centres[roi]
+            distance = np.linalg.norm(offsets, axis=1)
+            cosine = offsets @ roi_normals[roi] / np.maximum(distance, 1e-9)
+            ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos)]
+            take = min(config.per_roi, len(ok), config.roi_candidates - len(poses))
+            poses += [looking_at(free_centres[i], roi_centres[roi]) for i in rng.choice(ok, size=take, replace=False)]
+    around = free_centres[np.linalg.norm(free_centres - robot, axis=1) <= config.near_robot] if len(free_centres) else free_centres
+    while len(around) and len(poses) < config.count:
+        position = around[rng.integers(len(around))]
+        poses.append(camera_pose(position, yaw=float(rng.uniform(-np.pi, np.pi)),
+                                 pitch=float(rng.uniform(-config.max_pitch, config.max_pitch))))
+    return poses
+
+
+def jaccard(a: np.ndarray, b: np.ndarray) -> float:
+    """|A n B| / |A u B| of two ROI id sets (0 for two empty sets)."""
+    union = len(np.union1d(a, b))
+    return len(np.intersect1d(a, b)) / union if union else 0.0
+
+
+def cluster(roi_sets: list[np.ndarray], *, config: CandidateConfig = CandidateConfig()) -> list[int]:
+    """Indices of the candidates kept: one per group of similar ROI sets, the one of maximal coverage."""
+    seeing = [i for i, ids in enumerate(roi_sets) if len(ids)]
+    if len(seeing) <= config.min_for_merging:
+        return seeing
+    kept: list[int] = []
+    for i in sorted(seeing, key=lambda i: (-len(np.unique(roi_sets[i])), i)):
+        if all(jaccard(roi_sets[i], roi_sets[k]) < config.jaccard for k in kept):
+            kept.append(i)
+    return sorted(kept)
+
+
+class Link(NamedTuple):
+    """Where a point joins the skeleton: the node, and the straight segment's length (-1: it cannot)."""
+
+    node: int
+    length: float
+
+
+def link_to_skeleton(points: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
+                     config: CandidateConfig = CandidateConfig()) -> list[Link]:
+    """For each point, the nearest skeleton node it sees along free voxels."""
+    if not len(graph.cells):
+        return [Link(-1, -1.0) for _ in points]
+    tree = cKDTree(graph.positions)
+    links = []
+    for point in points:
+        k = min(config.links, len(graph.cells))
+        distances, nodes = tree.query(point, k=k)
+        distances, nodes = np.atleast_1d(distances), np.atleast_1d(nodes)
+        cell = (point - origin) / resolution - 0.5
+        found = Link(-1, -1.0)
+        for distance, node in zip(distances, nodes):
+            inside = np.all((np.round(cell) >= 0) & (np.round(cell) < np.array(free.shape)))
+            if inside and line_is_free(free, cell, graph.cells[node].astype(float)):
+                found = Link(int(node), float(distance))
+                break
+        links.append(found)
+    return links

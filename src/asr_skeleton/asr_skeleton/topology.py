@@ -1,0 +1,173 @@
+"""One decision step's graph: skeleton (or 2D Voronoi) graph, candidate viewpoints, features.
+
+In two halves, because the candidates' scores come from the mapping node's service in
+between: ``prepare`` extracts the graph of free space and samples candidates;
+``finish`` takes the scores (or None when the service failed), clusters, links the
+kept candidates and the robot into the graph and computes the node features.
+"""
+
+from __future__ import annotations
+
+import time
+from enum import Enum
+from typing import NamedTuple
+
+import numpy as np
+
+from asr_mapping.voxels import VoxelState
+from asr_sim_bridge.sim.geometry import Pose
+from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, sample_candidates
+from asr_skeleton.features import CandidateScores, NodeType, node_features
+from asr_skeleton.graph import Graph, contract, empty_graph
+from asr_skeleton.skeleton import skeletonize, voronoi_layer
+
+
+class GraphKind(Enum):
+    SKELETON_3D = 'skeleton3d'
+    VORONOI_2D = 'voronoi2d'
+
+
+class Profile(Enum):
+    FREE_FLYING = 'free_flying'
+    GROUND = 'ground'
+
+
+class TopologyConfig(NamedTuple):
+    kind: GraphKind = GraphKind.SKELETON_3D
+    profile: Profile = Profile.FREE_FLYING
+    spacing: float = 1.0  # metres between nodes along a long branch
+    height_band: tuple[float, float] = (0.3, 1.8)  # ground profile: node heights above the floor
+    candidates: CandidateConfig = CandidateConfig()
+
+
+class MapView(NamedTuple):
+    """The map as the skeleton node sees it (from the mapping node's clouds)."""
+
+    states: np.ndarray  # VoxelState per voxel
+    frontier: np.ndarray  # bool per voxel
+    origin: np.ndarray  # corner of voxel (0, 0, 0)
+    resolution: float
+    roi_centres: np.ndarray  # (M, 3); row k is ROI id k
+    roi_normals: np.ndarray  # (M, 3)
+
+
+class Prepared(NamedTuple):
+    graph: Graph
+    free: np.ndarray
+    candidates: list[Pose]
+    robot: Pose
+    problems: list[str]
+    seconds: float
+
+
+class Topology(NamedTuple):
+    """The graph of one decision step, ready for asr_msgs/TopoGraph."""
+
+    positions: np.ndarray  # (N, 3)
+    types: np.ndarray  # (N,) NodeType
+    features: np.ndarray  # (N, 10)
+    edges: np.ndarray  # (E, 2)
+    lengths: np.ndarray  # (E,)
+    candidate_nodes: np.ndarray  # (K,)
+    candidate_poses: list[Pose]
+    candidate_rois: list[np.ndarray]  # visible ROI ids of each kept candidate
+    robot_node: int
+    partial: bool
+    status: str  # why it is partial
+    graph_seconds: float
+    candidate_seconds: float
+
+
+def height_above_floor(states: np.ndarray, resolution: float) -> np.ndarray:
+    """Per voxel, metres from its centre down to the top of the nearest occupied voxel below (inf: none)."""
+    height = np.full(states.shape, np.inf)
+    floor = np.full(states.shape[:2], -np.inf)
+    for z in range(states.shape[2]):
+        height[:, :, z] = (z + 0.5 - floor) * resolution
+        floor = np.where(states[:, :, z] == VoxelState.OCCUPIED, z + 1.0, floor)
+    return height
+
+
+def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.random.Generator) -> Prepared:
+    """The graph of free space and the candidates to score."""
+    start = time.perf_counter()
+    free = view.states == VoxelState.FREE
+    problems = []
+    if not free.any():
+        problems.append('the map has no free space yet' if view.states.size else 'the map is empty')
+        return Prepared(empty_graph(), free, [], robot, problems, time.perf_counter() - start)
+    robot_cell = np.floor((robot.position - view.origin) / view.resolution).astype(int)
+    if config.kind is GraphKind.VORONOI_2D:  # the ablation: the robot's horizontal layer only
+        layer = int(np.clip(robot_cell[2], 0, free.shape[2] - 1))
+        voxels = voronoi_layer(free, layer).voxels
+        allowed = np.zeros_like(free)
+        allowed[:, :, layer] = free[:, :, layer]
+    else:
+        voxels = skeletonize(free).voxels
+        allowed = free
+    if config.profile is Profile.GROUND:
+        height = height_above_floor(view.states, view.resolution)
+        voxels &= (height >= config.height_band[0]) & (height <= config.height_band[1])
+    graph = contract(voxels, origin=view.origin, resolution=view.resolution, spacing=config.spacing, free=allowed)
+    if not len(graph.cells):
+        problems.append('free space has no skeleton in the allowed band')
+    centres = view.origin + (np.argwhere(allowed) + 0.5) * view.resolution
+    candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
+                                   config=config.candidates)
+    return Prepared(graph, allowed, candidates, robot, problems, time.perf_counter() - start)
+
+
+def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
+    """The low and high corners of the known voxels (the unit cube for an empty map)."""
+    known = np.argwhere(view.states != VoxelState.UNKNOWN)
+    if not len(known):
+        return np.zeros(3), np.ones(3)
+    return view.origin + known.min(0) * view.resolution, view.origin + (known.max(0) + 1) * view.resolution
+
+
+def _scores_of(scores: CandidateScores | None, kept: list[int]) -> CandidateScores:
+    if scores is None:
+        return CandidateScores(np.zeros(0), np.zeros(0), np.zeros(0), 1)
+    return CandidateScores(*(np.asarray(values)[kept] for values in scores[:3]), scores.pixels)
+
+
+def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, roi_sets: list[np.ndarray] | None, *,
+           trajectory: np.ndarray, config: TopologyConfig) -> Topology:
+    """Cluster the scored candidates, link them and the robot into the graph, compute the features."""
+    start = time.perf_counter()
+    problems = list(prepared.problems)
+    graph = prepared.graph
+    if scores is None or roi_sets is None:
+        problems.append('no candidate scores (the scoring service failed)')
+        kept: list[int] = []
+    else:
+        kept = cluster(roi_sets, config=config.candidates)
+    link_args = dict(origin=view.origin, resolution=view.resolution, config=config.candidates)
+    links = link_to_skeleton(np.array([prepared.candidates[k].position for k in kept]).reshape(-1, 3), graph,
+                             prepared.free, **link_args)
+    reachable = [k for k, link in zip(kept, links) if link.node >= 0]
+    robot_link = link_to_skeleton(prepared.robot.position[None], graph, prepared.free, **link_args)[0]
+    if robot_link.node < 0 and len(graph.cells):
+        problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
+    count = len(graph.cells)
+    positions = np.vstack([graph.positions, [prepared.candidates[k].position for k in reachable] or np.zeros((0, 3)),
+                           prepared.robot.position[None]])
+    types = np.array([NodeType.SKELETON] * count + [NodeType.VIEWPOINT] * len(reachable) + [NodeType.ROBOT], np.uint8)
+    directions = np.zeros((len(positions), 3))
+    directions[count:-1] = [prepared.candidates[k].forward for k in reachable] or np.zeros((0, 3))
+    directions[-1] = prepared.robot.forward
+    edges = [graph.edges]
+    lengths = [graph.lengths]
+    link_by_candidate = dict(zip(kept, links))
+    for offset, k in enumerate(reachable):
+        edges.append(np.array([[link_by_candidate[k].node, count + offset]]))
+        lengths.append(np.array([link_by_candidate[k].length]))
+    if robot_link.node >= 0:
+        edges.append(np.array([[robot_link.node, len(positions) - 1]]))
+        lengths.append(np.array([robot_link.length]))
+    features = node_features(positions, types, directions, bounds=known_bounds(view), trajectory=trajectory,
+                             scores=_scores_of(scores, reachable))
+    return Topology(positions, types, features, np.vstack(edges).astype(np.int64), np.concatenate(lengths),
+                    np.arange(count, count + len(reachable)), [prepared.candidates[k] for k in reachable],
+                    [roi_sets[k] for k in reachable] if roi_sets else [], len(positions) - 1, bool(problems),
+                    '; '.join(problems), prepared.seconds, time.perf_counter() - start)

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>asr_skeleton</name>
+  <version>0.1.0</version>
+  <description>3D skeleton graph of free space, ROI-driven candidate viewpoints, node features and the BEV image of the active scene reconstruction stack.</description>
+  <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>asr_msgs</exec_depend>
+  <exec_depend>asr_mapping</exec_depend>
+  <exec_depend>asr_sim_bridge</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,100 @@
+"""Candidate sampling, Jaccard clustering, linking into the graph, features and the BEV image."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from asr_mapping.voxels import VoxelState
+from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
+from asr_skeleton.candidates import CandidateConfig, cluster, jaccard, link_to_skeleton, looking_at, sample_candidates
+from asr_skeleton.features import CandidateScores, NodeType, node_features
+from asr_skeleton.graph import contract
+from asr_skeleton.skeleton import skeletonize
+
+
+def test_identical_roi_sets_merge_disjoint_ones_never_and_the_widest_is_kept() -> None:
+    config = CandidateConfig(min_for_merging=0)
+    sets = [np.array([1, 2, 3]), np.array([1, 2, 3, 4]), np.array([1, 2, 3]), np.array([10, 11]), np.array([20]), np.array([])]
+    kept = cluster(sets, config=config)
+    assert 1 in kept and 0 not in kept and 2 not in kept  # {1,2,3} twice merges into {1,2,3,4}, of maximal coverage
+    assert 3 in kept and 4 in kept  # disjoint sets are never merged
+    assert 5 not in kept  # a candidate that sees no ROI is no viewpoint
+
+
+def test_few_candidates_are_not_merged() -> None:
+    sets = [np.array([1, 2]), np.array([1, 2]), np.array([1, 2])]
+    assert cluster(sets, config=CandidateConfig(min_for_merging=10)) == [0, 1, 2]
+    assert jaccard(np.array([1, 2]), np.array([2, 3])) == pytest.approx(1 / 3)
+
+
+def test_roi_candidates_lie_in_the_cone_and_look_at_their_roi() -> None:
+    grid = np.stack(np.meshgrid(np.arange(0, 4, 0.3), np.arange(0, 4, 0.3), [1.05], indexing='ij'), -1).reshape(-1, 3)
+    roi = np.array([[2.0, 2.0, 1.05]])
+    normal = np.array([[1.0, 0.0, 0.0]])
+    config = CandidateConfig(count=40, roi_candidates=5, per_roi=5)
+    poses = sample_candidates(grid, roi, normal, np.array([0.3, 0.3, 1.05]), rng=np.random.default_rng(0), config=config)
+    assert len(poses) >= 5
+    for pose in poses[:5]:
+        offset = pose.position - roi[0]
+        assert 0.3 <= np.linalg.norm(offset) <= 2.0 and offset @ normal[0] / np.linalg.norm(offset) >= 0.5
+        towards = (roi[0] - pose.position) / np.linalg.norm(roi[0] - pose.position)
+        assert pose.forward == pytest.approx(towards, abs=1e-9)
+    for pose in poses[5:]:  # the rest are near the robot
+        assert np.linalg.norm(pose.position - [0.3, 0.3, 1.05]) <= 0.5 + 1e-9
+
+
+def test_links_go_to_the_nearest_node_in_sight() -> None:
+    free = np.zeros((20, 12, 6), dtype=bool)
+    free[1:19, 1:11, 1:5] = True
+    free[10, 1:9, 1:5] = False  # a wall with a gap at y 9..10
+    graph = contract(skeletonize(free).voxels, origin=np.zeros(3), resolution=0.3, free=free)
+    point = np.array([[9 * 0.3 + 0.15, 2 * 0.3 + 0.15, 2 * 0.3 + 0.15]])  # just left of the wall
+    link = link_to_skeleton(point, graph, free, origin=np.zeros(3), resolution=0.3)[0]
+    assert link.node >= 0 and graph.cells[link.node][0] < 10  # never through the wall
+    inside_wall = np.array([[10 * 0.3 + 0.15, 2 * 0.3 + 0.15, 2 * 0.3 + 0.15]])
+    assert link_to_skeleton(inside_wall, graph, free, origin=np.zeros(3), resolution=0.3)[0].node == -1
+
+
+def test_features_are_in_the_unit_range_whatever_the_scene_size() -> None:
+    types = np.array([NodeType.SKELETON, NodeType.VIEWPOINT, NodeType.VIEWPOINT, NodeType.ROBOT])
+    positions = np.array([[0.0, 0, 0], [1, 1, 1], [2, 2, 1], [0.1, 0, 0]])
+    directions = np.array([[0.0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 1]])
+    scores = CandidateScores(np.array([5, 10]), np.array([100.0, 200.0]), np.array([512.0, 1024.0]), 1024)
+    small = node_features(positions, types, directions, bounds=(np.zeros(3), np.full(3, 2.0)), trajectory=positions[:1],
+                          scores=scores)
+    large = node_features(positions * 10, types, directions, bounds=(np.zeros(3), np.full(3, 20.0)),
+                          trajectory=positions[:1] * 10, scores=scores, visit_radius=5.0)
+    assert np.allclose(small, large)  # scaling the scene (and the visit radius) changes nothing
+    assert small.min() >= 0 and small.max() <= 1
+    assert small[1, 7:].tolist() == [0.5, 100 / 1024, 0.5] and small[2, 7] == 1.0
+    assert small[0, 7:].tolist() == [0.0, 0.0, 0.0] and small[0, 6] == 1 and small[1, 6] == 0
+    assert small[0, 3:6].tolist() == [0.5, 0.5, 0.5] and small[2, 3:6].tolist() == [0.5, 0.0, 0.5]
+
+
+def test_bev_channels_show_the_map() -> None:
+    states = np.full((10, 8, 5), VoxelState.UNKNOWN, dtype=np.uint8)
+    states[1:9, 1:7, 1:4] = VoxelState.FREE
+    states[1:9, 1:7, 0] = VoxelState.OCCUPIED  # the floor
+    frontier = np.zeros(states.shape, dtype=bool)
+    frontier[8, 1:7, 1:4] = True
+    gaussians = GaussianColumns(np.array([[1.0, 1.0, 0.29]]), np.array([[1.0, 0.0, 0.0]]), np.array([0.9]),
+                                np.array([0.1]))
+    bev = bev_image(states, frontier, voxel_origin=np.zeros(3), voxel_resolution=0.3, gaussians=gaussians,
+                    trail=np.array([[1.5, 1.2, 1.0]]), size=64)
+    assert bev.data.shape == (len(CHANNELS), 64, 64) and bev.channels == CHANNELS
+    channel = dict(zip(CHANNELS, bev.data))
+
+    def at(name: str, x: float, y: float) -> float:
+        return float(channel[name][int((y - bev.origin[1]) / bev.resolution), int((x - bev.origin[0]) / bev.resolution)])
+    assert at('known', 1.5, 1.0) > 0 and at('known', 0.1, 0.1) == 0  # the unknown border
+    assert at('occupied', 1.5, 1.0) > 0 and at('height', 1.5, 1.0) == pytest.approx(0.3 / 1.2)  # floor top over the known height
+    assert at('frontier', 2.55, 1.0) > 0 and at('frontier', 1.0, 1.0) == 0
+    assert at('red', 1.0, 1.0) == 1.0 and at('green', 1.0, 1.0) == 0.0 and at('low_confidence', 1.0, 1.0) > 0
+    assert at('visited', 1.5, 1.2) == 1.0
+    assert bev.data.min() >= 0 and bev.data.max() <= 1
+
+
+def test_looking_at_has_no_roll() -> None:
+    pose = looking_at(np.zeros(3), np.array([1.0, 1.0, -1.0]))
+    assert pose.forward == pytest.approx(np.array([1.0, 1.0, -1.0]) / np.sqrt(3))
+    assert abs(pose.rotation[:, 0][2]) < 1e-9  # the image x axis stays horizontal

@@ -1,0 +1,99 @@
+"""A decision step's graph from a real map (bridge frames, mapping core, scoring core), and its partial cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from asr_mapping.clouds import map_clouds
+from asr_mapping.scoring import ScoringConfig, score_viewpoints
+from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.geometry import camera_pose
+from asr_skeleton.features import CandidateScores, NodeType
+from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare
+
+
+@pytest.fixture(scope='module')
+def mapped():
+    scene = builtin_scene('two_room', 0)
+    model = sim_camera(width=64, height=64)
+    k = model.intrinsics
+    intrinsics = (k.fx, k.fy, k.cx, k.cy)
+    camera, voxels, surfels = RgbdCamera(scene, model), VoxelMap(), SurfelMap(MapConfig(iterations=1))
+    start = scene.start_pose.position
+    for yaw in np.arange(0, 2 * np.pi, np.pi / 3):  # look around from the start
+        pose = camera_pose(start, yaw=float(yaw))
+        frame = camera.render(pose)
+        voxels.integrate(frame.depth, Pinhole(*intrinsics), pose.rotation, pose.position)
+        surfels.add_frame(frame.rgb, frame.depth, intrinsics, pose.rotation, pose.position)
+    rois = map_clouds(voxels, surfels.surfels()).rois
+    frontier = np.zeros(voxels.shape, dtype=bool)
+    frontier[tuple(voxels.frontiers().T)] = True
+    view = MapView(voxels.states(), frontier, voxels.origin, voxels.resolution, voxels.centres(rois.indices), rois.normals)
+
+    def scorer(poses):
+        s = score_viewpoints(voxels, surfels.surfels(), rois, poses, intrinsics=intrinsics, size=(64, 64),
+                             config=ScoringConfig(width=16, height=16))
+        return CandidateScores(s.visible_frontiers, s.confidence_sum, s.opacity_sum, 16 * 16), s.roi_ids
+    return scene, view, scorer
+
+
+@pytest.mark.parametrize('kind', list(GraphKind))
+def test_a_mapped_room_gives_a_connected_graph_with_candidates(mapped, kind: GraphKind) -> None:
+    scene, view, scorer = mapped
+    config = TopologyConfig(kind=kind)
+    robot = camera_pose(scene.start_pose.position, yaw=0.0)
+    prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
+    assert len(prepared.candidates) == config.candidates.count
+    scores, rois = scorer(prepared.candidates)
+    topology = finish(prepared, view, scores, rois, trajectory=robot.position[None], config=config)
+    assert not topology.partial, topology.status
+    assert len(topology.candidate_nodes) > 0 and topology.types[topology.robot_node] == NodeType.ROBOT
+    assert np.all(topology.types[topology.candidate_nodes] == NodeType.VIEWPOINT)
+    assert len(topology.candidate_nodes) < config.candidates.count  # clustering merged some
+    reached = {topology.robot_node}
+    for _ in range(len(topology.positions)):
+        for a, b in topology.edges:
+            if a in reached or b in reached:
+                reached |= {int(a), int(b)}
+    if kind is GraphKind.SKELETON_3D:  # one free-space component seen: every node is reachable from the robot
+        assert reached == set(range(len(topology.positions)))
+    else:  # a horizontal layer may split what is one component in 3D
+        assert reached & set(topology.candidate_nodes.tolist())
+    assert topology.features.shape == (len(topology.positions), 10)
+    assert topology.features.min() >= 0 and topology.features.max() <= 1
+    assert topology.features[topology.robot_node, 6] == 1  # visited
+    if kind is GraphKind.VORONOI_2D:
+        skeleton = topology.positions[topology.types == NodeType.SKELETON]
+        assert np.ptp(skeleton[:, 2]) == 0  # one horizontal layer
+
+
+def test_partial_graphs_say_why(mapped) -> None:
+    scene, view, scorer = mapped
+    config = TopologyConfig()
+    robot = camera_pose(scene.start_pose.position, yaw=0.0)
+    prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
+    down = finish(prepared, view, None, None, trajectory=np.zeros((0, 3)), config=config)
+    assert down.partial and 'scoring service' in down.status and len(down.candidate_nodes) == 0
+    assert len(down.positions) > 1  # the skeleton is still there
+    inside_wall = camera_pose(np.array([-5.0, -5.0, 1.2]), yaw=0.0)
+    lost = finish(prepare(view, inside_wall, config=config, rng=np.random.default_rng(0)), view, *scorer([]),
+                  trajectory=np.zeros((0, 3)), config=config)
+    assert lost.partial and 'robot pose is not connected' in lost.status
+    for states, phrase in ((np.zeros((0, 0, 0), np.uint8), 'the map is empty'),
+                           (np.full((4, 4, 4), VoxelState.OCCUPIED, np.uint8), 'no free space')):
+        empty = view._replace(states=states, frontier=np.zeros(states.shape, bool))
+        prepared = prepare(empty, robot, config=config, rng=np.random.default_rng(0))
+        topology = finish(prepared, empty, None, None, trajectory=np.zeros((0, 3)), config=config)
+        assert topology.partial and phrase in topology.status and len(topology.positions) == 1  # the robot only
+
+
+def test_the_ground_profile_keeps_nodes_in_its_height_band(mapped) -> None:
+    scene, view, scorer = mapped
+    config = TopologyConfig(profile=Profile.GROUND, height_band=(0.9, 1.5))
+    robot = camera_pose(scene.start_pose.position, yaw=0.0)
+    prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
+    heights = prepared.graph.positions[:, 2] - scene.rooms[0].low[2]
+    assert len(heights) and np.all((heights >= 0.9 - 0.15) & (heights <= 1.5 + 0.15 + 0.3))
