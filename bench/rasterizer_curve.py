@@ -50,7 +50,7 @@ def time_step(n: int, size: int, device: torch.device, repeats: int) -> tuple[fl
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--counts', type=int, nargs='+', default=[10_000, 25_000, 50_000, 100_000, 200_000])
-    parser.add_argument('--size', type=int, default=128, help='training resolution (square)')
+    parser.add_argument('--size', type=int, default=64, help='training resolution (square; the CPU default is 64)')
     parser.add_argument('--repeats', type=int, default=2)
     parser.add_argument('--device', default='cuda' if torch.cuda.is_available() else 'cpu')
     parser.add_argument('--plot', help='write the curve to this PNG')

@@ -3,22 +3,137 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 218843902
+    nanoseconds: 187993659198
   files:
   - duration:
-      nanoseconds: 218843902
-    message_count: 658
+      nanoseconds: 187993659198
+    message_count: 1255
     path: sample_tour.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797218058956516931
-  message_count: 658
+      nanoseconds_since_epoch: 1797227132259993175
+  message_count: 1255
   relative_file_paths:
   - sample_tour.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797218058956516931
+    nanoseconds_since_epoch: 1797227132259993175
   storage_identifier: mcap
   topics_with_message_count:
+  - message_count: 97
+    topic_metadata:
+      name: /map_updated
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/MapUpdated
+      type_description_hash: 
+        RIHS01_765728d3e0dcce41ea7a90c254ba0a7f5fd884548e47ab79ceea7656e6a954ee
+  - message_count: 97
+    topic_metadata:
+      name: /occupancy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 97
+    topic_metadata:
+      name: /frontiers
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 97
+    topic_metadata:
+      name: /rois
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 2
+    topic_metadata:
+      name: /gaussians
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   - message_count: 1
     topic_metadata:
       name: /plan
@@ -42,7 +157,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Path
       type_description_hash: 
         RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /rgb/image_raw
       offered_qos_profiles:
@@ -65,7 +180,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Image
       type_description_hash: 
         RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /rgb/camera_info
       offered_qos_profiles:
@@ -88,7 +203,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CameraInfo
       type_description_hash: 
         RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /depth_to_rgb/image_raw
       offered_qos_profiles:
@@ -111,7 +226,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Image
       type_description_hash: 
         RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /depth_to_rgb/camera_info
       offered_qos_profiles:
@@ -134,7 +249,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CameraInfo
       type_description_hash: 
         RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /points2
       offered_qos_profiles:
@@ -157,7 +272,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/PointCloud2
       type_description_hash: 
         RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /camera_pose
       offered_qos_profiles:
@@ -180,7 +295,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /odom
       offered_qos_profiles:
@@ -203,7 +318,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -226,7 +341,7 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 73
+  - message_count: 96
     topic_metadata:
       name: /episode_status
       offered_qos_profiles:

@@ -42,7 +42,7 @@ def unpack(cloud: Cloud) -> dict[str, np.ndarray]:
 class MapClouds(NamedTuple):
     """The published maps as clouds, and the counts map_updated reports."""
 
-    clouds: dict[str, Cloud]  # occupancy, frontiers, rois, gaussians
+    clouds: dict[str, Cloud]  # occupancy, free_space, frontiers, rois, gaussians
     num_free: int
     num_occupied: int
     num_frontiers: int
@@ -52,9 +52,10 @@ class MapClouds(NamedTuple):
 
 
 def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
-    """Occupied voxels, frontiers, ROIs (with normals, kind and id) and Gaussians as named-field clouds."""
+    """Occupied and free voxels, frontiers, ROIs (with normals, kind and id) and Gaussians as named-field clouds."""
     states = voxels.states()
     occupied = voxels.centres(np.argwhere(states == VoxelState.OCCUPIED))
+    free = voxels.centres(np.argwhere(states == VoxelState.FREE))
     frontiers = voxels.centres(voxels.frontiers())
     with torch.no_grad():
         means, opacities = surfels.means.cpu().numpy(), surfels.opacities.cpu().numpy()
@@ -65,11 +66,12 @@ def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
     roi_centres = voxels.centres(rois.indices)
     clouds = {
         'occupancy': pack(dict(zip('xyz', occupied.T))),
+        'free_space': pack(dict(zip('xyz', free.T))),
         'frontiers': pack(dict(zip('xyz', frontiers.T))),
         'rois': pack({**dict(zip('xyz', roi_centres.T)), **dict(zip(('nx', 'ny', 'nz'), rois.normals.T)),
                       'kind': rois.kinds, 'id': np.arange(len(rois.kinds))}),
         'gaussians': pack({**dict(zip('xyz', means.T)), 'opacity': opacities, 'confidence': confidences,
                            **dict(zip('rgb', colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
     }
-    return MapClouds(clouds, int((states == VoxelState.FREE).sum()), len(occupied), len(frontiers), len(rois.kinds),
+    return MapClouds(clouds, len(free), len(occupied), len(frontiers), len(rois.kinds),
                      len(means), rois)

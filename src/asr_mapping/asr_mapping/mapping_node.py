@@ -3,7 +3,7 @@
 Subscribes to colour (rgb8/bgra8/...), depth (16UC1 mm or 32FC1 m), camera info
 (any resolution) and the camera pose, matched by stamp. Each frame is queued and
 integrated by a timer, so slow mapping never blocks the subscriptions. Publishes
-occupancy, frontiers, ROIs and the Gaussians as PointCloud2 with named fields
+occupied and free voxels, frontiers, ROIs and the Gaussians as PointCloud2 with named fields
 (reliable, transient local) and a map_updated message with the frame count. The
 score_viewpoints service scores candidate camera poses against the map (ROI ids
 refer to the latest rois cloud); save_map writes the Gaussians as a 3DGS PLY and
@@ -49,7 +49,8 @@ PARAMS = {
     'map_frame': Param('map', ''),
     'colour_topic': Param('rgb/image_raw', ''), 'depth_topic': Param('depth_to_rgb/image_raw', ''),
     'info_topic': Param('rgb/camera_info', ''), 'pose_topic': Param('camera_pose', ''),
-    'occupancy_topic': Param('occupancy', ''), 'frontiers_topic': Param('frontiers', ''),
+    'occupancy_topic': Param('occupancy', ''), 'free_space_topic': Param('free_space', ''),
+    'frontiers_topic': Param('frontiers', ''),
     'rois_topic': Param('rois', ''), 'gaussians_topic': Param('gaussians', ''),
     'updated_topic': Param('map_updated', ''), 'save_service': Param('save_map', ''),
     'score_service': Param('score_viewpoints', ''),
@@ -91,7 +92,7 @@ class MappingNode(Node):
         self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, sensors)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched)
-                        for k in ('occupancy', 'frontiers', 'rois', 'gaussians')}
+                        for k in ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')}
         self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)
         self.create_service(SaveMap, p['save_service'], self._on_save)
         self.create_service(ScoreViewpoints, p['score_service'], self._on_score)

@@ -20,6 +20,7 @@ mapping:
     info_topic: "rgb/camera_info"
     pose_topic: "camera_pose"
     occupancy_topic: "occupancy"
+    free_space_topic: "free_space"
     frontiers_topic: "frontiers"
     rois_topic: "rois"
     gaussians_topic: "gaussians"

@@ -64,3 +64,4 @@ def test_map_clouds_carry_named_fields_and_counts() -> None:
     rois = unpack(maps.clouds['rois'])
     assert len(rois['id']) == maps.num_rois and np.array_equal(rois['id'], np.arange(maps.num_rois))
     assert len(unpack(maps.clouds['occupancy'])['x']) == maps.num_occupied
+    assert len(unpack(maps.clouds['free_space'])['x']) == maps.num_free > 0

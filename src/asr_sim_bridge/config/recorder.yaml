@@ -19,6 +19,7 @@ episode_recorder:
       - "episode_status asr_msgs/msg/EpisodeStatus"
       - "map_updated asr_msgs/msg/MapUpdated"
       - "occupancy sensor_msgs/msg/PointCloud2"
+      - "free_space sensor_msgs/msg/PointCloud2"
       - "frontiers sensor_msgs/msg/PointCloud2"
       - "rois sensor_msgs/msg/PointCloud2"
       - "gaussians sensor_msgs/msg/PointCloud2"
