@@ -132,13 +132,17 @@ def _scores_of(scores: CandidateScores | None, kept: list[int]) -> CandidateScor
 
 
 def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, roi_sets: list[np.ndarray] | None, *,
-           trajectory: np.ndarray, config: TopologyConfig) -> Topology:
-    """Cluster the scored candidates, link them and the robot into the graph, compute the features."""
+           trajectory: np.ndarray, config: TopologyConfig, failure: str = '') -> Topology:
+    """Cluster the scored candidates, link them and the robot into the graph, compute the features.
+
+    Without scores (``failure`` says why) the graph has no candidates.
+    """
     start = time.perf_counter()
     problems = list(prepared.problems)
     graph = prepared.graph
     if scores is None or roi_sets is None:
-        problems.append('no candidate scores (the scoring service failed)')
+        if prepared.candidates:
+            problems.append(f"no candidate scores: {failure or 'the scoring failed'}")
         kept: list[int] = []
     else:
         kept = cluster(roi_sets, config=config.candidates)

@@ -75,8 +75,8 @@ def test_partial_graphs_say_why(mapped) -> None:
     config = TopologyConfig()
     robot = camera_pose(scene.start_pose.position, yaw=0.0)
     prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
-    down = finish(prepared, view, None, None, trajectory=np.zeros((0, 3)), config=config)
-    assert down.partial and 'scoring service' in down.status and len(down.candidate_nodes) == 0
+    down = finish(prepared, view, None, None, trajectory=np.zeros((0, 3)), config=config, failure='the service is down')
+    assert down.partial and 'no candidate scores: the service is down' in down.status and len(down.candidate_nodes) == 0
     assert len(down.positions) > 1  # the skeleton is still there
     inside_wall = camera_pose(np.array([-5.0, -5.0, 1.2]), yaw=0.0)
     lost = finish(prepare(view, inside_wall, config=config, rng=np.random.default_rng(0)), view, *scorer([]),

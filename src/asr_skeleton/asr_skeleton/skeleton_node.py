@@ -1,0 +1,214 @@
+"""Skeleton node: on each decision request, the graph of free space with scored candidate viewpoints.
+
+Keeps the mapping node's latest clouds (occupied and free voxels, frontiers, ROIs,
+Gaussians) and the camera trajectory. A decision request waits until map_updated
+holds the frames it asks for; then the node extracts the skeleton graph, samples
+candidates, has the mapping node score them (score_viewpoints), clusters and links
+them, and publishes the graph (asr_msgs/TopoGraph), the BEV image and a MarkerArray.
+A map that never comes, a scoring service that is down or slow, an empty map or a
+robot outside free space give a graph marked partial with the reason, never a hang.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from asr_msgs.msg import BevImage, DecisionRequest, MapUpdated, TopoGraph
+from asr_msgs.srv import ScoreViewpoints
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+
+from asr_sim_bridge import node_runtime
+from asr_sim_bridge.node_params import Param, declare
+from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
+from asr_skeleton import messages
+from asr_skeleton.bev import bev_image
+from asr_skeleton.candidates import CandidateConfig
+from asr_skeleton.features import CandidateScores
+from asr_skeleton.topology import GraphKind, Prepared, Profile, TopologyConfig, finish, prepare
+
+PARAMS = {
+    'resolution': Param(0.3, "voxel size of the mapping node's grid, metres"),
+    'graph_kind': Param('skeleton3d', 'skeleton3d (the paper) or voronoi2d (the ablation)'),
+    'profile': Param('free_flying', 'free_flying keeps every node; ground keeps those in the height band'),
+    'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
+    'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
+    'spacing': Param(1.0, 'metres between nodes along a long branch'),
+    'candidates': Param(100, 'candidates sampled per step (ActiveGS: 100, of which 30 ROI-driven)'),
+    'jaccard': Param(0.5, 'Jaccard similarity at which two candidates merge'),
+    'min_for_merging': Param(10, 'no merging below this many candidates'),
+    'bev_size': Param(128, 'BEV image width and height, pixels'),
+    'scoring_pixels': Param(32 * 32, "pixels of the mapping node's scoring image (scoring_width x height)"),
+    'scoring_timeout': Param(30.0, 'seconds to wait for the scoring service'),
+    'map_timeout': Param(120.0, 'seconds a request may wait for the map to hold its frames'),
+    'seed': Param(0, 'seed of the candidate sampling'),
+    'map_frame': Param('map', ''),
+    'request_topic': Param('decision_request', ''), 'updated_topic': Param('map_updated', ''),
+    'occupancy_topic': Param('occupancy', ''), 'free_space_topic': Param('free_space', ''),
+    'frontiers_topic': Param('frontiers', ''), 'rois_topic': Param('rois', ''), 'gaussians_topic': Param('gaussians', ''),
+    'pose_topic': Param('camera_pose', ''), 'score_service': Param('score_viewpoints', ''),
+    'graph_topic': Param('graph', ''), 'bev_topic': Param('bev', ''), 'markers_topic': Param('graph_markers', ''),
+}
+CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')
+ROI_FIELDS = ('x', 'y', 'z', 'nx', 'ny', 'nz', 'kind', 'id')
+
+
+class SkeletonNode(Node):
+    """Holds the latest maps and one pending request; the algorithms live in the core modules."""
+
+    def __init__(self) -> None:
+        super().__init__('skeleton')
+        self.p = p = declare(self, PARAMS)
+        self.config = TopologyConfig(
+            kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
+            height_band=(p['height_min'], p['height_max']),
+            candidates=CandidateConfig(count=p['candidates'], jaccard=p['jaccard'], min_for_merging=p['min_for_merging']))
+        self._rng = np.random.default_rng(p['seed'])
+        self.clouds: dict[str, PointCloud2] = {}
+        self.update: MapUpdated | None = None
+        self.trajectory: list[np.ndarray] = []
+        self.pending: tuple[DecisionRequest, float] | None = None
+        self._scoring = None
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        for name in CLOUDS:
+            self.create_subscription(PointCloud2, p[f'{name}_topic'], lambda m, n=name: self._on_cloud(n, m), latched)
+        self.create_subscription(MapUpdated, p['updated_topic'], self._on_update, latched)
+        self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
+        self.create_subscription(DecisionRequest, p['request_topic'], self._on_request, deep)
+        self._client = self.create_client(ScoreViewpoints, p['score_service'])
+        self._graph_pub = self.create_publisher(TopoGraph, p['graph_topic'], latched)
+        self._bev_pub = self.create_publisher(BevImage, p['bev_topic'], latched)
+        self._marker_pub = self.create_publisher(MarkerArray, p['markers_topic'], latched)
+        self.create_timer(0.5, self._check_timeouts)
+        self.get_logger().info(f"Skeleton graphs ({p['graph_kind']}, {p['profile']}) at {p['resolution']} m voxels")
+
+    def _on_cloud(self, name: str, msg: PointCloud2) -> None:
+        self.clouds[name] = msg
+        self._try_build()
+
+    def _on_update(self, msg: MapUpdated) -> None:
+        self.update = msg
+        self._try_build()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        if np.all(np.isfinite([p.x, p.y, p.z])):
+            self.trajectory.append(np.array([p.x, p.y, p.z]))
+
+    def _on_request(self, msg: DecisionRequest) -> None:
+        if self.pending is not None or self._scoring is not None:
+            self.get_logger().warning(f'Decision request {msg.step_id} replaces one still being answered')
+            self._scoring = None
+        self.pending = (msg, time.monotonic())
+        self._try_build()
+
+    def _map_ready(self, request: DecisionRequest) -> bool:
+        if self.update is None or self.update.frames_integrated < request.frames_required:
+            return False
+        stamp = self.update.header.stamp  # every cloud of that update carries its stamp
+        return all(n in self.clouds and self.clouds[n].header.stamp == stamp for n in CLOUDS if n != 'gaussians')
+
+    def _try_build(self) -> None:
+        if self.pending is None or self._scoring is not None or not self._map_ready(self.pending[0]):
+            return
+        request, _ = self.pending
+        try:
+            view = self._view()
+            robot = pose_from_msg(request.robot_pose)
+        except (messages.CloudError, ValueError) as exc:
+            return self._publish_partial(request, f'cannot read the map or the robot pose: {exc}')
+        prepared = prepare(view, robot, config=self.config, rng=self._rng)
+        if not prepared.candidates or not self._client.service_is_ready():
+            reason = f"the {self.p['score_service']} service is not up" if prepared.candidates else 'nothing to score'
+            return self._finish(request, view, prepared, None, reason)
+        call = ScoreViewpoints.Request(candidate_poses=[pose_msg(c) for c in prepared.candidates],
+                                       frames_required=request.frames_required)
+        future = self._client.call_async(call)
+        self._scoring = (future, request, view, prepared, time.monotonic())
+        future.add_done_callback(lambda f, token=self._scoring: self._on_scores(token))
+
+    def _on_scores(self, token) -> None:
+        if self._scoring is not token:
+            return  # a timed-out or replaced call
+        future, request, view, prepared, _ = token
+        self._scoring = None
+        answer = future.result()
+        if answer is None or not answer.success:
+            return self._finish(request, view, prepared, None, answer.message if answer else 'no answer')
+        offsets = np.asarray(answer.roi_offsets, dtype=np.int64)
+        ids = np.asarray(answer.roi_ids, dtype=np.int64)
+        roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(len(prepared.candidates))]
+        scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
+                                 np.asarray(answer.opacity_sum), self.p['scoring_pixels'])
+        self._finish(request, view, prepared, (scores, roi_sets), None)
+
+    def _check_timeouts(self) -> None:
+        now = time.monotonic()
+        if self._scoring is not None and now - self._scoring[-1] > self.p['scoring_timeout']:
+            _, request, view, prepared, _ = self._scoring
+            self._scoring = None
+            self._finish(request, view, prepared, None, f"no answer within {self.p['scoring_timeout']:.0f} s")
+        elif self.pending is not None and self._scoring is None and now - self.pending[1] > self.p['map_timeout']:
+            request = self.pending[0]
+            frames = self.update.frames_integrated if self.update else 0
+            self._publish_partial(request, f'the map holds {frames} frames, not the {request.frames_required} '
+                                           f"asked for, after {self.p['map_timeout']:.0f} s")
+
+    def _view(self):
+        rois = messages.cloud_columns(self.clouds['rois'], ROI_FIELDS)
+        return messages.map_view(occupied=messages.xyz(self.clouds['occupancy']), free=messages.xyz(self.clouds['free_space']),
+                                 frontiers=messages.xyz(self.clouds['frontiers']), rois=rois, resolution=self.p['resolution'])
+
+    def _finish(self, request: DecisionRequest, view, prepared: Prepared, scored, failure: str | None) -> None:
+        if failure and prepared.candidates:
+            self.get_logger().error(f'Step {request.step_id}: scoring failed ({failure}); the graph has no candidates')
+        scores, roi_sets = scored if scored else (None, None)
+        trajectory = np.array(self.trajectory).reshape(-1, 3)
+        topology = finish(prepared, view, scores, roi_sets, trajectory=trajectory, config=self.config,
+                          failure=failure or '')
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
+        try:
+            gaussians = messages.gaussian_columns(self.clouds.get('gaussians'))
+        except messages.CloudError as exc:
+            self.get_logger().error(f'The Gaussians cloud is unusable for the BEV ({exc}); it is left out')
+            gaussians = messages.gaussian_columns(None)
+        bev = bev_image(view.states, view.frontier, voxel_origin=view.origin, voxel_resolution=view.resolution,
+                        gaussians=gaussians, trail=trajectory, size=self.p['bev_size'])
+        self._publish(request, topology, header, bev)
+
+    def _publish_partial(self, request: DecisionRequest, reason: str) -> None:
+        """An empty graph marked partial, and markers that clear the last one."""
+        self.pending = None
+        self.get_logger().error(f'Step {request.step_id}: {reason}; publishing an empty graph')
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
+        self._graph_pub.publish(TopoGraph(header=header, episode_id=request.episode_id, step_id=request.step_id,
+                                          graph_kind=self.p['graph_kind'], partial=True, status=reason))
+        self._marker_pub.publish(MarkerArray(markers=[messages.Marker(header=header, ns='graph', id=0,
+                                                                      action=messages.Marker.DELETEALL)]))
+
+    def _publish(self, request: DecisionRequest, topology, header: Header, bev) -> None:
+        self.pending = None
+        self._graph_pub.publish(messages.graph_msg(topology, header=header, episode_id=request.episode_id,
+                                                   step_id=request.step_id, kind=self.p['graph_kind']))
+        if bev is not None:
+            self._bev_pub.publish(messages.bev_msg(bev, header=header, step_id=request.step_id))
+        self._marker_pub.publish(messages.markers(topology, header=header))
+        log = self.get_logger().warning if topology.partial else self.get_logger().info
+        log(f'Step {request.step_id}: {len(topology.positions)} nodes, {len(topology.edges)} edges, '
+            f'{len(topology.candidate_nodes)} candidates in {topology.graph_seconds + topology.candidate_seconds:.2f} s'
+            + (f' (partial: {topology.status})' if topology.partial else ''))
+
+
+def main(args: list[str] | None = None) -> int:
+    return node_runtime.run_node(args, executable='skeleton', summary=__doc__.strip(), params=PARAMS, factory=SkeletonNode)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,30 @@
+# The skeleton node: graph of free space, candidate viewpoints, node features, BEV image.
+skeleton:
+  ros__parameters:
+    resolution: 0.3             # must match the mapping node's voxel size
+    graph_kind: "skeleton3d"    # skeleton3d (the paper) or voronoi2d (the 2D ablation)
+    profile: "free_flying"      # free_flying keeps every node; ground keeps nodes height_min..height_max above the floor
+    height_min: 0.3
+    height_max: 1.8
+    spacing: 1.0                # metres between nodes along a long branch
+    candidates: 100             # sampled per step (ActiveGS: 100, of which up to 30 ROI-driven)
+    jaccard: 0.5                # similarity of visible ROI sets at which candidates merge
+    min_for_merging: 10         # no merging below this many candidates
+    bev_size: 128               # BEV image pixels per side
+    scoring_pixels: 1024        # the mapping node's scoring_width x scoring_height
+    scoring_timeout: 30.0       # seconds to wait for score_viewpoints
+    map_timeout: 120.0          # seconds a request may wait for the map to hold its frames
+    seed: 0
+    map_frame: "map"
+    request_topic: "decision_request"
+    updated_topic: "map_updated"
+    occupancy_topic: "occupancy"
+    free_space_topic: "free_space"
+    frontiers_topic: "frontiers"
+    rois_topic: "rois"
+    gaussians_topic: "gaussians"
+    pose_topic: "camera_pose"
+    score_service: "score_viewpoints"
+    graph_topic: "graph"
+    bev_topic: "bev"
+    markers_topic: "graph_markers"
