@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,39 +24,28 @@ from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode, slerp_y
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
+from ros_watch import Watcher  # noqa: E402
 
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-class Watcher:
+class MapWatcher(Watcher):
     def __init__(self) -> None:
-        self.node = rclpy.create_node('mapping_test')
+        super().__init__('mapping_test')
         self.updates: list[MapUpdated] = []
         self.node.create_subscription(MapUpdated, 'map_updated', self.updates.append, LATCHED)
-
-    def spin_until(self, predicate, timeout: float = 120.0) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            assert time.monotonic() < deadline, 'timed out'
-            rclpy.spin_once(self.node, timeout_sec=0.05)
-
-    def call(self, client, request):
-        assert client.wait_for_service(timeout_sec=30)
-        future = client.call_async(request)
-        self.spin_until(future.done)
-        return future.result()
 
 
 @pytest.fixture
 def ros():
     rclpy.init()
-    watcher = Watcher()
+    watcher = MapWatcher()
     yield watcher
     watcher.node.destroy_node()
     rclpy.try_shutdown()
 
 
-def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: Watcher) -> None:
+def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: MapWatcher) -> None:
     mapping = start(['mapping', '--ros-args', '-p', 'iterations:=2'], log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=96', '-p', 'height:=96',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
@@ -95,7 +83,7 @@ def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: Watc
         assert stop(mapping) == 0, mapping.output()
 
 
-def check_scoring(ros: Watcher, *, frames: int, seen, unseen) -> None:
+def check_scoring(ros: MapWatcher, *, frames: int, seen, unseen) -> None:
     client = ros.node.create_client(ScoreViewpoints, 'score_viewpoints')
     request = ScoreViewpoints.Request(candidate_poses=[pose_msg(seen), pose_msg(unseen)], frames_required=frames)
     scores = ros.call(client, request)
@@ -114,7 +102,7 @@ def check_scoring(ros: Watcher, *, frames: int, seen, unseen) -> None:
     assert not refused.success and 'invalid' in refused.message
 
 
-def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: Watcher) -> None:
+def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: MapWatcher) -> None:
     mapping = start(['mapping'], log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)

@@ -82,6 +82,11 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     assert mapped['psnr'] > blank['psnr'] + 5 and mapped['completeness'] > 0.3 and mapped['lpips'] is None
     assert 'LPIPS not computed (no weights given)' in metrics.stdout
     assert (tmp_path / 'tour_map' / 'voxels.npz').exists()
+    # The tour asked for a skeleton graph at its end (24 frames) and waited for it.
+    assert [r.frames_required for r in topics['/decision_request']] == [frames]
+    graph = topics['/graph'][-1]
+    assert graph.step_id == frames and not graph.partial, graph.status
+    assert len(graph.candidate_nodes) > 0 and len(topics['/bev']) == 1 and len(topics['/graph_markers']) == 1
 
 
 class Driver:

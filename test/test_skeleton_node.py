@@ -30,13 +30,14 @@ from asr_sim_bridge.sim.tour import VoxelPaths, look_around
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
+from ros_watch import Watcher  # noqa: E402
 
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-class Watcher:
+class GraphWatcher(Watcher):
     def __init__(self) -> None:
-        self.node = rclpy.create_node('skeleton_test')
+        super().__init__('skeleton_test')
         self.graphs: list[TopoGraph] = []
         self.bevs: list[BevImage] = []
         self.markers: list[MarkerArray] = []
@@ -49,12 +50,6 @@ class Watcher:
         self.node.create_subscription(EpisodeStatus, 'episode_status', self.statuses.append, LATCHED)
         self.requests = self.node.create_publisher(DecisionRequest, 'decision_request', LATCHED)
 
-    def spin_until(self, predicate, timeout: float = 120.0) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            assert time.monotonic() < deadline, 'timed out'
-            rclpy.spin_once(self.node, timeout_sec=0.05)
-
     def ask(self, step: int, frames: int, robot) -> TopoGraph:
         self.requests.publish(DecisionRequest(episode_id='test', step_id=step, frames_required=frames, robot_pose=pose_msg(robot)))
         self.spin_until(lambda: any(g.step_id == step for g in self.graphs), timeout=240)
@@ -64,7 +59,7 @@ class Watcher:
 @pytest.fixture
 def ros():
     rclpy.init()
-    watcher = Watcher()
+    watcher = GraphWatcher()
     yield watcher
     watcher.node.destroy_node()
     rclpy.try_shutdown()
@@ -85,7 +80,7 @@ def two_floor_path(scene) -> list:
     return poses
 
 
-def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: Watcher) -> None:
+def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: GraphWatcher) -> None:
     scene = builtin_scene('two_storey', 0)
     mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'scoring_width:=16', '-p', 'scoring_height:=16'],
                     log=tmp_path / 'mapping.log')
@@ -145,7 +140,7 @@ def reachable(start: int, sources, targets) -> set[int]:
     return reached
 
 
-def publish_map(ros: Watcher) -> None:
+def publish_map(ros: GraphWatcher) -> None:
     """A small mapped wall, as the mapping node would publish it (no mapping node, so no scoring service)."""
     voxels = VoxelMap()
     look_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -163,7 +158,7 @@ def publish_map(ros: Watcher) -> None:
     ros.keep[-1].publish(MapUpdated(header=header, frames_integrated=1))
 
 
-def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Path, ros: Watcher) -> None:
+def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Path, ros: GraphWatcher) -> None:
     skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=2.0', '-p', 'scoring_timeout:=1.0'],
                      log=tmp_path / 'skeleton.log')
     robot = camera_pose(np.array([0.45, 0.15, 1.05]), yaw=0.0)

@@ -100,6 +100,11 @@ class MappingNode(Node):
         self.get_logger().info(f"Mapping at {p['resolution']} m voxels, surfels at {p['train_width']}x{p['train_height']} "
                                f"on {device}")
 
+    def on_stop(self, _executor) -> None:
+        """The last maps still in flight to a slower subscriber (the recorder) are delivered before exit."""
+        if not node_runtime.flush([*self._clouds.values(), self._updated], timeout_s=30.0):
+            self.get_logger().warning('Not every subscriber acknowledged the last maps before shutdown')
+
     def _on_info(self, msg: CameraInfo) -> None:
         self._assembler.add('info', _stamp_ns(msg.header), (tuple(msg.k), (msg.width, msg.height)))
 

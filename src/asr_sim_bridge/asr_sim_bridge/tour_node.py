@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
-from asr_msgs.msg import EpisodeStatus, MapUpdated
+from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import SaveMap
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
@@ -34,6 +34,10 @@ PARAMS = {
     'map_directory': Param('', 'when set: wait for the mapping node to take every frame, then save the map here'),
     'map_updated_topic': Param('map_updated', 'where the mapping node reports its frame count'),
     'save_service': Param('save_map', "the mapping node's map-saving service"),
+    'request_every': Param(0, 'ask for a skeleton graph every N frames and at the end (0: never)'),
+    'pose_topic': Param('camera_pose', "the bridge's camera poses, one per frame"),
+    'request_topic': Param('decision_request', 'where the skeleton node takes requests'),
+    'graph_topic': Param('graph', 'where the skeleton node answers'),
 }
 
 
@@ -55,7 +59,16 @@ class ScriptedTour(Node):
         self._mapped = 0
         self._saving = False
         self._reached = False
+        self._saved = not p['map_directory']
         self.result: int | None = None
+        self._poses_seen = 0
+        self._last_pose = None
+        self._asked: set[int] = set()
+        self._answered: set[int] = set()
+        if p['request_every'] > 0:
+            self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, status_qos)
+            self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, status_qos)
+            self._request_pub = self.create_publisher(DecisionRequest, p['request_topic'], status_qos)
         if p['map_directory']:
             self.create_subscription(MapUpdated, p['map_updated_topic'], self._on_map_updated, status_qos)
             self._save_client = self.create_client(SaveMap, p['save_service'])
@@ -82,11 +95,45 @@ class ScriptedTour(Node):
             log = self.get_logger().info if reached else self.get_logger().error
             log(f'Tour ended: {status.message}; {status.frames_used} frames, {status.path_length:.2f} m')
             self._frames_sent = status.frames_used
-            if not self.p['map_directory']:
-                self.result = 0 if reached else 1
-                return
-            self.get_logger().info(f'Waiting for the mapping node to take all {status.frames_used} frames')
-            self._save_when_mapped()
+            self._ask_at_end()
+            if self.p['map_directory']:
+                self.get_logger().info(f'Waiting for the mapping node to take all {status.frames_used} frames')
+                self._save_when_mapped()
+            self._finish_when_done()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        self._poses_seen += 1
+        self._last_pose = msg.pose
+        if self._poses_seen % self.p['request_every'] == 0:
+            self._ask(self._poses_seen)
+        self._ask_at_end()
+
+    def _ask_at_end(self) -> None:
+        """The last request once the tour has ended and its last pose is in (they may come in either order)."""
+        frames = self._frames_sent
+        if self.p['request_every'] > 0 and frames is not None and self._poses_seen >= frames and frames not in self._asked:
+            self._ask(frames)
+
+    def _ask(self, frames: int) -> None:
+        if frames in self._asked:
+            return
+        self._asked.add(frames)
+        self._request_pub.publish(DecisionRequest(
+            header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame']), episode_id='scripted_tour',
+            step_id=frames, frames_required=frames, robot_pose=self._last_pose))
+
+    def _on_graph(self, graph: TopoGraph) -> None:
+        self._answered.add(graph.step_id)
+        self.get_logger().info(f'Graph for frame {graph.step_id}: {len(graph.node_positions)} nodes, '
+                               f'{len(graph.candidate_nodes)} candidates' + (f' (partial: {graph.status})' if graph.partial else ''))
+        self._finish_when_done()
+
+    def _finish_when_done(self) -> None:
+        if self.result is not None or self._frames_sent is None or not self._saved:
+            return
+        if self.p['request_every'] > 0 and (self._frames_sent not in self._asked or not self._asked <= self._answered):
+            return
+        self.result = 0 if self._reached else 1
 
     def _on_map_updated(self, update: MapUpdated) -> None:
         self._mapped = update.frames_integrated + update.frames_dropped
@@ -110,7 +157,8 @@ class ScriptedTour(Node):
             self.result = 1
             return
         self.get_logger().info(f"Map saved: {', '.join(response.files)}")
-        self.result = 0 if self._reached else 1
+        self._saved = True
+        self._finish_when_done()
 
     def finished(self) -> bool:
         return self.result is not None

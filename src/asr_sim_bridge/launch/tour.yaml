@@ -1,8 +1,9 @@
-# Main job: the simulated bridge on a built-in scene, the mapping node, the episode
-# recorder, and a scripted tour through every room. The tour is required: when the
-# bridge reports the path done and the mapping node has taken every frame, the tour
-# has the map saved (map_directory) and exits; the launch then stops the others and
-# the recorder closes the bag.
+# Main job: the simulated bridge on a built-in scene, the mapping node, the skeleton
+# node, the episode recorder, and a scripted tour through every room. The tour asks the
+# skeleton node for a graph every 24 frames (request_every). It is required: when the
+# bridge reports the path done, the mapping node has taken every frame and every graph
+# has come, the tour has the map saved (map_directory) and exits; the launch then stops
+# the others and the recorder closes the bag.
 nodes:
   - name: sim_bridge
     package: asr_sim_bridge
@@ -13,6 +14,10 @@ nodes:
     package: asr_mapping
     executable: mapping
     parameters: [package://asr_mapping/config/mapping.yaml]
+  - name: skeleton
+    package: asr_skeleton
+    executable: skeleton
+    parameters: [package://asr_skeleton/config/skeleton.yaml]
   - name: episode_recorder
     package: asr_sim_bridge
     executable: episode_recorder
@@ -21,4 +26,5 @@ nodes:
     package: asr_sim_bridge
     executable: scripted_tour
     parameters: [package://asr_sim_bridge/config/sim_bridge.yaml]
+    arguments: ["-p", "scripted_tour:request_every:=24"]
     required: true

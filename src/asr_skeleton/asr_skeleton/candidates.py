@@ -77,20 +77,21 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
     return poses
 
 
-def jaccard(a: np.ndarray, b: np.ndarray) -> float:
+def jaccard(a: set[int], b: set[int]) -> float:
     """|A n B| / |A u B| of two ROI id sets (0 for two empty sets)."""
-    union = len(np.union1d(a, b))
-    return len(np.intersect1d(a, b)) / union if union else 0.0
+    union = len(a | b)
+    return len(a & b) / union if union else 0.0
 
 
 def cluster(roi_sets: list[np.ndarray], *, config: CandidateConfig = CandidateConfig()) -> list[int]:
     """Indices of the candidates kept: one per group of similar ROI sets, the one of maximal coverage."""
-    seeing = [i for i, ids in enumerate(roi_sets) if len(ids)]
+    sets = [set(np.asarray(ids).tolist()) for ids in roi_sets]
+    seeing = [i for i, ids in enumerate(sets) if ids]
     if len(seeing) <= config.min_for_merging:
         return seeing
     kept: list[int] = []
-    for i in sorted(seeing, key=lambda i: (-len(np.unique(roi_sets[i])), i)):
-        if all(jaccard(roi_sets[i], roi_sets[k]) < config.jaccard for k in kept):
+    for i in sorted(seeing, key=lambda i: (-len(sets[i]), i)):
+        if all(jaccard(sets[i], sets[k]) < config.jaccard for k in kept):
             kept.append(i)
     return sorted(kept)
 

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 from skimage.morphology import skeletonize as skeletonize_2d
 from skimage.morphology import thin
 
@@ -68,7 +68,7 @@ def _free_graph(free: np.ndarray, distance: np.ndarray):
     index[tuple(cells.T)] = np.arange(len(cells))
     rows, cols, weights = [], [], []
     shape = np.array(free.shape)
-    for offset in NEIGHBOURS_26:
+    for offset in NEIGHBOURS_26[len(NEIGHBOURS_26) // 2:]:  # one of each pair of opposite offsets; symmetrised below
         target = cells + offset
         ok = np.all((target >= 0) & (target < shape), axis=1)
         ok[ok] = free[tuple(target[ok].T)]
@@ -77,33 +77,50 @@ def _free_graph(free: np.ndarray, distance: np.ndarray):
         cols.append(b)
         depth = np.minimum(distance[tuple(cells[a].T)], distance[tuple(cells[b].T)])
         weights.append(np.linalg.norm(offset) / np.maximum(depth, 1e-3))
-    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    graph = coo_matrix((np.concatenate([weights, weights]), (np.concatenate([rows, cols]), np.concatenate([cols, rows]))),
                        shape=(len(cells), len(cells))).tocsr()
     return cells, index, graph
 
 
-def _join_pieces(free: np.ndarray, distance: np.ndarray, voxels: np.ndarray, components: np.ndarray) -> np.ndarray:
-    """Add to ``voxels`` the central free-space paths that join its pieces within each free component."""
+def _join_pieces(free: np.ndarray, distance: np.ndarray, voxels: np.ndarray) -> np.ndarray:
+    """Add to ``voxels`` the central free-space paths that join its pieces within each free component.
+
+    One multi-source Dijkstra from every skeleton voxel splits free space by nearest
+    piece; where two regions meet, the cheapest crossing joins those pieces, and a
+    minimum spanning tree over the pieces picks the crossings to add.
+    """
     pieces, count = ndimage.label(voxels, structure=_CUBE)
     if count <= 1:
         return voxels
-    owner = ndimage.maximum(components, labels=pieces, index=np.arange(1, count + 1)).astype(int)
-    if len(np.unique(owner)) == len(owner):
-        return voxels  # one piece per component already
     cells, index, graph = _free_graph(free, distance)
+    piece_of = pieces[tuple(cells.T)]
+    sources = index[tuple(np.argwhere(voxels).T)]
+    cost, predecessors, nearest = dijkstra(graph, indices=sources, min_only=True, return_predecessors=True)
+    region = np.where(nearest >= 0, piece_of[np.maximum(nearest, 0)], 0)
+    edges = graph.tocoo()
+    u, v = edges.row, edges.col
+    crossing = (region[u] != region[v]) & (region[u] > 0) & (region[v] > 0)
+    u, v = u[crossing], v[crossing]
+    total = cost[u] + edges.data[crossing] + cost[v]
+    best: dict[tuple[int, int], tuple[float, int, int]] = {}
+    for a, b, c, x, y in zip(region[u], region[v], total, u, v):
+        key = (min(a, b), max(a, b))
+        if key not in best or c < best[key][0]:
+            best[key] = (c, x, y)
+    if not best:
+        return voxels
+    keys = list(best)
+    pieces_graph = coo_matrix(([best[k][0] + 1e-9 for k in keys], ([k[0] for k in keys], [k[1] for k in keys])),
+                              shape=(count + 1, count + 1)).tocsr()
+    tree = minimum_spanning_tree(pieces_graph).tocoo()
     voxels = voxels.copy()
-    for component in np.unique(owner):
-        members = [p + 1 for p in np.flatnonzero(owner == component)]
-        joined = index[tuple(np.argwhere(pieces == members[0]).T)]
-        for piece in members[1:]:
-            targets = index[tuple(np.argwhere(pieces == piece).T)]
-            costs, predecessors, sources = dijkstra(graph, indices=joined, min_only=True, return_predecessors=True)
-            end = targets[np.argmin(costs[targets])]
-            path = [end]
-            while predecessors[path[-1]] >= 0:
-                path.append(int(predecessors[path[-1]]))
-            voxels[tuple(cells[path].T)] = True
-            joined = np.concatenate([joined, targets, np.array(path)])
+    for a, b in zip(tree.row, tree.col):
+        _, x, y = best[(min(a, b), max(a, b))]
+        for node in (x, y):  # each side back to the piece it is nearest to
+            while node >= 0:
+                voxels[tuple(cells[node])] = True
+                node = predecessors[node]
     return voxels
 
 
@@ -127,7 +144,7 @@ def guarded(free: np.ndarray, distance: np.ndarray, voxels: np.ndarray, componen
     for component in set(range(1, count + 1)) - set(covered.tolist()):
         inside = np.where(components == component, distance, -1.0)
         voxels[np.unravel_index(int(np.argmax(inside)), free.shape)] = True
-    return Skeleton(_join_pieces(free, distance, voxels, components), distance, components)
+    return Skeleton(_join_pieces(free, distance, voxels), distance, components)
 
 
 def voronoi_layer(free: np.ndarray, layer: int) -> Skeleton:

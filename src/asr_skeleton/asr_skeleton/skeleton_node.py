@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 
 import numpy as np
 from asr_msgs.msg import BevImage, DecisionRequest, MapUpdated, TopoGraph
@@ -60,7 +61,7 @@ ROI_FIELDS = ('x', 'y', 'z', 'nx', 'ny', 'nz', 'kind', 'id')
 
 
 class SkeletonNode(Node):
-    """Holds the latest maps and one pending request; the algorithms live in the core modules."""
+    """Holds the latest maps and the requests in order; the algorithms live in the core modules."""
 
     def __init__(self) -> None:
         super().__init__('skeleton')
@@ -73,7 +74,8 @@ class SkeletonNode(Node):
         self.clouds: dict[str, PointCloud2] = {}
         self.update: MapUpdated | None = None
         self.trajectory: list[np.ndarray] = []
-        self.pending: tuple[DecisionRequest, float] | None = None
+        self.queue: deque[DecisionRequest] = deque()  # answered in order; the head waits for its map
+        self._head_since = 0.0
         self._scoring = None
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -89,6 +91,11 @@ class SkeletonNode(Node):
         self.create_timer(0.5, self._check_timeouts)
         self.get_logger().info(f"Skeleton graphs ({p['graph_kind']}, {p['profile']}) at {p['resolution']} m voxels")
 
+    def on_stop(self, _executor) -> None:
+        """The last graph, BEV and markers still in flight to a slower subscriber are delivered before exit."""
+        if not node_runtime.flush([self._graph_pub, self._bev_pub, self._marker_pub], timeout_s=30.0):
+            self.get_logger().warning('Not every subscriber acknowledged the last graph before shutdown')
+
     def _on_cloud(self, name: str, msg: PointCloud2) -> None:
         self.clouds[name] = msg
         self._try_build()
@@ -103,10 +110,9 @@ class SkeletonNode(Node):
             self.trajectory.append(np.array([p.x, p.y, p.z]))
 
     def _on_request(self, msg: DecisionRequest) -> None:
-        if self.pending is not None or self._scoring is not None:
-            self.get_logger().warning(f'Decision request {msg.step_id} replaces one still being answered')
-            self._scoring = None
-        self.pending = (msg, time.monotonic())
+        if not self.queue:
+            self._head_since = time.monotonic()
+        self.queue.append(msg)
         self._try_build()
 
     def _map_ready(self, request: DecisionRequest) -> bool:
@@ -116,9 +122,9 @@ class SkeletonNode(Node):
         return all(n in self.clouds and self.clouds[n].header.stamp == stamp for n in CLOUDS if n != 'gaussians')
 
     def _try_build(self) -> None:
-        if self.pending is None or self._scoring is not None or not self._map_ready(self.pending[0]):
+        if not self.queue or self._scoring is not None or not self._map_ready(self.queue[0]):
             return
-        request, _ = self.pending
+        request = self.queue[0]
         try:
             view = self._view()
             robot = pose_from_msg(request.robot_pose)
@@ -155,8 +161,8 @@ class SkeletonNode(Node):
             _, request, view, prepared, _ = self._scoring
             self._scoring = None
             self._finish(request, view, prepared, None, f"no answer within {self.p['scoring_timeout']:.0f} s")
-        elif self.pending is not None and self._scoring is None and now - self.pending[1] > self.p['map_timeout']:
-            request = self.pending[0]
+        elif self.queue and self._scoring is None and now - self._head_since > self.p['map_timeout']:
+            request = self.queue[0]
             frames = self.update.frames_integrated if self.update else 0
             self._publish_partial(request, f'the map holds {frames} frames, not the {request.frames_required} '
                                            f"asked for, after {self.p['map_timeout']:.0f} s")
@@ -185,16 +191,21 @@ class SkeletonNode(Node):
 
     def _publish_partial(self, request: DecisionRequest, reason: str) -> None:
         """An empty graph marked partial, and markers that clear the last one."""
-        self.pending = None
+        self._answered()
         self.get_logger().error(f'Step {request.step_id}: {reason}; publishing an empty graph')
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
         self._graph_pub.publish(TopoGraph(header=header, episode_id=request.episode_id, step_id=request.step_id,
                                           graph_kind=self.p['graph_kind'], partial=True, status=reason))
         self._marker_pub.publish(MarkerArray(markers=[messages.Marker(header=header, ns='graph', id=0,
                                                                       action=messages.Marker.DELETEALL)]))
+        self._try_build()  # the next request may be ready already
+
+    def _answered(self) -> None:
+        self.queue.popleft()
+        self._head_since = time.monotonic()
 
     def _publish(self, request: DecisionRequest, topology, header: Header, bev) -> None:
-        self.pending = None
+        self._answered()
         self._graph_pub.publish(messages.graph_msg(topology, header=header, episode_id=request.episode_id,
                                                    step_id=request.step_id, kind=self.p['graph_kind']))
         if bev is not None:
@@ -204,6 +215,7 @@ class SkeletonNode(Node):
         log(f'Step {request.step_id}: {len(topology.positions)} nodes, {len(topology.edges)} edges, '
             f'{len(topology.candidate_nodes)} candidates in {topology.graph_seconds + topology.candidate_seconds:.2f} s'
             + (f' (partial: {topology.status})' if topology.partial else ''))
+        self._try_build()  # the next request may be ready already
 
 
 def main(args: list[str] | None = None) -> int:

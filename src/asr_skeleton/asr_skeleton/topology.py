@@ -57,7 +57,8 @@ class Prepared(NamedTuple):
     candidates: list[Pose]
     robot: Pose
     problems: list[str]
-    seconds: float
+    graph_seconds: float  # skeleton and graph
+    sampling_seconds: float  # candidate sampling
 
 
 class Topology(NamedTuple):
@@ -74,8 +75,8 @@ class Topology(NamedTuple):
     robot_node: int
     partial: bool
     status: str  # why it is partial
-    graph_seconds: float
-    candidate_seconds: float
+    graph_seconds: float  # skeleton and graph extraction
+    candidate_seconds: float  # sampling, clustering, linking and features (scoring not included)
 
 
 def height_above_floor(states: np.ndarray, resolution: float) -> np.ndarray:
@@ -95,7 +96,7 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     problems = []
     if not free.any():
         problems.append('the map has no free space yet' if view.states.size else 'the map is empty')
-        return Prepared(empty_graph(), free, [], robot, problems, time.perf_counter() - start)
+        return Prepared(empty_graph(), free, [], robot, problems, time.perf_counter() - start, 0.0)
     robot_cell = np.floor((robot.position - view.origin) / view.resolution).astype(int)
     if config.kind is GraphKind.VORONOI_2D:  # the ablation: the robot's horizontal layer only
         layer = int(np.clip(robot_cell[2], 0, free.shape[2] - 1))
@@ -111,10 +112,11 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     graph = contract(voxels, origin=view.origin, resolution=view.resolution, spacing=config.spacing, free=allowed)
     if not len(graph.cells):
         problems.append('free space has no skeleton in the allowed band')
+    sampling = time.perf_counter()
     centres = view.origin + (np.argwhere(allowed) + 0.5) * view.resolution
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
                                    config=config.candidates)
-    return Prepared(graph, allowed, candidates, robot, problems, time.perf_counter() - start)
+    return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
 
 
 def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
@@ -174,4 +176,5 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     return Topology(positions, types, features, np.vstack(edges).astype(np.int64), np.concatenate(lengths),
                     np.arange(count, count + len(reachable)), [prepared.candidates[k] for k in reachable],
                     [roi_sets[k] for k in reachable] if roi_sets else [], len(positions) - 1, bool(problems),
-                    '; '.join(problems), prepared.seconds, time.perf_counter() - start)
+                    '; '.join(problems), prepared.graph_seconds,
+                    prepared.sampling_seconds + time.perf_counter() - start)

@@ -24,7 +24,7 @@ def test_identical_roi_sets_merge_disjoint_ones_never_and_the_widest_is_kept() -
 def test_few_candidates_are_not_merged() -> None:
     sets = [np.array([1, 2]), np.array([1, 2]), np.array([1, 2])]
     assert cluster(sets, config=CandidateConfig(min_for_merging=10)) == [0, 1, 2]
-    assert jaccard(np.array([1, 2]), np.array([2, 3])) == pytest.approx(1 / 3)
+    assert jaccard({1, 2}, {2, 3}) == pytest.approx(1 / 3) and jaccard(set(), set()) == 0
 
 
 def test_roi_candidates_lie_in_the_cone_and_look_at_their_roi() -> None:

@@ -1,0 +1,26 @@
+"""A test-side rclpy node that spins until a condition holds and calls services."""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+
+
+class Watcher:
+    """Owns a node; subclasses add the subscriptions a test watches."""
+
+    def __init__(self, name: str) -> None:
+        self.node = rclpy.create_node(name)
+
+    def spin_until(self, predicate, timeout: float = 120.0) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            assert time.monotonic() < deadline, 'timed out'
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def call(self, client, request):
+        assert client.wait_for_service(timeout_sec=30)
+        future = client.call_async(request)
+        self.spin_until(future.done)
+        return future.result()
