@@ -94,6 +94,7 @@ def check_scoring(ros: MapWatcher, *, frames: int, seen, unseen) -> None:
     assert scores.opacity_sum[0] > 2 * scores.opacity_sum[1]
     assert scores.unexplored_share[1] > scores.unexplored_share[0]
     assert scores.visible_frontiers[1] > 0 and scores.scoring_time > 0
+    assert scores.image_pixels == 32 * 32 and max(scores.opacity_sum) <= scores.image_pixels
     early = ros.call(client, ScoreViewpoints.Request(candidate_poses=[pose_msg(seen)], frames_required=frames + 100))
     assert not early.success and f'{frames + 100} required' in early.message
     broken = pose_msg(seen)

@@ -86,7 +86,7 @@ def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: 
                     log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_storey', '-p', 'width:=64', '-p', 'height:=64',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
-    skeleton = start(['skeleton', '--ros-args', '-p', 'scoring_pixels:=256'], log=tmp_path / 'skeleton.log')
+    skeleton = start(['skeleton'], log=tmp_path / 'skeleton.log')
     try:
         wait_for_text(skeleton, 'Skeleton graphs', timeout=60)
         wait_for_text(mapping, 'Mapping at', timeout=60)

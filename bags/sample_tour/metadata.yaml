@@ -3,22 +3,91 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 187993659198
+    nanoseconds: 104963997414
   files:
   - duration:
-      nanoseconds: 187993659198
-    message_count: 1255
+      nanoseconds: 104963997414
+    message_count: 1368
     path: sample_tour.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797227132259993175
-  message_count: 1255
+      nanoseconds_since_epoch: 1797228511172525384
+  message_count: 1368
   relative_file_paths:
   - sample_tour.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797227132259993175
+    nanoseconds_since_epoch: 1797228511172525384
   storage_identifier: mcap
   topics_with_message_count:
+  - message_count: 4
+    topic_metadata:
+      name: /graph
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/TopoGraph
+      type_description_hash: 
+        RIHS01_f88de4d0d03829f6ff7c8b267d8338de05593c00f94d70502dcb2620f427a76e
+  - message_count: 4
+    topic_metadata:
+      name: /bev
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/BevImage
+      type_description_hash: 
+        RIHS01_5670ad68c36e2e58c55b23bc76e268f5f2395038ea8d332c479cd834b9c3f6d0
+  - message_count: 4
+    topic_metadata:
+      name: /graph_markers
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: visualization_msgs/msg/MarkerArray
+      type_description_hash: 
+        RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
   - message_count: 97
     topic_metadata:
       name: /map_updated
@@ -45,6 +114,29 @@ rosbag2_bagfile_information:
   - message_count: 97
     topic_metadata:
       name: /occupancy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 97
+    topic_metadata:
+      name: /free_space
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
@@ -134,29 +226,6 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/PointCloud2
       type_description_hash: 
         RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 1
-    topic_metadata:
-      name: /plan
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
   - message_count: 96
     topic_metadata:
       name: /rgb/image_raw
@@ -364,4 +433,50 @@ rosbag2_bagfile_information:
       type: asr_msgs/msg/EpisodeStatus
       type_description_hash: 
         RIHS01_1e664492aff87321f15724d9ad000212fa290b010b4e9bbfc3a79dccde2001e9
+  - message_count: 4
+    topic_metadata:
+      name: /decision_request
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/DecisionRequest
+      type_description_hash: 
+        RIHS01_41ee1ce5011c6f6a5a1a5a29e4eb2ecf759ccda35cd464bb565bff1e2cb8d4d8
+  - message_count: 1
+    topic_metadata:
+      name: /plan
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
   version: 9

@@ -184,6 +184,7 @@ class MappingNode(Node):
         response.exploitation = scores.exploitation.astype(np.float32).tolist()
         response.roi_ids = np.concatenate([np.zeros(0, np.uint32), *scores.roi_ids]).astype(np.uint32).tolist()
         response.roi_offsets = np.cumsum([0] + [len(ids) for ids in scores.roi_ids]).astype(np.uint32).tolist()
+        response.image_pixels = self.scoring.width * self.scoring.height
         response.scoring_time = time.perf_counter() - start
         response.success, response.message = True, f'scored {len(poses)} candidates'
         return response

@@ -45,7 +45,6 @@ PARAMS = {
     'jaccard': Param(0.5, 'Jaccard similarity at which two candidates merge'),
     'min_for_merging': Param(10, 'no merging below this many candidates'),
     'bev_size': Param(128, 'BEV image width and height, pixels'),
-    'scoring_pixels': Param(32 * 32, "pixels of the mapping node's scoring image (scoring_width x height)"),
     'scoring_timeout': Param(30.0, 'seconds to wait for the scoring service'),
     'map_timeout': Param(120.0, 'seconds a request may wait for the map to hold its frames'),
     'seed': Param(0, 'seed of the candidate sampling'),
@@ -152,7 +151,7 @@ class SkeletonNode(Node):
         ids = np.asarray(answer.roi_ids, dtype=np.int64)
         roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(len(prepared.candidates))]
         scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
-                                 np.asarray(answer.opacity_sum), self.p['scoring_pixels'])
+                                 np.asarray(answer.opacity_sum), max(answer.image_pixels, 1))
         self._finish(request, view, prepared, (scores, roi_sets), None)
 
     def _check_timeouts(self) -> None:

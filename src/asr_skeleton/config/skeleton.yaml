@@ -11,7 +11,6 @@ skeleton:
     jaccard: 0.5                # similarity of visible ROI sets at which candidates merge
     min_for_merging: 10         # no merging below this many candidates
     bev_size: 128               # BEV image pixels per side
-    scoring_pixels: 1024        # the mapping node's scoring_width x scoring_height
     scoring_timeout: 30.0       # seconds to wait for score_viewpoints
     map_timeout: 120.0          # seconds a request may wait for the map to hold its frames
     seed: 0
