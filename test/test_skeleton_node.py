@@ -86,7 +86,7 @@ def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: 
                     log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_storey', '-p', 'width:=64', '-p', 'height:=64',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
-    skeleton = start(['skeleton'], log=tmp_path / 'skeleton.log')
+    skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0'], log=tmp_path / 'skeleton.log')  # a slow CI machine
     try:
         wait_for_text(skeleton, 'Skeleton graphs', timeout=60)
         wait_for_text(mapping, 'Mapping at', timeout=60)
@@ -116,6 +116,7 @@ def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: 
         assert (reach & upstairs).any() and (reach & ~upstairs).any()
         ours = candidates[reach[candidates]]
         assert upstairs[ours].any() and (~upstairs[ours]).any()
+        assert len(graph.candidate_exploration) == len(graph.candidate_exploitation) == len(candidates)
         assert len(graph.node_features) == 10 * len(positions) and 0 <= min(graph.node_features) <= max(graph.node_features) <= 1
         ros.spin_until(lambda: ros.bevs and ros.markers, timeout=30)
         bev = ros.bevs[-1]

@@ -14,6 +14,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <test_depend>asr_policy</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -1,4 +1,4 @@
-"""Differentiable tile rasteriser of Gaussian surfels in plain PyTorch (CPU or CUDA).
+"""Differentiable rasteriser of Gaussian surfels in plain PyTorch (CPU or CUDA).
 
 A surfel is a flat Gaussian: centre, rotation, two scales along its tangent axes
 (the third axis is its normal). Its covariance R diag(s_u^2, s_v^2, 0) R^T is

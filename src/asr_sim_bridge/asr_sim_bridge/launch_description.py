@@ -9,6 +9,7 @@ A launch file is YAML::
         parameters: [package://asr_sim_bridge/config/recorder.yaml]   # or paths relative to this file
         arguments: ["-p", "qos_depth:=200"]  # extra --ros-args
         required: false                      # true: its exit ends the launch
+        stop_last: true                      # stopped after every other node (a recorder)
       - name: helper
         command: [python3, helper.py]       # instead of package/executable
 
@@ -28,15 +29,16 @@ from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.bag.typestore import ament_prefixes
 
 PACKAGE_SCHEME = 'package://'
-_KEYS = {'name', 'package', 'executable', 'command', 'parameters', 'arguments', 'required'}
+_KEYS = {'name', 'package', 'executable', 'command', 'parameters', 'arguments', 'required', 'stop_last'}
 
 
 class NodeSpec(NamedTuple):
-    """One process of a launch: its label, command line and whether it ends the launch."""
+    """One process of a launch: its label, command line, whether it ends the launch, whether it stops after the rest."""
 
     name: str
     argv: tuple[str, ...]
     required: bool
+    stop_last: bool = False  # a recorder: it keeps receiving until every other node has stopped
 
 
 def package_share(package: str, prefixes: list[Path] | None = None) -> Path:
@@ -95,7 +97,7 @@ def _node_spec(entry: object, *, base: Path, index: int) -> NodeSpec:
     ros_args += arguments
     if ros_args:
         argv += ['--ros-args', *ros_args]
-    return NodeSpec(name, tuple(argv), bool(entry.get('required', False)))
+    return NodeSpec(name, tuple(argv), bool(entry.get('required', False)), bool(entry.get('stop_last', False)))
 
 
 def resolve_command_word(word: str, *, base: Path) -> str:

@@ -3,7 +3,9 @@
 Each child runs in its own session (so a terminal's Ctrl-C reaches only the
 supervisor, which forwards it) and dies with the supervisor if that is killed.
 Stopping escalates per child: SIGINT, then SIGTERM, then SIGKILL of its whole
-process group, so that no process is left behind.
+process group, so that no process is left behind. Nodes marked ``stop_last`` (the
+recorder) are stopped only once the others have exited, so that what those flush on
+their way out is still received.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ class Supervisor:
         self._stop_signal: int | None = None
         self._wake = threading.Event()
         self._children: dict[str, subprocess.Popen] = {}
+        self._stop_last = {spec.name: spec.stop_last for spec in nodes}
         self._readers: list[threading.Thread] = []
         self._reported: set[str] = set()
         self._colour = out.isatty() if hasattr(out, 'isatty') else False
@@ -131,16 +134,10 @@ class Supervisor:
             self._wake.wait(0.05)
 
     def _stop_all(self) -> list[str]:
-        """Stop every child that still runs; return those that did not stop cleanly."""
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            alive = [c for c in self._children.values() if c.poll() is None]
-            if not alive:
-                break
-            for child in alive:
-                _signal_group(child.pid, sig)
-            deadline = time.monotonic() + self._stop_timeout
-            while time.monotonic() < deadline and any(c.poll() is None for c in alive):
-                time.sleep(0.02)
+        """Stop every child that still runs, the stop_last ones after the rest; return those that did not stop cleanly."""
+        for last in (False, True):
+            group = [self._children[n] for n in self._children if self._stop_last.get(n, False) is last]
+            self._stop(group)
         unclean = []
         for name, child in self._children.items():
             code = child.wait()
@@ -153,6 +150,17 @@ class Supervisor:
                 self.say(f"node '{name}' did not stop cleanly ({describe_exit(code)})")
                 unclean.append(name)
         return unclean
+
+    def _stop(self, children: list[subprocess.Popen]) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [c for c in children if c.poll() is None]
+            if not alive:
+                break
+            for child in alive:
+                _signal_group(child.pid, sig)
+            deadline = time.monotonic() + self._stop_timeout
+            while time.monotonic() < deadline and any(c.poll() is None for c in alive):
+                time.sleep(0.02)
 
     def _relay(self, name: str, index: int) -> None:
         child = self._children[name]

@@ -6,6 +6,7 @@ nodes:
     package: asr_sim_bridge
     executable: episode_recorder
     parameters: [package://asr_sim_bridge/config/recorder.yaml]
+    stop_last: true
   - name: demo_publisher
     package: asr_sim_bridge
     executable: demo_publisher

@@ -22,6 +22,7 @@ nodes:
     package: asr_sim_bridge
     executable: episode_recorder
     parameters: [package://asr_sim_bridge/config/recorder.yaml]
+    stop_last: true  # stopped after the others, so that what they flush on their way out is recorded
   - name: scripted_tour
     package: asr_sim_bridge
     executable: scripted_tour

@@ -90,3 +90,25 @@ def test_grandchildren_are_not_left_behind(tmp_path) -> None:
 def test_describe_exit() -> None:
     assert describe_exit(2) == 'exit code 2'
     assert describe_exit(-signal.SIGSEGV) == 'signal SIGSEGV'
+
+
+def test_a_stop_last_node_keeps_running_until_the_others_have_stopped(tmp_path) -> None:
+    log = tmp_path / 'order.txt'
+    # Each writes its name when its SIGINT comes; the producer takes 0.5 s to stop (as a flush would).
+    template = ('import signal, sys, time\n'
+                'def stop(*_):\n'
+                '    open({log!r}, "a").write("{name} got SIGINT at %f\\n" % time.monotonic())\n'
+                '    time.sleep({delay})\n'
+                '    open({log!r}, "a").write("{name} stopped at %f\\n" % time.monotonic())\n'
+                '    sys.exit(0)\n'
+                'signal.signal(signal.SIGINT, stop)\n'
+                'time.sleep(60)\n')
+    nodes = [
+        NodeSpec('recorder', (PY, '-c', template.format(log=str(log), name='recorder', delay=0.0)), False, True),
+        NodeSpec('producer', (PY, '-c', template.format(log=str(log), name='producer', delay=0.5)), False),
+        python_node('tour', 'import time; time.sleep(0.5)', required=True),
+    ]
+    result = Supervisor(nodes, stop_timeout=5.0, out=io.StringIO()).run()
+    assert result.outcome is Outcome.REQUIRED_EXITED
+    events = {' '.join(line.split()[:2]): float(line.split()[-1]) for line in log.read_text().splitlines()}
+    assert events['recorder got'] > events['producer stopped']  # the recorder outlived what the producer sent

@@ -37,6 +37,8 @@ class CandidateScores(NamedTuple):
     confidence_sum: np.ndarray
     opacity_sum: np.ndarray
     pixels: int  # pixels of the scoring image
+    unexplored_share: np.ndarray | None = None  # ActiveGS's exploration term, per candidate
+    exploitation: np.ndarray | None = None  # ActiveGS's exploitation term, per candidate
 
 
 def node_features(positions: np.ndarray, types: np.ndarray, directions: np.ndarray, *, bounds: tuple[np.ndarray, np.ndarray],

@@ -82,7 +82,10 @@ def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: i
         edge_sources=topology.edges[:, 0].astype(np.uint32).tolist(), edge_targets=topology.edges[:, 1].astype(np.uint32).tolist(),
         edge_lengths=topology.lengths.astype(np.float32).tolist(),
         candidate_nodes=topology.candidate_nodes.astype(np.uint32).tolist(),
-        candidate_poses=[pose_msg(p) for p in topology.candidate_poses], robot_node=int(topology.robot_node),
+        candidate_poses=[pose_msg(p) for p in topology.candidate_poses],
+        candidate_exploration=np.asarray(topology.candidate_exploration, np.float32).tolist(),
+        candidate_exploitation=np.asarray(topology.candidate_exploitation, np.float32).tolist(),
+        robot_node=int(topology.robot_node),
         partial=topology.partial, status=topology.status)
 
 

@@ -151,7 +151,8 @@ class SkeletonNode(Node):
         ids = np.asarray(answer.roi_ids, dtype=np.int64)
         roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(len(prepared.candidates))]
         scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
-                                 np.asarray(answer.opacity_sum), max(answer.image_pixels, 1))
+                                 np.asarray(answer.opacity_sum), max(answer.image_pixels, 1),
+                                 np.asarray(answer.unexplored_share), np.asarray(answer.exploitation))
         self._finish(request, view, prepared, (scores, roi_sets), None)
 
     def _check_timeouts(self) -> None:

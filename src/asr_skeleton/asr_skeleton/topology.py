@@ -72,6 +72,8 @@ class Topology(NamedTuple):
     candidate_nodes: np.ndarray  # (K,)
     candidate_poses: list[Pose]
     candidate_rois: list[np.ndarray]  # visible ROI ids of each kept candidate
+    candidate_exploration: np.ndarray  # share of each kept candidate's rays ending in unexplored space
+    candidate_exploitation: np.ndarray  # ActiveGS's exploitation term of each kept candidate
     robot_node: int
     partial: bool
     status: str  # why it is partial
@@ -128,9 +130,12 @@ def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scores_of(scores: CandidateScores | None, kept: list[int]) -> CandidateScores:
+    """The scores of the ``kept`` candidates (zeros for terms the scorer did not give)."""
     if scores is None:
-        return CandidateScores(np.zeros(0), np.zeros(0), np.zeros(0), 1)
-    return CandidateScores(*(np.asarray(values)[kept] for values in scores[:3]), scores.pixels)
+        return CandidateScores(np.zeros(0), np.zeros(0), np.zeros(0), 1, np.zeros(0), np.zeros(0))
+    count = len(scores.visible_frontiers)
+    terms = [np.zeros(count) if t is None else np.asarray(t) for t in (scores.unexplored_share, scores.exploitation)]
+    return CandidateScores(*(np.asarray(v)[kept] for v in scores[:3]), scores.pixels, *(t[kept] for t in terms))
 
 
 def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, roi_sets: list[np.ndarray] | None, *,
@@ -171,10 +176,12 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     if robot_link.node >= 0:
         edges.append(np.array([[robot_link.node, len(positions) - 1]]))
         lengths.append(np.array([robot_link.length]))
+    picked = _scores_of(scores, reachable)
     features = node_features(positions, types, directions, bounds=known_bounds(view), trajectory=trajectory,
-                             scores=_scores_of(scores, reachable))
+                             scores=picked)
     return Topology(positions, types, features, np.vstack(edges).astype(np.int64), np.concatenate(lengths),
                     np.arange(count, count + len(reachable)), [prepared.candidates[k] for k in reachable],
-                    [roi_sets[k] for k in reachable] if roi_sets else [], len(positions) - 1, bool(problems),
+                    [roi_sets[k] for k in reachable] if roi_sets else [], picked.unexplored_share, picked.exploitation,
+                    len(positions) - 1, bool(problems),
                     '; '.join(problems), prepared.graph_seconds,
                     prepared.sampling_seconds + time.perf_counter() - start)

@@ -36,7 +36,8 @@ def mapped():
     def scorer(poses):
         s = score_viewpoints(voxels, surfels.surfels(), rois, poses, intrinsics=intrinsics, size=(64, 64),
                              config=ScoringConfig(width=16, height=16))
-        return CandidateScores(s.visible_frontiers, s.confidence_sum, s.opacity_sum, 16 * 16), s.roi_ids
+        return CandidateScores(s.visible_frontiers, s.confidence_sum, s.opacity_sum, 16 * 16, s.unexplored_share,
+                               s.exploitation), s.roi_ids
     return scene, view, scorer
 
 
@@ -65,6 +66,8 @@ def test_a_mapped_room_gives_a_connected_graph_with_candidates(mapped, kind: Gra
     assert topology.features.shape == (len(topology.positions), 10)
     assert topology.features.min() >= 0 and topology.features.max() <= 1
     assert topology.features[topology.robot_node, 6] == 1  # visited
+    assert len(topology.candidate_exploration) == len(topology.candidate_nodes) == len(topology.candidate_exploitation)
+    assert 0 <= topology.candidate_exploration.min() and topology.candidate_exploration.max() <= 1
     if kind is GraphKind.VORONOI_2D:
         skeleton = topology.positions[topology.types == NodeType.SKELETON]
         assert np.ptp(skeleton[:, 2]) == 0  # one horizontal layer
@@ -97,3 +100,19 @@ def test_the_ground_profile_keeps_nodes_in_its_height_band(mapped) -> None:
     prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
     heights = prepared.graph.positions[:, 2] - scene.rooms[0].low[2]
     assert len(heights) and np.all((heights >= 0.9 - 0.15) & (heights <= 1.5 + 0.15 + 0.3))
+
+
+def test_every_policy_chooses_a_reachable_candidate_of_a_real_graph(mapped) -> None:
+    from asr_policy.observation import from_topology
+    from asr_policy.policies import PolicyName, make_policy
+    scene, view, scorer = mapped
+    config = TopologyConfig()
+    robot = camera_pose(scene.start_pose.position, yaw=0.0)
+    prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
+    topology = finish(prepared, view, *scorer(prepared.candidates), trajectory=robot.position[None], config=config)
+    seen = from_topology(topology)
+    for name in PolicyName:
+        choice = make_policy(name.value).choose(seen, rng=np.random.default_rng(0))
+        assert choice.candidate >= 0 and np.isfinite(choice.path_length), name
+        assert choice.node == topology.candidate_nodes[choice.candidate]
+    assert (seen.exploration > 0).any()  # the expert has utility to work with

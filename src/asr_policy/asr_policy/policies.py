@@ -1,0 +1,125 @@
+"""Policies behind one interface: a decision graph in, the chosen candidate out.
+
+- ``activegs``: ActiveGS's utility on our maps (../shared/REFERENCES.md): U = 1000 x
+  the share of pixels that see unexplored space + the mean of (1 - confidence) x depth
+  / d_max; score = U / sum(U) - 0.5 x L / sum(L) over the reachable candidates, L the
+  path length on the graph; the argmax, or a random reachable candidate when every
+  utility is 0. No ground truth enters: the terms come from the mapping node's scoring.
+- ``nearest_frontier``: the reachable candidate that sees frontier voxels and is
+  nearest along the graph (any nearest one when none sees a frontier).
+- ``random``: a reachable candidate, uniformly.
+
+The learned policy of the paper plugs into the same interface later.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from asr_policy.paths import Reach, reach_from
+
+EXPLORATION_WEIGHT = 1000.0
+PATH_WEIGHT = 0.5
+
+
+class Observation(NamedTuple):
+    """What a policy sees of one decision step (the graph message's content)."""
+
+    positions: np.ndarray  # (N, 3)
+    features: np.ndarray  # (N, 10)
+    edges: np.ndarray  # (E, 2)
+    lengths: np.ndarray  # (E,)
+    candidate_nodes: np.ndarray  # (K,)
+    exploration: np.ndarray  # (K,) share of the candidate's rays ending in unexplored space
+    exploitation: np.ndarray  # (K,) mean (1 - confidence) x depth / d_max
+    visible_frontiers: np.ndarray  # (K,) normalised frontier counts (feature 7 of the candidate nodes)
+    robot_node: int
+
+
+class Choice(NamedTuple):
+    """The chosen candidate (-1: none reachable), its node, path length and every candidate's score."""
+
+    candidate: int
+    node: int
+    path_length: float
+    scores: np.ndarray  # (K,), -inf for unreachable candidates
+
+
+class Policy(Protocol):
+    name: str
+
+    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice: ...
+
+
+def _reach(observation: Observation) -> tuple[Reach, np.ndarray]:
+    reach = reach_from(observation.robot_node, len(observation.positions), observation.edges, observation.lengths)
+    return reach, reach.distances[observation.candidate_nodes]
+
+
+def _pick(observation: Observation, scores: np.ndarray, lengths: np.ndarray) -> Choice:
+    if not np.isfinite(scores).any():
+        return Choice(-1, -1, float('nan'), scores)
+    best = int(np.argmax(scores))
+    return Choice(best, int(observation.candidate_nodes[best]), float(lengths[best]), scores)
+
+
+class ActiveGsPolicy:
+    """ActiveGS's next-best-view utility with its path-length trade-off."""
+
+    name = 'activegs'
+
+    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
+        _, lengths = _reach(observation)
+        reachable = np.isfinite(lengths)
+        scores = np.full(len(lengths), -np.inf)
+        if not reachable.any():
+            return Choice(-1, -1, float('nan'), scores)
+        utility = EXPLORATION_WEIGHT * np.asarray(observation.exploration) + np.asarray(observation.exploitation)
+        if not (utility[reachable] > 0).any():
+            scores[reachable] = 0.0
+            scores[rng.choice(np.flatnonzero(reachable))] = 1.0
+            return _pick(observation, scores, lengths)
+        total_u, total_l = utility[reachable].sum(), lengths[reachable].sum()
+        scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
+        return _pick(observation, scores, lengths)
+
+
+class NearestFrontierPolicy:
+    """The classic frontier baseline, on the same graph."""
+
+    name = 'nearest_frontier'
+
+    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
+        _, lengths = _reach(observation)
+        sees = np.asarray(observation.visible_frontiers) > 0
+        pool = np.isfinite(lengths) & sees if (np.isfinite(lengths) & sees).any() else np.isfinite(lengths)
+        scores = np.where(pool, -lengths, -np.inf)
+        return _pick(observation, scores, lengths)
+
+
+class RandomPolicy:
+    name = 'random'
+
+    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
+        _, lengths = _reach(observation)
+        scores = np.where(np.isfinite(lengths), rng.uniform(size=len(lengths)), -np.inf)
+        return _pick(observation, scores, lengths)
+
+
+class PolicyName(Enum):
+    ACTIVEGS = 'activegs'
+    NEAREST_FRONTIER = 'nearest_frontier'
+    RANDOM = 'random'
+
+
+def make_policy(name: str) -> Policy:
+    """The policy of that name; ValueError names the choices."""
+    policies = {PolicyName.ACTIVEGS: ActiveGsPolicy, PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy,
+                PolicyName.RANDOM: RandomPolicy}
+    try:
+        return policies[PolicyName(name)]()
+    except ValueError:
+        raise ValueError(f"Unknown policy '{name}'; choose one of {', '.join(p.value for p in PolicyName)}.") from None

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>asr_policy</name>
+  <version>0.1.0</version>
+  <description>Viewpoint selection of the active scene reconstruction stack: the ActiveGS-style expert and baselines behind one interface, paths on the graph, rewards.</description>
+  <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>asr_msgs</exec_depend>
+  <exec_depend>asr_sim_bridge</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

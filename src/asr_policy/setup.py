@@ -1,0 +1,23 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'asr_policy'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='ASR maintainers',
+    maintainer_email='maintainers@active-scene-recon.org',
+    description='Viewpoint selection: the ActiveGS-style expert and baselines, paths on the graph, rewards.',
+    license='Apache-2.0',
+    entry_points={'console_scripts': []},
+)

@@ -1,0 +1,70 @@
+"""Policies, paths on the graph and the reward on small hand-made graphs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from asr_policy.paths import path_to, reach_from
+from asr_policy.policies import ActiveGsPolicy, NearestFrontierPolicy, Observation, RandomPolicy, make_policy
+from asr_policy.rewards import reward
+
+
+def line_graph(exploration, exploitation, frontiers, *, cut: bool = False) -> Observation:
+    """Robot (node 0) - skeleton 1 - skeleton 2 - skeleton 3, candidates 4, 5, 6 hanging off 1, 2, 3."""
+    positions = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [1, 1, 0], [2, 1, 0], [3, 1, 0]])
+    edges = [[0, 1], [1, 2], [1, 4], [2, 5], [3, 6]] + ([] if cut else [[2, 3]])
+    lengths = [1.0, 1.0, 1.0, 1.0, 1.0] + ([] if cut else [1.0])
+    return Observation(positions, np.zeros((7, 10)), np.array(edges), np.array(lengths), np.array([4, 5, 6]),
+                       np.array(exploration, float), np.array(exploitation, float), np.array(frontiers, float), 0)
+
+
+def test_dijkstra_paths_follow_edge_lengths() -> None:
+    edges = np.array([[0, 1], [1, 2], [0, 2]])
+    reach = reach_from(0, 3, edges, np.array([1.0, 1.0, 5.0]))
+    assert reach.distances.tolist() == [0.0, 1.0, 2.0]
+    assert path_to(reach, 2) == [0, 1, 2]
+    assert path_to(reach_from(0, 4, edges, np.array([1.0, 1.0, 5.0])), 3) == []  # node 3 is not connected
+
+
+def test_activegs_trades_utility_against_path_length_as_the_reference_says() -> None:
+    observation = line_graph([0.010, 0.012, 0.0], [0.1, 0.1, 0.5], [1, 1, 0])
+    choice = ActiveGsPolicy().choose(observation, rng=np.random.default_rng(0))
+    utility = 1000 * observation.exploration + observation.exploitation
+    lengths = np.array([2.0, 3.0, 4.0])
+    expected = utility / utility.sum() - 0.5 * lengths / lengths.sum()
+    assert choice.scores == pytest.approx(expected)
+    assert choice.candidate == int(np.argmax(expected)) and choice.path_length == lengths[choice.candidate]
+
+
+def test_unreachable_candidates_are_never_chosen() -> None:
+    observation = line_graph([0.0, 0.0, 0.9], [0.0, 0.0, 0.9], [0, 0, 1], cut=True)
+    for policy in (ActiveGsPolicy(), NearestFrontierPolicy(), RandomPolicy()):
+        choice = policy.choose(observation, rng=np.random.default_rng(1))
+        assert choice.candidate in (0, 1) and choice.scores[2] == -np.inf
+
+
+def test_zero_utility_picks_a_random_reachable_candidate() -> None:
+    observation = line_graph([0, 0, 0], [0, 0, 0], [0, 0, 0])
+    picks = {ActiveGsPolicy().choose(observation, rng=np.random.default_rng(seed)).candidate for seed in range(20)}
+    assert picks == {0, 1, 2}
+
+
+def test_nearest_frontier_prefers_the_nearest_candidate_that_sees_a_frontier() -> None:
+    observation = line_graph([0, 0, 0], [0, 0, 0], [0, 1, 1])
+    assert NearestFrontierPolicy().choose(observation, rng=np.random.default_rng(0)).candidate == 1
+    none_see = line_graph([0, 0, 0], [0, 0, 0], [0, 0, 0])
+    assert NearestFrontierPolicy().choose(none_see, rng=np.random.default_rng(0)).candidate == 0
+
+
+def test_no_candidates_means_no_choice() -> None:
+    empty = line_graph([], [], [])._replace(candidate_nodes=np.zeros(0, np.int64))
+    for name in ('activegs', 'nearest_frontier', 'random'):
+        assert make_policy(name).choose(empty, rng=np.random.default_rng(0)).candidate == -1
+    with pytest.raises(ValueError, match="Unknown policy 'greedy'"):
+        make_policy('greedy')
+
+
+def test_reward_follows_equation_one() -> None:
+    assert reward(travel_cost=2.5, complete=False).reward == -2.5
+    final = reward(travel_cost=2.5, complete=True)
+    assert final.reward == 97.5 and final.terminal and final.terminal_bonus == 100.0
