@@ -81,10 +81,13 @@ def test_partial_graphs_say_why(mapped) -> None:
     down = finish(prepared, view, None, None, trajectory=np.zeros((0, 3)), config=config, failure='the service is down')
     assert down.partial and 'no candidate scores: the service is down' in down.status and len(down.candidate_nodes) == 0
     assert len(down.positions) > 1  # the skeleton is still there
-    inside_wall = camera_pose(np.array([-5.0, -5.0, 1.2]), yaw=0.0)
-    lost = finish(prepare(view, inside_wall, config=config, rng=np.random.default_rng(0)), view, *scorer([]),
-                  trajectory=np.zeros((0, 3)), config=config)
-    assert lost.partial and 'robot pose is not connected' in lost.status
+    wall = view.origin + (np.argwhere(view.states == VoxelState.OCCUPIED)[0] + 0.5) * view.resolution
+    outside = np.array([-5.0, -5.0, 1.2])
+    for position in (wall, outside):  # inside an obstacle, and beyond the map
+        robot_there = camera_pose(position, yaw=0.0)
+        lost = finish(prepare(view, robot_there, config=config, rng=np.random.default_rng(0)), view, *scorer([]),
+                      trajectory=np.zeros((0, 3)), config=config)
+        assert lost.partial and 'robot pose is not connected' in lost.status
     for states, phrase in ((np.zeros((0, 0, 0), np.uint8), 'the map is empty'),
                            (np.full((4, 4, 4), VoxelState.OCCUPIED, np.uint8), 'no free space')):
         empty = view._replace(states=states, frontier=np.zeros(states.shape, bool))
