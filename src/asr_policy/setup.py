@@ -19,5 +19,5 @@ setup(
     maintainer_email='maintainers@active-scene-recon.org',
     description='Viewpoint selection: the ActiveGS-style expert and baselines, paths on the graph, rewards.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [f'policy = {PACKAGE}.policy_node:main']},
 )

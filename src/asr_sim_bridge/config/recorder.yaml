@@ -28,5 +28,6 @@ episode_recorder:
       - "bev asr_msgs/msg/BevImage"
       - "graph_markers visualization_msgs/msg/MarkerArray"
       - "goal_pose geometry_msgs/msg/PoseStamped"
+      - "goal geometry_msgs/msg/PoseStamped"
       - "plan nav_msgs/msg/Path"
       - "decision_record asr_msgs/msg/DecisionRecord"

@@ -1,0 +1,188 @@
+"""Policy node: the decision half of the closed loop, synchronised by step ids and frame counts.
+
+Once the bridge reports its episode and a camera pose has come, it asks the skeleton
+node for a graph (decision_request with the frames the map must hold); on that graph
+it picks a candidate, plans the path along the graph and publishes it (plan) with the
+goal (goal, for a base that plans its own path and for the record: the bridge would
+take goal_pose as a second motion); when the bridge reports the motion over it asks again. A decision's
+record (decision_record: choice, scores, eq. (1) reward terms, timing) is published
+once the next graph shows whether the step completed the reconstruction. The episode
+ends when a graph offers no reachable viewpoint (terminal, with the bonus) or the
+frame budget is spent; the node then exits 0.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from asr_msgs.msg import DecisionRecord, DecisionRequest, EpisodeStatus, TopoGraph
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Header
+
+from asr_policy.observation import observation
+from asr_policy.paths import path_to, reach_from
+from asr_policy.policies import make_policy
+from asr_policy.rewards import reward
+from asr_sim_bridge import node_runtime
+from asr_sim_bridge.node_params import Param, declare
+from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
+from asr_sim_bridge.sim.geometry import camera_pose
+
+PARAMS = {
+    'policy': Param('activegs', 'activegs, nearest_frontier or random'),
+    'seed': Param(0, "seed of the policy's random choices"),
+    'map_frame': Param('map', ''),
+    'status_topic': Param('episode_status', ''), 'pose_topic': Param('camera_pose', ''),
+    'graph_topic': Param('graph', ''), 'request_topic': Param('decision_request', ''),
+    'plan_topic': Param('plan', 'the path along the graph, ending on the goal: what the bridge follows'),
+    'goal_topic': Param('goal', "the chosen camera pose alone (remap to goal_pose for a base that plans its own path)"),
+    'record_topic': Param('decision_record', ''),
+}
+
+
+class PolicyNode(Node):
+    """Holds the loop's state; choosing and planning live in the core modules."""
+
+    def __init__(self) -> None:
+        super().__init__('policy')
+        self.p = p = declare(self, PARAMS)
+        self.policy = make_policy(p['policy'])
+        self._rng = np.random.default_rng(p['seed'])
+        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
+        self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
+        self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, deep)
+        self._request_pub = self.create_publisher(DecisionRequest, p['request_topic'], deep)
+        self._goal_pub = self.create_publisher(PoseStamped, p['goal_topic'], deep)
+        self._plan_pub = self.create_publisher(Path, p['plan_topic'], deep)
+        self._record_pub = self.create_publisher(DecisionRecord, p['record_topic'], deep)
+        self.status: EpisodeStatus | None = None
+        self.pose = None
+        self.step = 0
+        self.motions_sent = 0
+        self.waiting = 'start'  # start -> graph -> motion -> graph ... -> done
+        self._open_record: DecisionRecord | None = None
+        self._requested_at = 0.0
+        self._path_at_goal = 0.0
+        self._frames_at_goal = 0
+        self.result: int | None = None
+        self.get_logger().info(f"Policy '{self.policy.name}' waits for the bridge")
+
+    def finished(self) -> bool:
+        return self.result is not None
+
+    def exit_code(self) -> int:
+        return self.result or 0
+
+    def on_stop(self, _executor) -> None:
+        node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub], timeout_s=30.0)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        self.pose = msg.pose
+        self._advance()
+
+    def _on_status(self, msg: EpisodeStatus) -> None:
+        self.status = msg
+        self._advance()
+
+    def _advance(self) -> None:
+        if self.status is None or self.pose is None or self.result is not None:
+            return
+        status = self.status
+        if self.waiting == 'start':
+            self._request()
+        elif self.waiting == 'motion' and status.motions >= self.motions_sent and status.motion == EpisodeStatus.MOTION_IDLE \
+                and status.last_outcome != EpisodeStatus.OUTCOME_NONE and status.frames_used >= self._frames_at_goal:
+            if status.last_outcome != EpisodeStatus.OUTCOME_REACHED:
+                self.get_logger().warning(f'Step {self.step}: the goal ended {status.message}')
+            if status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
+                self._end(terminal=False, why=f'the frame budget of {status.frame_budget} frames is spent')
+            else:
+                self._request()
+
+    def _request(self) -> None:
+        self.step += 1
+        self.waiting = 'graph'
+        self._requested_at = time.perf_counter()
+        self._request_pub.publish(DecisionRequest(
+            header=self._header(), episode_id=self.status.episode_id, step_id=self.step,
+            frames_required=self.status.frames_used, robot_pose=self.pose))
+
+    def _on_graph(self, graph: TopoGraph) -> None:
+        if self.waiting != 'graph' or graph.step_id != self.step:
+            return
+        started = time.perf_counter()
+        seen = observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
+                           edges=np.stack([graph.edge_sources, graph.edge_targets], 1) if len(graph.edge_sources) else [],
+                           lengths=graph.edge_lengths, candidate_nodes=graph.candidate_nodes,
+                           exploration=graph.candidate_exploration, exploitation=graph.candidate_exploitation,
+                           robot_node=graph.robot_node)
+        if not len(seen.positions):
+            self._close_record(complete=False)
+            return self._end(terminal=False, why=f'the graph is empty ({graph.status or "no nodes"})')
+        choice = self.policy.choose(seen, rng=self._rng)
+        self._close_record(complete=choice.candidate < 0)
+        if choice.candidate < 0:
+            return self._end(terminal=True, why='the graph offers no reachable viewpoint: the reconstruction is complete')
+        goal = pose_from_msg(graph.candidate_poses[choice.candidate])
+        nodes = path_to(reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths), choice.node)
+        waypoints = _waypoints(seen.positions[nodes[1:-1]], self.pose, goal)
+        header = self._header()
+        self._plan_pub.publish(Path(header=header, poses=[PoseStamped(header=header, pose=pose_msg(w)) for w in waypoints]))
+        self._goal_pub.publish(PoseStamped(header=header, pose=pose_msg(goal)))
+        self.motions_sent = self.status.motions + 1
+        self._frames_at_goal = self.status.frames_used
+        self._path_at_goal = self.status.path_length
+        self._open_record = DecisionRecord(
+            header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
+            chosen_candidate=choice.candidate, chosen_node=choice.node, goal=pose_msg(goal),
+            candidate_scores=np.nan_to_num(choice.scores, neginf=-1e9).astype(np.float32).tolist(),
+            decision_time=time.perf_counter() - self._requested_at, selection_time=time.perf_counter() - started)
+        self.waiting = 'motion'
+        self.get_logger().info(f'Step {self.step}: candidate {choice.candidate} of {len(seen.candidate_nodes)}, '
+                               f'{choice.path_length:.2f} m along the graph')
+
+    def _close_record(self, *, complete: bool) -> None:
+        """The previous decision's record, now that its next state is known."""
+        if self._open_record is None:
+            return
+        terms = reward(travel_cost=self.status.path_length - self._path_at_goal, complete=complete)
+        record = self._open_record
+        record.travel_cost, record.terminal_bonus = terms.travel_cost, terms.terminal_bonus
+        record.travel_cost_weight, record.reward, record.terminal = terms.travel_cost_weight, terms.reward, terms.terminal
+        self._record_pub.publish(record)
+        self._open_record = None
+
+    def _end(self, *, terminal: bool, why: str) -> None:
+        self._close_record(complete=terminal)
+        self.waiting = 'done'
+        self.get_logger().info(f'Episode over after {self.step} steps: {why}')
+        self.result = 0
+
+    def _header(self) -> Header:
+        return Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
+
+
+def _waypoints(positions: np.ndarray, start_msg, goal):
+    """Graph node positions facing the way the path goes, then the goal pose."""
+    start = pose_from_msg(start_msg).position
+    poses, previous = [], start
+    for point in positions:
+        direction = point - previous
+        yaw = float(np.arctan2(direction[1], direction[0])) if np.linalg.norm(direction[:2]) > 1e-6 else 0.0
+        poses.append(camera_pose(point, yaw=yaw))
+        previous = point
+    return [*poses, goal]
+
+
+def main(args: list[str] | None = None) -> int:
+    return node_runtime.run_node(args, executable='policy', summary=__doc__.strip(), params=PARAMS, factory=PolicyNode)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
