@@ -31,7 +31,7 @@ from asr_policy.rewards import reward
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
-from asr_sim_bridge.sim.geometry import camera_pose
+from asr_sim_bridge.sim.tour import with_headings
 
 PARAMS = {
     'policy': Param('activegs', 'activegs, nearest_frontier or random'),
@@ -170,14 +170,7 @@ class PolicyNode(Node):
 
 def _waypoints(positions: np.ndarray, start_msg, goal):
     """Graph node positions facing the way the path goes, then the goal pose."""
-    start = pose_from_msg(start_msg).position
-    poses, previous = [], start
-    for point in positions:
-        direction = point - previous
-        yaw = float(np.arctan2(direction[1], direction[0])) if np.linalg.norm(direction[:2]) > 1e-6 else 0.0
-        poses.append(camera_pose(point, yaw=yaw))
-        previous = point
-    return [*poses, goal]
+    return [*with_headings(list(positions), pose_from_msg(start_msg).position), goal]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -86,7 +86,8 @@ class VoxelPaths:
         return picked
 
 
-def _with_headings(points: list[np.ndarray], start: np.ndarray) -> list[Pose]:
+def with_headings(points: list[np.ndarray], start: np.ndarray) -> list[Pose]:
+    """Camera poses at ``points``, each facing the way the path from ``start`` goes (level)."""
     poses, previous = [], start
     for point in points:
         direction = point - previous
@@ -136,7 +137,7 @@ def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | No
             if np.linalg.norm(target - position) < 0.5:
                 continue
             travel = planner.path(position, target)
-            poses += _with_headings(travel, position)
+            poses += with_headings(travel, position)
             position = travel[-1]
             continue
         ring = [p for p in look_around(target, entry=position, radius=style.radius, count=style.count,
@@ -145,7 +146,7 @@ def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | No
             continue
         if np.linalg.norm(ring[0].position - position) > 1e-6:
             travel = planner.path(position, ring[0].position)
-            poses += _with_headings(travel[:-1], position)
+            poses += with_headings(travel[:-1], position)
         poses += ring
         position = ring[-1].position
     return poses
