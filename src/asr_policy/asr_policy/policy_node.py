@@ -36,6 +36,7 @@ from asr_sim_bridge.sim.tour import with_headings
 PARAMS = {
     'policy': Param('activegs', 'activegs, nearest_frontier or random'),
     'seed': Param(0, "seed of the policy's random choices"),
+    'max_stalled': Param(3, 'end the episode after this many motions in a row that took no frame (rejected goals)'),
     'map_frame': Param('map', ''),
     'status_topic': Param('episode_status', ''), 'pose_topic': Param('camera_pose', ''),
     'graph_topic': Param('graph', ''), 'request_topic': Param('decision_request', ''),
@@ -70,6 +71,8 @@ class PolicyNode(Node):
         self._requested_at = 0.0
         self._path_at_goal = 0.0
         self._frames_at_goal = 0
+        self._poses_seen = 0
+        self._stalled = 0
         self.result: int | None = None
         self.get_logger().info(f"Policy '{self.policy.name}' waits for the bridge")
 
@@ -84,6 +87,7 @@ class PolicyNode(Node):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         self.pose = msg.pose
+        self._poses_seen += 1
         self._advance()
 
     def _on_status(self, msg: EpisodeStatus) -> None:
@@ -93,6 +97,8 @@ class PolicyNode(Node):
     def _advance(self) -> None:
         if self.status is None or self.pose is None or self.result is not None:
             return
+        if self._poses_seen < self.status.frames_used:
+            return  # the pose of the latest frame is still on its way: the request must carry it
         status = self.status
         if self.waiting == 'start':
             self._request()
@@ -100,7 +106,10 @@ class PolicyNode(Node):
                 and status.last_outcome != EpisodeStatus.OUTCOME_NONE and status.frames_used >= self._frames_at_goal:
             if status.last_outcome != EpisodeStatus.OUTCOME_REACHED:
                 self.get_logger().warning(f'Step {self.step}: the goal ended {status.message}')
-            if status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
+            self._stalled = self._stalled + 1 if status.frames_used == self._frames_at_goal else 0
+            if self._stalled >= self.p['max_stalled']:
+                self._end(terminal=False, why=f"{self._stalled} goals in a row took no frame (last: {status.message})")
+            elif status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
                 self._end(terminal=False, why=f'the frame budget of {status.frame_budget} frames is spent')
             else:
                 self._request()

@@ -11,3 +11,4 @@ policy:
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"
+    max_stalled: 3              # end the episode after this many goals in a row that took no frame

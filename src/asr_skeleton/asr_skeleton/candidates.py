@@ -37,6 +37,7 @@ class CandidateConfig(NamedTuple):
     max_distance: float = 2.0
     cone_cos: float = 0.5
     near_robot: float = 0.5
+    min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
     max_pitch: float = 0.6
     jaccard: float = 0.5
     min_for_merging: int = 10
@@ -52,8 +53,13 @@ def looking_at(position: np.ndarray, target: np.ndarray) -> Pose:
 
 
 def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
-                      robot: np.ndarray, *, rng: np.random.Generator, config: CandidateConfig = CandidateConfig()) -> list[Pose]:
-    """Candidate camera poses: ROI-driven ones first, then random ones near the robot."""
+                      robot: np.ndarray, *, rng: np.random.Generator, config: CandidateConfig = CandidateConfig(),
+                      near_pool: np.ndarray | None = None) -> list[Pose]:
+    """Candidate camera poses: ROI-driven ones first, then random ones near the robot.
+
+    ROI candidates come from ``free_centres``; the random ones from ``near_pool`` (by
+    default the same), within ``near_robot`` of the robot.
+    """
     poses: list[Pose] = []
     if len(free_centres) and len(roi_centres):
         tree = cKDTree(free_centres)
@@ -66,10 +72,13 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
             offsets = free_centres[near] - roi_centres[roi]
             distance = np.linalg.norm(offsets, axis=1)
             cosine = offsets @ roi_normals[roi] / np.maximum(distance, 1e-9)
-            ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos)]
+            away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
+            ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
             take = min(config.per_roi, len(ok), config.roi_candidates - len(poses))
             poses += [looking_at(free_centres[i], roi_centres[roi]) for i in rng.choice(ok, size=take, replace=False)]
-    around = free_centres[np.linalg.norm(free_centres - robot, axis=1) <= config.near_robot] if len(free_centres) else free_centres
+    pool = free_centres if near_pool is None else near_pool
+    distance = np.linalg.norm(pool - robot, axis=1) if len(pool) else np.zeros(0)
+    around = pool[(distance <= config.near_robot) & (distance >= config.min_move)]
     while len(around) and len(poses) < config.count:
         position = around[rng.integers(len(around))]
         poses.append(camera_pose(position, yaw=float(rng.uniform(-np.pi, np.pi)),

@@ -127,6 +127,8 @@ class SkeletonNode(Node):
         try:
             view = self._view()
             robot = pose_from_msg(request.robot_pose)
+            if not (np.all(np.isfinite(robot.position)) and np.all(np.isfinite(robot.rotation))):
+                raise ValueError('the robot pose has NaN or infinite values')
         except (messages.CloudError, ValueError) as exc:
             return self._publish_partial(request, f'cannot read the map or the robot pose: {exc}')
         prepared = prepare(view, robot, config=self.config, rng=self._rng)
@@ -149,6 +151,11 @@ class SkeletonNode(Node):
             return self._finish(request, view, prepared, None, answer.message if answer else 'no answer')
         offsets = np.asarray(answer.roi_offsets, dtype=np.int64)
         ids = np.asarray(answer.roi_ids, dtype=np.int64)
+        count = len(prepared.candidates)
+        sizes = {len(answer.visible_frontiers), len(answer.confidence_sum), len(answer.opacity_sum),
+                 len(answer.unexplored_share), len(answer.exploitation)}
+        if sizes != {count} or len(offsets) != count + 1 or offsets[-1] != len(ids) or np.any(np.diff(offsets) < 0):
+            return self._finish(request, view, prepared, None, f'the scoring answer does not fit the {count} candidates')
         roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(len(prepared.candidates))]
         scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
                                  np.asarray(answer.opacity_sum), max(answer.image_pixels, 1),

@@ -13,6 +13,7 @@ from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
+from scipy import ndimage
 
 from asr_mapping.voxels import VoxelState
 from asr_sim_bridge.sim.geometry import Pose
@@ -37,6 +38,7 @@ class TopologyConfig(NamedTuple):
     profile: Profile = Profile.FREE_FLYING
     spacing: float = 1.0  # metres between nodes along a long branch
     height_band: tuple[float, float] = (0.3, 1.8)  # ground profile: node heights above the floor
+    clearance: float = 1.5  # voxels from the nearest non-free voxel a candidate must keep (the robot's body)
     candidates: CandidateConfig = CandidateConfig()
 
 
@@ -115,9 +117,17 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     if not len(graph.cells):
         problems.append('free space has no skeleton in the allowed band')
     sampling = time.perf_counter()
-    centres = view.origin + (np.argwhere(allowed) + 0.5) * view.resolution
+    # A free voxel next to a wall or the floor may hold the surface at its edge: candidates
+    # keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m).
+    # Near the robot, where it stands already, any free voxel will do when none is clear
+    # (the camera never sees the columns right above and below it, so they stay unknown).
+    clear = allowed & (ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1, 1:-1] >= config.clearance)
+    centres = view.origin + (np.argwhere(clear) + 0.5) * view.resolution
+    reach = np.linalg.norm(centres - robot.position, axis=1) if len(centres) else np.zeros(0)
+    nearby = centres[(reach <= config.candidates.near_robot) & (reach >= config.candidates.min_move)]
+    near_pool = centres if len(nearby) else view.origin + (np.argwhere(allowed) + 0.5) * view.resolution
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
-                                   config=config.candidates)
+                                   config=config.candidates, near_pool=near_pool)
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
 
 

@@ -39,8 +39,8 @@ def test_roi_candidates_lie_in_the_cone_and_look_at_their_roi() -> None:
         assert 0.3 <= np.linalg.norm(offset) <= 2.0 and offset @ normal[0] / np.linalg.norm(offset) >= 0.5
         towards = (roi[0] - pose.position) / np.linalg.norm(roi[0] - pose.position)
         assert pose.forward == pytest.approx(towards, abs=1e-9)
-    for pose in poses[5:]:  # the rest are near the robot
-        assert np.linalg.norm(pose.position - [0.3, 0.3, 1.05]) <= 0.5 + 1e-9
+    for pose in poses[5:]:  # the rest are near the robot, but not where it stands (a turn on the spot takes no frame)
+        assert 0.2 <= np.linalg.norm(pose.position - [0.3, 0.3, 1.05]) <= 0.5 + 1e-9
 
 
 def test_links_go_to_the_nearest_node_in_sight() -> None:

@@ -119,3 +119,15 @@ def test_every_policy_chooses_a_reachable_candidate_of_a_real_graph(mapped) -> N
         assert choice.candidate >= 0 and np.isfinite(choice.path_length), name
         assert choice.node == topology.candidate_nodes[choice.candidate]
     assert (seen.exploration > 0).any()  # the expert has utility to work with
+
+
+def test_roi_candidates_keep_clear_of_walls_floor_and_unknown_space(mapped) -> None:
+    from scipy import ndimage
+    scene, view, _ = mapped
+    config = TopologyConfig()
+    prepared = prepare(view, camera_pose(scene.start_pose.position, yaw=0.0), config=config, rng=np.random.default_rng(0))
+    free = view.states == VoxelState.FREE
+    depth = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1, 1:-1]
+    roi_driven = prepared.candidates[:config.candidates.roi_candidates]
+    cells = np.floor((np.array([c.position for c in roi_driven]) - view.origin) / view.resolution).astype(int)
+    assert np.all(depth[tuple(cells.T)] >= config.clearance)  # not next to any voxel that is not free
