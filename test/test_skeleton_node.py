@@ -26,7 +26,7 @@ from asr_mapping.voxels import Pinhole, VoxelMap
 from asr_sim_bridge.ros_convert import pose_msg
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT, builtin_scene
 from asr_sim_bridge.sim.geometry import camera_pose
-from asr_sim_bridge.sim.tour import VoxelPaths, look_around
+from asr_sim_bridge.sim.tour import VoxelPaths, look_around, with_headings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
@@ -74,8 +74,7 @@ def two_floor_path(scene) -> list:
     goal = np.array([*target.centre[:2], target.low[2] + CAMERA_HEIGHT])
     poses = look_around(start, entry=start + [1.0, 0, 0], radius=0.3, count=6, pitches=(0.3, -0.3))
     route = planner.path(poses[-1].position, goal)
-    for a, b in zip([poses[-1].position, *route[:-1]], route):
-        poses.append(camera_pose(b, yaw=float(np.arctan2(*(b - a)[1::-1]))))
+    poses += with_headings(route, poses[-1].position)
     poses += look_around(goal, entry=route[-2], radius=0.3, count=6, pitches=(0.3, -0.3))
     return poses
 

@@ -23,7 +23,6 @@ from asr_msgs.msg import MapUpdated
 from asr_msgs.srv import SaveMap, ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
@@ -85,12 +84,12 @@ class MappingNode(Node):
         self.frames, self.dropped, self._last_stamp, self._last_seconds = 0, 0, None, 0.0
         self._camera: tuple[tuple[float, float, float, float], tuple[int, int]] | None = None
         self._rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
-        sensors = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        sensors = node_runtime.reliable_latched(200)
         self.create_subscription(Image, p['colour_topic'], lambda m: self._add('colour', m.header, _fields(m)), sensors)
         self.create_subscription(Image, p['depth_topic'], lambda m: self._add('depth', m.header, _fields(m)), sensors)
         self.create_subscription(CameraInfo, p['info_topic'], self._on_info, sensors)
         self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, sensors)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = node_runtime.reliable_latched(1)
         self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched)
                         for k in ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')}
         self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)

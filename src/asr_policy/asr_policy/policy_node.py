@@ -21,7 +21,6 @@ from asr_msgs.msg import DecisionRecord, DecisionRequest, EpisodeStatus, TopoGra
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
 from asr_policy.observation import observation
@@ -54,7 +53,7 @@ class PolicyNode(Node):
         self.p = p = declare(self, PARAMS)
         self.policy = make_policy(p['policy'])
         self._rng = np.random.default_rng(p['seed'])
-        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        deep = node_runtime.reliable_latched(100)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
         self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
         self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, deep)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 if TYPE_CHECKING:
@@ -40,6 +41,11 @@ def spin(node: Node, stop: threading.Event, *, until: Callable[[], bool] = lambd
     while not stop.is_set() and rclpy.ok() and not until():
         executor.spin_once(timeout_sec=0.1)
     return executor
+
+
+def reliable_latched(depth: int) -> QoSProfile:
+    """Reliable, transient-local QoS keeping ``depth`` samples: maps at 1, sensor and event streams deeper."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:

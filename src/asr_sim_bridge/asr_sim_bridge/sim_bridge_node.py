@@ -17,7 +17,6 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
@@ -79,8 +78,7 @@ class SimBridge(Node):
         self._load(self._config)
         self._episode = p['episode_id']
         self._clock_base = 0.0  # sim time of earlier episodes: /clock never runs backwards
-        sensor = QoSProfile(depth=p['qos_depth'], reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        sensor = node_runtime.reliable_latched(p['qos_depth'])
         self.outputs = {name: self.create_publisher(kind, p[f'{name}_topic'], sensor) for name, kind in (
             ('colour', Image), ('colour_info', CameraInfo), ('depth', Image), ('depth_info', CameraInfo),
             ('points', PointCloud2), ('pose', PoseStamped), ('odom', Odometry), ('status', EpisodeStatus))}

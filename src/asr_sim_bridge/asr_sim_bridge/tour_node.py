@@ -13,7 +13,6 @@ import sys
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
 from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
@@ -49,9 +48,9 @@ class ScriptedTour(Node):
         self.p = p = declare(self, PARAMS)
         scene = load_scene(p['scene'], seed=p['seed'])
         self._poses = scripted_tour(scene)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = node_runtime.reliable_latched(1)
         self._path_pub = self.create_publisher(Path, p['path_topic'], latched)
-        status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        status_qos = node_runtime.reliable_latched(100)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, status_qos)
         self._sent = False
         self._bridge_up = False

@@ -20,7 +20,6 @@ from asr_msgs.msg import BevImage, DecisionRequest, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
@@ -76,8 +75,8 @@ class SkeletonNode(Node):
         self.queue: deque[DecisionRequest] = deque()  # answered in order; the head waits for its map
         self._head_since = 0.0
         self._scoring = None
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = node_runtime.reliable_latched(1)
+        deep = node_runtime.reliable_latched(100)
         for name in CLOUDS:
             self.create_subscription(PointCloud2, p[f'{name}_topic'], lambda m, n=name: self._on_cloud(n, m), latched)
         self.create_subscription(MapUpdated, p['updated_topic'], self._on_update, latched)

@@ -107,9 +107,10 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
         voxels = voronoi_layer(free, layer).voxels
         allowed = np.zeros_like(free)
         allowed[:, :, layer] = free[:, :, layer]
+        depth = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1, 1:-1]
     else:
-        voxels = skeletonize(free).voxels
-        allowed = free
+        skeleton = skeletonize(free)
+        voxels, allowed, depth = skeleton.voxels, free, skeleton.distance
     if config.profile is Profile.GROUND:
         height = height_above_floor(view.states, view.resolution)
         voxels &= (height >= config.height_band[0]) & (height <= config.height_band[1])
@@ -121,7 +122,7 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     # keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m).
     # Near the robot, where it stands already, any free voxel will do when none is clear
     # (the camera never sees the columns right above and below it, so they stay unknown).
-    clear = allowed & (ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1, 1:-1] >= config.clearance)
+    clear = allowed & (depth >= config.clearance)
     centres = view.origin + (np.argwhere(clear) + 0.5) * view.resolution
     reach = np.linalg.norm(centres - robot.position, axis=1) if len(centres) else np.zeros(0)
     nearby = centres[(reach <= config.candidates.near_robot) & (reach >= config.candidates.min_move)]
