@@ -143,10 +143,13 @@ def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_pat
             (dict(sec=14, encoding='mono16'), "depth encoding 'mono16'"),
             (dict(sec=15, pose_sec=5), 'away from the frame'),  # decided by the next frame's pose
         ]
-        for kwargs, phrase in cases:
+        for number, (kwargs, phrase) in enumerate(cases, start=1):
             send(**kwargs)
             if kwargs['sec'] != 15:
                 wait_for_text(mapping, phrase, timeout=30)
+                # map_updated counts each drop at once: a waiter on a frame count is not kept waiting
+                ros.spin_until(lambda n=number: ros.updates and ros.updates[-1].frames_dropped == n, timeout=30)
+                assert ros.updates[-1].frames_integrated == 0
         send(sec=20)  # a good frame after all of them
         wait_for_text(mapping, 's away from the frame', timeout=30)
         ros.spin_until(lambda: ros.updates and ros.updates[-1].frames_integrated == 1, timeout=60)

@@ -63,13 +63,14 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     assert all(a < b for a, b in zip(stamps, stamps[1:]))
     moves = np.linalg.norm(np.diff(np.array(expected), axis=0), axis=1)
     assert np.all(moves <= 0.3 + 1e-9)  # 0.3 m steps along the path (shorter at its corners and end)
-    assert np.diff(stamps) / 1e9 == pytest.approx(moves / 1.0, abs=1e-6)  # sim time at 1 m/s
+    # Sim time at 1 m/s along the path: a step that passes a waypoint goes through it, not along the chord.
+    assert np.all(np.diff(stamps) / 1e9 >= moves - 1e-6) and np.all(np.diff(stamps) / 1e9 <= 0.3 + 1e-6)
     positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
     assert np.allclose(positions, np.array(expected), atol=1e-9)
     assert len(topics['/plan']) == 1  # the tour waited for the recorder before sending it
     status = topics['/episode_status'][-1]
     assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
-    assert status.path_length == pytest.approx(np.linalg.norm(np.diff(expected, axis=0), axis=1).sum())
+    assert status.path_length == pytest.approx((stamps[-1] - stamps[0]) / 1e9) and status.path_length >= moves.sum() - 1e-9
     # The mapping node took every frame before the tour had it save the map beside the bag.
     assert topics['/map_updated'][-1].frames_integrated == frames and topics['/map_updated'][-1].frames_dropped == 0
     assert len(topics['/gaussians']) >= 2 and topics['/gaussians'][-1].width == topics['/map_updated'][-1].num_gaussians

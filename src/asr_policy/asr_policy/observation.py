@@ -7,13 +7,14 @@ import numpy as np
 from asr_policy.policies import Observation
 
 FRONTIER_FEATURE = 7
+FEATURE_DIM = 10
 
 
 def observation(*, positions, features, edges, lengths, candidate_nodes, exploration, exploitation,
                 robot_node: int) -> Observation:
     """Arrays in the layout of asr_msgs/TopoGraph (features row-major N x 10)."""
     positions = np.asarray(positions, float).reshape(-1, 3)
-    features = np.asarray(features, float).reshape(len(positions), -1)
+    features = np.asarray(features, float).reshape(len(positions), FEATURE_DIM)
     candidates = np.asarray(candidate_nodes, np.int64)
     frontiers = features[candidates, FRONTIER_FEATURE] if len(candidates) else np.zeros(0)
     return Observation(positions, features, np.asarray(edges, np.int64).reshape(-1, 2), np.asarray(lengths, float),

@@ -109,17 +109,37 @@ class RandomPolicy:
         return _pick(observation, scores, lengths)
 
 
+class WithExplorationNoise:
+    """Another policy that, with probability ``epsilon``, takes a uniformly random reachable candidate instead.
+
+    For data collection: the expert's trajectories then also cover actions it would not take.
+    """
+
+    def __init__(self, policy: Policy, epsilon: float) -> None:
+        self.inner, self.epsilon = policy, epsilon
+        self.name = policy.name
+
+    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
+        choice = self.inner.choose(observation, rng=rng)
+        if choice.candidate < 0 or rng.uniform() >= self.epsilon:
+            return choice
+        return RandomPolicy().choose(observation, rng=rng)
+
+
 class PolicyName(Enum):
     ACTIVEGS = 'activegs'
     NEAREST_FRONTIER = 'nearest_frontier'
     RANDOM = 'random'
 
 
-def make_policy(name: str) -> Policy:
-    """The policy of that name; ValueError names the choices."""
+def make_policy(name: str, *, epsilon: float = 0.0) -> Policy:
+    """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices."""
     policies = {PolicyName.ACTIVEGS: ActiveGsPolicy, PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy,
                 PolicyName.RANDOM: RandomPolicy}
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f'The exploration noise must lie in [0, 1], not {epsilon}.')
     try:
-        return policies[PolicyName(name)]()
+        policy = policies[PolicyName(name)]()
     except ValueError:
         raise ValueError(f"Unknown policy '{name}'; choose one of {', '.join(p.value for p in PolicyName)}.") from None
+    return WithExplorationNoise(policy, epsilon) if epsilon > 0 else policy

@@ -23,19 +23,23 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from asr_policy.observation import observation
-from asr_policy.paths import path_to, reach_from
+from asr_policy import decision
 from asr_policy.policies import make_policy
-from asr_policy.rewards import reward
 from asr_sim_bridge import node_runtime
+from asr_sim_bridge.map_saver import MapSaver
 from asr_sim_bridge.node_params import Param, declare
-from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
-from asr_sim_bridge.sim.tour import with_headings
+from asr_sim_bridge.ros_convert import pose_from_msg
 
 PARAMS = {
     'policy': Param('activegs', 'activegs, nearest_frontier or random'),
     'seed': Param(0, "seed of the policy's random choices"),
-    'max_stalled': Param(3, 'end the episode after this many motions in a row that took no frame (rejected goals)'),
+    'epsilon': Param(0.0, 'exploration noise: the share of decisions that take a random reachable candidate'),
+    'map_directory': Param('', 'when set, have the mapping node save the map there once the episode is over'),
+    'save_service': Param('save_map', ''), 'updated_topic': Param('map_updated', ''),
+    'max_stalled': Param(5, 'end the episode after this many motions in a row that took no frame (rejected or blocked)'),
+    'completion_share': Param(0.01, 'a candidate is a viewpoint while this share of its rays ends in unknown space; '
+                              'none reachable: the reconstruction is complete'),
+    'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
     'map_frame': Param('map', ''),
     'status_topic': Param('episode_status', ''), 'pose_topic': Param('camera_pose', ''),
     'graph_topic': Param('graph', ''), 'request_topic': Param('decision_request', ''),
@@ -51,7 +55,7 @@ class PolicyNode(Node):
     def __init__(self) -> None:
         super().__init__('policy')
         self.p = p = declare(self, PARAMS)
-        self.policy = make_policy(p['policy'])
+        self.policy = make_policy(p['policy'], epsilon=p['epsilon'])
         self._rng = np.random.default_rng(p['seed'])
         deep = node_runtime.reliable_latched(100)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
@@ -72,7 +76,12 @@ class PolicyNode(Node):
         self._frames_at_goal = 0
         self._poses_seen = 0
         self._stalled = 0
+        self._blocked: list = []
+        self._decision: decision.Decision | None = None
+        self._start = None
         self.result: int | None = None
+        self._saver = MapSaver(self, directory=p['map_directory'], updated_topic=p['updated_topic'],
+                               service=p['save_service'], on_done=self._on_saved) if p['map_directory'] else None
         self.get_logger().info(f"Policy '{self.policy.name}' waits for the bridge")
 
     def finished(self) -> bool:
@@ -105,11 +114,12 @@ class PolicyNode(Node):
                 and status.last_outcome != EpisodeStatus.OUTCOME_NONE and status.frames_used >= self._frames_at_goal:
             if status.last_outcome != EpisodeStatus.OUTCOME_REACHED:
                 self.get_logger().warning(f'Step {self.step}: the goal ended {status.message}')
-            self._stalled = self._stalled + 1 if status.frames_used == self._frames_at_goal else 0
-            if self._stalled >= self.p['max_stalled']:
-                self._end(terminal=False, why=f"{self._stalled} goals in a row took no frame (last: {status.message})")
-            elif status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
-                self._end(terminal=False, why=f'the frame budget of {status.frame_budget} frames is spent')
+            verdict = decision.after_motion(status, self._decision, start=self._start, frames_at_goal=self._frames_at_goal,
+                                            stalled=self._stalled, blocked=self._blocked,
+                                            max_stalled=self.p['max_stalled'], step=self.p['step'])
+            self._stalled, self._blocked = verdict.stalled, verdict.blocked
+            if verdict.ending:
+                self._end(terminal=False, why=verdict.ending)
             else:
                 self._request()
 
@@ -125,60 +135,50 @@ class PolicyNode(Node):
         if self.waiting != 'graph' or graph.step_id != self.step:
             return
         started = time.perf_counter()
-        seen = observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
-                           edges=np.stack([graph.edge_sources, graph.edge_targets], 1) if len(graph.edge_sources) else [],
-                           lengths=graph.edge_lengths, candidate_nodes=graph.candidate_nodes,
-                           exploration=graph.candidate_exploration, exploitation=graph.candidate_exploitation,
-                           robot_node=graph.robot_node)
-        if not len(seen.positions):
-            self._close_record(complete=False)
-            return self._end(terminal=False, why=f'the graph is empty ({graph.status or "no nodes"})')
-        choice = self.policy.choose(seen, rng=self._rng)
-        self._close_record(complete=choice.candidate < 0)
-        if choice.candidate < 0:
-            return self._end(terminal=True, why='the graph offers no reachable viewpoint: the reconstruction is complete')
-        goal = pose_from_msg(graph.candidate_poses[choice.candidate])
-        nodes = path_to(reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths), choice.node)
-        waypoints = _waypoints(seen.positions[nodes[1:-1]], self.pose, goal)
+        chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self._rng, blocked=self._blocked,
+                                 completion_share=self.p['completion_share'])
+        if chosen.ending:
+            self._close_record(complete=chosen.terminal)
+            return self._end(terminal=chosen.terminal, why=chosen.ending)
+        self._close_record(complete=False)
         header = self._header()
-        self._plan_pub.publish(Path(header=header, poses=[PoseStamped(header=header, pose=pose_msg(w)) for w in waypoints]))
-        self._goal_pub.publish(PoseStamped(header=header, pose=pose_msg(goal)))
+        plan, goal = decision.motion_messages(chosen, header)
+        self._plan_pub.publish(plan)
+        self._goal_pub.publish(goal)
+        self._decision, self._start = chosen, pose_from_msg(self.pose).position
         self.motions_sent = self.status.motions + 1
         self._frames_at_goal = self.status.frames_used
         self._path_at_goal = self.status.path_length
-        self._open_record = DecisionRecord(
-            header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
-            chosen_candidate=choice.candidate, chosen_node=choice.node, goal=pose_msg(goal),
-            candidate_scores=np.nan_to_num(choice.scores, neginf=-1e9).astype(np.float32).tolist(),
-            decision_time=time.perf_counter() - self._requested_at, selection_time=time.perf_counter() - started)
+        now = time.perf_counter()
+        self._open_record = decision.open_record(
+            chosen, header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
+            decision_time=now - self._requested_at, selection_time=now - started)
         self.waiting = 'motion'
-        self.get_logger().info(f'Step {self.step}: candidate {choice.candidate} of {len(seen.candidate_nodes)}, '
-                               f'{choice.path_length:.2f} m along the graph')
+        self.get_logger().info(f'Step {self.step}: candidate {chosen.choice.candidate} of '
+                               f'{len(chosen.observation.candidate_nodes)}, {chosen.choice.path_length:.2f} m along the graph')
 
     def _close_record(self, *, complete: bool) -> None:
         """The previous decision's record, now that its next state is known."""
         if self._open_record is None:
             return
-        terms = reward(travel_cost=self.status.path_length - self._path_at_goal, complete=complete)
-        record = self._open_record
-        record.travel_cost, record.terminal_bonus = terms.travel_cost, terms.terminal_bonus
-        record.travel_cost_weight, record.reward, record.terminal = terms.travel_cost_weight, terms.reward, terms.terminal
-        self._record_pub.publish(record)
+        self._record_pub.publish(decision.close_record(
+            self._open_record, travel_cost=self.status.path_length - self._path_at_goal, complete=complete))
         self._open_record = None
 
     def _end(self, *, terminal: bool, why: str) -> None:
         self._close_record(complete=terminal)
         self.waiting = 'done'
         self.get_logger().info(f'Episode over after {self.step} steps: {why}')
-        self.result = 0
+        if self._saver is None:
+            self.result = 0
+        else:
+            self._saver.save_after(self.status.frames_used)
+
+    def _on_saved(self, saved: bool) -> None:
+        self.result = 0 if saved else 1
 
     def _header(self) -> Header:
         return Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
-
-
-def _waypoints(positions: np.ndarray, start_msg, goal):
-    """Graph node positions facing the way the path goes, then the goal pose."""
-    return [*with_headings(list(positions), pose_from_msg(start_msg).position), goal]
 
 
 def main(args: list[str] | None = None) -> int:

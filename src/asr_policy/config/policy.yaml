@@ -11,4 +11,10 @@ policy:
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"
-    max_stalled: 3              # end the episode after this many goals in a row that took no frame
+    max_stalled: 5              # end the episode after this many goals in a row that took no frame
+    step: 0.3                   # metres per robot step, as the bridge's: a path blocked at its first step is avoided that far
+    completion_share: 0.01      # a candidate is a viewpoint while >= 1 % of its scoring rays end in unknown space; none left: complete
+    epsilon: 0.0                # exploration noise: share of decisions taking a random reachable candidate (data collection)
+    map_directory: ""           # when set, the mapping node saves the map there after the episode
+    save_service: "save_map"
+    updated_topic: "map_updated"

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import sys
 import time
-from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -19,22 +18,15 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
-from std_msgs.msg import Header
 
 from asr_msgs.msg import EpisodeStatus
 from asr_msgs.srv import GetFrameBudget, ResetEpisode
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.node_params import Param, declare
-from asr_sim_bridge.ros_convert import (
-    camera_info_msg,
-    cloud_msg,
-    image_msg,
-    pose_from_msg,
-    pose_msg,
-    stamp_at,
-)
-from asr_sim_bridge.sim.kinect import depth_image, organised_cloud
+from asr_sim_bridge.frame_messages import Frames, frame_messages, status_message
+from asr_sim_bridge.ros_convert import pose_from_msg, stamp_at
+from asr_sim_bridge.sim.episode import Motion, MotionOutcome
 from asr_sim_bridge.sim.world import BridgeConfig, load_scene, make_world
 
 PARAMS = {
@@ -87,8 +79,6 @@ class SimBridge(Node):
         self.create_subscription(Path, p['path_topic'], self._on_path, 10)
         self.create_service(ResetEpisode, p['reset_service'], self._on_reset)
         self.create_service(GetFrameBudget, p['budget_service'], self._on_budget)
-        self._steps: deque = deque()
-        self._plan_problem = ''
         self._outcome, self._motions, self._message = EpisodeStatus.OUTCOME_NONE, 0, 'episode started'
         self._first_frame_due = True
         self._next_due = time.monotonic()
@@ -103,6 +93,7 @@ class SimBridge(Node):
 
     def _load(self, config: BridgeConfig) -> None:
         self.scene, self.camera, self.robot = self._world(config)
+        self.motion = Motion(self.robot)
         self._config = config
 
     @staticmethod
@@ -123,19 +114,16 @@ class SimBridge(Node):
             waypoints = [pose_from_msg(pose) for pose in poses]
         except ValueError as exc:
             return self._reject(kind, str(exc))
-        if self.robot.budget_left <= 0:
-            return self._reject(kind, f'the frame budget of {self.robot.frame_budget} frames is spent')
-        plan = self.robot.plan(waypoints)
-        if not plan.poses:
-            return self._reject(kind, plan.problem or 'the goal is where the robot already is')
-        self._steps = deque(zip(plan.poses, plan.distances, plan.durations))
-        self._plan_problem = plan.problem
-        self._message = f'following a {kind} of {len(plan.poses)} steps'
-        self.get_logger().info(f'Following a {kind}: {len(plan.poses)} steps, {sum(plan.distances):.2f} m')
+        rejected = self.motion.start(waypoints)
+        if rejected:
+            return self._reject(kind, rejected)
+        steps = self.motion.steps
+        self._message = f'following a {kind} of {len(steps)} steps'
+        self.get_logger().info(f'Following a {kind}: {len(steps)} steps, {sum(s[1] for s in steps):.2f} m')
 
     def _reject(self, kind: str, reason: str) -> None:
         self.get_logger().error(f'Rejected {kind}: {reason}.')
-        self._steps.clear()
+        self.motion.steps.clear()
         self._finish(EpisodeStatus.OUTCOME_REJECTED, f'rejected {kind}: {reason}')
 
     def _on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
@@ -154,8 +142,8 @@ class SimBridge(Node):
         self._clock_base += self.robot.sim_time + 1.0
         self.scene, self.camera, self.robot, self._config = scene, camera, robot, config
         self.robot.reset(start)
+        self.motion = Motion(self.robot)
         self._episode = request.episode_id or f'episode_{time.time_ns()}'
-        self._steps.clear()
         self._outcome, self._motions, self._message = EpisodeStatus.OUTCOME_NONE, 0, 'episode started'
         self._first_frame_due = True
         response.success, response.message, response.status = True, 'episode reset', self._status()
@@ -176,64 +164,37 @@ class SimBridge(Node):
                 self._first_frame_due = False
                 self._publish_frame(np.zeros(3))
             return
-        if not self._steps:
+        tick = self.motion.tick()
+        if tick is None:
             return
-        pose, distance, duration = self._steps.popleft()
-        previous = self.robot.pose.position
-        reason = self.robot.advance(pose, distance, duration)
-        if reason:
-            self._steps.clear()
-            budget = self.robot.budget_left <= 0
-            self.get_logger().warning(f'Stopped: {reason}.')
-            return self._finish(EpisodeStatus.OUTCOME_BUDGET if budget else EpisodeStatus.OUTCOME_BLOCKED, reason)
+        if not tick.taken:
+            self.get_logger().warning(f'Stopped: {tick.message}.')
+            return self._finish(tick.outcome, tick.message)
         if self.p['real_time_factor'] > 0:
-            self._next_due = time.monotonic() + duration / self.p['real_time_factor']
-        if not self._steps:
-            reached = not self._plan_problem
-            self._outcome = EpisodeStatus.OUTCOME_REACHED if reached else EpisodeStatus.OUTCOME_BLOCKED
-            self._message = 'goal reached' if reached else f'stopped: {self._plan_problem}'
-        self._publish_frame((self.robot.pose.position - previous) / max(duration, 1e-9))
+            self._next_due = time.monotonic() + tick.duration / self.p['real_time_factor']
+        if tick.outcome != MotionOutcome.NONE:
+            self._outcome, self._message = tick.outcome, tick.message
+        self._publish_frame(tick.velocity)
 
     def _finish(self, outcome: int, message: str) -> None:
         self._outcome, self._message = outcome, message
         self.outputs['status'].publish(self._status())
 
-    # --- outputs ------------------------------------------------------------------------------
+    # --- outputs -------------------------------------------------------------------------------
     def _status(self) -> EpisodeStatus:
-        robot = self.robot
-        done = robot.budget_left <= 0
-        return EpisodeStatus(
-            header=Header(stamp=stamp_at(self._clock_base + robot.sim_time), frame_id=self.p['map_frame']),
-            episode_id=self._episode, scene=self.scene.name, seed=self._config.seed,
-            frames_used=robot.frames_used, frame_budget=robot.frame_budget, path_length=robot.path_length,
-            done=done, done_reason=EpisodeStatus.REASON_BUDGET if done else EpisodeStatus.REASON_RUNNING,
-            motion=EpisodeStatus.MOTION_MOVING if self._steps else EpisodeStatus.MOTION_IDLE,
-            last_outcome=self._outcome, motions=self._motions, message=self._message,
-        )
+        return status_message(self.robot, stamp=stamp_at(self._clock_base + self.robot.sim_time),
+                              map_frame=self.p['map_frame'], episode_id=self._episode, scene=self.scene.name,
+                              seed=self._config.seed, moving=self.motion.moving, outcome=self._outcome,
+                              motions=self._motions, message=self._message)
 
     def _publish_frame(self, velocity: np.ndarray) -> None:
         frame = self.camera.render(self.robot.pose)
-        stamp = stamp_at(self._clock_base + self.robot.sim_time)
-        camera = Header(stamp=stamp, frame_id=self.p['camera_frame'])
-        world = Header(stamp=stamp, frame_id=self.p['map_frame'])
-        k = self.camera.model.intrinsics
-        self.clock_publisher.publish(Clock(clock=stamp))
-        if self.camera.model.colour_encoding == 'bgra8':
-            colour = np.dstack([frame.rgb[..., ::-1], np.full(frame.depth.shape, 255, np.uint8)])
-        else:
-            colour = frame.rgb
-        self.outputs['colour'].publish(image_msg(colour, self.camera.model.colour_encoding, camera))
-        self.outputs['colour_info'].publish(camera_info_msg(k, camera))
-        self.outputs['depth'].publish(image_msg(depth_image(frame.depth, self.p['depth_encoding']), self.p['depth_encoding'], camera))
-        self.outputs['depth_info'].publish(camera_info_msg(k, camera))
-        if self.p['publish_points']:
-            self.outputs['points'].publish(cloud_msg(organised_cloud(frame.depth, frame.rgb, k), camera))
-        pose = pose_msg(self.robot.pose)
-        self.outputs['pose'].publish(PoseStamped(header=world, pose=pose))
-        odom = Odometry(header=world, child_frame_id=self.p['camera_frame'])
-        odom.pose.pose = pose
-        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = (float(v) for v in velocity)
-        self.outputs['odom'].publish(odom)
+        frames = Frames(self.p['map_frame'], self.p['camera_frame'], self.p['depth_encoding'], self.p['publish_points'])
+        messages = frame_messages(frame, pose=self.robot.pose, velocity=velocity, model=self.camera.model,
+                                  stamp=stamp_at(self._clock_base + self.robot.sim_time), frames=frames)
+        self.clock_publisher.publish(messages.pop('clock'))
+        for name, msg in messages.items():
+            self.outputs[name].publish(msg)
         self.outputs['status'].publish(self._status())
 
 

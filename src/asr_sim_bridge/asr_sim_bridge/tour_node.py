@@ -15,9 +15,9 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
-from asr_msgs.srv import SaveMap
+from asr_msgs.msg import DecisionRequest, EpisodeStatus, TopoGraph
 from asr_sim_bridge import node_runtime
+from asr_sim_bridge.map_saver import MapSaver
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_msg
 from asr_sim_bridge.sim.tour import scripted_tour
@@ -55,8 +55,6 @@ class ScriptedTour(Node):
         self._sent = False
         self._bridge_up = False
         self._frames_sent: int | None = None  # known once the tour has ended
-        self._mapped = 0
-        self._saving = False
         self._reached = False
         self._saved = not p['map_directory']
         self.result: int | None = None
@@ -69,8 +67,8 @@ class ScriptedTour(Node):
             self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, status_qos)
             self._request_pub = self.create_publisher(DecisionRequest, p['request_topic'], status_qos)
         if p['map_directory']:
-            self.create_subscription(MapUpdated, p['map_updated_topic'], self._on_map_updated, status_qos)
-            self._save_client = self.create_client(SaveMap, p['save_service'])
+            self._saver = MapSaver(self, directory=p['map_directory'], updated_topic=p['map_updated_topic'],
+                                   service=p['save_service'], on_done=self._on_saved)
         # Sending waits for both the bridge's first status and enough subscribers, which
         # can come in either order: a timer looks, not only the status callback.
         self._timer = self.create_timer(0.1, self._send_when_ready)
@@ -96,8 +94,7 @@ class ScriptedTour(Node):
             self._frames_sent = status.frames_used
             self._ask_at_end()
             if self.p['map_directory']:
-                self.get_logger().info(f'Waiting for the mapping node to take all {status.frames_used} frames')
-                self._save_when_mapped()
+                self._saver.save_after(status.frames_used)
             self._finish_when_done()
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -134,28 +131,10 @@ class ScriptedTour(Node):
             return
         self.result = 0 if self._reached else 1
 
-    def _on_map_updated(self, update: MapUpdated) -> None:
-        self._mapped = update.frames_integrated + update.frames_dropped
-        self._save_when_mapped()
-
-    def _save_when_mapped(self) -> None:
-        if self._saving or self._frames_sent is None or self._mapped < self._frames_sent:
-            return
-        if not self._save_client.service_is_ready():
-            self.get_logger().error(f"The mapping node's {self.p['save_service']} service is not up; the map is not saved")
+    def _on_saved(self, saved: bool) -> None:
+        if not saved:
             self.result = 1
             return
-        self._saving = True
-        future = self._save_client.call_async(SaveMap.Request(directory=self.p['map_directory']))
-        future.add_done_callback(self._on_saved)
-
-    def _on_saved(self, future) -> None:
-        response = future.result()
-        if response is None or not response.success:
-            self.get_logger().error(f"The map was not saved: {response.message if response else 'no answer'}")
-            self.result = 1
-            return
-        self.get_logger().info(f"Map saved: {', '.join(response.files)}")
         self._saved = True
         self._finish_when_done()
 

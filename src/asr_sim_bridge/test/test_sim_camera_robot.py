@@ -165,3 +165,15 @@ def test_the_scripted_tour_looks_around_every_room() -> None:
         assert max(pitches) > 0.3 and min(pitches) < -0.3  # both down at the floor and up at the ceiling
     outcome = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000).follow(tour)
     assert outcome.reached, outcome.reason
+
+
+def test_a_step_that_passes_a_waypoint_goes_through_it() -> None:
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    start = robot.pose.position
+    corner, end = start + [0.2, 0.0, 0.0], start + [0.2, 0.2, 0.0]
+    plan = robot.plan([camera_pose(corner, yaw=0.0), camera_pose(end, yaw=0.0)])
+    assert [len(c) for c in plan.corners] == [1, 0] and np.allclose(plan.corners[0][0], corner)
+    assert plan.distances == pytest.approx([0.3, 0.1])  # along the path, not the 0.22 m chord
+    outcome = robot.follow([camera_pose(corner, yaw=0.0), camera_pose(end, yaw=0.0)])
+    assert outcome.reached and robot.path_length == pytest.approx(0.4)

@@ -37,6 +37,7 @@ class CandidateConfig(NamedTuple):
     max_distance: float = 2.0
     cone_cos: float = 0.5
     near_robot: float = 0.5
+    robot_links: int = 3  # skeleton nodes the robot node joins (the nearest it sees)
     min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
     max_pitch: float = 0.6
     jaccard: float = 0.5
@@ -52,13 +53,12 @@ def looking_at(position: np.ndarray, target: np.ndarray) -> Pose:
     return camera_pose(position, yaw=yaw, pitch=pitch)
 
 
-def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
-                      robot: np.ndarray, *, rng: np.random.Generator, config: CandidateConfig = CandidateConfig(),
-                      near_pool: np.ndarray | None = None) -> list[Pose]:
+def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray, robot: np.ndarray, *,
+                      rng: np.random.Generator, config: CandidateConfig = CandidateConfig()) -> list[Pose]:
     """Candidate camera poses: ROI-driven ones first, then random ones near the robot.
 
-    ROI candidates come from ``free_centres``; the random ones from ``near_pool`` (by
-    default the same), within ``near_robot`` of the robot.
+    Both come from ``free_centres``: the random ones within ``near_robot`` of the robot,
+    or, when none lies that near, within ``max_distance``.
     """
     poses: list[Pose] = []
     if len(free_centres) and len(roi_centres):
@@ -76,9 +76,12 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
             ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
             take = min(config.per_roi, len(ok), config.roi_candidates - len(poses))
             poses += [looking_at(free_centres[i], roi_centres[roi]) for i in rng.choice(ok, size=take, replace=False)]
-    pool = free_centres if near_pool is None else near_pool
+    pool = free_centres
     distance = np.linalg.norm(pool - robot, axis=1) if len(pool) else np.zeros(0)
-    around = pool[(distance <= config.near_robot) & (distance >= config.min_move)]
+    away = distance >= config.min_move
+    around = pool[(distance <= config.near_robot) & away]
+    if not len(around):  # nothing clear right around the robot: clear places as far as ROI candidates go
+        around = pool[(distance <= config.max_distance) & away]
     while len(around) and len(poses) < config.count:
         position = around[rng.integers(len(around))]
         poses.append(camera_pose(position, yaw=float(rng.uniform(-np.pi, np.pi)),
@@ -112,23 +115,41 @@ class Link(NamedTuple):
     length: float
 
 
+def _links_in_sight(point: np.ndarray, tree: cKDTree, graph: Graph, free: np.ndarray, *, origin: np.ndarray,
+                    resolution: float, nearest: int):
+    """Links from ``point`` to those of its ``nearest`` skeleton nodes it sees along free voxels, nearest first."""
+    distances, nodes = tree.query(point, k=min(nearest, len(graph.cells)))
+    cell = (point - origin) / resolution - 0.5
+    if not np.all((np.round(cell) >= 0) & (np.round(cell) < np.array(free.shape))):
+        return
+    for distance, node in zip(np.atleast_1d(distances), np.atleast_1d(nodes)):
+        if line_is_free(free, cell, graph.cells[node].astype(float)):
+            yield Link(int(node), float(distance))
+
+
 def link_to_skeleton(points: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
                      config: CandidateConfig = CandidateConfig()) -> list[Link]:
     """For each point, the nearest skeleton node it sees along free voxels."""
     if not len(graph.cells):
         return [Link(-1, -1.0) for _ in points]
     tree = cKDTree(graph.positions)
-    links = []
-    for point in points:
-        k = min(config.links, len(graph.cells))
-        distances, nodes = tree.query(point, k=k)
-        distances, nodes = np.atleast_1d(distances), np.atleast_1d(nodes)
-        cell = (point - origin) / resolution - 0.5
-        found = Link(-1, -1.0)
-        for distance, node in zip(distances, nodes):
-            inside = np.all((np.round(cell) >= 0) & (np.round(cell) < np.array(free.shape)))
-            if inside and line_is_free(free, cell, graph.cells[node].astype(float)):
-                found = Link(int(node), float(distance))
-                break
-        links.append(found)
-    return links
+    grid = dict(origin=origin, resolution=resolution, nearest=config.links)
+    return [next(_links_in_sight(point, tree, graph, free, **grid), Link(-1, -1.0)) for point in points]
+
+
+def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
+                config: CandidateConfig = CandidateConfig()) -> list[Link]:
+    """Up to ``robot_links`` skeleton nodes the robot sees, nearest first: the ways it can set off.
+
+    More than one, because the voxel map cannot tell whether the robot's body fits
+    along a segment; when the first way is blocked the loop takes another.
+    """
+    if not len(graph.cells):
+        return []
+    cell = tuple(np.floor((point - origin) / resolution).astype(int))
+    if all(0 <= c < n for c, n in zip(cell, free.shape)) and not free[cell]:
+        free = free.copy()  # the robot stands there: its voxel is passable even if a surface lies in it
+        free[cell] = True
+    links = _links_in_sight(point, cKDTree(graph.positions), graph, free, origin=origin, resolution=resolution,
+                            nearest=config.links)
+    return [link for _, link in zip(range(config.robot_links), links)]

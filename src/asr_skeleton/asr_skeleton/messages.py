@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from asr_msgs.msg import BevImage, TopoGraph
+from asr_msgs.srv import ScoreViewpoints
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import ColorRGBA, Header
@@ -11,11 +12,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from asr_mapping.voxels import VoxelState
 from asr_sim_bridge.ros_convert import pose_msg
-from asr_skeleton.bev import Bev, GaussianColumns
-from asr_skeleton.features import NodeType
+from asr_skeleton.bev import Bev, GaussianColumns, bev_image
+from asr_skeleton.features import CandidateScores, NodeType
 from asr_skeleton.topology import MapView, Topology
 
 FLOAT32 = 7
+ROI_FIELDS = ('x', 'y', 'z', 'nx', 'ny', 'nz', 'kind', 'id')
 
 
 class CloudError(ValueError):
@@ -63,6 +65,33 @@ def map_view(*, occupied: np.ndarray, free: np.ndarray, frontiers: np.ndarray, r
     centres = np.stack([rois[k][order] for k in 'xyz'], 1).astype(float) if len(order) else np.zeros((0, 3))
     normals = np.stack([rois[k][order] for k in ('nx', 'ny', 'nz')], 1).astype(float) if len(order) else np.zeros((0, 3))
     return MapView(states, frontier, origin, resolution, centres, normals)
+
+
+def view_from_clouds(clouds: dict[str, PointCloud2], *, resolution: float) -> MapView:
+    """The map view of the mapping node's occupancy, free_space, frontiers and rois clouds; CloudError if unusable."""
+    return map_view(occupied=xyz(clouds['occupancy']), free=xyz(clouds['free_space']), frontiers=xyz(clouds['frontiers']),
+                    rois=cloud_columns(clouds['rois'], ROI_FIELDS), resolution=resolution)
+
+
+def scores_from_answer(answer: ScoreViewpoints.Response, count: int) -> tuple[CandidateScores, list[np.ndarray]]:
+    """The scores and visible ROI sets of ``count`` candidates; ValueError when the answer does not fit them."""
+    offsets = np.asarray(answer.roi_offsets, dtype=np.int64)
+    ids = np.asarray(answer.roi_ids, dtype=np.int64)
+    sizes = {len(answer.visible_frontiers), len(answer.confidence_sum), len(answer.opacity_sum),
+             len(answer.unexplored_share), len(answer.exploitation)}
+    if sizes != {count} or len(offsets) != count + 1 or offsets[-1] != len(ids) or np.any(np.diff(offsets) < 0):
+        raise ValueError(f'the scoring answer does not fit the {count} candidates')
+    roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(count)]
+    scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
+                             np.asarray(answer.opacity_sum), max(answer.image_pixels, 1),
+                             np.asarray(answer.unexplored_share), np.asarray(answer.exploitation))
+    return scores, roi_sets
+
+
+def graph_bev(view: MapView, gaussians: GaussianColumns, trajectory: np.ndarray, *, size: int) -> Bev:
+    """The BEV image of a decision step."""
+    return bev_image(view.states, view.frontier, voxel_origin=view.origin, voxel_resolution=view.resolution,
+                     gaussians=gaussians, trail=trajectory, size=size)
 
 
 def gaussian_columns(msg: PointCloud2 | None) -> GaussianColumns:

@@ -28,9 +28,7 @@ from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
 from asr_skeleton import messages
-from asr_skeleton.bev import bev_image
 from asr_skeleton.candidates import CandidateConfig
-from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import GraphKind, Prepared, Profile, TopologyConfig, finish, prepare
 
 PARAMS = {
@@ -55,7 +53,14 @@ PARAMS = {
     'graph_topic': Param('graph', ''), 'bev_topic': Param('bev', ''), 'markers_topic': Param('graph_markers', ''),
 }
 CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')
-ROI_FIELDS = ('x', 'y', 'z', 'nx', 'ny', 'nz', 'kind', 'id')
+
+
+def topology_config(p: dict) -> TopologyConfig:
+    """The core's configuration from the node's parameters (the headless runner reads the same YAML)."""
+    return TopologyConfig(
+        kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
+        height_band=(p['height_min'], p['height_max']),
+        candidates=CandidateConfig(count=p['candidates'], jaccard=p['jaccard'], min_for_merging=p['min_for_merging']))
 
 
 class SkeletonNode(Node):
@@ -64,10 +69,7 @@ class SkeletonNode(Node):
     def __init__(self) -> None:
         super().__init__('skeleton')
         self.p = p = declare(self, PARAMS)
-        self.config = TopologyConfig(
-            kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
-            height_band=(p['height_min'], p['height_max']),
-            candidates=CandidateConfig(count=p['candidates'], jaccard=p['jaccard'], min_for_merging=p['min_for_merging']))
+        self.config = topology_config(p)
         self._rng = np.random.default_rng(p['seed'])
         self.clouds: dict[str, PointCloud2] = {}
         self.update: MapUpdated | None = None
@@ -114,7 +116,8 @@ class SkeletonNode(Node):
         self._try_build()
 
     def _map_ready(self, request: DecisionRequest) -> bool:
-        if self.update is None or self.update.frames_integrated < request.frames_required:
+        taken = self.update.frames_integrated + self.update.frames_dropped if self.update else 0
+        if self.update is None or taken < request.frames_required or not self.update.frames_integrated:
             return False
         stamp = self.update.header.stamp  # every cloud of that update carries its stamp
         return all(n in self.clouds and self.clouds[n].header.stamp == stamp for n in CLOUDS if n != 'gaussians')
@@ -148,18 +151,11 @@ class SkeletonNode(Node):
         answer = future.result()
         if answer is None or not answer.success:
             return self._finish(request, view, prepared, None, answer.message if answer else 'no answer')
-        offsets = np.asarray(answer.roi_offsets, dtype=np.int64)
-        ids = np.asarray(answer.roi_ids, dtype=np.int64)
-        count = len(prepared.candidates)
-        sizes = {len(answer.visible_frontiers), len(answer.confidence_sum), len(answer.opacity_sum),
-                 len(answer.unexplored_share), len(answer.exploitation)}
-        if sizes != {count} or len(offsets) != count + 1 or offsets[-1] != len(ids) or np.any(np.diff(offsets) < 0):
-            return self._finish(request, view, prepared, None, f'the scoring answer does not fit the {count} candidates')
-        roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(len(prepared.candidates))]
-        scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
-                                 np.asarray(answer.opacity_sum), max(answer.image_pixels, 1),
-                                 np.asarray(answer.unexplored_share), np.asarray(answer.exploitation))
-        self._finish(request, view, prepared, (scores, roi_sets), None)
+        try:
+            scored = messages.scores_from_answer(answer, len(prepared.candidates))
+        except ValueError as exc:
+            return self._finish(request, view, prepared, None, str(exc))
+        self._finish(request, view, prepared, scored, None)
 
     def _check_timeouts(self) -> None:
         now = time.monotonic()
@@ -174,9 +170,7 @@ class SkeletonNode(Node):
                                            f"asked for, after {self.p['map_timeout']:.0f} s")
 
     def _view(self):
-        rois = messages.cloud_columns(self.clouds['rois'], ROI_FIELDS)
-        return messages.map_view(occupied=messages.xyz(self.clouds['occupancy']), free=messages.xyz(self.clouds['free_space']),
-                                 frontiers=messages.xyz(self.clouds['frontiers']), rois=rois, resolution=self.p['resolution'])
+        return messages.view_from_clouds(self.clouds, resolution=self.p['resolution'])
 
     def _finish(self, request: DecisionRequest, view, prepared: Prepared, scored, failure: str | None) -> None:
         if failure and prepared.candidates:
@@ -191,8 +185,7 @@ class SkeletonNode(Node):
         except messages.CloudError as exc:
             self.get_logger().error(f'The Gaussians cloud is unusable for the BEV ({exc}); it is left out')
             gaussians = messages.gaussian_columns(None)
-        bev = bev_image(view.states, view.frontier, voxel_origin=view.origin, voxel_resolution=view.resolution,
-                        gaussians=gaussians, trail=trajectory, size=self.p['bev_size'])
+        bev = messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size'])
         self._publish(request, topology, header, bev)
 
     def _publish_partial(self, request: DecisionRequest, reason: str) -> None:

@@ -17,7 +17,7 @@ from scipy import ndimage
 
 from asr_mapping.voxels import VoxelState
 from asr_sim_bridge.sim.geometry import Pose
-from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, sample_candidates
+from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, robot_links, sample_candidates
 from asr_skeleton.features import CandidateScores, NodeType, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
@@ -120,15 +120,10 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     sampling = time.perf_counter()
     # A free voxel next to a wall or the floor may hold the surface at its edge: candidates
     # keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m).
-    # Near the robot, where it stands already, any free voxel will do when none is clear
-    # (the camera never sees the columns right above and below it, so they stay unknown).
     clear = allowed & (depth >= config.clearance)
     centres = view.origin + (np.argwhere(clear) + 0.5) * view.resolution
-    reach = np.linalg.norm(centres - robot.position, axis=1) if len(centres) else np.zeros(0)
-    nearby = centres[(reach <= config.candidates.near_robot) & (reach >= config.candidates.min_move)]
-    near_pool = centres if len(nearby) else view.origin + (np.argwhere(allowed) + 0.5) * view.resolution
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
-                                   config=config.candidates, near_pool=near_pool)
+                                   config=config.candidates)
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
 
 
@@ -168,8 +163,8 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     links = link_to_skeleton(np.array([prepared.candidates[k].position for k in kept]).reshape(-1, 3), graph,
                              prepared.free, **link_args)
     reachable = [k for k, link in zip(kept, links) if link.node >= 0]
-    robot_link = link_to_skeleton(prepared.robot.position[None], graph, prepared.free, **link_args)[0]
-    if robot_link.node < 0 and len(graph.cells):
+    robot_edges = robot_links(prepared.robot.position, graph, prepared.free, **link_args)
+    if not robot_edges and len(graph.cells):
         problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
     count = len(graph.cells)
     positions = np.vstack([graph.positions, [prepared.candidates[k].position for k in reachable] or np.zeros((0, 3)),
@@ -184,9 +179,9 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     for offset, k in enumerate(reachable):
         edges.append(np.array([[link_by_candidate[k].node, count + offset]]))
         lengths.append(np.array([link_by_candidate[k].length]))
-    if robot_link.node >= 0:
-        edges.append(np.array([[robot_link.node, len(positions) - 1]]))
-        lengths.append(np.array([robot_link.length]))
+    for link in robot_edges:
+        edges.append(np.array([[link.node, len(positions) - 1]]))
+        lengths.append(np.array([link.length]))
     picked = _scores_of(scores, reachable)
     features = node_features(positions, types, directions, bounds=known_bounds(view), trajectory=trajectory,
                              scores=picked)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
@@ -22,13 +24,18 @@ STEP = 0.3
 FRAME_BUDGET = 200
 
 
+def _chain_length(points: list[np.ndarray]) -> float:
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:])))
+
+
 class Plan(NamedTuple):
     """Planned steps towards a goal; ``problem`` says why the plan stops short ('' if it does not)."""
 
     poses: list[Pose]
-    distances: list[float]
+    distances: list[float]  # along the path, corners included
     durations: list[float]
     problem: str
+    corners: list[list[np.ndarray]] = []  # waypoints passed between the previous step and this one
 
 
 class SimRobot:
@@ -83,7 +90,9 @@ class SimRobot:
         # its segment's first waypoint (the robot's own at the start) toward the next one's.
         headings = [self.pose, *waypoints]
         poses: list[Pose] = []
+        corners: list[list[np.ndarray]] = []
         problem = ''
+        segment = 0
         for mark in marks:
             height = poses[-1].position[2] if poses else None
             turn = slerp_yaw_pitch(headings[mark.segment], headings[mark.segment + 1], mark.fraction)
@@ -91,15 +100,25 @@ class SimRobot:
             if pose is None:
                 problem = f'there is no floor under {np.round(mark.position, 2).tolist()} for a ground robot'
                 break
+            # The robot follows the path itself, not the chord between two steps: a step that
+            # passes a waypoint goes through it (at the step's height for a ground robot).
+            passed = [w.position.copy() for w in waypoints[segment:mark.segment]]
+            if self.mode is Mode.GROUND:
+                for corner in passed:
+                    corner[2] = pose.position[2]
+            corners.append(passed)
             poses.append(pose)
-        distances = [float(np.linalg.norm(b.position - a.position)) for a, b in zip([self.pose, *poses[:-1]], poses)]
-        return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem)
+            segment = mark.segment
+        distances = [_chain_length([a.position, *via, b.position])
+                     for a, b, via in zip([self.pose, *poses[:-1]], poses, corners)]
+        return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem, corners)
 
-    def advance(self, pose: Pose, distance: float, duration: float) -> str:
-        """Take one planned step, or say why not ('' when taken): budget spent or path blocked."""
+    def advance(self, pose: Pose, distance: float, duration: float, *, corners: list[np.ndarray] = ()) -> str:
+        """Take one planned step (through ``corners``), or say why not ('' when taken): budget spent or path blocked."""
         if self.budget_left <= 0:
             return f'the frame budget of {self.frame_budget} frames is spent'
-        if not self.checker.move_is_free(self.pose.position, pose.position):
+        chain = [self.pose.position, *corners, pose.position]
+        if not all(self.checker.move_is_free(a, b) for a, b in zip(chain[:-1], chain[1:])):
             return f'the path is blocked before {np.round(pose.position, 2).tolist()}'
         self.pose = pose
         self.frames_used += 1
@@ -113,8 +132,8 @@ class SimRobot:
         if not plan.poses and plan.problem:
             return Outcome([], False, plan.problem)
         steps: list[Step] = []
-        for pose, distance, duration in zip(plan.poses, plan.distances, plan.durations):
-            reason = self.advance(pose, distance, duration)
+        for pose, distance, duration, corners in zip(plan.poses, plan.distances, plan.durations, plan.corners):
+            reason = self.advance(pose, distance, duration, corners=corners)
             if reason:
                 return Outcome(steps, False, f'{reason}; stopped after {len(steps)} steps')
             steps.append(Step(pose, distance, duration))
@@ -141,3 +160,66 @@ class SimRobot:
         if self.profile.pitch_limit is not None:
             pitch = float(np.clip(pitch, -self.profile.pitch_limit, self.profile.pitch_limit))
         return camera_pose(position, yaw=yaw, pitch=pitch)
+
+
+class MotionOutcome(IntEnum):
+    """How the latest motion ended (the values of asr_msgs/EpisodeStatus OUTCOME_*)."""
+
+    NONE = 0
+    REACHED = 1
+    BLOCKED = 2
+    REJECTED = 3
+    BUDGET = 4
+
+
+class Tick(NamedTuple):
+    """One step of a motion: taken or not, the outcome once the motion is over (NONE while it goes on)."""
+
+    taken: bool
+    outcome: MotionOutcome
+    message: str
+    velocity: np.ndarray
+    duration: float
+
+
+class Motion:
+    """The robot's current motion, one step per ``tick``: what the bridge node and the headless runner share."""
+
+    def __init__(self, robot: SimRobot) -> None:
+        self.robot = robot
+        self.steps: deque[tuple[Pose, float, float, list[np.ndarray]]] = deque()
+        self.problem = ''
+
+    @property
+    def moving(self) -> bool:
+        return bool(self.steps)
+
+    def start(self, waypoints: list[Pose]) -> str:
+        """Plan the motion along ``waypoints``; the reason it is rejected, or '' when accepted."""
+        self.steps.clear()
+        if self.robot.budget_left <= 0:
+            return f'the frame budget of {self.robot.frame_budget} frames is spent'
+        plan = self.robot.plan(waypoints)
+        if not plan.poses:
+            return plan.problem or 'the goal is where the robot already is'
+        self.steps = deque(zip(plan.poses, plan.distances, plan.durations, plan.corners))
+        self.problem = plan.problem
+        return ''
+
+    def tick(self) -> Tick | None:
+        """Take the next step (None when idle)."""
+        if not self.steps:
+            return None
+        pose, distance, duration, corners = self.steps.popleft()
+        previous = self.robot.pose.position
+        reason = self.robot.advance(pose, distance, duration, corners=corners)
+        if reason:
+            self.steps.clear()
+            outcome = MotionOutcome.BUDGET if self.robot.budget_left <= 0 else MotionOutcome.BLOCKED
+            return Tick(False, outcome, reason, np.zeros(3), duration)
+        velocity = (self.robot.pose.position - previous) / max(duration, 1e-9)
+        if self.steps:
+            return Tick(True, MotionOutcome.NONE, '', velocity, duration)
+        if self.problem:
+            return Tick(True, MotionOutcome.BLOCKED, f'stopped: {self.problem}', velocity, duration)
+        return Tick(True, MotionOutcome.REACHED, 'goal reached', velocity, duration)

@@ -1,0 +1,77 @@
+"""The mapping node's state without ROS: voxel occupancy, surfel map, ROIs, and what is done with them.
+
+The node and the headless runner hold one Mapper each and call the same methods, so a
+frame sequence gives the same maps and the same viewpoint scores either way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import torch
+
+from asr_mapping.clouds import MapClouds, map_clouds
+from asr_mapping.frames import Frame
+from asr_mapping.ply import write_ply
+from asr_mapping.rois import Rois
+from asr_mapping.scoring import ScoringConfig, ViewScores, score_viewpoints
+from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.voxels import Pinhole, VoxelMap
+from asr_sim_bridge.sim.geometry import Pose
+
+
+class MapperConfig(NamedTuple):
+    resolution: float = 0.3
+    surfels: MapConfig = MapConfig()
+    scoring: ScoringConfig = ScoringConfig()
+    device: str = 'auto'  # auto: CUDA when present
+
+
+def torch_device(name: str) -> str:
+    """'auto' becomes cuda when torch sees a GPU, else cpu; other names pass through."""
+    return ('cuda' if torch.cuda.is_available() else 'cpu') if name == 'auto' else name
+
+
+class Mapper:
+    """Integrates frames, gives the map clouds, scores viewpoints and saves the map."""
+
+    def __init__(self, config: MapperConfig = MapperConfig()) -> None:
+        self.config = config
+        self.device = torch_device(config.device)
+        self.voxels = VoxelMap(resolution=config.resolution)
+        self.surfels = SurfelMap(config.surfels, device=self.device)
+        self.frames = 0
+        self.camera: tuple[tuple[float, float, float, float], tuple[int, int]] | None = None
+        self.rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
+
+    def integrate(self, frame: Frame) -> None:
+        fx, fy, cx, cy = frame.intrinsics
+        self.voxels.integrate(frame.depth, Pinhole(fx, fy, cx, cy), frame.rotation, frame.position)
+        self.surfels.add_frame(frame.rgb, frame.depth, frame.intrinsics, frame.rotation, frame.position)
+        self.frames += 1
+        self.camera = (frame.intrinsics, (frame.rgb.shape[1], frame.rgb.shape[0]))
+
+    def clouds(self) -> MapClouds:
+        """The maps as clouds; the ROI ids of later scores refer to this call's rois cloud."""
+        maps = map_clouds(self.voxels, self.surfels.surfels())
+        self.rois = maps.rois
+        return maps
+
+    def score(self, poses: list[Pose]) -> ViewScores:
+        """Scores of candidate poses against the map (call ``clouds`` first, and integrate a frame)."""
+        if self.camera is None:
+            raise ValueError('the map holds no frame yet')
+        intrinsics, size = self.camera
+        return score_viewpoints(self.voxels, self.surfels.surfels(), self.rois, poses, intrinsics=intrinsics, size=size,
+                                config=self.config.scoring)
+
+    def save(self, folder: Path) -> list[Path]:
+        """map.ply (3DGS layout) and voxels.npz in ``folder``; raises OSError."""
+        folder.mkdir(parents=True, exist_ok=True)
+        ply = write_ply(self.surfels.surfels(), folder / 'map.ply')
+        grid = folder / 'voxels.npz'
+        np.savez_compressed(grid, log_odds=self.voxels.log_odds, observed=self.voxels.observed,
+                            origin=self.voxels.origin, resolution=self.voxels.resolution)
+        return [ply, grid]

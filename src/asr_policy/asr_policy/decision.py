@@ -1,0 +1,166 @@
+"""One decision of the loop at message level: graph in, path, goal and record out; when the episode ends.
+
+Message classes only, no Node: the policy node and the headless runner decide
+through these same functions, so a graph gives the same plan either way.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from asr_msgs.msg import DecisionRecord, EpisodeStatus, TopoGraph
+from geometry_msgs.msg import Pose as PoseMsg
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import Header
+
+from asr_policy.observation import observation
+from asr_policy.paths import Reach, path_to, reach_from
+from asr_policy.policies import Choice, Observation, Policy
+from asr_policy.rewards import reward
+from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
+from asr_sim_bridge.sim.geometry import Pose
+from asr_sim_bridge.sim.tour import with_headings
+
+
+class Decision(NamedTuple):
+    """The policy's answer to one graph; ``ending`` says why the episode ends instead ('' when it goes on)."""
+
+    observation: Observation
+    choice: Choice | None
+    goal: Pose | None
+    waypoints: list[Pose]
+    ending: str
+    terminal: bool  # the ending is the paper's completion: no reachable viewpoint
+
+
+def graph_observation(graph: TopoGraph) -> Observation:
+    edges = np.stack([graph.edge_sources, graph.edge_targets], 1) if len(graph.edge_sources) else []
+    return observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
+                       edges=edges, lengths=graph.edge_lengths, candidate_nodes=graph.candidate_nodes,
+                       exploration=graph.candidate_exploration, exploitation=graph.candidate_exploitation,
+                       robot_node=graph.robot_node)
+
+
+Segment = tuple[np.ndarray, np.ndarray]
+
+
+def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: float = 1e-3) -> Observation:
+    """The observation without the edges the robot found blocked (their end points, in either order)."""
+    if not blocked or not len(seen.edges):
+        return seen
+    a, b = seen.positions[seen.edges[:, 0]], seen.positions[seen.edges[:, 1]]
+
+    def near(points: np.ndarray, point: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(points - point, axis=1) <= tolerance
+    keep = np.ones(len(seen.edges), bool)
+    for start, end in blocked:
+        keep &= ~((near(a, start) & near(b, end)) | (near(a, end) & near(b, start)))
+    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+
+
+def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool:
+    """Whether a candidate reachable from the robot still sees ``share`` or more unexplored space."""
+    reach = reach or reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
+    reachable = np.isfinite(reach.distances[seen.candidate_nodes])
+    return bool((reachable & (seen.exploration >= share)).any())
+
+
+def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
+           blocked: list[Segment] | None = None, completion_share: float = 0.01) -> Decision:
+    """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
+
+    A viewpoint is a reachable candidate that still sees unexplored space: at least
+    ``completion_share`` of its scoring rays end in unknown voxels. With none left the
+    reconstruction is complete (the paper's terminal state). Candidates that see only
+    low-confidence Gaussians do not keep an episode going: our mapper keeps spawning
+    those, so the paper's "no ROI in view" would never come.
+
+    ``blocked``: segments the robot could not take a single step along from where it stands;
+    paths avoid them, and viewpoints reachable only through them do not count as reachable.
+    """
+    full = graph_observation(graph)
+    if not len(full.positions):
+        return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
+    seen = without_segments(full, blocked or [])
+    reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
+    if not _has_viewpoint(seen, reach, completion_share):
+        if len(seen.edges) < len(full.edges) and _has_viewpoint(full, None, completion_share):
+            return Decision(seen, None, None, [], 'every viewpoint lies behind a path the robot found blocked', False)
+        why = ('the graph offers no reachable viewpoint: the reconstruction is complete' if not graph.partial
+               else f'the graph offers no reachable viewpoint ({graph.status})')
+        return Decision(seen, None, None, [], why, not graph.partial)
+    choice = policy.choose(seen, rng=rng)
+    goal = pose_from_msg(graph.candidate_poses[choice.candidate])
+    nodes = path_to(reach, choice.node)
+    start = pose_from_msg(robot_pose).position
+    waypoints = [*with_headings(list(seen.positions[nodes[1:-1]]), start), goal]
+    return Decision(seen, choice, goal, waypoints, '', False)
+
+
+def motion_messages(decision: Decision, header: Header) -> tuple[Path, PoseStamped]:
+    """The plan the bridge follows (graph nodes facing along the path, then the goal) and the goal alone."""
+    plan = Path(header=header, poses=[PoseStamped(header=header, pose=pose_msg(w)) for w in decision.waypoints])
+    return plan, PoseStamped(header=header, pose=pose_msg(decision.goal))
+
+
+def open_record(decision: Decision, *, header: Header, episode_id: str, step_id: int, policy: str,
+                decision_time: float, selection_time: float) -> DecisionRecord:
+    """The record of a decision; its reward terms come with ``close_record`` once the next graph is known."""
+    choice = decision.choice
+    return DecisionRecord(
+        header=header, episode_id=episode_id, step_id=step_id, policy=policy, chosen_candidate=choice.candidate,
+        chosen_node=choice.node, goal=pose_msg(decision.goal),
+        candidate_scores=np.nan_to_num(choice.scores, neginf=-1e9).astype(np.float32).tolist(),
+        decision_time=decision_time, selection_time=selection_time)
+
+
+def close_record(record: DecisionRecord, *, travel_cost: float, complete: bool) -> DecisionRecord:
+    """Eq. (1)'s terms: the travel to the viewpoint, and the bonus when the next graph completes the scene."""
+    terms = reward(travel_cost=travel_cost, complete=complete)
+    record.travel_cost, record.terminal_bonus = terms.travel_cost, terms.terminal_bonus
+    record.travel_cost_weight, record.reward, record.terminal = terms.travel_cost_weight, terms.reward, terms.terminal
+    return record
+
+
+class AfterMotion(NamedTuple):
+    stalled: int  # motions in a row that took no frame
+    blocked: list[Segment]  # first segments that were blocked from where the robot stands
+    ending: str  # why the episode ends ('' when it goes on)
+
+
+def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float) -> list[Segment]:
+    """The path's segments that its first step of ``step`` metres runs along."""
+    points = [np.asarray(start, float), *(w.position for w in waypoints)]
+    segments, travelled = [], 0.0
+    for a, b in zip(points[:-1], points[1:]):
+        segments.append((a, b))
+        travelled += float(np.linalg.norm(b - a))
+        if travelled >= step:
+            break
+    return segments
+
+
+def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray, frames_at_goal: int, stalled: int,
+                 blocked: list[Segment], max_stalled: int, step: float) -> AfterMotion:
+    """What the end of a motion from ``start`` means for the episode: budget spent, stalled, or go on.
+
+    A path blocked at its first step (of ``step`` metres, the bridge's), or one into a goal
+    the bridge refused, is remembered, so that the next decision from the same place takes
+    another way; once the robot moves, the memory is cleared.
+    """
+    moved = status.frames_used != frames_at_goal
+    stalled = 0 if moved else stalled + 1
+    if moved:
+        blocked = []
+    elif status.last_outcome == EpisodeStatus.OUTCOME_BLOCKED and decision.waypoints:
+        blocked = [*blocked, *first_step_segments(start, decision.waypoints, step=step)]
+    elif status.last_outcome == EpisodeStatus.OUTCOME_REJECTED and decision.waypoints:
+        points = [np.asarray(start, float), *(w.position for w in decision.waypoints)]
+        blocked = [*blocked, (points[-2], points[-1])]  # the way into a goal the bridge refused
+    if stalled >= max_stalled:
+        return AfterMotion(stalled, blocked, f'{stalled} goals in a row took no frame (last: {status.message})')
+    if status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
+        return AfterMotion(stalled, blocked, f'the frame budget of {status.frame_budget} frames is spent')
+    return AfterMotion(stalled, blocked, '')

@@ -1,0 +1,70 @@
+"""The bridge's outgoing messages for one frame and for the episode status.
+
+Shared by the bridge node (which publishes them) and the headless runner (which
+writes them to its bag), so both produce the same bytes for the same frame.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from asr_msgs.msg import EpisodeStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
+
+from asr_sim_bridge.ros_convert import camera_info_msg, cloud_msg, image_msg, pose_msg
+from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.geometry import Pose
+from asr_sim_bridge.sim.kinect import depth_image, organised_cloud
+
+
+class Frames(NamedTuple):
+    """Frame ids and the depth encoding of the bridge's output."""
+
+    map_frame: str = 'map'
+    camera_frame: str = 'rgb_camera_link'
+    depth_encoding: str = '16UC1'
+    points: bool = True
+
+
+def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp, model: CameraModel,
+                   frames: Frames = Frames()) -> dict[str, object]:
+    """Messages of one frame by output name: colour, colour_info, depth, depth_info, points, pose, odom, clock."""
+    camera = Header(stamp=stamp, frame_id=frames.camera_frame)
+    world = Header(stamp=stamp, frame_id=frames.map_frame)
+    k = model.intrinsics
+    if model.colour_encoding == 'bgra8':
+        colour = np.dstack([frame.rgb[..., ::-1], np.full(frame.depth.shape, 255, np.uint8)])
+    else:
+        colour = frame.rgb
+    out: dict[str, object] = {
+        'clock': Clock(clock=stamp),
+        'colour': image_msg(colour, model.colour_encoding, camera),
+        'colour_info': camera_info_msg(k, camera),
+        'depth': image_msg(depth_image(frame.depth, frames.depth_encoding), frames.depth_encoding, camera),
+        'depth_info': camera_info_msg(k, camera),
+    }
+    if frames.points:
+        out['points'] = cloud_msg(organised_cloud(frame.depth, frame.rgb, k), camera)
+    out['pose'] = PoseStamped(header=world, pose=pose_msg(pose))
+    odom = Odometry(header=world, child_frame_id=frames.camera_frame)
+    odom.pose.pose = out['pose'].pose
+    odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = (float(v) for v in velocity)
+    out['odom'] = odom
+    return out
+
+
+def status_message(robot: SimRobot, *, stamp, map_frame: str, episode_id: str, scene: str, seed: int, moving: bool,
+                   outcome: int, motions: int, message: str) -> EpisodeStatus:
+    """The episode status the bridge publishes on every frame and motion outcome."""
+    done = robot.budget_left <= 0
+    return EpisodeStatus(
+        header=Header(stamp=stamp, frame_id=map_frame), episode_id=episode_id, scene=scene, seed=seed,
+        frames_used=robot.frames_used, frame_budget=robot.frame_budget, path_length=robot.path_length,
+        done=done, done_reason=EpisodeStatus.REASON_BUDGET if done else EpisodeStatus.REASON_RUNNING,
+        motion=EpisodeStatus.MOTION_MOVING if moving else EpisodeStatus.MOTION_IDLE,
+        last_outcome=outcome, motions=motions, message=message)

@@ -1,0 +1,50 @@
+"""Has the mapping node save its map once it has taken every frame of an episode (by map_updated's count)."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from asr_msgs.msg import MapUpdated
+from asr_msgs.srv import SaveMap
+from rclpy.node import Node
+
+from asr_sim_bridge import node_runtime
+
+
+class MapSaver:
+    """Part of a node: ``save_after(frames)``, then ``on_done(True)`` once saved or ``on_done(False)`` on failure."""
+
+    def __init__(self, node: Node, *, directory: str, updated_topic: str, service: str,
+                 on_done: Callable[[bool], None]) -> None:
+        self._node, self._directory, self._service, self._on_done = node, directory, service, on_done
+        self._frames: int | None = None
+        self._mapped = 0
+        self._saving = False
+        node.create_subscription(MapUpdated, updated_topic, self._on_update, node_runtime.reliable_latched(1))
+        self._client = node.create_client(SaveMap, service)
+
+    def save_after(self, frames: int) -> None:
+        self._node.get_logger().info(f'Waiting for the mapping node to take all {frames} frames, then saving the map')
+        self._frames = frames
+        self._try()
+
+    def _on_update(self, update: MapUpdated) -> None:
+        self._mapped = update.frames_integrated + update.frames_dropped
+        self._try()
+
+    def _try(self) -> None:
+        if self._saving or self._frames is None or self._mapped < self._frames:
+            return
+        if not self._client.service_is_ready():
+            self._node.get_logger().error(f"The mapping node's {self._service} service is not up; the map is not saved")
+            return self._on_done(False)
+        self._saving = True
+        self._client.call_async(SaveMap.Request(directory=self._directory)).add_done_callback(self._on_saved)
+
+    def _on_saved(self, future) -> None:
+        response = future.result()
+        if response is None or not response.success:
+            self._node.get_logger().error(f"The map was not saved: {response.message if response else 'no answer'}")
+            return self._on_done(False)
+        self._node.get_logger().info(f"Map saved: {', '.join(response.files)}")
+        self._on_done(True)
