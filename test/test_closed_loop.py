@@ -1,39 +1,74 @@
-"""The closed loop over real DDS: bridge, mapping, skeleton and policy explore two rooms within a frame budget."""
+"""The closed loop over real DDS and in the headless runner: two rooms explored to completion, the same path both ways."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 
+import numpy as np
 from asr_msgs.msg import EpisodeStatus
 from rosbags.highlevel import AnyReader
 
+# The reduced CPU setting of the loop tests: 64x64 frames, one optimisation step per frame, 16x16 scoring.
+SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:height:=64',
+         'sim_bridge:publish_points:=false', 'mapping:iterations:=1', 'mapping:scoring_width:=16',
+         'mapping:scoring_height:=16']
 
-def test_the_node_graph_explores_with_every_decision_recorded(tmp_path: Path) -> None:
-    bag = tmp_path / 'episode'
-    result = subprocess.run(
-        ['asr_launch', 'asr_sim_bridge', 'explore.yaml', '--param', f'episode_recorder:output:={bag}',
-         '--param', 'sim_bridge:scene:=two_room', '--param', 'sim_bridge:width:=64', '--param', 'sim_bridge:height:=64',
-         '--param', 'sim_bridge:frame_budget:=40', '--param', 'sim_bridge:publish_points:=false',
-         '--param', 'mapping:iterations:=1', '--param', 'mapping:scoring_width:=16', '--param', 'mapping:scoring_height:=16',
-         '--param', 'skeleton:map_timeout:=600.0'],
-        capture_output=True, text=True, timeout=900, check=False)
-    assert result.returncode == 0, result.stdout[-3000:]
+
+def read_bag(bag: Path) -> dict[str, list]:
     topics: dict[str, list] = {}
     with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages():
             topics.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    return topics
+
+
+def positions(topics: dict[str, list]) -> np.ndarray:
+    return np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
+
+
+def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:
+    params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', 'skeleton:map_timeout:=600.0', *extra]
+              for word in ('--param', override)]
+    return subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml', *params], capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def assert_every_decision_recorded(topics: dict[str, list]) -> None:
     requests, graphs, records = topics['/decision_request'], topics['/graph'], topics['/decision_record']
     assert [r.step_id for r in requests] == list(range(1, len(requests) + 1))
-    assert {g.step_id for g in graphs} == {r.step_id for r in requests}  # every request was answered
-    assert len(records) >= 1 and all(r.policy == 'activegs' for r in records)
-    assert len(topics['/plan']) == len(records) or len(topics['/plan']) == len(records) + 1
-    for request, record in zip(requests, records):
-        assert record.step_id == request.step_id and record.chosen_candidate >= 0
+    assert [g.step_id for g in graphs] == [r.step_id for r in requests]  # every request answered, in order
+    assert len(topics['/plan']) == len(topics['/goal']) == len(records)  # the last request ended the episode
+    assert [r.step_id for r in records] == [r.step_id for r in requests[:len(records)]]
+    for record in records:
+        assert record.chosen_candidate >= 0 and record.policy == 'activegs'
         assert record.reward == -record.travel_cost + record.terminal_bonus and record.travel_cost_weight == 1.0
-    status = topics['/episode_status'][-1]
-    assert status.frames_used <= 40 and status.path_length > 0
-    ended_complete = records[-1].terminal
-    assert ended_complete or status.frames_used >= 40 - 10  # complete, or the budget nearly spent
-    assert 'Episode over' in result.stdout
-    assert status.last_outcome != EpisodeStatus.OUTCOME_NONE
+
+
+def test_the_node_graph_explores_two_rooms_to_completion_and_the_headless_runner_takes_the_same_path(
+        tmp_path: Path) -> None:
+    nodes_bag, headless_bag = tmp_path / 'nodes', tmp_path / 'headless'
+    result = explore(nodes_bag, f'policy:map_directory:={tmp_path / "nodes_map"}')
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert 'the reconstruction is complete' in result.stdout
+    nodes = read_bag(nodes_bag)
+    assert_every_decision_recorded(nodes)
+    records = nodes['/decision_record']
+    assert records[-1].terminal and records[-1].terminal_bonus == 100.0 and not any(r.terminal for r in records[:-1])
+    status = nodes['/episode_status'][-1]
+    assert status.frames_used < status.frame_budget == 200 and status.last_outcome != EpisodeStatus.OUTCOME_NONE
+    assert (tmp_path / 'nodes_map' / 'map.ply').stat().st_size > 0
+
+    summary = tmp_path / 'headless.json'
+    words = [word for override in SMALL for word in ('--param', override)]
+    headless = subprocess.run(['asr_headless', *words, '--output', str(headless_bag), '--json', str(summary)],
+                              capture_output=True, text=True, timeout=1500, check=False)
+    assert headless.returncode == 0, headless.stderr[-3000:]
+    alone = read_bag(headless_bag)
+    assert set(alone) == set(nodes)  # the same bag layout
+    assert_every_decision_recorded(alone)
+    # The deterministic setting (a fixed number of optimisation steps per frame) gives the same episode.
+    assert np.allclose(positions(alone), positions(nodes), atol=1e-9)
+    assert [r.chosen_candidate for r in alone['/decision_record']] == [r.chosen_candidate for r in records]
+    assert json.loads(summary.read_text())['complete'] is True

@@ -19,5 +19,11 @@ setup(
     maintainer_email='maintainers@active-scene-recon.org',
     description='Viewpoint selection: the ActiveGS-style expert and baselines, paths on the graph, rewards.',
     license='Apache-2.0',
-    entry_points={'console_scripts': [f'policy = {PACKAGE}.policy_node:main']},
+    entry_points={'console_scripts': [
+        f'policy = {PACKAGE}.policy_node:main',
+        f'asr_headless = {PACKAGE}.headless_cli:main',
+        f'asr_evaluate = {PACKAGE}.evaluate_cli:main',
+        f'asr_collect = {PACKAGE}.collect_cli:main',
+        f'asr_episode_report = {PACKAGE}.report_cli:main',
+    ]},
 )

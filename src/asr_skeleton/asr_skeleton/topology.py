@@ -120,11 +120,19 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     sampling = time.perf_counter()
     # A free voxel next to a wall or the floor may hold the surface at its edge: candidates
     # keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m).
-    clear = allowed & (depth >= config.clearance)
-    centres = view.origin + (np.argwhere(clear) + 0.5) * view.resolution
+    # A young map (a few view cones) may have no voxel that clear: then any free voxel will do.
+    centres = _centres(view, allowed & (depth >= config.clearance))
+    if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
+        centres = _centres(view, allowed)
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
                                    config=config.candidates)
+    if not candidates and allowed.any():
+        problems.append('no candidate viewpoint could be placed in free space')
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
+
+
+def _centres(view: MapView, mask: np.ndarray) -> np.ndarray:
+    return view.origin + (np.argwhere(mask) + 0.5) * view.resolution
 
 
 def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,4 @@
+"""Placeholder until written."""
+
+def main() -> int:
+    raise SystemExit("not yet")

@@ -1,0 +1,99 @@
+"""asr_headless: one closed-loop episode in one process (no DDS), recorded as the node graph records it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from asr_policy.episode_bag import EpisodeBag, NoBag
+from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
+from asr_sim_bridge.bag.errors import BagError, ConfigError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='asr_headless', description=__doc__,
+        epilog='Settings come from the installed YAML files of sim_bridge, mapping, skeleton and policy; '
+               'e.g. asr_headless --scene two_room --param mapping:iterations:=1 --output bags/two_room')
+    parser.add_argument('--scene', help='built-in scene or mesh file (sim_bridge:scene)')
+    parser.add_argument('--seed', type=int, help='scene seed (sim_bridge:seed)')
+    parser.add_argument('--policy', help='activegs, nearest_frontier or random (policy:policy)')
+    parser.add_argument('--policy-seed', type=int, help="seed of the policy's random choices (policy:seed)")
+    parser.add_argument('--budget', type=int, help='frame budget (sim_bridge:frame_budget)')
+    parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                        help='any node parameter, as asr_launch takes it (repeatable)')
+    parser.add_argument('--output', type=Path, help='bag folder to create (default: bags/headless_<time>)')
+    parser.add_argument('--no-bag', action='store_true', help='record nothing (only the summary)')
+    parser.add_argument('--json', type=Path, help='write the episode summary here')
+    return parser
+
+
+def overrides_of(args: argparse.Namespace) -> list[str]:
+    """The shorthand options as NODE:NAME:=VALUE overrides, before the explicit --param ones."""
+    shorthands = [('sim_bridge:scene', args.scene), ('sim_bridge:seed', args.seed), ('policy:policy', args.policy),
+                  ('policy:seed', args.policy_seed), ('sim_bridge:frame_budget', args.budget)]
+    return [f'{name}:={value}' for name, value in shorthands if value is not None] + list(args.param)
+
+
+def summary_dict(summary: EpisodeSummary) -> dict:
+    timings = {name: float(np.mean(values)) if values else 0.0 for name, values in summary.timings._asdict().items()}
+    return {'episode_id': summary.episode_id, 'scene': summary.scene, 'seed': summary.seed, 'policy': summary.policy,
+            'frames': summary.frames, 'path_length': summary.path_length, 'steps': summary.steps,
+            'ending': summary.ending, 'complete': summary.terminal, 'wall_seconds': summary.wall_seconds,
+            'mean_seconds': timings, 'trajectory': summary.trajectory.tolist()}
+
+
+def describe(summary: EpisodeSummary) -> str:
+    t = {name: float(np.mean(v)) if v else 0.0 for name, v in summary.timings._asdict().items()}
+    return (f"Episode '{summary.episode_id}' on {summary.scene} (seed {summary.seed}), policy {summary.policy}: "
+            f'{summary.frames} frames, {summary.path_length:.2f} m, {summary.steps} decisions in '
+            f'{summary.wall_seconds:.1f} s; {summary.ending}.\n'
+            f"Per decision: graph {t['graph']:.3f} s, scoring {t['scoring']:.3f} s, selection {t['selection']:.4f} s; "
+            f"mapping {t['mapping']:.3f} s per frame.")
+
+
+def run(args: argparse.Namespace) -> EpisodeSummary:
+    settings: Settings = load_settings(overrides_of(args))
+    if args.json and not args.json.parent.is_dir():
+        raise ConfigError(f'cannot write {args.json}: its folder does not exist.')
+    output = args.output or Path(time.strftime('bags/headless_%Y%m%d_%H%M%S'))
+    sink = NoBag() if args.no_bag else EpisodeBag(output)
+    budget = settings.sim_bridge['frame_budget']
+    with tqdm(total=budget, desc='frames', unit='frame') as bar:
+        def on_frame(frames: int, _budget: int) -> None:
+            bar.update(frames - bar.n)
+        try:
+            summary = run_episode(settings, sink=sink, on_frame=on_frame)
+        finally:
+            sink.close()
+    print(describe(summary))
+    if not args.no_bag:
+        print(f'Bag: {output}')
+    if summary.map_files:
+        print(f"Map: {', '.join(str(f) for f in summary.map_files)}")
+    if args.json:
+        args.json.write_text(json.dumps(summary_dict(summary), indent=2) + '\n')
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        run(args)
+    except (ConfigError, BagError, ValueError) as exc:
+        print(f'asr_headless: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'asr_headless: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

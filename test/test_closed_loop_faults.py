@@ -1,0 +1,64 @@
+"""Bad input to the closed loop over real DDS: a node dies, a graph has no candidates, the bridge refuses a goal.
+
+Each ends the episode with its reason and leaves a closed, readable bag.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+from pathlib import Path
+
+from test_closed_loop import SMALL, read_bag
+
+from support.processes import start, stop, wait_for_text
+
+
+def launch_words(bag: Path, *extra: str) -> list[str]:
+    overrides = [*SMALL, f'episode_recorder:output:={bag}', 'skeleton:map_timeout:=600.0', *extra]
+    return ['asr_launch', 'asr_sim_bridge', 'explore.yaml', *[w for o in overrides for w in ('--param', o)]]
+
+
+def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: Path) -> None:
+    bag = tmp_path / 'episode'
+    launch = start(launch_words(bag), log=tmp_path / 'launch.log')
+    try:
+        wait_for_text(launch, 'Step 2: candidate', timeout=600)  # the policy chose on the second graph
+        pid = int(re.search(r"started 'skeleton' \(pid (\d+)\)", launch.output()).group(1))
+        os.kill(pid, signal.SIGKILL)
+        assert launch.process.wait(timeout=120) != 0
+    finally:
+        stop(launch)
+    assert "node 'skeleton' died" in launch.output()
+    topics = read_bag(bag)  # the recorder, stopped last, closed it
+    assert len(topics['/graph']) >= 2 and len(topics['/decision_request']) >= 2
+    assert len(topics['/decision_record']) >= 1
+
+
+def test_a_graph_without_candidates_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
+    bag = tmp_path / 'episode'
+    # No scoring service under that name: the skeleton node publishes a graph without candidates.
+    result = subprocess.run(launch_words(bag, 'skeleton:score_service:=no_such_service'), capture_output=True, text=True,
+                            timeout=600, check=False)
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert 'Episode over after 1 steps: the graph offers no reachable viewpoint' in result.stdout
+    assert 'no_such_service service is not up' in result.stdout
+    topics = read_bag(bag)
+    graph, = topics['/graph']
+    assert graph.partial and not graph.candidate_nodes.size and '/decision_record' not in topics
+
+
+def test_a_goal_the_bridge_refuses_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
+    bag = tmp_path / 'episode'
+    # A one-frame budget: the bridge refuses the first plan, since taking it would need frames.
+    result = subprocess.run(launch_words(bag, 'sim_bridge:frame_budget:=1'), capture_output=True, text=True,
+                            timeout=600, check=False)
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert 'Rejected path: the frame budget of 1 frames is spent' in result.stdout
+    assert 'Episode over after 1 steps: the frame budget of 1 frames is spent' in result.stdout
+    topics = read_bag(bag)
+    record, = topics['/decision_record']
+    assert record.travel_cost == 0.0 and not record.terminal
+    assert topics['/episode_status'][-1].message.startswith('rejected path')
