@@ -4,29 +4,14 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 from asr_msgs.msg import EpisodeStatus
-from rosbags.highlevel import AnyReader
 
-# The reduced CPU setting of the loop tests: 64x64 frames, one optimisation step per frame, 16x16 scoring.
-SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:height:=64',
-         'sim_bridge:publish_points:=false', 'mapping:iterations:=1', 'mapping:scoring_width:=16',
-         'mapping:scoring_height:=16']
-
-
-def read_bag(bag: Path) -> dict[str, list]:
-    topics: dict[str, list] = {}
-    with AnyReader([bag]) as reader:
-        for connection, _, raw in reader.messages():
-            topics.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
-    return topics
-
-
-def positions(topics: dict[str, list]) -> np.ndarray:
-    return np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
-
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from loop import SMALL, positions, read_bag  # noqa: E402
 
 def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:
     params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', 'skeleton:map_timeout:=600.0', *extra]

@@ -9,11 +9,12 @@ import os
 import re
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
-from test_closed_loop import SMALL, read_bag
-
-from support.processes import start, stop, wait_for_text
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from loop import SMALL, read_bag  # noqa: E402
+from processes import start, stop, wait_for_text  # noqa: E402
 
 
 def launch_words(bag: Path, *extra: str) -> list[str]:

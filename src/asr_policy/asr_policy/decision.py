@@ -21,7 +21,6 @@ from asr_policy.policies import Choice, Observation, Policy
 from asr_policy.rewards import reward
 from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
 from asr_sim_bridge.sim.geometry import Pose
-from asr_sim_bridge.sim.tour import with_headings
 
 
 class Decision(NamedTuple):
@@ -94,8 +93,9 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     choice = policy.choose(seen, rng=rng)
     goal = pose_from_msg(graph.candidate_poses[choice.candidate])
     nodes = path_to(reach, choice.node)
-    start = pose_from_msg(robot_pose).position
-    waypoints = [*with_headings(list(seen.positions[nodes[1:-1]]), start), goal]
+    # On the way the camera turns toward the goal's view and keeps it: the frames taken in
+    # transit then already look where the policy chose to look.
+    waypoints = [*(Pose(goal.rotation, p) for p in seen.positions[nodes[1:-1]]), goal]
     return Decision(seen, choice, goal, waypoints, '', False)
 
 

@@ -1,4 +1,69 @@
-"""Placeholder until written."""
+"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner; the paper's Table I as CSV and Markdown."""
 
-def main() -> int:
-    raise SystemExit("not yet")
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from asr_policy.evaluation import default_processes, jobs, run_jobs, write_tables
+from asr_policy.policies import PolicyName
+from asr_sim_bridge.bag.errors import ConfigError
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='asr_evaluate', description=__doc__,
+        epilog='Scenes are the held-out test family of a built-in scene (seeds from 1000000 on). '
+               'e.g. asr_evaluate --scene two_room --scenes 5 --seeds 3 --output results/two_room')
+    parser.add_argument('--methods', nargs='+', default=[p.value for p in PolicyName], help='policies to compare')
+    parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES, help='built-in scene family')
+    parser.add_argument('--scenes', type=int, default=5, help='held-out test scenes of that family')
+    parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
+    parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
+    parser.add_argument('--views', type=int, default=20, help='test views per episode')
+    parser.add_argument('--jobs', type=int, default=default_processes(), help='worker processes (default: one per core)')
+    parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                        help='any node parameter, for every episode (repeatable)')
+    parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
+    parser.add_argument('--lpips-heads', type=Path, help='LPIPS linear heads weights')
+    parser.add_argument('--output', type=Path, default=None, help='folder for the tables (default: results/eval_<time>)')
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        unknown = [m for m in args.methods if m not in {p.value for p in PolicyName}]
+        if unknown or args.scenes < 1 or args.seeds < 1 or args.jobs < 1 or args.views < 1:
+            raise ConfigError(f"unknown method {unknown[0]!r}" if unknown else
+                              '--scenes, --seeds, --jobs and --views must be at least 1.')
+        if (args.lpips_trunk is None) != (args.lpips_heads is None):
+            raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
+        overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
+        lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
+        work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
+                    run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
+                    threads=max(1, default_processes() // args.jobs))
+        output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
+        print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
+              f'{args.seeds} seeds) on {args.jobs} processes')
+        rows = list(tqdm(run_jobs(work, processes=args.jobs), total=len(work), desc='episodes', unit='episode'))
+        files = write_tables(rows, output)
+    except (ConfigError, ValueError) as exc:
+        print(f'asr_evaluate: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'asr_evaluate: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
+        return 2
+    print(files[2].read_text(), end='')
+    print(f"Tables: {', '.join(str(f) for f in files)}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

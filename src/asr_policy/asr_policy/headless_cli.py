@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
+from asr_policy.policies import make_policy
 from asr_sim_bridge.bag.errors import BagError, ConfigError
 
 
@@ -62,16 +63,21 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
     settings: Settings = load_settings(overrides_of(args))
     if args.json and not args.json.parent.is_dir():
         raise ConfigError(f'cannot write {args.json}: its folder does not exist.')
+    make_policy(settings.policy['policy'], epsilon=settings.policy['epsilon'])  # refused before a bag exists
     output = args.output or Path(time.strftime('bags/headless_%Y%m%d_%H%M%S'))
     sink = NoBag() if args.no_bag else EpisodeBag(output)
-    budget = settings.sim_bridge['frame_budget']
-    with tqdm(total=budget, desc='frames', unit='frame') as bar:
-        def on_frame(frames: int, _budget: int) -> None:
-            bar.update(frames - bar.n)
-        try:
-            summary = run_episode(settings, sink=sink, on_frame=on_frame)
-        finally:
-            sink.close()
+    bars: list[tqdm] = []  # opened with the first frame, once the scene and the policy are known to be good
+
+    def on_frame(frames: int, budget: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=budget, desc='frames', unit='frame'))
+        bars[0].update(frames - bars[0].n)
+    try:
+        summary = run_episode(settings, sink=sink, on_frame=on_frame)
+    finally:
+        sink.close()
+        for bar in bars:
+            bar.close()
     print(describe(summary))
     if not args.no_bag:
         print(f'Bag: {output}')

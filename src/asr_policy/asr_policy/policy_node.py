@@ -4,11 +4,15 @@ Once the bridge reports its episode and a camera pose has come, it asks the skel
 node for a graph (decision_request with the frames the map must hold); on that graph
 it picks a candidate, plans the path along the graph and publishes it (plan) with the
 goal (goal, for a base that plans its own path and for the record: the bridge would
-take goal_pose as a second motion); when the bridge reports the motion over it asks again. A decision's
-record (decision_record: choice, scores, eq. (1) reward terms, timing) is published
-once the next graph shows whether the step completed the reconstruction. The episode
-ends when a graph offers no reachable viewpoint (terminal, with the bonus) or the
-frame budget is spent; the node then exits 0.
+take goal_pose as a second motion); when the bridge reports the motion over it asks
+again. A path blocked at its first step, or one into a goal the bridge refused, is
+avoided from then on until the robot moves. A decision's record (decision_record:
+choice, scores, eq. (1) reward terms, timing) is published once the next graph shows
+whether the step completed the reconstruction. The episode ends when no reachable
+candidate still sees unexplored space (complete: terminal, with the bonus), when the
+graph offers nothing (partial), when the frame budget is spent, or after max_stalled
+motions in a row that took no frame. With map_directory set, the mapping node then
+saves the map there. The node exits 0, or 1 when the map could not be saved.
 """
 
 from __future__ import annotations

@@ -1,4 +1,50 @@
-"""Placeholder until written."""
+"""asr_episode_report: an episode bag's metrics, and a PNG report (BEV with graph, candidates, trajectory; curves)."""
 
-def main() -> int:
-    raise SystemExit("not yet")
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from asr_policy.report import completeness_curve, episode_lines, plot_report, read_trace
+from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_sim_bridge.sim.world import load_scene
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='asr_episode_report', description=__doc__)
+    parser.add_argument('bag', type=Path, help='episode bag folder')
+    parser.add_argument('--output', type=Path, help='PNG to write (default: <bag>_report.png beside the bag)')
+    parser.add_argument('--scene', help="scene for completeness (default: the bag's episode_status)")
+    parser.add_argument('--seed', type=int, help="scene seed (default: the bag's)")
+    parser.add_argument('--up-axis', default='z', help='up axis of a mesh-file scene')
+    parser.add_argument('--no-completeness', action='store_true', help='leave out the completeness curve (no scene needed)')
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if not args.bag.is_dir():
+            raise BagError(f"'{args.bag}' is not a bag folder.")
+        trace = read_trace(args.bag)
+        curve = None
+        if not args.no_completeness:
+            name = args.scene or trace.status.scene
+            scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed, up_axis=args.up_axis)
+            curve = completeness_curve(trace, scene)
+        output = args.output or args.bag.parent / f'{args.bag.name}_report.png'
+        plot_report(trace, output, completeness=curve)
+    except (BagError, ConfigError, ValueError) as exc:
+        print(f'asr_episode_report: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'asr_episode_report: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
+        return 2
+    print('\n'.join(episode_lines(trace, curve)))
+    print(f'Report: {output}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -53,8 +53,25 @@ def looking_at(position: np.ndarray, target: np.ndarray) -> Pose:
     return camera_pose(position, yaw=yaw, pitch=pitch)
 
 
+def roi_order(roi_centres: np.ndarray, robot: np.ndarray, kinds: np.ndarray | None) -> np.ndarray:
+    """ROIs nearest the robot first; with ``kinds``, the kinds take turns (nearest first within each).
+
+    Our mapper keeps many more low-confidence ROIs than ActiveGS's does; nearest first
+    alone would spend every ROI candidate on them and none on a frontier in the next room.
+    """
+    distance = np.linalg.norm(roi_centres - robot, axis=1)
+    if kinds is None or len(np.unique(kinds)) < 2:
+        return np.argsort(distance, kind='stable')
+    rank = np.empty(len(distance), dtype=np.int64)
+    for kind in np.unique(kinds):
+        mine = np.flatnonzero(kinds == kind)
+        rank[mine[np.argsort(distance[mine], kind='stable')]] = np.arange(len(mine))
+    return np.lexsort((kinds, rank))
+
+
 def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray, robot: np.ndarray, *,
-                      rng: np.random.Generator, config: CandidateConfig = CandidateConfig()) -> list[Pose]:
+                      rng: np.random.Generator, config: CandidateConfig = CandidateConfig(),
+                      roi_kinds: np.ndarray | None = None) -> list[Pose]:
     """Candidate camera poses: ROI-driven ones first, then random ones near the robot.
 
     Both come from ``free_centres``: the random ones within ``near_robot`` of the robot,
@@ -63,7 +80,7 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
     poses: list[Pose] = []
     if len(free_centres) and len(roi_centres):
         tree = cKDTree(free_centres)
-        for roi in np.argsort(np.linalg.norm(roi_centres - robot, axis=1)):
+        for roi in roi_order(roi_centres, robot, roi_kinds):
             if len(poses) >= config.roi_candidates:
                 break
             near = np.array(tree.query_ball_point(roi_centres[roi], config.max_distance), dtype=np.int64)

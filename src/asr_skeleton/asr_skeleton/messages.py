@@ -64,7 +64,8 @@ def map_view(*, occupied: np.ndarray, free: np.ndarray, frontiers: np.ndarray, r
     order = np.argsort(rois['id']) if len(rois['id']) else np.zeros(0, dtype=int)
     centres = np.stack([rois[k][order] for k in 'xyz'], 1).astype(float) if len(order) else np.zeros((0, 3))
     normals = np.stack([rois[k][order] for k in ('nx', 'ny', 'nz')], 1).astype(float) if len(order) else np.zeros((0, 3))
-    return MapView(states, frontier, origin, resolution, centres, normals)
+    kinds = np.round(rois['kind'][order]).astype(np.uint8) if len(order) else np.zeros(0, np.uint8)
+    return MapView(states, frontier, origin, resolution, centres, normals, kinds)
 
 
 def view_from_clouds(clouds: dict[str, PointCloud2], *, resolution: float) -> MapView:

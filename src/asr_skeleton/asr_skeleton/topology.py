@@ -51,6 +51,7 @@ class MapView(NamedTuple):
     resolution: float
     roi_centres: np.ndarray  # (M, 3); row k is ROI id k
     roi_normals: np.ndarray  # (M, 3)
+    roi_kinds: np.ndarray | None = None  # (M,) asr_mapping.rois.RoiKind
 
 
 class Prepared(NamedTuple):
@@ -125,7 +126,7 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
         centres = _centres(view, allowed)
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
-                                   config=config.candidates)
+                                   config=config.candidates, roi_kinds=view.roi_kinds)
     if not candidates and allowed.any():
         problems.append('no candidate viewpoint could be placed in free space')
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)

@@ -98,3 +98,11 @@ def test_looking_at_has_no_roll() -> None:
     pose = looking_at(np.zeros(3), np.array([1.0, 1.0, -1.0]))
     assert pose.forward == pytest.approx(np.array([1.0, 1.0, -1.0]) / np.sqrt(3))
     assert abs(pose.rotation[:, 0][2]) < 1e-9  # the image x axis stays horizontal
+
+
+def test_roi_kinds_take_turns_nearest_first_within_each() -> None:
+    from asr_skeleton.candidates import roi_order
+    centres = np.array([[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0], [9.0, 0, 0], [8.0, 0, 0]])
+    kinds = np.array([1, 1, 1, 0, 0])  # three low-confidence ROIs near the robot, two frontiers far away
+    assert roi_order(centres, np.zeros(3), kinds).tolist() == [4, 0, 3, 1, 2]
+    assert roi_order(centres, np.zeros(3), None).tolist() == [0, 1, 2, 4, 3]

@@ -1,0 +1,140 @@
+"""Methods x scenes x seeds in the headless runner, and the paper's Table I from the episodes.
+
+Each job runs one episode without a bag and measures its final map against the
+simulated scene on test views kept away from the trajectory. Jobs run in worker
+processes, each with its share of the cores.
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing
+import os
+from pathlib import Path
+from typing import Iterable, Iterator, NamedTuple
+
+import numpy as np
+
+from asr_policy.episode_bag import NoBag
+from asr_policy.headless import load_settings, run_episode
+
+COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'psnr', 'ssim', 'lpips', 'depth_mae',
+           'completeness', 'decision_time')
+HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed', 'frames': 'Frames',
+            'path_length': 'Len. (m)', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS', 'depth_mae': 'DMAE (m)',
+            'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
+
+
+class Job(NamedTuple):
+    method: str
+    scene: str
+    scene_seed: int
+    run_seed: int  # the policy's and the candidate sampling's seed
+    overrides: tuple[str, ...]
+    views: int
+    lpips: tuple[str, str] | None  # trunk and heads weights
+    threads: int
+
+
+class EpisodeRow(NamedTuple):
+    method: str
+    scene: str
+    scene_seed: int
+    run_seed: int
+    frames: int
+    complete: bool
+    path_length: float
+    psnr: float
+    ssim: float
+    lpips: float | None
+    depth_mae: float
+    completeness: float
+    decision_time: float
+    wall_seconds: float
+
+
+def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
+         overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None,
+         threads: int = 1) -> list[Job]:
+    return [Job(method, scene, scene_seed, run_seed, tuple(overrides), views, lpips, threads)
+            for scene_seed in scene_seeds for run_seed in run_seeds for method in methods]
+
+
+def run_job(job: Job) -> EpisodeRow:
+    """One episode and its metrics (in a worker process)."""
+    import torch  # noqa: PLC0415 - a worker sets its own thread count before torch works
+
+    from asr_mapping.evaluation import evaluate  # noqa: PLC0415
+    from asr_mapping.lpips import Lpips  # noqa: PLC0415
+    from asr_mapping.metrics import sample_test_views  # noqa: PLC0415
+    from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
+    torch.set_num_threads(job.threads)
+    settings = load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
+                              f'policy:policy:={job.method}', f'policy:seed:={job.run_seed}',
+                              f'skeleton:seed:={job.run_seed}', f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
+                              *job.overrides])
+    summary = run_episode(settings, sink=NoBag())
+    scene = load_scene(job.scene, seed=job.scene_seed)
+    views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=summary.trajectory)
+    network = Lpips.from_files(*job.lpips) if job.lpips else None
+    metrics = evaluate(summary.surfels, scene, views, lpips=network)
+    t = summary.timings
+    decision = float(np.mean(np.add(np.add(t.graph, t.scoring), t.selection))) if t.graph else 0.0
+    return EpisodeRow(job.method, job.scene, job.scene_seed, job.run_seed, summary.frames, summary.terminal,
+                      summary.path_length, metrics.psnr, metrics.ssim, metrics.lpips, metrics.depth_mae,
+                      metrics.completeness, decision, summary.wall_seconds)
+
+
+def run_jobs(all_jobs: list[Job], *, processes: int) -> Iterator[EpisodeRow]:
+    """Rows as the episodes finish (any order); in this process when ``processes`` is 1."""
+    if processes <= 1:
+        yield from map(run_job, all_jobs)
+        return
+    with multiprocessing.get_context('spawn').Pool(processes) as pool:
+        yield from pool.imap_unordered(run_job, all_jobs)
+
+
+def default_processes() -> int:
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+def table(rows: list[EpisodeRow]) -> list[dict]:
+    """One row per method: the means over its episodes (LPIPS only where computed)."""
+    out = []
+    for method in dict.fromkeys(r.method for r in rows):
+        mine = [r for r in rows if r.method == method]
+
+        def mean(name: str) -> float | None:
+            values = [getattr(r, name) for r in mine if getattr(r, name) is not None]
+            return float(np.mean(values)) if values else None
+        out.append({'method': method, 'episodes': len(mine), 'complete': sum(r.complete for r in mine),
+                    **{name: mean(name) for name in COLUMNS[3:]}})
+    return out
+
+
+def _cell(name: str, value) -> str:
+    if value is None:
+        return '—'
+    if name in ('method', 'episodes', 'complete'):
+        return str(value)
+    digits = {'psnr': 2, 'frames': 1, 'path_length': 2}.get(name, 3)
+    return f'{value:.{digits}f}'
+
+
+def write_tables(rows: list[EpisodeRow], folder: Path) -> tuple[Path, Path, Path]:
+    """episodes.csv (one row per episode), table.csv and table.md (one row per method)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    episodes, summary_csv, markdown = folder / 'episodes.csv', folder / 'table.csv', folder / 'table.md'
+    with episodes.open('w', newline='') as handle:
+        writer = csv.writer(handle)
+        writer.writerow(EpisodeRow._fields)
+        writer.writerows(sorted(rows, key=lambda r: (r.method, r.scene_seed, r.run_seed)))
+    summary = table(rows)
+    with summary_csv.open('w', newline='') as handle:
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(summary)
+    lines = ['| ' + ' | '.join(HEADINGS[c] for c in COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
+    lines += ['| ' + ' | '.join(_cell(c, row[c]) for c in COLUMNS) + ' |' for row in summary]
+    markdown.write_text('\n'.join(lines) + '\n')
+    return episodes, summary_csv, markdown
