@@ -29,6 +29,7 @@ def assert_every_decision_recorded(topics: dict[str, list]) -> None:
     for record in records:
         assert record.chosen_candidate >= 0 and record.policy == 'activegs'
         assert record.reward == -record.travel_cost + record.terminal_bonus and record.travel_cost_weight == 1.0
+        assert record.graph_time > 0 and record.scoring_time > 0 and record.decision_time > record.selection_time > 0
 
 
 def test_the_node_graph_explores_two_rooms_to_completion_and_the_headless_runner_takes_the_same_path(

@@ -38,28 +38,28 @@ def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: P
     assert len(topics['/decision_record']) >= 1
 
 
-def test_a_graph_without_candidates_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
+def ended_episode(tmp_path: Path, *extra: str) -> tuple[str, dict[str, list]]:
+    """The log and the bag of an episode that is expected to end by itself (exit 0)."""
     bag = tmp_path / 'episode'
-    # No scoring service under that name: the skeleton node publishes a graph without candidates.
-    result = subprocess.run(launch_words(bag, 'skeleton:score_service:=no_such_service'), capture_output=True, text=True,
-                            timeout=600, check=False)
+    result = subprocess.run(launch_words(bag, *extra), capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stdout[-3000:]
-    assert 'Episode over after 1 steps: the graph offers no reachable viewpoint' in result.stdout
-    assert 'no_such_service service is not up' in result.stdout
-    topics = read_bag(bag)
+    return result.stdout, read_bag(bag)
+
+
+def test_a_graph_without_candidates_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
+    # No scoring service under that name: the skeleton node publishes a graph without candidates.
+    log, topics = ended_episode(tmp_path, 'skeleton:score_service:=no_such_service')
+    assert 'Episode over after 1 steps: the graph offers no reachable viewpoint' in log
+    assert 'no_such_service service is not up' in log
     graph, = topics['/graph']
     assert graph.partial and not graph.candidate_nodes.size and '/decision_record' not in topics
 
 
 def test_a_goal_the_bridge_refuses_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
-    bag = tmp_path / 'episode'
     # A one-frame budget: the bridge refuses the first plan, since taking it would need frames.
-    result = subprocess.run(launch_words(bag, 'sim_bridge:frame_budget:=1'), capture_output=True, text=True,
-                            timeout=600, check=False)
-    assert result.returncode == 0, result.stdout[-3000:]
-    assert 'Rejected path: the frame budget of 1 frames is spent' in result.stdout
-    assert 'Episode over after 1 steps: the frame budget of 1 frames is spent' in result.stdout
-    topics = read_bag(bag)
+    log, topics = ended_episode(tmp_path, 'sim_bridge:frame_budget:=1')
+    assert 'Rejected path: the frame budget of 1 frames is spent' in log
+    assert 'Episode over after 1 steps: the frame budget of 1 frames is spent' in log
     record, = topics['/decision_record']
     assert record.travel_cost == 0.0 and not record.terminal
     assert topics['/episode_status'][-1].message.startswith('rejected path')

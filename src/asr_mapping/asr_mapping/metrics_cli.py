@@ -23,6 +23,7 @@ from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, sample_test_views
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
@@ -109,17 +110,12 @@ def run(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    try:
+
+    def work() -> None:
         result = run(args)
         if args.json:
             args.json.write_text(json.dumps(result, indent=2) + '\n')
-    except (ConfigError, BagError, ValueError) as exc:
-        print(f'asr_map_metrics: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'asr_map_metrics: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
-        return 2
-    return 0
+    return run_command('asr_map_metrics', work)
 
 
 if __name__ == '__main__':

@@ -32,3 +32,6 @@ uint32 robot_node                     # index of the robot's node
 
 bool partial                          # true when the graph is empty or incomplete
 string status                         # why it is partial; empty when complete
+
+float64 graph_time                    # seconds: skeleton, graph, candidate sampling, clustering, linking, features
+float64 scoring_time                  # seconds: the score_viewpoints call, as the skeleton node waited for it

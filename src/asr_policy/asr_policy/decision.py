@@ -105,11 +105,12 @@ def motion_messages(decision: Decision, header: Header) -> tuple[Path, PoseStamp
     return plan, PoseStamped(header=header, pose=pose_msg(decision.goal))
 
 
-def open_record(decision: Decision, *, header: Header, episode_id: str, step_id: int, policy: str,
+def open_record(decision: Decision, graph: TopoGraph, *, header: Header, episode_id: str, step_id: int, policy: str,
                 decision_time: float, selection_time: float) -> DecisionRecord:
     """The record of a decision; its reward terms come with ``close_record`` once the next graph is known."""
     choice = decision.choice
     return DecisionRecord(
+        graph_time=graph.graph_time, scoring_time=graph.scoring_time,
         header=header, episode_id=episode_id, step_id=step_id, policy=policy, chosen_candidate=choice.candidate,
         chosen_node=choice.node, goal=pose_msg(decision.goal),
         candidate_scores=np.nan_to_num(choice.scores, neginf=-1e9).astype(np.float32).tolist(),

@@ -12,6 +12,7 @@ from tqdm import tqdm
 from asr_policy.evaluation import default_processes, jobs, run_jobs, write_tables
 from asr_policy.policies import PolicyName
 from asr_sim_bridge.bag.errors import ConfigError
+from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -35,34 +36,31 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    try:
-        unknown = [m for m in args.methods if m not in {p.value for p in PolicyName}]
-        if unknown or args.scenes < 1 or args.seeds < 1 or args.jobs < 1 or args.views < 1:
-            raise ConfigError(f"unknown method {unknown[0]!r}" if unknown else
-                              '--scenes, --seeds, --jobs and --views must be at least 1.')
-        if (args.lpips_trunk is None) != (args.lpips_heads is None):
-            raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
-        overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
-        lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
-        work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
-                    run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
-                    threads=max(1, default_processes() // args.jobs))
-        output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
-        print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
-              f'{args.seeds} seeds) on {args.jobs} processes')
-        rows = list(tqdm(run_jobs(work, processes=args.jobs), total=len(work), desc='episodes', unit='episode'))
-        files = write_tables(rows, output)
-    except (ConfigError, ValueError) as exc:
-        print(f'asr_evaluate: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'asr_evaluate: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
-        return 2
+def evaluate(args: argparse.Namespace) -> None:
+    unknown = [m for m in args.methods if m not in {p.value for p in PolicyName}]
+    if unknown:
+        raise ConfigError(f'unknown method {unknown[0]!r}')
+    if min(args.scenes, args.seeds, args.jobs, args.views) < 1:
+        raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1.')
+    if (args.lpips_trunk is None) != (args.lpips_heads is None):
+        raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
+    overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
+    lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
+    work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
+                run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
+                threads=max(1, default_processes() // args.jobs))
+    output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
+    print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
+          f'{args.seeds} seeds) on {args.jobs} processes')
+    rows = list(tqdm(run_jobs(work, processes=args.jobs), total=len(work), desc='episodes', unit='episode'))
+    files = write_tables(rows, output)
     print(files[2].read_text(), end='')
     print(f"Tables: {', '.join(str(f) for f in files)}")
-    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    return run_command('asr_evaluate', lambda: evaluate(args))
 
 
 if __name__ == '__main__':

@@ -219,8 +219,8 @@ class _Skeleton:
         position = msg.pose.position
         self.trajectory.append(np.array([position.x, position.y, position.z]))
 
-    def graph(self, request: DecisionRequest, mapping: _Mapping, header: Header) -> tuple[TopoGraph, float, float]:
-        """The graph answering ``request``, its extraction seconds and its scoring seconds."""
+    def graph(self, request: DecisionRequest, mapping: _Mapping, header: Header) -> TopoGraph:
+        """The graph answering ``request`` (its timing fields say how long extraction and scoring took)."""
         view = messages.view_from_clouds(mapping.clouds, resolution=self.p['resolution'])
         prepared = prepare(view, pose_from_msg(request.robot_pose), config=self.config, rng=self.rng)
         scored, failure, scoring_seconds = None, 'nothing to score', 0.0
@@ -234,14 +234,14 @@ class _Skeleton:
         topology = finish(prepared, view, *(scored or (None, None)), trajectory=trajectory, config=self.config,
                           failure=failure or '')
         graph = messages.graph_msg(topology, header=header, episode_id=request.episode_id, step_id=request.step_id,
-                                   kind=self.p['graph_kind'])
+                                   kind=self.p['graph_kind'], scoring_time=scoring_seconds)
         stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
         gaussians = messages.gaussian_columns(mapping.clouds.get('gaussians'))
         bev = messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size'])
         self.sink.write(_topic(self.p['graph_topic']), stamp, graph)
         self.sink.write(_topic(self.p['bev_topic']), stamp, messages.bev_msg(bev, header=header, step_id=request.step_id))
         self.sink.write(_topic(self.p['markers_topic']), stamp, messages.markers(topology, header=header))
-        return graph, topology.graph_seconds + topology.candidate_seconds, scoring_seconds
+        return graph
 
 
 class _Policy:
@@ -289,7 +289,7 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
                                   frames_required=status.frames_used, robot_pose=latest['pose'].pose)
         sink.write(_topic(settings.policy['request_topic']), now, request)
         requested = time.perf_counter()
-        graph, graph_seconds, scoring_seconds = skeleton.graph(request, mapping, header)
+        graph = skeleton.graph(request, mapping, header)
         chosen_at = time.perf_counter()
         chosen = decision.decide(graph, request.robot_pose, policy=policy.policy, rng=policy.rng, blocked=blocked,
                                  completion_share=settings.policy['completion_share'])
@@ -303,11 +303,12 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
         sink.write(_topic(settings.policy['plan_topic']), now, plan)
         sink.write(_topic(settings.policy['goal_topic']), now, goal)
         policy.path_at_goal, frames_at_goal = status.path_length, status.frames_used
-        policy.open = decision.open_record(chosen, header=header, episode_id=status.episode_id, step_id=step,
+        policy.open = decision.open_record(chosen, graph, header=header, episode_id=status.episode_id, step_id=step,
                                            policy=policy.policy.name, decision_time=time.perf_counter() - requested,
                                            selection_time=selection_seconds)
-        policy.open.graph_time, policy.open.scoring_time = graph_seconds, scoring_seconds
-        graph_s.append(graph_seconds), scoring_s.append(scoring_seconds), selection_s.append(selection_seconds)
+        graph_s.append(graph.graph_time)
+        scoring_s.append(graph.scoring_time)
+        selection_s.append(selection_seconds)
         bridge.follow(plan, took)
         verdict = decision.after_motion(bridge.status(), chosen, start=pose_from_msg(request.robot_pose).position,
                                         frames_at_goal=frames_at_goal, stalled=stalled, blocked=blocked,

@@ -14,7 +14,8 @@ from tqdm import tqdm
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
 from asr_policy.policies import make_policy
-from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_sim_bridge.bag.errors import ConfigError
+from asr_sim_bridge.cli import run_command
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,15 +91,7 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    try:
-        run(args)
-    except (ConfigError, BagError, ValueError) as exc:
-        print(f'asr_headless: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'asr_headless: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
-        return 2
-    return 0
+    return run_command('asr_headless', lambda: run(args))
 
 
 if __name__ == '__main__':

@@ -155,7 +155,7 @@ class PolicyNode(Node):
         self._path_at_goal = self.status.path_length
         now = time.perf_counter()
         self._open_record = decision.open_record(
-            chosen, header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
+            chosen, graph, header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
             decision_time=now - self._requested_at, selection_time=now - started)
         self.waiting = 'motion'
         self.get_logger().info(f'Step {self.step}: candidate {chosen.choice.candidate} of '

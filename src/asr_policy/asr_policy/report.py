@@ -30,6 +30,7 @@ class EpisodeTrace(NamedTuple):
 
     positions: np.ndarray  # (F, 3) camera positions per frame
     status: object  # the last episode_status
+    path: tuple[np.ndarray, np.ndarray]  # frames and path length along the path (metres) at each status
     updates: list  # map_updated messages
     records: list  # decision_record messages
     graph: object | None  # the last graph
@@ -59,7 +60,9 @@ def read_trace(bag: Path) -> EpisodeTrace:
     if not topics['/episode_status'] or not topics['/camera_pose']:
         raise BagError(f"'{bag}' holds no episode: it has no /episode_status or /camera_pose messages.")
     positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
-    return EpisodeTrace(positions, topics['/episode_status'][-1], topics['/map_updated'], topics['/decision_record'],
+    statuses = topics['/episode_status']
+    path = (np.array([s.frames_used for s in statuses]), np.array([s.path_length for s in statuses]))
+    return EpisodeTrace(positions, statuses[-1], path, topics['/map_updated'], topics['/decision_record'],
                         (topics['/graph'] or [None])[-1], (topics['/bev'] or [None])[-1], topics['/gaussians'])
 
 
@@ -114,8 +117,7 @@ def plot_report(trace: EpisodeTrace, output: Path, *, completeness: tuple[np.nda
     middle.plot(frames, [u.num_rois for u in trace.updates], label='ROIs')
     middle.legend(fontsize=7)
     bottom = figure.add_subplot(grid[2, 1], sharex=top)
-    path = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(trace.positions, axis=0), axis=1))])
-    bottom.plot(np.arange(1, len(path) + 1), path, label='path length (m)')
+    bottom.plot(*trace.path, label='path length (m)')
     bottom.set_xlabel('frames')
     bottom.legend(fontsize=7)
     status = trace.status

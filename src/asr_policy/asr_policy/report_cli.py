@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from asr_policy.report import completeness_curve, episode_lines, plot_report, read_trace
-from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_sim_bridge.bag.errors import BagError
+from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.world import load_scene
 
 
@@ -22,28 +23,24 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    try:
-        if not args.bag.is_dir():
-            raise BagError(f"'{args.bag}' is not a bag folder.")
-        trace = read_trace(args.bag)
-        curve = None
-        if not args.no_completeness:
-            name = args.scene or trace.status.scene
-            scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed, up_axis=args.up_axis)
-            curve = completeness_curve(trace, scene)
-        output = args.output or args.bag.parent / f'{args.bag.name}_report.png'
-        plot_report(trace, output, completeness=curve)
-    except (BagError, ConfigError, ValueError) as exc:
-        print(f'asr_episode_report: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'asr_episode_report: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
-        return 2
+def report(args: argparse.Namespace) -> None:
+    if not args.bag.is_dir():
+        raise BagError(f"'{args.bag}' is not a bag folder.")
+    trace = read_trace(args.bag)
+    curve = None
+    if not args.no_completeness:
+        name = args.scene or trace.status.scene
+        scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed, up_axis=args.up_axis)
+        curve = completeness_curve(trace, scene)
+    output = args.output or args.bag.parent / f'{args.bag.name}_report.png'
+    plot_report(trace, output, completeness=curve)
     print('\n'.join(episode_lines(trace, curve)))
     print(f'Report: {output}')
-    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    return run_command('asr_episode_report', lambda: report(args))
 
 
 if __name__ == '__main__':

@@ -93,9 +93,12 @@ def test_after_a_motion_the_loop_remembers_blocked_ways_until_the_robot_moves() 
 
 
 def test_the_record_carries_eq_1_once_closed() -> None:
-    chosen = decision.decide(graph(), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG)
-    record = decision.open_record(chosen, header=decision.Header(), episode_id='e', step_id=3, policy='activegs',
+    topo = graph()
+    topo.graph_time, topo.scoring_time = 0.2, 0.3
+    chosen = decision.decide(topo, pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG)
+    record = decision.open_record(chosen, topo, header=decision.Header(), episode_id='e', step_id=3, policy='activegs',
                                   decision_time=0.5, selection_time=0.01)
+    assert (record.graph_time, record.scoring_time, record.selection_time) == (0.2, 0.3, 0.01)
     closed = decision.close_record(record, travel_cost=2.5, complete=True)
     assert (closed.reward, closed.terminal, closed.terminal_bonus) == (-2.5 + 100.0, True, 100.0)
     assert closed.step_id == 3 and closed.chosen_candidate == chosen.choice.candidate

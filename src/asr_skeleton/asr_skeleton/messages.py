@@ -103,8 +103,10 @@ def gaussian_columns(msg: PointCloud2 | None) -> GaussianColumns:
                            c['opacity'], c['confidence'])
 
 
-def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: int, kind: str) -> TopoGraph:
+def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: int, kind: str,
+              scoring_time: float = 0.0) -> TopoGraph:
     return TopoGraph(
+        graph_time=topology.graph_seconds + topology.candidate_seconds, scoring_time=scoring_time,
         header=header, episode_id=episode_id, step_id=step_id, graph_kind=kind,
         node_positions=[Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in topology.positions],
         node_types=topology.types.astype(np.uint8).tolist(),

@@ -146,16 +146,17 @@ class SkeletonNode(Node):
     def _on_scores(self, token) -> None:
         if self._scoring is not token:
             return  # a timed-out or replaced call
-        future, request, view, prepared, _ = token
+        future, request, view, prepared, called = token
         self._scoring = None
+        waited = time.monotonic() - called
         answer = future.result()
         if answer is None or not answer.success:
-            return self._finish(request, view, prepared, None, answer.message if answer else 'no answer')
+            return self._finish(request, view, prepared, None, answer.message if answer else 'no answer', waited)
         try:
             scored = messages.scores_from_answer(answer, len(prepared.candidates))
         except ValueError as exc:
-            return self._finish(request, view, prepared, None, str(exc))
-        self._finish(request, view, prepared, scored, None)
+            return self._finish(request, view, prepared, None, str(exc), waited)
+        self._finish(request, view, prepared, scored, None, waited)
 
     def _check_timeouts(self) -> None:
         now = time.monotonic()
@@ -172,7 +173,8 @@ class SkeletonNode(Node):
     def _view(self):
         return messages.view_from_clouds(self.clouds, resolution=self.p['resolution'])
 
-    def _finish(self, request: DecisionRequest, view, prepared: Prepared, scored, failure: str | None) -> None:
+    def _finish(self, request: DecisionRequest, view, prepared: Prepared, scored, failure: str | None,
+                scoring_time: float = 0.0) -> None:
         if failure and prepared.candidates:
             self.get_logger().error(f'Step {request.step_id}: scoring failed ({failure}); the graph has no candidates')
         scores, roi_sets = scored if scored else (None, None)
@@ -186,7 +188,7 @@ class SkeletonNode(Node):
             self.get_logger().error(f'The Gaussians cloud is unusable for the BEV ({exc}); it is left out')
             gaussians = messages.gaussian_columns(None)
         bev = messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size'])
-        self._publish(request, topology, header, bev)
+        self._publish(request, topology, header, bev, scoring_time)
 
     def _publish_partial(self, request: DecisionRequest, reason: str) -> None:
         """An empty graph marked partial, and markers that clear the last one."""
@@ -203,10 +205,11 @@ class SkeletonNode(Node):
         self.queue.popleft()
         self._head_since = time.monotonic()
 
-    def _publish(self, request: DecisionRequest, topology, header: Header, bev) -> None:
+    def _publish(self, request: DecisionRequest, topology, header: Header, bev, scoring_time: float) -> None:
         self._answered()
         self._graph_pub.publish(messages.graph_msg(topology, header=header, episode_id=request.episode_id,
-                                                   step_id=request.step_id, kind=self.p['graph_kind']))
+                                                   step_id=request.step_id, kind=self.p['graph_kind'],
+                                                   scoring_time=scoring_time))
         if bev is not None:
             self._bev_pub.publish(messages.bev_msg(bev, header=header, step_id=request.step_id))
         self._marker_pub.publish(messages.markers(topology, header=header))

@@ -1,0 +1,21 @@
+"""What every command does with a bad file or argument: one sentence on stderr, exit code 2, nothing lost."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+from asr_sim_bridge.bag.errors import BagError, ConfigError
+
+
+def run_command(prog: str, work: Callable[[], object]) -> int:
+    """Run a command's ``work``; 0 when it is done, 2 with one sentence when its input was bad."""
+    try:
+        work()
+    except (ConfigError, BagError, ValueError) as exc:
+        print(f'{prog}: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'{prog}: cannot write {exc.filename}: {exc.strerror}.', file=sys.stderr)
+        return 2
+    return 0
