@@ -264,12 +264,22 @@ class _Policy:
         self.open = None
 
 
+def _ask(settings: Settings, step: int, status: EpisodeStatus, pose, bridge: _Bridge, skeleton: _Skeleton,
+         mapping: _Mapping) -> tuple[DecisionRequest, TopoGraph]:
+    """The policy's decision request for the map of every frame so far, and the skeleton's graph for it."""
+    header = Header(stamp=bridge.stamp(), frame_id=settings.policy['map_frame'])
+    request = DecisionRequest(header=header, episode_id=status.episode_id, step_id=step,
+                              frames_required=status.frames_used, robot_pose=pose)
+    bridge.sink.write(_topic(settings.policy['request_topic']), bridge.now_ns(), request)
+    return request, skeleton.graph(request, mapping, header)
+
+
 def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int], None] | None = None) -> EpisodeSummary:
     """One episode until the graph offers no reachable viewpoint, the budget is spent or the robot stalls."""
     started = time.perf_counter()
     bridge, mapping = _Bridge(settings.sim_bridge, sink), _Mapping(settings.mapping, sink)
     skeleton, policy = _Skeleton(settings.skeleton, sink), _Policy(settings.policy, sink)
-    graph_s, scoring_s, selection_s = [], [], []
+    timings = Timings([], [], [], mapping.seconds)
     latest: dict = {}
 
     def took(out: dict) -> None:
@@ -282,33 +292,28 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
     step, stalled, blocked, ending, terminal = 0, 0, [], '', False
     while not ending:
         step += 1
-        status = bridge.status()
-        header = Header(stamp=bridge.stamp(), frame_id=settings.policy['map_frame'])
-        now = bridge.now_ns()
-        request = DecisionRequest(header=header, episode_id=status.episode_id, step_id=step,
-                                  frames_required=status.frames_used, robot_pose=latest['pose'].pose)
-        sink.write(_topic(settings.policy['request_topic']), now, request)
+        status, now = bridge.status(), bridge.now_ns()
         requested = time.perf_counter()
-        graph = skeleton.graph(request, mapping, header)
+        request, graph = _ask(settings, step, status, latest['pose'].pose, bridge, skeleton, mapping)
         chosen_at = time.perf_counter()
         chosen = decision.decide(graph, request.robot_pose, policy=policy.policy, rng=policy.rng, blocked=blocked,
                                  completion_share=settings.policy['completion_share'])
         selection_seconds = time.perf_counter() - chosen_at
+        policy.close(status, complete=chosen.terminal, stamp_ns=now)
         if chosen.ending:
             ending, terminal = chosen.ending, chosen.terminal
-            policy.close(status, complete=terminal, stamp_ns=now)
             break
-        policy.close(status, complete=False, stamp_ns=now)
-        plan, goal = decision.motion_messages(chosen, header)
+        plan, goal = decision.motion_messages(chosen, request.header)
         sink.write(_topic(settings.policy['plan_topic']), now, plan)
         sink.write(_topic(settings.policy['goal_topic']), now, goal)
         policy.path_at_goal, frames_at_goal = status.path_length, status.frames_used
-        policy.open = decision.open_record(chosen, graph, header=header, episode_id=status.episode_id, step_id=step,
-                                           policy=policy.policy.name, decision_time=time.perf_counter() - requested,
+        policy.open = decision.open_record(chosen, graph, header=request.header, episode_id=status.episode_id,
+                                           step_id=step, policy=policy.policy.name,
+                                           decision_time=time.perf_counter() - requested,
                                            selection_time=selection_seconds)
-        graph_s.append(graph.graph_time)
-        scoring_s.append(graph.scoring_time)
-        selection_s.append(selection_seconds)
+        timings.graph.append(graph.graph_time)
+        timings.scoring.append(graph.scoring_time)
+        timings.selection.append(selection_seconds)
         bridge.follow(plan, took)
         verdict = decision.after_motion(bridge.status(), chosen, start=pose_from_msg(request.robot_pose).position,
                                         frames_at_goal=frames_at_goal, stalled=stalled, blocked=blocked,
@@ -322,5 +327,5 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
     trajectory = np.array(skeleton.trajectory).reshape(-1, 3)
     return EpisodeSummary(settings.sim_bridge['episode_id'], bridge.scene.name, settings.sim_bridge['seed'],
                           policy.policy.name, robot.frames_used, robot.path_length, step, ending, terminal, trajectory,
-                          policy.records, Timings(graph_s, scoring_s, selection_s, mapping.seconds),
+                          policy.records, timings,
                           time.perf_counter() - started, mapping.mapper.surfels.surfels(), map_files)
