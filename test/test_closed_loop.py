@@ -11,10 +11,10 @@ import numpy as np
 from asr_msgs.msg import EpisodeStatus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import SMALL, positions, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
 
 def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:
-    params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', 'skeleton:map_timeout:=600.0', *extra]
+    params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra]
               for word in ('--param', override)]
     return subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml', *params], capture_output=True, text=True,
                           timeout=timeout, check=False)

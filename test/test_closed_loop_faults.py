@@ -13,12 +13,12 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import SMALL, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, read_bag  # noqa: E402
 from processes import start, stop, wait_for_text  # noqa: E402
 
 
 def launch_words(bag: Path, *extra: str) -> list[str]:
-    overrides = [*SMALL, f'episode_recorder:output:={bag}', 'skeleton:map_timeout:=600.0', *extra]
+    overrides = [*SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra]
     return ['asr_launch', 'asr_sim_bridge', 'explore.yaml', *[w for o in overrides for w in ('--param', o)]]
 
 

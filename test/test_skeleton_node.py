@@ -85,7 +85,7 @@ def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: 
                     log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_storey', '-p', 'width:=64', '-p', 'height:=64',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
-    skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0'], log=tmp_path / 'skeleton.log')  # a slow CI machine
+    skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0', '-p', 'scoring_timeout:=600.0'], log=tmp_path / 'skeleton.log')  # a slow CI machine
     try:
         wait_for_text(skeleton, 'Skeleton graphs', timeout=60)
         wait_for_text(mapping, 'Mapping at', timeout=60)
@@ -175,16 +175,28 @@ def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Pat
         lost = ros.ask(3, 1, camera_pose(np.array([30.0, 30.0, 1.05]), yaw=0.0))  # outside the map
         assert lost.partial and 'robot pose is not connected' in lost.status
 
+        def instant(request, response):  # scores every candidate as seeing nothing
+            count = len(request.candidate_poses)
+            response.visible_frontiers, response.roi_offsets = [0] * count, [0] * (count + 1)
+            response.unexplored_share = response.confidence_sum = response.opacity_sum = [0.0] * count
+            response.exploitation, response.image_pixels, response.success = [0.0] * count, 256, True
+            return response
+
         def slow(request, response):
             time.sleep(2.0)  # longer than the node's scoring timeout
             response.success = False
             return response
-        ros.node.create_service(ScoreViewpoints, 'score_viewpoints', slow)
-        for step in range(4, 20):  # until the node has discovered the service
-            slow_graph = ros.ask(step, 1, robot)
-            if 'not up' not in slow_graph.status:
-                break
-        assert slow_graph.partial and 'no answer within 1 s' in slow_graph.status
+        step = 4
+        for service, wanted in ((instant, False), (slow, True)):  # a complete graph, then a partial one
+            server = ros.node.create_service(ScoreViewpoints, 'score_viewpoints', service)
+            for step in range(step, step + 16):  # until the node has discovered the service
+                answer = ros.ask(step, 1, robot)
+                if 'not up' not in answer.status:
+                    break
+            assert answer.partial == wanted, answer.status
+            ros.node.destroy_service(server)
+            step += 1
+        assert 'no answer within 1 s' in answer.status
         assert skeleton.process.poll() is None
     finally:
         assert stop(skeleton) == 0, skeleton.output()

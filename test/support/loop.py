@@ -12,6 +12,10 @@ SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:heigh
          'sim_bridge:publish_points:=false', 'mapping:iterations:=1', 'mapping:scoring_width:=16',
          'mapping:scoring_height:=16']
 
+# A node graph on a loaded 2-core machine can wait long for its map or its scores: the
+# skeleton's timeouts are for dead services, not slow ones.
+PATIENT = ['skeleton:map_timeout:=600.0', 'skeleton:scoring_timeout:=600.0']
+
 
 def read_bag(bag: Path) -> dict[str, list]:
     """Every message of a bag by topic, deserialised."""

@@ -89,8 +89,11 @@ class ScriptedTour(Node):
             if self._frames_sent is not None:
                 return
             self._reached = reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED
-            log = self.get_logger().info if reached else self.get_logger().error
-            log(f'Tour ended: {status.message}; {status.frames_used} frames, {status.path_length:.2f} m')
+            text = f'Tour ended: {status.message}; {status.frames_used} frames, {status.path_length:.2f} m'
+            if reached:  # one call per severity: rclpy refuses one call site logging at two
+                self.get_logger().info(text)
+            else:
+                self.get_logger().error(text)
             self._frames_sent = status.frames_used
             self._ask_at_end()
             if self.p['map_directory']:

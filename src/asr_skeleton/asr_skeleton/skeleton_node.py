@@ -213,10 +213,13 @@ class SkeletonNode(Node):
         if bev is not None:
             self._bev_pub.publish(messages.bev_msg(bev, header=header, step_id=request.step_id))
         self._marker_pub.publish(messages.markers(topology, header=header))
-        log = self.get_logger().warning if topology.partial else self.get_logger().info
-        log(f'Step {request.step_id}: {len(topology.positions)} nodes, {len(topology.edges)} edges, '
-            f'{len(topology.candidate_nodes)} candidates in {topology.graph_seconds + topology.candidate_seconds:.2f} s'
-            + (f' (partial: {topology.status})' if topology.partial else ''))
+        text = (f'Step {request.step_id}: {len(topology.positions)} nodes, {len(topology.edges)} edges, '
+                f'{len(topology.candidate_nodes)} candidates in {topology.graph_seconds + topology.candidate_seconds:.2f} s')
+        # rclpy refuses one call site logging at two severities: one call per severity.
+        if topology.partial:
+            self.get_logger().warning(f'{text} (partial: {topology.status})')
+        else:
+            self.get_logger().info(text)
         self._try_build()  # the next request may be ready already
 
 
