@@ -1,0 +1,158 @@
+"""Pairing messages of several topics by stamp, as message_filters' ApproximateTime policy does, with a bounded wait.
+
+Each topic has its own DDS reader, so the parts of one frame (colour, depth, camera
+info, pose) or of one map update arrive in any order. A set is built around each
+message of the pivot topic: for every other topic, the message nearest in stamp
+within that topic's tolerance. A part is settled when its stamp is exact or a later
+message of that topic has come (one topic arrives in order, so nothing nearer can
+follow). A set is decided once every part is settled, or once it has waited
+``hold_ns``; it is then complete, or dropped with the reason. Nothing that arrived is
+discarded before its set is decided, and sets are decided in stamp order.
+
+No rclpy: callers pass stamps and arrival times in nanoseconds, so tests drive it
+with any order and timing.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+
+class Matched(NamedTuple):
+    """A complete set: the pivot's stamp and every topic's message (the pivot's included)."""
+
+    stamp_ns: int
+    parts: dict[str, Any]
+
+
+class Dropped(NamedTuple):
+    """A set, or a message of a frame part, that stayed incomplete: what had arrived and why it is dropped."""
+
+    stamp_ns: int
+    reason: str
+    parts: dict[str, Any]
+
+
+class _Pending(NamedTuple):
+    value: Any
+    arrived_ns: int
+
+
+class _Part(NamedTuple):
+    stamp_ns: int | None  # the nearest message within tolerance, if any
+    settled: bool
+    nearest_ns: int | None  # the nearest message at any distance, for the reason
+
+
+class StampSync:
+    """Sets of one message per topic around each message of ``pivot``; see the module's docstring.
+
+    ``tolerances`` gives each other topic's largest stamp distance from the pivot's, in
+    nanoseconds. ``labels`` names topics in reasons. ``unmatched`` lists topics whose
+    messages are frame parts: one that no pivot message ever took is reported as dropped
+    when it is discarded. With ``latest_only`` only the newest complete set matters (maps
+    published with a history of one): a complete set silently supersedes older pending ones.
+    """
+
+    def __init__(self, *, pivot: str, tolerances: dict[str, int], hold_ns: int, labels: dict[str, str] | None = None,
+                 unmatched: tuple[str, ...] = (), latest_only: bool = False, keep: int = 64) -> None:
+        if pivot in tolerances:
+            raise ValueError(f'the pivot {pivot!r} cannot also be a matched topic')
+        self.pivot, self.tolerances, self.hold_ns = pivot, dict(tolerances), hold_ns
+        self.labels = {name: name for name in (pivot, *tolerances)} | (labels or {})
+        self.unmatched, self.latest_only, self.keep = set(unmatched), latest_only, keep
+        self._pending: dict[int, _Pending] = {}
+        self._items: dict[str, dict[int, Any]] = {name: {} for name in tolerances}
+        self._taken: dict[str, set[int]] = {name: set() for name in tolerances}
+        self._decided_ns: int | None = None
+
+    @property
+    def pending(self) -> int:
+        """Pivot messages whose set is not decided yet."""
+        return len(self._pending)
+
+    def add(self, topic: str, stamp_ns: int, value: Any, *, now_ns: int) -> list[Matched | Dropped]:
+        """Store one message; return the sets (and dropped parts) it decides, oldest first."""
+        if topic == self.pivot:
+            self._pending[stamp_ns] = _Pending(value, now_ns)
+        elif topic in self._items:
+            self._items[topic][stamp_ns] = value
+        else:
+            raise KeyError(f'{topic!r} is not one of the synchronised topics')
+        return self._decide(now_ns)
+
+    def expire(self, *, now_ns: int) -> list[Matched | Dropped]:
+        """The sets that have waited ``hold_ns`` by ``now_ns`` (call it from a timer)."""
+        return self._decide(now_ns)
+
+    def _part(self, topic: str, stamp_ns: int) -> _Part:
+        stamps = self._items[topic]
+        if not stamps:
+            return _Part(None, False, None)
+        nearest = min(stamps, key=lambda s: (abs(s - stamp_ns), s))
+        within = nearest if abs(nearest - stamp_ns) <= self.tolerances[topic] else None
+        return _Part(within, max(stamps) >= stamp_ns, nearest)
+
+    def _decide(self, now_ns: int) -> list[Matched | Dropped]:
+        results: list[Matched | Dropped] = []
+        for stamp_ns in sorted(self._pending):
+            pending = self._pending[stamp_ns]
+            parts = {topic: self._part(topic, stamp_ns) for topic in self._items}
+            settled = all(p.settled for p in parts.values())
+            complete = all(p.stamp_ns is not None for p in parts.values())
+            waited = now_ns - pending.arrived_ns >= self.hold_ns
+            if settled and complete or waited and complete:
+                results.append(self._matched(stamp_ns, pending.value, parts))
+            elif settled or waited:
+                if self.latest_only and any(s > stamp_ns for s in self._pending):
+                    del self._pending[stamp_ns]  # a newer update stands for it
+                    continue
+                results.append(self._dropped(stamp_ns, pending.value, parts, waited=waited))
+            elif not self.latest_only:
+                break  # in stamp order: a later set waits for this one
+        if self.latest_only and any(isinstance(r, Matched) for r in results):
+            newest = max(r.stamp_ns for r in results if isinstance(r, Matched))
+            self._pending = {s: p for s, p in self._pending.items() if s > newest}
+            results = [r for r in results if r.stamp_ns >= newest]
+        return results + self._prune()
+
+    def _matched(self, stamp_ns: int, value: Any, parts: dict[str, _Part]) -> Matched:
+        del self._pending[stamp_ns]
+        self._decided_ns = max(stamp_ns, self._decided_ns or stamp_ns)
+        for topic, part in parts.items():
+            self._taken[topic].add(part.stamp_ns)
+        return Matched(stamp_ns, {self.pivot: value, **{t: self._items[t][p.stamp_ns] for t, p in parts.items()}})
+
+    def _dropped(self, stamp_ns: int, value: Any, parts: dict[str, _Part], *, waited: bool) -> Dropped:
+        del self._pending[stamp_ns]
+        self._decided_ns = max(stamp_ns, self._decided_ns or stamp_ns)
+        reasons = []
+        for topic, part in parts.items():
+            if part.stamp_ns is not None:
+                continue
+            label, tolerance = self.labels[topic], self.tolerances[topic] / 1e9
+            if part.nearest_ns is None:
+                reasons.append(f'no {label} has arrived' + (f' within {self.hold_ns / 1e9:g} s' if waited else ''))
+            else:
+                reasons.append(f'the nearest {label} is {abs(part.nearest_ns - stamp_ns) / 1e9:.3g} s away from the '
+                               f'{self.labels[self.pivot]} (at most {tolerance:g} s)')
+        found = {t: p.stamp_ns for t, p in parts.items() if p.stamp_ns is not None}
+        for topic, stamp in found.items():
+            self._taken[topic].add(stamp)  # dropped with this set, not again on their own
+        return Dropped(stamp_ns, '; '.join(reasons), {self.pivot: value, **{t: self._items[t][s] for t, s in found.items()}})
+
+    def _prune(self) -> list[Dropped]:
+        """Forget messages no future set can take (older than every pending and the last decided stamp), and excess."""
+        floors = [*self._pending, *([self._decided_ns] if self._decided_ns is not None else [])]
+        dropped = []
+        for topic, stamps in self._items.items():
+            old = {s for s in stamps if floors and s < min(floors) - self.tolerances[topic]}
+            old.update(sorted(stamps)[:max(len(stamps) - self.keep, 0)])
+            for stamp in sorted(old):
+                value = stamps.pop(stamp)
+                if topic in self.unmatched and stamp not in self._taken[topic]:
+                    dropped.append(Dropped(stamp, f'a {self.labels[topic]} that no {self.labels[self.pivot]} '
+                                                  f'within {self.tolerances[topic] / 1e9:g} s came for',
+                                           {topic: value}))
+                self._taken[topic].discard(stamp)
+        return dropped
