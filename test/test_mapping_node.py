@@ -104,7 +104,7 @@ def check_scoring(ros: MapWatcher, *, frames: int, seen, unseen) -> None:
 
 
 def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: MapWatcher) -> None:
-    mapping = start(['mapping'], log=tmp_path / 'mapping.log')
+    mapping = start(['mapping', '--ros-args', '-p', 'sync_timeout:=1.0'], log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)
         colour = ros.node.create_publisher(Image, 'rgb/image_raw', LATCHED)
@@ -135,13 +135,13 @@ def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_pat
             depth.publish(d)
 
         cases = [
-            (dict(sec=9, with_info=False), 'no camera info has arrived yet'),  # before any camera info
+            (dict(sec=9, with_info=False), 'no camera info has arrived within 1 s'),  # waited for, then dropped
             (dict(sec=10, depth_value=float('nan'), encoding='32FC1'), 'no valid pixel'),
             (dict(sec=11, depth_value=float('inf'), encoding='32FC1'), 'no valid pixel'),
             (dict(sec=12, depth_value=0.0), 'no valid pixel'),
             (dict(sec=13, depth_size=8), 'but depth is'),
             (dict(sec=14, encoding='mono16'), "depth encoding 'mono16'"),
-            (dict(sec=15, pose_sec=5), 'away from the frame'),  # decided by the next frame's pose
+            (dict(sec=15, pose_sec=5), 'away from the frame'),  # decided by the next frame's pose or the timeout
         ]
         for number, (kwargs, phrase) in enumerate(cases, start=1):
             send(**kwargs)
@@ -153,7 +153,7 @@ def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_pat
         send(sec=20)  # a good frame after all of them
         wait_for_text(mapping, 's away from the frame', timeout=30)
         ros.spin_until(lambda: ros.updates and ros.updates[-1].frames_integrated == 1, timeout=60)
-        assert ros.updates[-1].frames_dropped == len(cases)
+        assert ros.updates[-1].frames_dropped == len(cases), mapping.output()
         assert mapping.process.poll() is None
     finally:
         assert stop(mapping) == 0, mapping.output()

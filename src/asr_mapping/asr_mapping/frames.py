@@ -1,4 +1,4 @@
-"""From message fields to checked RGB-D frames: decoding, stamp matching and the reasons a frame is dropped.
+"""From message fields to checked RGB-D frames: decoding, pairing by stamp and the reasons a frame is dropped.
 
 No rclpy: the node hands over plain fields (encoding, size, step, bytes, stamps in
 nanoseconds) and gets a Frame or a FrameError saying, in one sentence, why not.
@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from asr_common.sync import Dropped, Matched, StampSync
 
 COLOUR_ENCODINGS = {'rgb8': (3, (0, 1, 2)), 'bgr8': (3, (2, 1, 0)), 'rgba8': (4, (0, 1, 2)), 'bgra8': (4, (2, 1, 0))}
 DEPTH_ENCODINGS = {'16UC1': np.dtype('<u2'), '32FC1': np.dtype('<f4')}
@@ -88,49 +89,43 @@ def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tup
 
 
 class FrameAssembler:
-    """Matches colour, depth and pose by stamp; keeps the latest camera info.
+    """Pairs colour, depth, camera info and pose by stamp (asr_common.sync) into checked frames.
 
-    A frame is decided once a pose at or after its stamp has arrived: it takes the nearest
-    pose if that is within ``max_pose_age_ns`` and is dropped with the reason otherwise.
+    Colour is the pivot; depth and camera info must lie within ``slop_ns`` of its stamp
+    (the Azure Kinect stamps colour and depth captures apart), the pose within
+    ``max_pose_age_ns``. A frame whose parts have not all come waits up to ``hold_ns`` of
+    arrival time, then is dropped with the reason; so is a depth image no colour came for.
     """
 
-    def __init__(self, *, max_pose_age_ns: int = 50_000_000, keep: int = 64) -> None:
-        self._max_pose_age_ns = max_pose_age_ns
-        self._keep = keep
-        self.colour: dict[int, ImageFields] = {}
-        self.depth: dict[int, ImageFields] = {}
-        self.poses: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.info: tuple[tuple[float, ...], tuple[int, int]] | None = None
+    LABELS = {'colour': 'frame', 'depth': 'depth image', 'info': 'camera info', 'pose': 'camera pose'}
 
-    def add(self, kind: str, stamp_ns: int, value) -> list[Frame | FrameError]:
-        """Store one message; return the frames (or reasons to drop them) it completes."""
-        if kind == 'info':
-            self.info = value
-            return []
-        table = {'colour': self.colour, 'depth': self.depth, 'pose': self.poses}[kind]
-        table[stamp_ns] = value
-        while len(table) > self._keep:
-            del table[min(table)]
-        return self._complete()
+    def __init__(self, *, max_pose_age_ns: int = 50_000_000, slop_ns: int = 10_000_000,
+                 hold_ns: int = 5_000_000_000, keep: int = 256) -> None:
+        self._sync = StampSync(pivot='colour', tolerances={'depth': slop_ns, 'info': slop_ns, 'pose': max_pose_age_ns},
+                               hold_ns=hold_ns, labels=self.LABELS, unmatched=('depth',), keep=keep)
 
-    def _complete(self) -> list[Frame | FrameError]:
-        results: list[Frame | FrameError] = []
-        for stamp in sorted(set(self.colour) & set(self.depth)):
-            if not self.poses:
-                continue
-            if max(self.poses) < stamp:
-                continue  # a pose at or after the frame may still come (cameras publish it after the images)
-            colour, depth = self.colour.pop(stamp), self.depth.pop(stamp)
-            nearest = min(self.poses, key=lambda s: abs(s - stamp))
-            if abs(nearest - stamp) > self._max_pose_age_ns:
-                results.append(FrameError(f'the nearest pose is {abs(nearest - stamp) / 1e9:.3f} s away from the frame'))
-            elif self.info is None:
-                results.append(FrameError('no camera info has arrived yet'))
-            else:
-                rotation, position = self.poses[nearest]
-                try:
-                    results.append(make_frame(stamp_ns=stamp, colour=colour, depth=depth, k=self.info[0],
-                                              info_size=self.info[1], rotation=rotation, position=position))
-                except FrameError as exc:
-                    results.append(exc)
-        return results
+    @property
+    def pending(self) -> int:
+        """Colour images whose frame is not decided yet."""
+        return self._sync.pending
+
+    def add(self, kind: str, stamp_ns: int, value, *, now_ns: int) -> list[Frame | FrameError]:
+        """Store one part (colour, depth: ImageFields; info: (k, (width, height)); pose: (rotation, position));
+        return the frames, or reasons to drop them, that it decides."""
+        return [self._frame(r) for r in self._sync.add(kind, stamp_ns, value, now_ns=now_ns)]
+
+    def expire(self, *, now_ns: int) -> list[Frame | FrameError]:
+        """Frames that have waited ``hold_ns`` by ``now_ns``: complete ones, or reasons."""
+        return [self._frame(r) for r in self._sync.expire(now_ns=now_ns)]
+
+    @staticmethod
+    def _frame(result: Matched | Dropped) -> Frame | FrameError:
+        if isinstance(result, Dropped):
+            return FrameError(result.reason)
+        parts = result.parts
+        (k, info_size), (rotation, position) = parts['info'], parts['pose']
+        try:
+            return make_frame(stamp_ns=result.stamp_ns, colour=parts['colour'], depth=parts['depth'], k=k,
+                              info_size=info_size, rotation=rotation, position=position)
+        except FrameError as exc:
+            return exc

@@ -25,6 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
+from asr_common.threads import limit_threads, resolve
 from asr_mapping import map_messages
 from asr_mapping.frames import Frame, FrameAssembler, FrameError
 from asr_mapping.mapper import Mapper, MapperConfig
@@ -41,6 +42,9 @@ PARAMS = {
     'spawn_spacing': Param(0.04, 'voxel-downsampling of new surfels, metres'),
     'device': Param('auto', 'torch device: auto (CUDA when present), cpu or cuda[:N]'),
     'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
+    'sync_slop': Param(0.01, 'seconds depth and camera info may be away from the colour image they pair with'),
+    'sync_timeout': Param(5.0, 'seconds a frame waits for its missing parts before it is dropped'),
+    'threads': Param(0, 'torch, OpenMP and BLAS threads (0: every core but one, which the bridge renders on)'),
     'map_frame': Param('map', ''),
     'colour_topic': Param('rgb/image_raw', ''), 'depth_topic': Param('depth_to_rgb/image_raw', ''),
     'info_topic': Param('rgb/camera_info', ''), 'pose_topic': Param('camera_pose', ''),
@@ -75,8 +79,10 @@ class MappingNode(Node):
     def __init__(self) -> None:
         super().__init__('mapping')
         self.p = p = declare(self, PARAMS)
+        threads = limit_threads(resolve(p['threads'], spare=1))
         self.mapper = Mapper(mapper_config(p))
-        self._assembler = FrameAssembler(max_pose_age_ns=int(p['max_pose_age'] * 1e9))
+        self._assembler = FrameAssembler(max_pose_age_ns=int(p['max_pose_age'] * 1e9), slop_ns=int(p['sync_slop'] * 1e9),
+                                         hold_ns=int(p['sync_timeout'] * 1e9))
         self._queue: deque[Frame] = deque()
         self.dropped, self._last_stamp, self._last_seconds = 0, None, 0.0
         self._last_update: MapUpdated | None = None
@@ -93,7 +99,7 @@ class MappingNode(Node):
         self.create_service(ScoreViewpoints, p['score_service'], self._on_score)
         self.create_timer(0.01, self._on_tick)
         self.get_logger().info(f"Mapping at {p['resolution']} m voxels, surfels at {p['train_width']}x{p['train_height']} "
-                               f"on {self.mapper.device}")
+                               f"on {self.mapper.device} ({threads} threads)")
 
     @property
     def frames(self) -> int:
@@ -105,7 +111,7 @@ class MappingNode(Node):
             self.get_logger().warning('Not every subscriber acknowledged the last maps before shutdown')
 
     def _on_info(self, msg: CameraInfo) -> None:
-        self._assembler.add('info', map_messages.stamp_ns(msg.header), (tuple(msg.k), (msg.width, msg.height)))
+        self._add('info', msg.header, (tuple(msg.k), (msg.width, msg.height)))
 
     def _on_pose(self, msg: PoseStamped) -> None:
         try:
@@ -115,7 +121,10 @@ class MappingNode(Node):
         self._add('pose', msg.header, pose)
 
     def _add(self, kind: str, header: Header, value) -> None:
-        for result in self._assembler.add(kind, map_messages.stamp_ns(header), value):
+        self._take(self._assembler.add(kind, map_messages.stamp_ns(header), value, now_ns=time.monotonic_ns()))
+
+    def _take(self, results: list[Frame | FrameError]) -> None:
+        for result in results:
             if isinstance(result, FrameError):
                 self.dropped += 1
                 self.get_logger().error(f'Dropped a frame: {result}.')
@@ -124,6 +133,8 @@ class MappingNode(Node):
                 self._queue.append(result)
 
     def _on_tick(self) -> None:
+        if self._assembler.pending:
+            self._take(self._assembler.expire(now_ns=time.monotonic_ns()))
         if not self._queue:
             return
         frame = self._queue.popleft()

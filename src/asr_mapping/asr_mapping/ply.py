@@ -32,7 +32,8 @@ def write_ply(surfels: Surfels, path: Path | str) -> Path:
             surfels.means, normals, (surfels.colours - 0.5) / SH_C0, torch.log(opacity / (1 - opacity))[:, None],
             torch.log(surfels.scales), torch.full_like(surfels.scales[:, :1], np.log(FLAT_SCALE)), q,
         ]
-        data = torch.cat([c.reshape(len(q), -1).float() for c in columns], 1).cpu().numpy().astype('<f4')
+        widths = (3, 3, 3, 1, 2, 1, 4)  # an empty map still has the 17 columns (reshape cannot infer them from 0 rows)
+        data = torch.cat([c.reshape(len(q), w).float() for c, w in zip(columns, widths)], 1).cpu().numpy().astype('<f4')
     header = 'ply\nformat binary_little_endian 1.0\n' + f'element vertex {len(data)}\n'
     header += ''.join(f'property float {name}\n' for name in FIELDS) + 'end_header\n'
     with path.open('wb') as out:

@@ -9,6 +9,7 @@ from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields, d
 
 K = (50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0)
 EYE = (np.eye(3), np.zeros(3))
+HOLD = 5_000_000_000
 
 
 def colour(w=64, h=48, encoding='rgb8') -> ImageFields:
@@ -39,12 +40,13 @@ def test_depth_encodings_agree_and_invalid_values_become_zero() -> None:
 
 
 def assemble(colour_img, depth_img, *, pose_stamp=100, info=(K, (64, 48))) -> list:
-    a = FrameAssembler(max_pose_age_ns=50)
+    a = FrameAssembler(max_pose_age_ns=50, slop_ns=10, hold_ns=HOLD)
     if info is not None:
-        a.add('info', 0, info)
-    a.add('pose', pose_stamp, EYE)
-    results = a.add('colour', 100, colour_img) + a.add('depth', 100, depth_img)
-    return results + (a.add('pose', 1000, EYE) if pose_stamp < 100 else [])  # a later pose decides it
+        a.add('info', 100, info, now_ns=0)
+    a.add('pose', pose_stamp, EYE, now_ns=0)
+    results = a.add('colour', 100, colour_img, now_ns=0) + a.add('depth', 100, depth_img, now_ns=0)
+    results += a.add('pose', 1000, EYE, now_ns=0) if pose_stamp < 100 else []  # a later pose decides it
+    return results + a.expire(now_ns=HOLD)  # what still waits for a part is dropped
 
 
 def test_a_good_frame_matches_by_stamp() -> None:
@@ -60,7 +62,7 @@ def test_intrinsics_scale_to_the_image_size() -> None:
 @pytest.mark.parametrize(('case', 'phrase'), [
     ('all_nan', 'no valid pixel'), ('all_zero', 'no valid pixel'), ('sizes', 'but depth is'),
     ('encoding', "depth encoding 'mono16'"), ('colour_encoding', "colour encoding 'yuv422'"),
-    ('no_info', 'no camera info'), ('old_pose', 'away from the frame'), ('short', 'too few for its size'),
+    ('no_info', 'no camera info has arrived within'), ('old_pose', 'away from the frame'), ('short', 'too few for its size'),
 ])
 def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
     good_depth = depth(np.full((48, 64), 2.0, np.float32))
@@ -80,9 +82,19 @@ def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
 
 
 def test_a_frame_waits_for_its_own_pose() -> None:
-    a = FrameAssembler(max_pose_age_ns=50)
-    a.add('info', 0, (K, (64, 48)))
-    a.add('pose', 90, EYE)  # before the frame: its own pose may still come
-    assert a.add('colour', 100, colour()) + a.add('depth', 100, depth(np.full((48, 64), 2.0, np.float32))) == []
-    (frame,) = a.add('pose', 100, (np.eye(3), np.ones(3)))
+    a = FrameAssembler(max_pose_age_ns=50, slop_ns=10, hold_ns=HOLD)
+    a.add('info', 100, (K, (64, 48)), now_ns=0)
+    a.add('pose', 90, EYE, now_ns=0)  # before the frame: its own pose may still come
+    good = depth(np.full((48, 64), 2.0, np.float32))
+    assert a.add('colour', 100, colour(), now_ns=0) + a.add('depth', 100, good, now_ns=0) == []
+    (frame,) = a.add('pose', 100, (np.eye(3), np.ones(3)), now_ns=0)
     assert np.array_equal(frame.position, np.ones(3))
+
+
+def test_a_frame_whose_camera_info_comes_last_is_integrated() -> None:
+    a = FrameAssembler(max_pose_age_ns=50, slop_ns=10, hold_ns=HOLD)
+    good = depth(np.full((48, 64), 2.0, np.float32))
+    assert a.add('colour', 100, colour(), now_ns=0) + a.add('depth', 100, good, now_ns=0) == []
+    assert a.add('pose', 100, EYE, now_ns=1) + a.expire(now_ns=HOLD - 1) == []
+    (frame,) = a.add('info', 100, (K, (64, 48)), now_ns=HOLD - 1)
+    assert isinstance(frame, Frame) and a.pending == 0
