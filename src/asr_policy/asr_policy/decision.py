@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from asr_msgs.msg import DecisionRecord, EpisodeStatus, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRecord, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import Pose as PoseMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -34,12 +34,23 @@ class Decision(NamedTuple):
     terminal: bool  # the ending is the paper's completion: no reachable viewpoint
 
 
-def graph_observation(graph: TopoGraph) -> Observation:
+def bev_array(bev: BevImage) -> np.ndarray:
+    """The BEV message's channels as (C, H, W) float32; ValueError when its data does not fill them."""
+    shape = (len(bev.channels), bev.height, bev.width)
+    data = np.asarray(bev.data, np.float32)
+    if data.size != int(np.prod(shape)):
+        raise ValueError(f'the BEV holds {data.size} values, not {shape[0]} x {shape[1]} x {shape[2]}')
+    return data.reshape(shape)
+
+
+def graph_observation(graph: TopoGraph, bev: np.ndarray | None = None) -> Observation:
+    """The policy's observation of a graph and, when it came, the BEV (``bev_array``) of the same step."""
     edges = np.stack([graph.edge_sources, graph.edge_targets], 1) if len(graph.edge_sources) else []
-    return observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
+    seen = observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
                        edges=edges, lengths=graph.edge_lengths, candidate_nodes=graph.candidate_nodes,
                        exploration=graph.candidate_exploration, exploitation=graph.candidate_exploitation,
                        robot_node=graph.robot_node)
+    return seen._replace(bev=bev)
 
 
 Segment = tuple[np.ndarray, np.ndarray]
@@ -67,7 +78,8 @@ def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool
 
 
 def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
-           blocked: list[Segment] | None = None, completion_share: float = 0.01) -> Decision:
+           blocked: list[Segment] | None = None, completion_share: float = 0.01,
+           bev: np.ndarray | None = None) -> Decision:
     """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
 
     A viewpoint is a reachable candidate that still sees unexplored space: at least
@@ -78,8 +90,9 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
 
     ``blocked``: segments the robot could not take a single step along from where it stands;
     paths avoid them, and viewpoints reachable only through them do not count as reachable.
+    ``bev``: the same step's BEV (``bev_array``), which the observation carries for policies that look at it.
     """
-    full = graph_observation(graph)
+    full = graph_observation(graph, bev)
     if not len(full.positions):
         return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
     seen = without_segments(full, blocked or [])

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Callable, NamedTuple
 
 import numpy as np
-from asr_msgs.msg import DecisionRecord, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
 from std_msgs.msg import Header
 
@@ -219,8 +219,8 @@ class _Skeleton:
         position = msg.pose.position
         self.trajectory.append(np.array([position.x, position.y, position.z]))
 
-    def graph(self, request: DecisionRequest, mapping: _Mapping, header: Header) -> TopoGraph:
-        """The graph answering ``request`` (its timing fields say how long extraction and scoring took)."""
+    def graph(self, request: DecisionRequest, mapping: _Mapping, header: Header) -> tuple[TopoGraph, BevImage]:
+        """The graph and BEV answering ``request`` (the graph's timing fields say how long extraction and scoring took)."""
         view = messages.view_from_clouds(mapping.clouds, resolution=self.p['resolution'])
         prepared = prepare(view, pose_from_msg(request.robot_pose), config=self.config, rng=self.rng)
         scored, failure, scoring_seconds = None, 'nothing to score', 0.0
@@ -237,11 +237,12 @@ class _Skeleton:
                                    kind=self.p['graph_kind'], scoring_time=scoring_seconds)
         stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
         gaussians = messages.gaussian_columns(mapping.clouds.get('gaussians'))
-        bev = messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size'])
+        bev = messages.bev_msg(messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size']), header=header,
+                               step_id=request.step_id)
         self.sink.write(_topic(self.p['graph_topic']), stamp, graph)
-        self.sink.write(_topic(self.p['bev_topic']), stamp, messages.bev_msg(bev, header=header, step_id=request.step_id))
+        self.sink.write(_topic(self.p['bev_topic']), stamp, bev)
         self.sink.write(_topic(self.p['markers_topic']), stamp, messages.markers(topology, header=header))
-        return graph
+        return graph, bev
 
 
 class _Policy:
@@ -265,13 +266,13 @@ class _Policy:
 
 
 def _ask(settings: Settings, step: int, status: EpisodeStatus, pose, bridge: _Bridge, skeleton: _Skeleton,
-         mapping: _Mapping) -> tuple[DecisionRequest, TopoGraph]:
-    """The policy's decision request for the map of every frame so far, and the skeleton's graph for it."""
+         mapping: _Mapping) -> tuple[DecisionRequest, TopoGraph, BevImage]:
+    """The policy's decision request for the map of every frame so far, and the skeleton's graph and BEV for it."""
     header = Header(stamp=bridge.stamp(), frame_id=settings.policy['map_frame'])
     request = DecisionRequest(header=header, episode_id=status.episode_id, step_id=step,
                               frames_required=status.frames_used, robot_pose=pose)
     bridge.sink.write(_topic(settings.policy['request_topic']), bridge.now_ns(), request)
-    return request, skeleton.graph(request, mapping, header)
+    return request, *skeleton.graph(request, mapping, header)
 
 
 def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int], None] | None = None) -> EpisodeSummary:
@@ -294,10 +295,10 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
         step += 1
         status, now = bridge.status(), bridge.now_ns()
         requested = time.perf_counter()
-        request, graph = _ask(settings, step, status, latest['pose'].pose, bridge, skeleton, mapping)
+        request, graph, bev = _ask(settings, step, status, latest['pose'].pose, bridge, skeleton, mapping)
         chosen_at = time.perf_counter()
         chosen = decision.decide(graph, request.robot_pose, policy=policy.policy, rng=policy.rng, blocked=blocked,
-                                 completion_share=settings.policy['completion_share'])
+                                 completion_share=settings.policy['completion_share'], bev=decision.bev_array(bev))
         selection_seconds = time.perf_counter() - chosen_at
         policy.close(status, complete=chosen.terminal, stamp_ns=now)
         if chosen.ending:

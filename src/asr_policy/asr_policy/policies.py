@@ -37,6 +37,7 @@ class Observation(NamedTuple):
     exploitation: np.ndarray  # (K,) mean (1 - confidence) x depth / d_max
     visible_frontiers: np.ndarray  # (K,) normalised frontier counts (feature 7 of the candidate nodes)
     robot_node: int
+    bev: np.ndarray | None = None  # (C, H, W) bird's-eye view of the same step, when it came with the graph
 
 
 class Choice(NamedTuple):

@@ -21,12 +21,14 @@ import sys
 import time
 
 import numpy as np
-from asr_msgs.msg import DecisionRecord, DecisionRequest, EpisodeStatus, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from std_msgs.msg import Header
 
+from asr_common.sync import Dropped, Matched, StampSync
+from asr_common.threads import limit_threads, resolve
 from asr_policy import decision
 from asr_policy.policies import make_policy
 from asr_sim_bridge import node_runtime
@@ -46,7 +48,11 @@ PARAMS = {
     'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
     'map_frame': Param('map', ''),
     'status_topic': Param('episode_status', ''), 'pose_topic': Param('camera_pose', ''),
-    'graph_topic': Param('graph', ''), 'request_topic': Param('decision_request', ''),
+    'graph_topic': Param('graph', ''), 'bev_topic': Param('bev', "the skeleton's BEV, paired with the graph by step id"),
+    'bev_timeout': Param(5.0, 'seconds a complete graph waits for its BEV (either may arrive first) before the policy '
+                         'decides on the graph alone'),
+    'threads': Param(1, 'torch, OpenMP and BLAS threads (the node idles while the others map and score)'),
+    'request_topic': Param('decision_request', ''),
     'plan_topic': Param('plan', 'the path along the graph, ending on the goal: what the bridge follows'),
     'goal_topic': Param('goal', "the chosen camera pose alone (remap to goal_pose for a base that plans its own path)"),
     'record_topic': Param('decision_record', ''),
@@ -59,12 +65,18 @@ class PolicyNode(Node):
     def __init__(self) -> None:
         super().__init__('policy')
         self.p = p = declare(self, PARAMS)
+        limit_threads(resolve(p['threads']))
         self.policy = make_policy(p['policy'], epsilon=p['epsilon'])
         self._rng = np.random.default_rng(p['seed'])
         deep = node_runtime.reliable_latched(100)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
         self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
         self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, deep)
+        self.create_subscription(BevImage, p['bev_topic'], self._on_bev, deep)
+        # A graph and its BEV are two topics, so either may come first: they pair by step id.
+        self._views = StampSync(pivot='graph', tolerances={'bev': 0}, hold_ns=int(p['bev_timeout'] * 1e9),
+                                labels={'bev': 'BEV'})
+        self.create_timer(0.1, lambda: self._on_views(self._views.expire(now_ns=time.monotonic_ns())))
         self._request_pub = self.create_publisher(DecisionRequest, p['request_topic'], deep)
         self._goal_pub = self.create_publisher(PoseStamped, p['goal_topic'], deep)
         self._plan_pub = self.create_publisher(Path, p['plan_topic'], deep)
@@ -136,11 +148,30 @@ class PolicyNode(Node):
             frames_required=self.status.frames_used, robot_pose=self.pose))
 
     def _on_graph(self, graph: TopoGraph) -> None:
+        if graph.partial:  # a partial graph comes without a BEV
+            return self._decide(graph, None)
+        self._on_views(self._views.add('graph', graph.step_id, graph, now_ns=time.monotonic_ns()))
+
+    def _on_bev(self, bev: BevImage) -> None:
+        self._on_views(self._views.add('bev', bev.step_id, bev, now_ns=time.monotonic_ns()))
+
+    def _on_views(self, views: list[Matched | Dropped]) -> None:
+        for view in views:
+            if isinstance(view, Dropped):
+                self.get_logger().warning(f'Step {view.stamp_ns}: {view.reason}; deciding on the graph alone')
+            self._decide(view.parts['graph'], view.parts.get('bev'))
+
+    def _decide(self, graph: TopoGraph, bev: BevImage | None) -> None:
         if self.waiting != 'graph' or graph.step_id != self.step:
             return
         started = time.perf_counter()
+        try:
+            view = decision.bev_array(bev) if bev is not None else None
+        except ValueError as exc:
+            self.get_logger().error(f'Step {self.step}: the BEV is unusable ({exc}); deciding on the graph alone')
+            view = None
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self._rng, blocked=self._blocked,
-                                 completion_share=self.p['completion_share'])
+                                 completion_share=self.p['completion_share'], bev=view)
         if chosen.ending:
             self._close_record(complete=chosen.terminal)
             return self._end(terminal=chosen.terminal, why=chosen.ending)

@@ -7,6 +7,9 @@ policy:
     status_topic: "episode_status"
     pose_topic: "camera_pose"
     graph_topic: "graph"
+    bev_topic: "bev"            # paired with the graph by step id, in either arrival order
+    bev_timeout: 5.0            # seconds a graph waits for its BEV before the policy decides on the graph alone
+    threads: 1                  # torch/OpenMP/BLAS threads
     request_topic: "decision_request"
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path

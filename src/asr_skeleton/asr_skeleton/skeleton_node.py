@@ -24,9 +24,12 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
+from asr_common.sync import Dropped, Matched, StampSync
+from asr_common.threads import limit_threads, resolve
 from asr_sim_bridge import node_runtime
 from asr_sim_bridge.node_params import Param, declare
 from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
+from asr_mapping.map_messages import CLOUD_NAMES, stamp_ns
 from asr_skeleton import messages
 from asr_skeleton.candidates import CandidateConfig
 from asr_skeleton.topology import GraphKind, Prepared, Profile, TopologyConfig, finish, prepare
@@ -44,6 +47,8 @@ PARAMS = {
     'bev_size': Param(128, 'BEV image width and height, pixels'),
     'scoring_timeout': Param(30.0, 'seconds to wait for the scoring service'),
     'map_timeout': Param(120.0, 'seconds a request may wait for the map to hold its frames'),
+    'sync_timeout': Param(5.0, 'seconds a map update waits for its clouds (any arrival order) before it is dropped'),
+    'threads': Param(1, 'torch, OpenMP and BLAS threads (the skeleton is light next to the mapping)'),
     'seed': Param(0, 'seed of the candidate sampling'),
     'map_frame': Param('map', ''),
     'request_topic': Param('decision_request', ''), 'updated_topic': Param('map_updated', ''),
@@ -52,7 +57,8 @@ PARAMS = {
     'pose_topic': Param('camera_pose', ''), 'score_service': Param('score_viewpoints', ''),
     'graph_topic': Param('graph', ''), 'bev_topic': Param('bev', ''), 'markers_topic': Param('graph_markers', ''),
 }
-CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')
+CLOUDS = CLOUD_NAMES
+MAP_CLOUDS = CLOUDS[:-1]  # published with every map update and carrying its stamp; the Gaussians only every few
 
 
 def topology_config(p: dict) -> TopologyConfig:
@@ -69,10 +75,16 @@ class SkeletonNode(Node):
     def __init__(self) -> None:
         super().__init__('skeleton')
         self.p = p = declare(self, PARAMS)
+        limit_threads(resolve(p['threads']))
         self.config = topology_config(p)
         self._rng = np.random.default_rng(p['seed'])
-        self.clouds: dict[str, PointCloud2] = {}
-        self.update: MapUpdated | None = None
+        self.clouds: dict[str, PointCloud2] = {}  # of the latest complete map update, and the latest Gaussians
+        self.update: MapUpdated | None = None  # the latest complete map update
+        self._latest_frames = 0  # the latest map update's frame count, complete or not
+        # An update and its clouds come on five topics in any order: they pair by stamp, the newest complete set wins.
+        self._maps = StampSync(pivot='updated', tolerances={name: 0 for name in MAP_CLOUDS},
+                               hold_ns=int(p['sync_timeout'] * 1e9), latest_only=True,
+                               labels={'updated': 'map update', **{n: f'{n} cloud' for n in MAP_CLOUDS}})
         self.trajectory: list[np.ndarray] = []
         self.queue: deque[DecisionRequest] = deque()  # answered in order; the head waits for its map
         self._head_since = 0.0
@@ -97,11 +109,23 @@ class SkeletonNode(Node):
             self.get_logger().warning('Not every subscriber acknowledged the last graph before shutdown')
 
     def _on_cloud(self, name: str, msg: PointCloud2) -> None:
+        if name in MAP_CLOUDS:
+            return self._on_map(self._maps.add(name, stamp_ns(msg.header), msg, now_ns=time.monotonic_ns()))
         self.clouds[name] = msg
         self._try_build()
 
     def _on_update(self, msg: MapUpdated) -> None:
-        self.update = msg
+        self._latest_frames = msg.frames_integrated
+        if msg.frames_integrated:  # before the first frame there are no clouds to pair with
+            self._on_map(self._maps.add('updated', stamp_ns(msg.header), msg, now_ns=time.monotonic_ns()))
+
+    def _on_map(self, results: list[Matched | Dropped]) -> None:
+        for result in results:
+            if isinstance(result, Dropped):
+                self.get_logger().warning(f'A map update is incomplete and left out: {result.reason}')
+                continue
+            self.update = result.parts['updated']
+            self.clouds.update({name: result.parts[name] for name in MAP_CLOUDS})
         self._try_build()
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -117,10 +141,7 @@ class SkeletonNode(Node):
 
     def _map_ready(self, request: DecisionRequest) -> bool:
         taken = self.update.frames_integrated + self.update.frames_dropped if self.update else 0
-        if self.update is None or taken < request.frames_required or not self.update.frames_integrated:
-            return False
-        stamp = self.update.header.stamp  # every cloud of that update carries its stamp
-        return all(n in self.clouds and self.clouds[n].header.stamp == stamp for n in CLOUDS if n != 'gaussians')
+        return self.update is not None and taken >= request.frames_required
 
     def _try_build(self) -> None:
         if not self.queue or self._scoring is not None or not self._map_ready(self.queue[0]):
@@ -159,6 +180,8 @@ class SkeletonNode(Node):
         self._finish(request, view, prepared, scored, None, waited)
 
     def _check_timeouts(self) -> None:
+        if self._maps.pending:
+            self._on_map(self._maps.expire(now_ns=time.monotonic_ns()))
         now = time.monotonic()
         if self._scoring is not None and now - self._scoring[-1] > self.p['scoring_timeout']:
             _, request, view, prepared, _ = self._scoring
@@ -166,7 +189,7 @@ class SkeletonNode(Node):
             self._finish(request, view, prepared, None, f"no answer within {self.p['scoring_timeout']:.0f} s")
         elif self.queue and self._scoring is None and now - self._head_since > self.p['map_timeout']:
             request = self.queue[0]
-            frames = self.update.frames_integrated if self.update else 0
+            frames = self._latest_frames
             self._publish_partial(request, f'the map holds {frames} frames, not the {request.frames_required} '
                                            f"asked for, after {self.p['map_timeout']:.0f} s")
 
