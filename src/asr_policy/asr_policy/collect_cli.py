@@ -6,11 +6,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 from tqdm import tqdm
 
+from asr_common.threads import available_cores
 from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
+from asr_policy.workers import default_threads, in_workers
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.bag.writer import check_new_bag_folder
@@ -31,33 +34,62 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--output', type=Path, required=True, help='folder that receives one bag per episode')
+    parser.add_argument('--jobs', type=int, default=available_cores(),
+                        help='worker processes, one episode each at a time (default: one per core)')
+    parser.add_argument('--threads', type=int, default=0,
+                        help='torch, OpenMP and BLAS threads per worker (default 0: the cores shared out among the workers)')
     return parser
 
 
-def collect(args: argparse.Namespace) -> None:
-    if args.episodes < 1 or not 0.0 <= args.epsilon <= 1.0:
-        raise ConfigError('--episodes must be at least 1 and --epsilon within [0, 1].')
-    names = [f'episode_{args.first + k:05d}' for k in range(args.episodes)]
-    for name in names:
-        check_new_bag_folder(args.output / name)
-    index = []
-    for k, name in enumerate(tqdm(names, desc='episodes', unit='episode')):
-        seed = seed_for(SeedFamily.TRAIN, args.first + k)
+class Episode(NamedTuple):
+    """One collection episode: its bag's folder and the settings it runs with."""
+
+    bag: Path
+    scene: str
+    seed: int
+    overrides: tuple[str, ...]
+
+
+def episodes_of(args: argparse.Namespace) -> list[Episode]:
+    """Episode k on training scene ``first + k`` of the family, with that seed for the policy and the sampling."""
+    out = []
+    for k in range(args.episodes):
+        name, seed = f'episode_{args.first + k:05d}', seed_for(SeedFamily.TRAIN, args.first + k)
         overrides = [f'sim_bridge:scene:={args.scene}', f'sim_bridge:seed:={seed}', f'policy:policy:={args.policy}',
                      f'policy:epsilon:={args.epsilon}', f'policy:seed:={seed}', f'skeleton:seed:={seed}',
                      f'sim_bridge:episode_id:={name}']
         overrides += [f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []
-        bag = EpisodeBag(args.output / name)
-        try:
-            summary = run_episode(load_settings([*overrides, *args.param]), sink=bag)
-        finally:
-            bag.close()
-        index.append({'bag': name, 'scene': args.scene, 'seed': seed, 'frames': summary.frames,
-                      'decisions': len(summary.records), 'complete': summary.terminal,
-                      'return': sum(r.reward for r in summary.records), 'ending': summary.ending})
+        out.append(Episode(args.output / name, args.scene, seed, (*overrides, *args.param)))
+    return out
+
+
+def collect_episode(episode: Episode) -> dict:
+    """Run one episode into its bag (in a worker process); its line of the index."""
+    bag = EpisodeBag(episode.bag)
+    try:
+        summary = run_episode(load_settings(episode.overrides), sink=bag)
+    finally:
+        bag.close()
+    return {'bag': episode.bag.name, 'scene': episode.scene, 'seed': episode.seed, 'frames': summary.frames,
+            'decisions': len(summary.records), 'complete': summary.terminal,
+            'return': sum(r.reward for r in summary.records), 'ending': summary.ending,
+            'wall_seconds': summary.wall_seconds}
+
+
+def collect(args: argparse.Namespace) -> None:
+    if args.episodes < 1 or args.jobs < 1 or args.threads < 0 or not 0.0 <= args.epsilon <= 1.0:
+        raise ConfigError('--episodes and --jobs must be at least 1, --threads 0 or more and --epsilon within [0, 1].')
+    work = episodes_of(args)
+    for episode in work:
+        check_new_bag_folder(episode.bag)
+    threads = args.threads or default_threads(args.jobs)
+    print(f'{len(work)} episodes on {args.jobs} processes of {threads} threads')
+    done = tqdm(in_workers(collect_episode, work, processes=args.jobs, threads=threads), total=len(work),
+                desc='episodes', unit='episode')
+    index = sorted(done, key=lambda e: e['bag'])
     (args.output / 'episodes.json').write_text(json.dumps(index, indent=2) + '\n')
-    done = sum(e['complete'] for e in index)
-    print(f'{len(index)} episodes in {args.output} ({done} complete); index: {args.output / "episodes.json"}')
+    complete = sum(e['complete'] for e in index)
+    print(f'{len(index)} episodes in {args.output} ({complete} complete); index: {args.output / "episodes.json"}')
 
 
 def main(argv: list[str] | None = None) -> int:

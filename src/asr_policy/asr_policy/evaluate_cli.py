@@ -9,8 +9,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from asr_policy.evaluation import default_processes, jobs, run_jobs, write_tables
+from asr_common.threads import available_cores
+from asr_policy.evaluation import jobs, run_jobs, write_tables
 from asr_policy.policies import PolicyName
+from asr_policy.workers import default_threads
 from asr_sim_bridge.bag.errors import ConfigError
 from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
@@ -27,7 +29,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
     parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
-    parser.add_argument('--jobs', type=int, default=default_processes(), help='worker processes (default: one per core)')
+    parser.add_argument('--jobs', type=int, default=available_cores(), help='worker processes (default: one per core)')
+    parser.add_argument('--threads', type=int, default=0,
+                        help='torch, OpenMP and BLAS threads per worker (default 0: the cores shared out among the workers)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
@@ -40,19 +44,20 @@ def evaluate(args: argparse.Namespace) -> None:
     unknown = [m for m in args.methods if m not in {p.value for p in PolicyName}]
     if unknown:
         raise ConfigError(f'unknown method {unknown[0]!r}')
-    if min(args.scenes, args.seeds, args.jobs, args.views) < 1:
-        raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1.')
+    if min(args.scenes, args.seeds, args.jobs, args.views) < 1 or args.threads < 0:
+        raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1, and --threads 0 or more.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
     overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
     lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
     work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
-                run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
-                threads=max(1, default_processes() // args.jobs))
+                run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips)
+    threads = args.threads or default_threads(args.jobs)
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
     print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
-          f'{args.seeds} seeds) on {args.jobs} processes')
-    rows = list(tqdm(run_jobs(work, processes=args.jobs), total=len(work), desc='episodes', unit='episode'))
+          f'{args.seeds} seeds) on {args.jobs} processes of {threads} threads')
+    rows = list(tqdm(run_jobs(work, processes=args.jobs, threads=threads), total=len(work), desc='episodes',
+                     unit='episode'))
     files = write_tables(rows, output)
     print(files[2].read_text(), end='')
     print(f"Tables: {', '.join(str(f) for f in files)}")

@@ -8,8 +8,6 @@ processes, each with its share of the cores.
 from __future__ import annotations
 
 import csv
-import multiprocessing
-import os
 from pathlib import Path
 from typing import Iterable, Iterator, NamedTuple
 
@@ -17,6 +15,7 @@ import numpy as np
 
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import load_settings, run_episode
+from asr_policy.workers import in_workers
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'psnr', 'ssim', 'lpips', 'depth_mae',
            'completeness', 'decision_time')
@@ -33,7 +32,6 @@ class Job(NamedTuple):
     overrides: tuple[str, ...]
     views: int
     lpips: tuple[str, str] | None  # trunk and heads weights
-    threads: int
 
 
 class EpisodeRow(NamedTuple):
@@ -54,21 +52,17 @@ class EpisodeRow(NamedTuple):
 
 
 def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
-         overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None,
-         threads: int = 1) -> list[Job]:
-    return [Job(method, scene, scene_seed, run_seed, tuple(overrides), views, lpips, threads)
+         overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None) -> list[Job]:
+    return [Job(method, scene, scene_seed, run_seed, tuple(overrides), views, lpips)
             for scene_seed in scene_seeds for run_seed in run_seeds for method in methods]
 
 
 def run_job(job: Job) -> EpisodeRow:
-    """One episode and its metrics (in a worker process)."""
-    import torch  # noqa: PLC0415 - a worker sets its own thread count before torch works
-
+    """One episode and its metrics (in a worker process, whose thread count ``run_jobs`` set)."""
     from asr_mapping.evaluation import evaluate  # noqa: PLC0415
     from asr_mapping.lpips import Lpips  # noqa: PLC0415
     from asr_mapping.metrics import sample_test_views  # noqa: PLC0415
     from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
-    torch.set_num_threads(job.threads)
     settings = load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
                               f'policy:policy:={job.method}', f'policy:seed:={job.run_seed}',
                               f'skeleton:seed:={job.run_seed}', f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
@@ -85,17 +79,9 @@ def run_job(job: Job) -> EpisodeRow:
                       metrics.completeness, decision, summary.wall_seconds)
 
 
-def run_jobs(all_jobs: list[Job], *, processes: int) -> Iterator[EpisodeRow]:
-    """Rows as the episodes finish (any order); in this process when ``processes`` is 1."""
-    if processes <= 1:
-        yield from map(run_job, all_jobs)
-        return
-    with multiprocessing.get_context('spawn').Pool(processes) as pool:
-        yield from pool.imap_unordered(run_job, all_jobs)
-
-
-def default_processes() -> int:
-    return max(1, len(os.sched_getaffinity(0)))
+def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:
+    """Rows as the episodes finish (any order), ``processes`` workers of ``threads`` threads each."""
+    return in_workers(run_job, all_jobs, processes=processes, threads=threads)
 
 
 def table(rows: list[EpisodeRow]) -> list[dict]:

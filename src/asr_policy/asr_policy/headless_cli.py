@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from asr_common.threads import limit_threads, resolve
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
 from asr_policy.policies import make_policy
@@ -33,6 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--output', type=Path, help='bag folder to create (default: bags/headless_<time>)')
     parser.add_argument('--no-bag', action='store_true', help='record nothing (only the summary)')
     parser.add_argument('--json', type=Path, help='write the episode summary here')
+    parser.add_argument('--threads', type=int, default=0,
+                        help='torch, OpenMP and BLAS threads (default 0: every core; give 1 when episodes run side by side)')
     return parser
 
 
@@ -61,6 +64,9 @@ def describe(summary: EpisodeSummary) -> str:
 
 
 def run(args: argparse.Namespace) -> EpisodeSummary:
+    if args.threads < 0:
+        raise ConfigError('--threads must be 0 (every core) or more.')
+    limit_threads(resolve(args.threads))
     settings: Settings = load_settings(overrides_of(args))
     if args.json and not args.json.parent.is_dir():
         raise ConfigError(f'cannot write {args.json}: its folder does not exist.')

@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
+from asr_common.threads import limit_threads, resolve
 from asr_msgs.msg import EpisodeStatus
 from asr_msgs.srv import GetFrameBudget, ResetEpisode
 from asr_sim_bridge import node_runtime
@@ -46,6 +47,7 @@ PARAMS = {
     'publish_points': Param(True, 'publish the organised points2 cloud'),
     'wait_for_subscribers': Param(0, 'hold the first frame until the colour topic has this many subscribers'),
     'qos_depth': Param(100, 'history of the reliable, transient local sensor publishers'),
+    'threads': Param(1, 'OpenMP and BLAS threads of the renderer (0: every core)'),
     'episode_id': Param('episode_0', 'id of the first episode'),
     'map_frame': Param('map', 'world frame of poses'),
     'camera_frame': Param('rgb_camera_link', 'optical frame of images and points'),
@@ -63,6 +65,7 @@ class SimBridge(Node):
     def __init__(self) -> None:
         super().__init__('sim_bridge')
         self.p = p = declare(self, PARAMS)
+        limit_threads(resolve(p['threads']))
         if p['depth_encoding'] not in ('16UC1', '32FC1'):
             raise ConfigError(f"depth_encoding '{p['depth_encoding']}' is not 16UC1 or 32FC1.")
         self._config = BridgeConfig(p['scene'], p['seed'], p['up_axis'], p['camera_profile'], p['width'], p['height'],

@@ -20,6 +20,7 @@ sim_bridge:
     publish_points: true
     wait_for_subscribers: 1     # hold the first frame until the recorder listens
     qos_depth: 100
+    threads: 1                  # OpenMP/BLAS threads of the renderer; the mapping node takes the other cores
 scripted_tour:
   ros__parameters:
     wait_for_subscribers: 2     # the bridge and the recorder, so that the bag holds the path
