@@ -1,9 +1,11 @@
 """Episodes per minute of asr_evaluate and asr_collect with 1 and 2 workers, side by side in one run.
 
-Each configuration runs the same episodes (two_room, a 30-frame budget, the reduced
-setting: 64x64 frames, one Adam step, 16x16 scoring). "2 workers, 2 threads each" is
-what every library does by default (a pool as large as the machine per process); the
-commands now give each worker its share of the cores (1 thread each on 2 cores).
+Each configuration runs the same episodes (two_room test scenes, a 30-frame budget, the
+reduced setting: 64x64 frames, one Adam step, 16x16 scoring). "2 workers x 2 threads"
+is what every library does by default (a pool as large as the machine in each
+process); the commands now give each worker its share of the cores (1 thread each on
+2 cores). One worker is measured with one thread and with every core, since one
+episode already runs faster on two threads.
 
     source scripts/env.sh && python bench/workers_throughput.py
     python bench/workers_throughput.py --episodes 6 --tools collect
@@ -34,11 +36,11 @@ def command(tool: str, episodes: int, output: Path, jobs: int, threads: int) -> 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--episodes', type=int, default=4, help='episodes per configuration')
+    parser.add_argument('--episodes', type=int, default=6, help='episodes per configuration')
     parser.add_argument('--tools', nargs='+', default=['evaluate', 'collect'], choices=['evaluate', 'collect'])
     args = parser.parse_args()
     cores = available_cores()
-    configs = [(1, cores), (2, max(1, cores // 2)), (2, cores)]
+    configs = [(1, 1), (1, cores), (2, max(1, cores // 2)), (2, cores)]
     print(f'{cores} cores; {args.episodes} episodes per configuration (two_room, 30 frames, reduced setting)')
     with tempfile.TemporaryDirectory() as tmp:
         for tool in args.tools:
@@ -54,9 +56,10 @@ def main() -> None:
                 rates[jobs, threads] = args.episodes / seconds * 60
                 print(f'asr_{tool:8s} {jobs} worker(s) x {threads} thread(s): {seconds:6.1f} s, '
                       f'{rates[jobs, threads]:5.2f} episodes/min')
-            one = rates[configs[0]]
-            print(f'asr_{tool}: 2 workers x {configs[1][1]} thread(s) give {rates[configs[1]] / one:.2f}x the throughput '
-                  f'of 1 worker (aim 1.8x); 2 workers x {cores} threads give {rates[configs[2]] / one:.2f}x')
+            shared = rates[configs[2]]
+            print(f'asr_{tool}: 2 workers x {configs[2][1]} thread(s) give {shared / rates[configs[0]]:.2f}x the '
+                  f'throughput of 1 worker x 1 thread and {shared / rates[configs[1]]:.2f}x that of 1 worker x {cores} '
+                  f'threads (aim 1.8x); 2 workers x {cores} threads give {rates[configs[3]] / rates[configs[1]]:.2f}x')
 
 
 if __name__ == '__main__':
