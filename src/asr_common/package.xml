@@ -3,10 +3,19 @@
 <package format="3">
   <name>asr_common</name>
   <version>0.1.0</version>
-  <description>Shared infrastructure of the active scene reconstruction stack that the robot needs without the simulator: pairing messages of several topics by stamp, thread counts of processes that share the cores.</description>
+  <description>Shared infrastructure of the active scene reconstruction stack that the robot needs without the simulator: camera geometry, errors, ROS conversions, node runtime and parameters, pairing of topics by stamp, thread counts, the episode recorder, bag tools and the process launcher.</description>
   <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>asr_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

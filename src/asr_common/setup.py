@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = 'asr_common'
@@ -9,11 +11,21 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ASR maintainers',
     maintainer_email='maintainers@active-scene-recon.org',
-    description='What every package and the robot need, without the simulator: message pairing by stamp, thread counts.',
+    description='What every package and the robot need without the simulator: geometry, errors, ROS conversions, '
+                'node runtime and parameters, pairing by stamp, threads; the recorder, bag tools and launcher.',
     license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            f'episode_recorder = {PACKAGE}.recorder_node:main',
+            f'asr_launch = {PACKAGE}.launch_cli:main',
+            f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
+            f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
+        ],
+    },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>asr_sim_bridge</name>
   <version>0.1.0</version>
-  <description>The outside world of the active scene reconstruction stack: simulator, episode recorder and bag tools, hardware profiles and the process launcher.</description>
+  <description>The simulated world of the active scene reconstruction stack: built-in scenes and user meshes, the simulated Azure Kinect and robot (sim_bridge), the scripted tour and a synthetic demo publisher.</description>
   <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,7 +16,9 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

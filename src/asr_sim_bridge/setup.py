@@ -18,17 +18,13 @@ setup(
     zip_safe=True,
     maintainer='ASR maintainers',
     maintainer_email='maintainers@active-scene-recon.org',
-    description='Simulator, episode recorder and bag tools, hardware profiles and the launcher.',
+    description='The simulated world: scenes, user meshes, the Kinect + robot simulation and the scripted tour.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            f'episode_recorder = {PACKAGE}.recorder_node:main',
             f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
             f'sim_bridge = {PACKAGE}.sim_bridge_node:main',
             f'scripted_tour = {PACKAGE}.tour_node:main',
-            f'asr_launch = {PACKAGE}.launch_cli:main',
-            f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
-            f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
         ],
     },
 )

@@ -1,4 +1,4 @@
-"""Pairing by stamp: every arrival order gives the same sets, waits are bounded, and only what stays incomplete is dropped."""
+"""Pairing by stamp: any arrival order gives the same sets, waits are bounded, only what stays incomplete is dropped."""
 
 from __future__ import annotations
 
@@ -65,7 +65,8 @@ def test_the_nearest_message_wins_and_one_out_of_tolerance_is_a_reason() -> None
     sync.add('depth', 500 * MS, 'd2', now_ns=0)
     sync.add('info', 500 * MS, 'i2', now_ns=0)
     (dropped,) = sync.add('pose', 900 * MS, 'far pose', now_ns=0)  # a later pose settles it: too far
-    assert isinstance(dropped, Dropped) and 'the nearest pose is 0.399 s away from the colour (at most 0.05 s)' in dropped.reason
+    assert isinstance(dropped, Dropped)
+    assert 'the nearest pose is 0.399 s away from the colour (at most 0.05 s)' in dropped.reason
 
 
 def test_a_later_message_decides_only_the_sets_it_settles() -> None:
@@ -115,3 +116,24 @@ def test_a_topic_that_is_not_synchronised_is_refused() -> None:
         frame_sync().add('points', 0, None, now_ns=0)
     with pytest.raises(ValueError):
         StampSync(pivot='a', tolerances={'a': 0}, hold_ns=1)
+
+
+def test_a_state_topic_gives_each_set_its_latest_message_at_or_before_the_pivot() -> None:
+    sync = StampSync(pivot='colour', tolerances={'info': 10 * MS}, states=('info',), hold_ns=HOLD)
+    assert sync.add('colour', 100 * MS, 'c1', now_ns=0) == []  # no camera info yet: it waits
+    (first,) = sync.add('info', 105 * MS, 'i1', now_ns=0)  # within the slop after it
+    assert first.parts['info'] == 'i1'
+    (second,) = sync.add('colour', 400 * MS, 'c2', now_ns=0)  # its own info is stalled: the latest one serves
+    assert second.parts['info'] == 'i1'
+    sync.add('info', 400 * MS, 'i2', now_ns=0)
+    sync.add('info', 700 * MS, 'i3', now_ns=0)
+    (third,) = sync.add('colour', 500 * MS, 'c3', now_ns=0)
+    assert third.parts['info'] == 'i2'  # never one from after the frame
+
+
+def test_a_set_older_than_every_state_message_is_dropped_at_once() -> None:
+    sync = StampSync(pivot='colour', tolerances={'info': 10 * MS}, states=('info',), hold_ns=HOLD,
+                     labels={'info': 'camera info', 'colour': 'frame'})
+    sync.add('info', 500 * MS, 'late info', now_ns=0)
+    (dropped,) = sync.add('colour', 100 * MS, 'c', now_ns=0)
+    assert isinstance(dropped, Dropped) and 'no camera info at or before the frame' in dropped.reason

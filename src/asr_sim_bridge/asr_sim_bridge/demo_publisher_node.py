@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -18,11 +19,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
-from asr_msgs.msg import EpisodeStatus
-from asr_sim_bridge import node_runtime
-from asr_sim_bridge.node_params import Param, declare
-from asr_sim_bridge.ros_convert import camera_info_msg, image_msg, stamp_at
-from asr_sim_bridge.synthetic import pinhole, synthetic_frames
+from asr_common import node_runtime
+from asr_common.geometry import pinhole
+from asr_common.node_params import Param, declare
+from asr_common.ros_convert import camera_info_msg, image_msg, stamp_at
+from asr_sim_bridge.synthetic import synthetic_frames
 
 # What the demo publisher publishes, as recorder topic-list entries.
 PUBLISHED_TOPICS = [

@@ -13,13 +13,14 @@ from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
-from asr_sim_bridge.ros_convert import camera_info_msg, cloud_msg, image_msg, pose_msg
+from asr_common.geometry import Pose
+from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg
 from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.geometry import Pose
-from asr_sim_bridge.sim.kinect import depth_image, organised_cloud
+from asr_sim_bridge.sim.kinect import POINT_FIELDS, depth_image, organised_cloud
 
 
 class Frames(NamedTuple):
@@ -29,6 +30,15 @@ class Frames(NamedTuple):
     camera_frame: str = 'rgb_camera_link'
     depth_encoding: str = '16UC1'
     points: bool = True
+
+
+def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
+    """The Azure Kinect driver's organised points2 cloud from a structured array laid out as sim.kinect.POINT_DTYPE."""
+    height, width = cloud.shape
+    fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=f.count) for f in POINT_FIELDS]
+    return PointCloud2(header=header, height=height, width=width, fields=fields, is_bigendian=False,
+                       point_step=cloud.dtype.itemsize, row_step=cloud.dtype.itemsize * width,
+                       data=cloud.tobytes(), is_dense=False)
 
 
 def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp, model: CameraModel,

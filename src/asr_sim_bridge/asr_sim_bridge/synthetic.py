@@ -10,16 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-
-class Intrinsics(NamedTuple):
-    """Pinhole intrinsics in pixels."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
+from asr_common.geometry import Intrinsics
 
 
 class RgbdFrame(NamedTuple):
@@ -27,13 +18,6 @@ class RgbdFrame(NamedTuple):
 
     rgb: np.ndarray
     depth: np.ndarray
-
-
-def pinhole(*, width: int, height: int, hfov_deg: float, vfov_deg: float) -> Intrinsics:
-    """Intrinsics for a field of view, principal point at the image centre."""
-    fx = width / (2.0 * np.tan(np.radians(hfov_deg) / 2.0))
-    fy = height / (2.0 * np.tan(np.radians(vfov_deg) / 2.0))
-    return Intrinsics(width, height, fx, fy, (width - 1) / 2.0, (height - 1) / 2.0)
 
 
 def synthetic_frames(intrinsics: Intrinsics, *, count: int, seed: int = 0) -> list[RgbdFrame]:

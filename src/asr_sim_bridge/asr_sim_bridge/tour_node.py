@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import sys
 
+from asr_msgs.msg import DecisionRequest, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from asr_msgs.msg import DecisionRequest, EpisodeStatus, TopoGraph
-from asr_sim_bridge import node_runtime
-from asr_sim_bridge.map_saver import MapSaver
-from asr_sim_bridge.node_params import Param, declare
-from asr_sim_bridge.ros_convert import pose_msg
+from asr_common import node_runtime
+from asr_common.map_saver import MapSaver
+from asr_common.node_params import Param, declare
+from asr_common.ros_convert import pose_msg
 from asr_sim_bridge.sim.tour import scripted_tour
 from asr_sim_bridge.sim.world import load_scene
 
@@ -110,7 +110,8 @@ class ScriptedTour(Node):
     def _ask_at_end(self) -> None:
         """The last request once the tour has ended and its last pose is in (they may come in either order)."""
         frames = self._frames_sent
-        if self.p['request_every'] > 0 and frames is not None and self._poses_seen >= frames and frames not in self._asked:
+        if self.p['request_every'] > 0 and frames is not None and self._poses_seen >= frames and \
+                frames not in self._asked:
             self._ask(frames)
 
     def _ask(self, frames: int) -> None:
@@ -118,13 +119,15 @@ class ScriptedTour(Node):
             return
         self._asked.add(frames)
         self._request_pub.publish(DecisionRequest(
-            header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame']), episode_id='scripted_tour',
+            header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame']),
+            episode_id='scripted_tour',
             step_id=frames, frames_required=frames, robot_pose=self._last_pose))
 
     def _on_graph(self, graph: TopoGraph) -> None:
         self._answered.add(graph.step_id)
         self.get_logger().info(f'Graph for frame {graph.step_id}: {len(graph.node_positions)} nodes, '
-                               f'{len(graph.candidate_nodes)} candidates' + (f' (partial: {graph.status})' if graph.partial else ''))
+                               f'{len(graph.candidate_nodes)} candidates' + (f' (partial: {graph.status})'
+                                                                             if graph.partial else ''))
         self._finish_when_done()
 
     def _finish_when_done(self) -> None:

@@ -3,9 +3,9 @@
 # frames the launch stops the recorder, which closes the bag.
 nodes:
   - name: episode_recorder
-    package: asr_sim_bridge
+    package: asr_common
     executable: episode_recorder
-    parameters: [package://asr_sim_bridge/config/recorder.yaml]
+    parameters: [package://asr_common/config/recorder.yaml]
     stop_last: true
   - name: demo_publisher
     package: asr_sim_bridge

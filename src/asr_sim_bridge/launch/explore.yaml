@@ -17,9 +17,9 @@ nodes:
     executable: skeleton
     parameters: [package://asr_skeleton/config/skeleton.yaml]
   - name: episode_recorder
-    package: asr_sim_bridge
+    package: asr_common
     executable: episode_recorder
-    parameters: [package://asr_sim_bridge/config/recorder.yaml]
+    parameters: [package://asr_common/config/recorder.yaml]
     stop_last: true
   - name: policy
     package: asr_policy

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 import pytest
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.sim.geometry import camera_pose
+
+from asr_common.errors import SceneError
+from asr_common.geometry import camera_pose
 from asr_sim_bridge.sim.mesh_files import (
     ConstantColour,
     TexturedMaterials,
@@ -278,18 +279,18 @@ def test_default_start_in_a_wall_moves_to_the_nearest_clear_voxel(tmp_path: Path
 
 def test_unsupported_extension_is_refused(tmp_path: Path) -> None:
     path = write_mesh(tmp_path / 'room.stl', box_mesh((0, 0, 0), (1, 1, 1)).compute_triangle_normals())
-    with pytest.raises(ConfigError, match=r"'.*room\.stl' has an unsupported format; use \.ply, \.obj"):
+    with pytest.raises(SceneError, match=r"'.*room\.stl' has an unsupported format; use \.ply, \.obj"):
         load_mesh_scene(path)
 
 
 def test_missing_file_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r"'.*nothing\.glb' does not exist"):
+    with pytest.raises(SceneError, match=r"'.*nothing\.glb' does not exist"):
         load_mesh_scene(tmp_path / 'nothing.glb')
 
 
 def test_folder_is_refused(tmp_path: Path) -> None:
     (tmp_path / 'scene.ply').mkdir()
-    with pytest.raises(ConfigError, match=r"'.*scene\.ply' is not a file"):
+    with pytest.raises(SceneError, match=r"'.*scene\.ply' is not a file"):
         load_mesh_scene(tmp_path / 'scene.ply')
 
 
@@ -301,7 +302,7 @@ def test_folder_is_refused(tmp_path: Path) -> None:
 ])
 def test_mesh_without_triangles_is_refused(tmp_path: Path, name: str, content: str) -> None:
     (tmp_path / name).write_text(content)
-    with pytest.raises(ConfigError, match=rf"Cannot read mesh file '.*{name}': it holds no triangles\."):
+    with pytest.raises(SceneError, match=rf"Cannot read mesh file '.*{name}': it holds no triangles\."):
         load_mesh_scene(tmp_path / name)
 
 
@@ -311,12 +312,12 @@ def test_obj_with_quads_is_refused_since_open3d_drops_them(tmp_path: Path) -> No
     lines += [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['walls']]
     (tmp_path / 'quads.obj').write_text('\n'.join(lines) + '\n')
     message = r"'.*quads\.obj': Open3D drops 2 of its 10 faces, .*; triangulate it first\."
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(SceneError, match=message):
         load_mesh_scene(tmp_path / 'quads.obj')
 
 
 def test_invalid_up_axis_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r"up_axis 'up' is not one of"):
+    with pytest.raises(SceneError, match=r"up_axis 'up' is not one of"):
         load_mesh_scene(write_mesh(tmp_path / 'room.ply', box_mesh((0, 0, 0), (1, 1, 1))), up_axis='up')
 
 
@@ -325,5 +326,5 @@ def test_invalid_up_axis_is_refused(tmp_path: Path) -> None:
 ])
 def test_start_position_not_in_free_space_is_refused(tmp_path: Path, start: tuple[float, ...], reason: str) -> None:
     message = rf'Start position \(.*\) of mesh file .* is not in free space: it .*{reason}'
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(SceneError, match=message):
         load_mesh_scene(divided_room(tmp_path), start_position=np.array(start))

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 import pytest
+
+from asr_common.geometry import camera_pose, yaw_pitch
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.geometry import camera_pose, yaw_pitch
 from asr_sim_bridge.sim.kinect import (
     back_project,
     depth_image,
@@ -163,7 +164,8 @@ def test_the_scripted_tour_looks_around_every_room() -> None:
             assert (headings @ np.array(direction) > np.cos(np.radians(45))).any()
         pitches = {round(yaw_pitch(p)[1], 2) for p in inside}
         assert max(pitches) > 0.3 and min(pitches) < -0.3  # both down at the floor and up at the ceiling
-    outcome = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000).follow(tour)
+    outcome = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING,
+                       frame_budget=1000).follow(tour)
     assert outcome.reached, outcome.reason
 
 

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import open3d as o3d
 import pytest
-from asr_sim_bridge.bag.errors import ConfigError
+from scipy import ndimage
+
+from asr_common.errors import SceneError
 from asr_sim_bridge.sim.builtin_scenes import (
     BUILTIN_SCENES,
     SeedFamily,
@@ -13,7 +16,6 @@ from asr_sim_bridge.sim.builtin_scenes import (
     seed_for,
 )
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from scipy import ndimage
 
 
 @pytest.mark.parametrize('name', BUILTIN_SCENES)
@@ -44,8 +46,6 @@ def test_free_space_is_exact_at_walls_and_furniture() -> None:
     scene = builtin_scene('apartment', 2)
     checker_points = scene.free_space.centres()
     raycaster = scene.raycasting_scene()
-    import open3d as o3d
-
     distance = raycaster.compute_distance(o3d.core.Tensor(checker_points.astype(np.float32))).numpy()
     assert distance.min() >= scene.free_space.resolution / 2 - 1e-3  # no free voxel touches a surface
 
@@ -64,7 +64,7 @@ def test_surfaces_carry_high_frequency_texture() -> None:
 
 
 def test_unknown_scene_is_a_clear_error() -> None:
-    with pytest.raises(ConfigError, match="Unknown built-in scene 'castle'"):
+    with pytest.raises(SceneError, match="Unknown built-in scene 'castle'"):
         builtin_scene('castle', 0)
 
 

@@ -12,9 +12,10 @@ from enum import Enum
 import numpy as np
 import open3d as o3d
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import SceneError
+from asr_common.geometry import camera_pose
 from asr_sim_bridge.sim import layout as lay
-from asr_sim_bridge.sim.geometry import Box, camera_pose
+from asr_sim_bridge.sim.geometry import Box
 from asr_sim_bridge.sim.materials import Pattern, ProceduralMaterials, random_material
 from asr_sim_bridge.sim.scene import FreeSpace, Scene
 
@@ -49,7 +50,7 @@ def _grid(rng: np.random.Generator, count: int, low: float, high: float) -> np.n
 def make_layout(name: str, seed: int) -> lay.Layout:
     """The boxes of built-in scene ``name`` for ``seed``."""
     if name not in BUILTIN_SCENES:
-        raise ConfigError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
+        raise SceneError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
     rng = np.random.default_rng([BUILTIN_SCENES.index(name), seed])
     storeys = 2 if name == 'two_storey' else 1
     cols, rows = {'two_room': (2, 1), 'apartment': (int(rng.integers(2, 4)), 2), 'two_storey': (2, 2)}[name]

@@ -7,10 +7,10 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import open3d as o3d
 
-from asr_sim_bridge.synthetic import Intrinsics, pinhole
+from asr_common.geometry import Intrinsics, pinhole
 
 if TYPE_CHECKING:
-    from asr_sim_bridge.sim.geometry import Pose
+    from asr_common.geometry import Pose
     from asr_sim_bridge.sim.scene import Scene
 
 

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from asr_sim_bridge.sim.geometry import Pose, camera_pose
+from asr_common.geometry import Pose, camera_pose
 from asr_sim_bridge.sim.robot import (
     CollisionChecker,
     Mode,

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 if TYPE_CHECKING:
-    from asr_sim_bridge.synthetic import Intrinsics
+    from asr_common.geometry import Intrinsics
 
 # x, y, z float32 at 0, 4, 8; packed rgb float32 at 16; 32 bytes per point (as the driver publishes).
 POINT_DTYPE = np.dtype({'names': ['x', 'y', 'z', 'rgb'], 'formats': ['<f4', '<f4', '<f4', '<u4'],
@@ -23,7 +23,8 @@ class PointField(NamedTuple):
     count: int
 
 
-POINT_FIELDS = (PointField('x', 0, 7, 1), PointField('y', 4, 7, 1), PointField('z', 8, 7, 1), PointField('rgb', 16, 7, 1))
+POINT_FIELDS = (PointField('x', 0, 7, 1), PointField('y', 4, 7, 1), PointField('z', 8, 7, 1),
+                PointField('rgb', 16, 7, 1))
 
 
 def depth_image(depth_m: np.ndarray, encoding: str) -> np.ndarray:

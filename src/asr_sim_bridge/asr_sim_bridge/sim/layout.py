@@ -84,13 +84,15 @@ def _wall_with_door(axis: int, at: float, span: tuple[float, float], z0: float, 
     return walls, piece(d0, d1, z0, z0 + DOOR_HEIGHT)
 
 
-def storey(rng: np.random.Generator, xs: np.ndarray, ys: np.ndarray, z0: float) -> tuple[list[Solid], list[Box], list[Box]]:
+def storey(rng: np.random.Generator, xs: np.ndarray, ys: np.ndarray,
+           z0: float) -> tuple[list[Solid], list[Box], list[Box]]:
     """Walls, rooms and doors of one storey whose room grid lines are ``xs`` by ``ys``."""
     cols, rows = len(xs) - 1, len(ys) - 1
     solids, rooms, doors = [], [], []
     for i in range(cols):
         for j in range(rows):
-            rooms.append(_box([xs[i] + WALL / 2, ys[j] + WALL / 2, z0], [xs[i + 1] - WALL / 2, ys[j + 1] - WALL / 2, z0 + HEIGHT]))
+            rooms.append(_box([xs[i] + WALL / 2, ys[j] + WALL / 2, z0],
+                              [xs[i + 1] - WALL / 2, ys[j + 1] - WALL / 2, z0 + HEIGHT]))
     connected = _spanning_doors(rng, cols, rows)
     for i in range(cols + 1):  # walls normal to x
         for j in range(rows):
@@ -138,7 +140,8 @@ def furnish(rng: np.random.Generator, room: Box, doors: list[Box], blocked: list
             if rng.random() < 0.5:
                 w, d = d, w
             x = rng.choice([room.low[0] + 0.02, room.high[0] - w - 0.02, rng.uniform(room.low[0], room.high[0] - w)])
-            y = rng.choice([room.low[1] + 0.02, room.high[1] - d - 0.02]) if rng.random() < 0.7 else rng.uniform(room.low[1], room.high[1] - d)
+            y = (rng.choice([room.low[1] + 0.02, room.high[1] - d - 0.02]) if rng.random() < 0.7
+                 else rng.uniform(room.low[1], room.high[1] - d))
             box = _box([x, y, z], [x + w, y + d, z + h])
             if np.any(box.low[:2] < room.low[:2]) or np.any(box.high[:2] > room.high[:2]):
                 continue
@@ -162,7 +165,8 @@ def stairs(x0: float, y0: float, z0: float, *, rise_total: float) -> tuple[list[
     steps = int(np.ceil(rise_total / STEP_RISE))
     rise = rise_total / steps
     solids = [
-        Solid(_box([x0 + k * STEP_RUN, y0, z0], [x0 + (k + 1) * STEP_RUN, y0 + STAIR_WIDTH, z0 + (k + 1) * rise]), 'stairs')
+        Solid(_box([x0 + k * STEP_RUN, y0, z0],
+                   [x0 + (k + 1) * STEP_RUN, y0 + STAIR_WIDTH, z0 + (k + 1) * rise]), 'stairs')
         for k in range(steps)
     ]
     length = steps * STEP_RUN

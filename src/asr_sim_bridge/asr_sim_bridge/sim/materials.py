@@ -72,7 +72,8 @@ def texture_tile(material: Material, *, salt: int) -> np.ndarray:
     elif material.pattern == Pattern.NOISE:
         w = 0.65 * _value_noise(a, b, period, salt) + 0.35 * _value_noise(4 * a, 4 * b, 4 * period, salt + 1)
     else:
-        w = (np.sin(2 * np.pi * a / period * 3) * np.sin(2 * np.pi * b / period * 2 + np.sin(2 * np.pi * a / period)) > 0.1)
+        w = (np.sin(2 * np.pi * a / period * 3) *
+             np.sin(2 * np.pi * b / period * 2 + np.sin(2 * np.pi * a / period)) > 0.1)
         w = w.astype(float)
     colour = np.asarray(material.colour_a) * (1 - w[..., None]) + np.asarray(material.colour_b) * w[..., None]
     grid = np.arange(TILE_TEXELS)

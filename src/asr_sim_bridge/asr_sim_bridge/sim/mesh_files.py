@@ -31,8 +31,8 @@ import numpy as np
 import open3d as o3d
 from scipy import ndimage
 
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.sim.geometry import camera_pose
+from asr_common.errors import SceneError
+from asr_common.geometry import camera_pose
 from asr_sim_bridge.sim.scene import FreeSpace, Scene, SurfaceColour
 
 SUPPORTED_SUFFIXES = ('.ply', '.obj', '.glb', '.gltf')
@@ -57,7 +57,7 @@ def up_rotation(up_axis: str) -> np.ndarray:
     try:
         return _UP_ROTATIONS[up_axis].copy()
     except (KeyError, TypeError):
-        raise ConfigError(
+        raise SceneError(
             f"up_axis {up_axis!r} is not one of {', '.join(repr(a) for a in _UP_ROTATIONS)}.") from None
 
 
@@ -224,25 +224,25 @@ def surface_colour(mesh: o3d.geometry.TriangleMesh) -> SurfaceColour:
 def read_mesh(path: Path) -> o3d.geometry.TriangleMesh:
     """Read a PLY, OBJ, GLB or GLTF triangle mesh; raise ConfigError when it is unusable."""
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
-        raise ConfigError(f"Mesh file '{path}' has an unsupported format; use .ply, .obj, .glb or .gltf.")
+        raise SceneError(f"Mesh file '{path}' has an unsupported format; use .ply, .obj, .glb or .gltf.")
     if not path.exists():
-        raise ConfigError(f"Mesh file '{path}' does not exist.")
+        raise SceneError(f"Mesh file '{path}' does not exist.")
     if not path.is_file():
-        raise ConfigError(f"Mesh file '{path}' is not a file.")
+        raise SceneError(f"Mesh file '{path}' is not a file.")
     try:
         with path.open('rb'):
             pass
         mesh = o3d.io.read_triangle_mesh(str(path), enable_post_processing=False)
         faces = _obj_face_count(path) if path.suffix.lower() == '.obj' else len(mesh.triangles)
     except (OSError, RuntimeError) as error:
-        raise ConfigError(f"Cannot read mesh file '{path}': {getattr(error, 'strerror', None) or error}.") from None
+        raise SceneError(f"Cannot read mesh file '{path}': {getattr(error, 'strerror', None) or error}.") from None
     if len(mesh.triangles) == 0:
-        raise ConfigError(f"Cannot read mesh file '{path}': it holds no triangles.")
+        raise SceneError(f"Cannot read mesh file '{path}': it holds no triangles.")
     if faces > len(mesh.triangles):
-        raise ConfigError(f"Cannot read mesh file '{path}': Open3D drops {faces - len(mesh.triangles)} of its "
+        raise SceneError(f"Cannot read mesh file '{path}': Open3D drops {faces - len(mesh.triangles)} of its "
                           f"{faces} faces, those that are not triangles; triangulate it first.")
     if not np.isfinite(np.asarray(mesh.vertices)).all():
-        raise ConfigError(f"Cannot read mesh file '{path}': it holds non-finite vertex coordinates.")
+        raise SceneError(f"Cannot read mesh file '{path}': it holds non-finite vertex coordinates.")
     _make_consistent(mesh)
     return mesh
 
@@ -303,12 +303,12 @@ class _Grid(NamedTuple):
 def _grid(mesh: o3d.geometry.TriangleMesh, *, resolution: float, name: str) -> _Grid:
     """The voxel grid over the mesh bounds."""
     if not (np.isfinite(resolution) and resolution > 0.0):
-        raise ConfigError(f'free_space_resolution must be a positive number of metres, not {resolution!r}.')
+        raise SceneError(f'free_space_resolution must be a positive number of metres, not {resolution!r}.')
     vertices = np.asarray(mesh.vertices)
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     shape = tuple(int(n) for n in np.maximum(1, np.ceil((high - low) / resolution - 1e-9)))
     if int(np.prod(shape, dtype=np.int64)) > MAX_VOXELS:
-        raise ConfigError(f"free_space_resolution {resolution} m gives {shape[0]}x{shape[1]}x{shape[2]} voxels "
+        raise SceneError(f"free_space_resolution {resolution} m gives {shape[0]}x{shape[1]}x{shape[2]} voxels "
                           f"for '{name}'; use a coarser resolution.")
     return _Grid(low.astype(float), float(resolution), shape, (low + high) / 2.0)
 
@@ -338,7 +338,7 @@ def _default_start(clear: np.ndarray, grid: _Grid, *, name: str) -> np.ndarray:
         return middle
     candidates = np.argwhere(clear)
     if len(candidates) == 0:
-        raise ConfigError(f"Mesh file '{name}' has no free space at resolution {grid.resolution} m.")
+        raise SceneError(f"Mesh file '{name}' has no free space at resolution {grid.resolution} m.")
     centres = grid.origin + (candidates + 0.5) * grid.resolution
     return centres[np.argmin(np.linalg.norm(centres - middle, axis=1))]
 
@@ -348,9 +348,9 @@ def _start_index(start: np.ndarray, clear: np.ndarray, grid: _Grid, *, name: str
     where = f"Start position ({start[0]:g}, {start[1]:g}, {start[2]:g}) of mesh file '{name}'"
     index = np.floor((start - grid.origin) / grid.resolution).astype(np.int64)
     if np.any(index < 0) or np.any(index >= np.array(grid.shape)):
-        raise ConfigError(f'{where} is not in free space: it lies outside the mesh bounds.')
+        raise SceneError(f'{where} is not in free space: it lies outside the mesh bounds.')
     if not clear[tuple(index)]:
-        raise ConfigError(f'{where} is not in free space: it is within {grid.resolution / 2:g} m of the surface.')
+        raise SceneError(f'{where} is not in free space: it is within {grid.resolution / 2:g} m of the surface.')
     return tuple(int(i) for i in index)
 
 
@@ -368,7 +368,7 @@ def estimate_free_space(mesh: o3d.geometry.TriangleMesh, *, resolution: float,
     else:
         start = np.asarray(start_position, dtype=float).ravel()
         if start.shape != (3,) or not np.isfinite(start).all():
-            raise ConfigError(f'start_position must be three finite numbers (x, y, z), not {start_position!r}.')
+            raise SceneError(f'start_position must be three finite numbers (x, y, z), not {start_position!r}.')
     index = _start_index(start, clear, grid, name=name)
     labels, _ = ndimage.label(clear, structure=ndimage.generate_binary_structure(3, 1))
     free = labels == labels[index]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import open3d as o3d
 
-from asr_sim_bridge.sim.geometry import Pose, yaw_pitch
+from asr_common.geometry import Pose, yaw_pitch
 
 if TYPE_CHECKING:
     from asr_sim_bridge.sim.scene import Scene

@@ -9,7 +9,8 @@ import open3d as o3d
 from scipy.spatial import cKDTree
 
 if TYPE_CHECKING:
-    from asr_sim_bridge.sim.geometry import Box, Pose
+    from asr_common.geometry import Pose
+    from asr_sim_bridge.sim.geometry import Box
 
 
 class SurfaceColour(Protocol):

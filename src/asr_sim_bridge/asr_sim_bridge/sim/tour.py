@@ -13,9 +13,9 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import SceneError
+from asr_common.geometry import Pose, camera_pose
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT
-from asr_sim_bridge.sim.geometry import Pose, camera_pose
 from asr_sim_bridge.sim.scene import FreeSpace, Scene
 
 _OFFSETS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
@@ -42,7 +42,8 @@ class VoxelPaths:
             cols.append(self._index[tuple(target[ok].T)])
             weights.append(np.full(ok.sum(), np.linalg.norm(offset) * free_space.resolution))
         n = len(cells)
-        self._graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+        self._graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                                 shape=(n, n)).tocsr()
 
     def nearest_cell(self, point: np.ndarray) -> int:
         """Graph index of the clear voxel nearest to ``point``."""
@@ -54,7 +55,7 @@ class VoxelPaths:
         source, target = self.nearest_cell(a), self.nearest_cell(b)
         _, predecessors = dijkstra(self._graph, indices=source, return_predecessors=True)
         if target != source and predecessors[target] < 0:
-            raise ConfigError(f'No collision-free path from {np.round(a, 2).tolist()} to {np.round(b, 2).tolist()}.')
+            raise SceneError(f'No collision-free path from {np.round(a, 2).tolist()} to {np.round(b, 2).tolist()}.')
         chain = [target]
         while chain[-1] != source:
             chain.append(int(predecessors[chain[-1]]))
@@ -125,7 +126,7 @@ def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | No
     outward views (``style``; None passes through the room centres without looking).
     """
     if not scene.rooms:
-        raise ConfigError(f"Scene '{scene.name}' is a mesh file; scripted tours exist for built-in scenes only.")
+        raise SceneError(f"Scene '{scene.name}' is a mesh file; scripted tours exist for built-in scenes only.")
     planner = VoxelPaths(scene.free_space, clearance=clearance)
     position = scene.start_pose.position
     remaining = [np.array([*r.centre[:2], r.low[2] + CAMERA_HEIGHT]) for r in scene.rooms]

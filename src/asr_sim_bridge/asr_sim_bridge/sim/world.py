@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import NamedTuple
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import ConfigError, SceneError
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, builtin_scene
 from asr_sim_bridge.sim.camera import (
     CAMERA_PROFILES,
@@ -41,7 +41,7 @@ def load_scene(name: str, *, seed: int, up_axis: str = 'z') -> Scene:
     if name in BUILTIN_SCENES:
         return builtin_scene(name, seed)
     if not Path(name).suffix:
-        raise ConfigError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
+        raise SceneError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
     return load_mesh_scene(Path(name), up_axis=up_axis)
 
 
@@ -63,7 +63,8 @@ def make_world(config: BridgeConfig, scene: Scene) -> tuple[RgbdCamera, SimRobot
         raise ConfigError(f"Unknown robot mode '{config.mode}'; use free_flying or ground.") from None
     if config.step <= 0 or config.frame_budget < 1:
         raise ConfigError('step must be positive and frame_budget at least 1.')
-    camera = RgbdCamera(scene, camera_model(config), noise=DepthNoise() if config.depth_noise else None, seed=config.seed)
+    camera = RgbdCamera(scene, camera_model(config), noise=DepthNoise() if config.depth_noise else None,
+                        seed=config.seed)
     robot = SimRobot(CollisionChecker(scene), profile=MOTION_PROFILES[config.motion_profile], mode=mode,
                      step=config.step, frame_budget=config.frame_budget)
     return camera, robot

@@ -5,14 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.bag.topics import (
+from asr_msgs.msg import TopoGraph
+
+from asr_common.bag.topics import (
     TopicSpec,
     canonical_msgtype,
     import_message_class,
     parse_topic_specs,
 )
-from asr_sim_bridge.bag.typestore import build_typestore
+from asr_common.bag.typestore import build_typestore
+from asr_common.errors import ConfigError
 
 
 def test_parse_topic_specs_accepts_short_and_long_type_names() -> None:
@@ -44,8 +46,6 @@ def test_canonical_msgtype() -> None:
 
 
 def test_import_message_class() -> None:
-    from asr_msgs.msg import TopoGraph
-
     assert import_message_class('asr_msgs/msg/TopoGraph') is TopoGraph
     with pytest.raises(ConfigError, match="no Python package 'nope_msgs'"):
         import_message_class('nope_msgs/msg/X')

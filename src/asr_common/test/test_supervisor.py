@@ -9,8 +9,8 @@ import sys
 import threading
 import time
 
-from asr_sim_bridge.launch_description import NodeSpec
-from asr_sim_bridge.supervisor import Outcome, Supervisor, describe_exit
+from asr_common.launch_description import NodeSpec
+from asr_common.supervisor import Outcome, Supervisor, describe_exit
 
 PY = sys.executable
 
@@ -54,7 +54,8 @@ def test_required_child_ends_the_launch_cleanly() -> None:
 
 def test_child_ignoring_sigint_is_escalated_and_reported() -> None:
     out = io.StringIO()
-    code = 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); print("ready", flush=True); time.sleep(60)'
+    code = ('import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); '
+            'print("ready", flush=True); time.sleep(60)')
     supervisor = Supervisor([python_node('stubborn', code)], stop_timeout=0.5, out=out)
     threading.Timer(1.0, supervisor.request_stop, args=(signal.SIGINT,)).start()
     start = time.monotonic()

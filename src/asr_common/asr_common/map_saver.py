@@ -8,7 +8,7 @@ from asr_msgs.msg import MapUpdated
 from asr_msgs.srv import SaveMap
 from rclpy.node import Node
 
-from asr_sim_bridge import node_runtime
+from asr_common import node_runtime
 
 
 class MapSaver:

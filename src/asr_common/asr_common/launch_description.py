@@ -4,9 +4,9 @@ A launch file is YAML::
 
     nodes:
       - name: episode_recorder              # label in the logs and in error messages
-        package: asr_sim_bridge             # runs <prefix>/lib/<package>/<executable>
+        package: asr_common                 # runs <prefix>/lib/<package>/<executable>
         executable: episode_recorder
-        parameters: [package://asr_sim_bridge/config/recorder.yaml]   # or paths relative to this file
+        parameters: [package://asr_common/config/recorder.yaml]   # or paths relative to this file
         arguments: ["-p", "qos_depth:=200"]  # extra --ros-args
         required: false                      # true: its exit ends the launch
         stop_last: true                      # stopped after every other node (a recorder)
@@ -25,8 +25,8 @@ from typing import NamedTuple
 
 import yaml
 
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.bag.typestore import ament_prefixes
+from asr_common.bag.typestore import ament_prefixes
+from asr_common.errors import ConfigError
 
 PACKAGE_SCHEME = 'package://'
 _KEYS = {'name', 'package', 'executable', 'command', 'parameters', 'arguments', 'required', 'stop_last'}

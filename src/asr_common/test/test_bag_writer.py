@@ -7,12 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from asr_sim_bridge.bag.errors import BagError
-from asr_sim_bridge.bag.repair import is_intact, repair_bag
-from asr_sim_bridge.bag.typestore import build_typestore
-from asr_sim_bridge.bag.writer import EpisodeBagWriter, check_new_bag_folder
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
+
+from asr_common.bag.repair import is_intact, repair_bag
+from asr_common.bag.typestore import build_typestore
+from asr_common.bag.writer import EpisodeBagWriter, check_new_bag_folder
+from asr_common.errors import BagError
 
 STORE = build_typestore(['sensor_msgs/msg/Image', 'asr_msgs/msg/EpisodeStatus'])
 
@@ -20,7 +21,8 @@ STORE = build_typestore(['sensor_msgs/msg/Image', 'asr_msgs/msg/EpisodeStatus'])
 def image(index: int, size: int) -> bytes:
     types = STORE.types
     msg = types['sensor_msgs/msg/Image'](
-        header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](sec=index, nanosec=0), frame_id='c'),
+        header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](sec=index, nanosec=0),
+                                            frame_id='c'),
         height=size, width=size, encoding='mono8', is_bigendian=0, step=size,
         data=np.random.default_rng(index).integers(0, 255, size * size, dtype=np.uint8),
     )

@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.node_config import node_parameters, split_override
-from asr_sim_bridge.node_params import Param
+
+from asr_common.errors import ConfigError
+from asr_common.node_config import node_parameters, split_override
+from asr_common.node_params import Param
 
 PARAMS = {'scene': Param('apartment', ''), 'budget': Param(200, ''), 'rate': Param(1.0, ''), 'points': Param(True, '')}
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from asr_sim_bridge.node_params import Param, help_text, wants_help
+
+from asr_common.node_params import Param, declare, help_text, wants_help
 
 EXECUTABLES = ['episode_recorder', 'demo_publisher', 'asr_launch', 'asr_bag_repair', 'asr_bag_info']
 
@@ -29,3 +30,17 @@ def test_every_executable_has_help(executable: str) -> None:
     result = subprocess.run([executable, '--help'], capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith('usage:')
+
+
+def test_declared_parameters_carry_their_description() -> None:
+    import rclpy  # noqa: PLC0415 - this one test needs a ROS context
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node('described')
+        values = declare(node, {'alpha': Param(1.5, 'what alpha is for')})
+        descriptor = node.describe_parameter('alpha')
+        assert values == {'alpha': 1.5} and descriptor.description == 'what alpha is for' and descriptor.name == 'alpha'
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

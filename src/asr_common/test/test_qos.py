@@ -1,6 +1,5 @@
 """QoS matching: the recorder must hear every publisher and keep latched maps."""
 
-from asr_sim_bridge.bag.qos import matched_subscription_qos
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -9,6 +8,8 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
+
+from asr_common.bag.qos import matched_subscription_qos
 
 T = QosTime(0, 0)
 

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from rosbags.rosbag2 import Writer, WriterError
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-from asr_sim_bridge.bag.errors import BagError
+from asr_common.errors import BagError
 
 if TYPE_CHECKING:
     from collections.abc import Sequence

@@ -8,7 +8,7 @@ from typing import NamedTuple
 from rosbags.highlevel import AnyReader
 from rosbags.highlevel.anyreader import AnyReaderError
 
-from asr_sim_bridge.bag.errors import BagError
+from asr_common.errors import BagError
 
 
 class TopicSummary(NamedTuple):

@@ -15,8 +15,11 @@ from typing import TYPE_CHECKING
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+from asr_common.logs import LogLine, Severity
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Iterable
@@ -43,9 +46,54 @@ def spin(node: Node, stop: threading.Event, *, until: Callable[[], bool] = lambd
     return executor
 
 
+def write_log(node: Node, lines: Iterable[LogLine]) -> None:
+    """Write a core's log lines with the node's logger (one call site per severity, as rclpy requires)."""
+    logger = node.get_logger()
+    for line in lines:
+        if line.severity is Severity.ERROR:
+            logger.error(line.text)
+        elif line.severity is Severity.WARNING:
+            logger.warning(line.text)
+        else:
+            logger.info(line.text)
+
+
 def reliable_latched(depth: int) -> QoSProfile:
     """Reliable, transient-local QoS keeping ``depth`` samples: maps at 1, sensor and event streams deeper."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+_NS = 1_000_000_000
+
+
+def _to_bag_time(duration) -> QosTime:
+    sec, nsec = divmod(duration.nanoseconds, _NS)
+    return QosTime(min(sec, 0x7FFFFFFF), nsec)
+
+
+def to_bag_qos(profile: QoSProfile) -> Qos:
+    """rclpy QoS -> the rosbags QoS stored in the bag's metadata."""
+    return Qos(
+        history=QosHistory(int(profile.history)),
+        depth=profile.depth,
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=_to_bag_time(profile.deadline),
+        lifespan=_to_bag_time(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=_to_bag_time(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )
+
+
+def to_rclpy_qos(qos: Qos) -> QoSProfile:
+    """The subscription profile for a matched rosbags QoS."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=qos.depth,
+        reliability=ReliabilityPolicy(qos.reliability.value),
+        durability=DurabilityPolicy(qos.durability.value),
+    )
 
 
 def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:
@@ -53,15 +101,16 @@ def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:
     return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in publishers)
 
 
-def run_node(args: list[str] | None, *, executable: str, summary: str, params: dict, factory: Callable[[], Node]) -> int:
+def run_node(args: list[str] | None, *, executable: str, summary: str, params: dict,
+             factory: Callable[[], Node]) -> int:
     """The ``main`` of every node of the package: ``--help``, start, spin, stop, exit status.
 
     The node may define ``finished()`` (end the spin by itself), ``on_stop(executor)``
     (drain or flush after the spin), ``close()`` (always, also after an error) and
-    ``exit_code()``. A ConfigError or BagError while starting is one FATAL line and exit 2.
+    ``exit_code()``. An AsrError (bad configuration, bag, scene) while starting is one FATAL line and exit 2.
     """
-    from asr_sim_bridge.bag.errors import BagError, ConfigError
-    from asr_sim_bridge.node_params import help_text, wants_help
+    from asr_common.errors import AsrError  # noqa: PLC0415
+    from asr_common.node_params import help_text, wants_help  # noqa: PLC0415
 
     if wants_help(sys.argv if args is None else args):
         print(help_text(executable=executable, summary=summary, params=params))
@@ -76,7 +125,7 @@ def run_node(args: list[str] | None, *, executable: str, summary: str, params: d
             node.on_stop(executor)
         executor.shutdown()
         return node.exit_code() if hasattr(node, 'exit_code') else 0
-    except (ConfigError, BagError) as exc:
+    except AsrError as exc:
         rclpy.logging.get_logger(executable).fatal(str(exc))
         return 2
     finally:

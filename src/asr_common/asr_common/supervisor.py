@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, NamedTuple, TextIO
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
-    from asr_sim_bridge.launch_description import NodeSpec
+    from asr_common.launch_description import NodeSpec
 
 _PR_SET_PDEATHSIG = 1
 _COLOURS = ('36', '33', '35', '32', '34', '31')
@@ -134,7 +134,10 @@ class Supervisor:
             self._wake.wait(0.05)
 
     def _stop_all(self) -> list[str]:
-        """Stop every child that still runs, the stop_last ones after the rest; return those that did not stop cleanly."""
+        """Stop every child that still runs, the stop_last ones after the rest.
+
+        Returns those that did not stop cleanly.
+        """
         for last in (False, True):
             group = [self._children[n] for n in self._children if self._stop_last.get(n, False) is last]
             self._stop(group)

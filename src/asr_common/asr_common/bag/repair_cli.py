@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from asr_sim_bridge.bag.errors import BagError
-from asr_sim_bridge.bag.repair import repair_bag
+from asr_common.bag.repair import repair_bag
+from asr_common.errors import BagError
 
 
 def main(argv: list[str] | None = None) -> int:

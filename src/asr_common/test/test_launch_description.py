@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.launch_description import load_launch_file, with_parameter
+
+from asr_common.errors import ConfigError
+from asr_common.launch_description import load_launch_file, with_parameter
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -20,17 +21,17 @@ def test_nodes_become_ros_args_command_lines(tmp_path: Path) -> None:
     path = write(tmp_path, """
 nodes:
   - name: rec
-    package: asr_sim_bridge
+    package: asr_common
     executable: episode_recorder
-    parameters: [p.yaml, package://asr_sim_bridge/config/recorder.yaml]
+    parameters: [p.yaml, package://asr_common/config/recorder.yaml]
     required: true
   - name: tool
     command: [echo, hi]
 """)
     rec, tool = load_launch_file(path)
-    assert rec.argv[0].endswith('lib/asr_sim_bridge/episode_recorder')
+    assert rec.argv[0].endswith('lib/asr_common/episode_recorder')
     assert rec.argv[1:6] == ('--ros-args', '-r', '__node:=rec', '--params-file', str(tmp_path / 'p.yaml'))
-    assert rec.argv[7].endswith('share/asr_sim_bridge/config/recorder.yaml')
+    assert rec.argv[7].endswith('share/asr_common/config/recorder.yaml')
     assert rec.required and not tool.required
     assert tool.argv == ('echo', 'hi')
     rec2, tool2 = with_parameter([rec, tool], 'tool:greeting:=hello')

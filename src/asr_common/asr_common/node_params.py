@@ -1,4 +1,7 @@
-"""Node parameters declared from one table, which also serves ``--help`` (no rclpy import)."""
+"""Node parameters declared from one table, which also serves ``--help`` and ``ros2 param describe``.
+
+No rclpy import: the headless runner and ``--help`` read the same table.
+"""
 
 from __future__ import annotations
 
@@ -38,5 +41,8 @@ def help_text(*, executable: str, summary: str, params: Mapping[str, Param]) -> 
 
 
 def declare(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:
-    """Declare every parameter on ``node`` and return the values it was given."""
-    return {name: node.declare_parameter(name, p.default).value for name, p in params.items()}
+    """Declare every parameter on ``node``, with its description, and return the values it was given."""
+    from rcl_interfaces.msg import ParameterDescriptor  # noqa: PLC0415 - a message class; the table stays importable without ROS
+
+    return {name: node.declare_parameter(name, p.default, ParameterDescriptor(name=name, description=p.doc)).value
+            for name, p in params.items()}

@@ -6,7 +6,7 @@ import importlib
 import re
 from typing import NamedTuple
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import ConfigError
 
 _TOPIC = re.compile(r'^~?/?[A-Za-z_{][A-Za-z0-9_/{}~]*$')
 _MSGTYPE = re.compile(r'^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Z][A-Za-z0-9]*)$')

@@ -19,8 +19,8 @@ from mcap.stream_reader import StreamReader
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from asr_sim_bridge.bag.errors import BagError
-from asr_sim_bridge.bag.writer import EpisodeBagWriter
+from asr_common.bag.writer import EpisodeBagWriter
+from asr_common.errors import BagError
 
 DAMAGED_SUFFIX = '.damaged'
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
-from asr_sim_bridge.bag.errors import BagError, ConfigError
+from asr_common.errors import AsrError
 
 
 def run_command(prog: str, work: Callable[[], object]) -> int:
     """Run a command's ``work``; 0 when it is done, 2 with one sentence when its input was bad."""
     try:
         work()
-    except (ConfigError, BagError, ValueError) as exc:
+    except (AsrError, ValueError) as exc:
         print(f'{prog}: {exc}', file=sys.stderr)
         return 2
     except OSError as exc:

@@ -12,55 +12,13 @@ from functools import partial
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
 
-from asr_sim_bridge import node_runtime
-from asr_sim_bridge.bag.qos import matched_subscription_qos
-from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
-from asr_sim_bridge.bag.typestore import build_typestore
-from asr_sim_bridge.bag.writer import EpisodeBagWriter
-from asr_sim_bridge.node_params import Param, declare
-
-_NS = 1_000_000_000
-
-
-def _to_bag_time(duration) -> QosTime:
-    sec, nsec = divmod(duration.nanoseconds, _NS)
-    return QosTime(min(sec, 0x7FFFFFFF), nsec)
-
-
-def to_bag_qos(profile: QoSProfile) -> Qos:
-    """rclpy QoS -> the rosbags QoS stored in the bag's metadata."""
-    return Qos(
-        history=QosHistory(int(profile.history)),
-        depth=profile.depth,
-        reliability=QosReliability(int(profile.reliability)),
-        durability=QosDurability(int(profile.durability)),
-        deadline=_to_bag_time(profile.deadline),
-        lifespan=_to_bag_time(profile.lifespan),
-        liveliness=QosLiveliness(int(profile.liveliness)),
-        liveliness_lease_duration=_to_bag_time(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
-    )
-
-
-def to_rclpy_qos(qos: Qos) -> QoSProfile:
-    """The subscription profile for a matched rosbags QoS."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=qos.depth,
-        reliability=ReliabilityPolicy(qos.reliability.value),
-        durability=DurabilityPolicy(qos.durability.value),
-    )
-
+from asr_common import node_runtime
+from asr_common.bag.qos import matched_subscription_qos
+from asr_common.bag.topics import TopicSpec, import_message_class, parse_topic_specs
+from asr_common.bag.typestore import build_typestore
+from asr_common.bag.writer import EpisodeBagWriter
+from asr_common.node_params import Param, declare
 
 PARAMS = {
     'output': Param('bags/episode_%Y%m%d_%H%M%S', 'bag folder to create, a strftime pattern; must not exist'),
@@ -112,12 +70,13 @@ class EpisodeRecorder(Node):
                     f"Not recording '{topic}': it carries {wrong[0]}, the topic list says {spec.msgtype}."
                 )
             return
-        offered = [to_bag_qos(i.qos_profile) for i in infos]
+        offered = [node_runtime.to_bag_qos(i.qos_profile) for i in infos]
         qos = matched_subscription_qos(offered, depth=self._depth)
         del self._pending[topic]
         self._writer.add_topic(topic, spec.msgtype, offered_qos=offered)
         self._recorded[topic] = self.create_subscription(
-            self._classes[spec.msgtype], topic, partial(self._on_message, topic), to_rclpy_qos(qos), raw=True
+            self._classes[spec.msgtype], topic, partial(self._on_message, topic), node_runtime.to_rclpy_qos(qos),
+            raw=True,
         )
         self.get_logger().info(
             f"Recording '{topic}' ({spec.msgtype}, {qos.reliability.name.lower()}, "

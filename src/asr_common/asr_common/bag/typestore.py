@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
 
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.bag.topics import canonical_msgtype
+from asr_common.bag.topics import canonical_msgtype
+from asr_common.errors import ConfigError
 
 if TYPE_CHECKING:
     from collections.abc import Iterable, Sequence

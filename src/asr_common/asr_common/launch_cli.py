@@ -7,13 +7,13 @@ import signal
 import sys
 from pathlib import Path
 
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.launch_description import (
+from asr_common.errors import ConfigError
+from asr_common.launch_description import (
     load_launch_file,
     package_share,
     with_parameter,
 )
-from asr_sim_bridge.supervisor import Supervisor
+from asr_common.supervisor import Supervisor
 
 
 def _parser() -> argparse.ArgumentParser:

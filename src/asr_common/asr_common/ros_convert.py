@@ -6,16 +6,15 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion
 from geometry_msgs.msg import Pose as PoseMsg
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo, Image
 
-from asr_sim_bridge.sim.geometry import Pose, quaternion_xyzw, rotation_from_quaternion
-from asr_sim_bridge.sim.kinect import POINT_FIELDS
-from asr_sim_bridge.synthetic import Intrinsics
+from asr_common.geometry import Intrinsics, Pose, quaternion_xyzw, rotation_from_quaternion
 
 _NS = 1_000_000_000
 
 
 def stamp_at(seconds: float) -> Time:
+    """A builtin_interfaces/Time of ``seconds``."""
     nanoseconds = int(round(seconds * _NS))
     return Time(sec=nanoseconds // _NS, nanosec=nanoseconds % _NS)
 
@@ -30,19 +29,15 @@ def image_msg(array: np.ndarray, encoding: str, header) -> Image:
 def camera_info_msg(k: Intrinsics, header) -> CameraInfo:
     msg = CameraInfo(header=header, width=k.width, height=k.height, distortion_model='plumb_bob')
     msg.d = [0.0] * 5
-    msg.k = [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]
+    msg.k = k.k
     msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     msg.p = [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
     return msg
 
 
-def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
-    """An organised PointCloud2 from a structured array laid out as sim.kinect.POINT_DTYPE."""
-    height, width = cloud.shape
-    fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=f.count) for f in POINT_FIELDS]
-    return PointCloud2(header=header, height=height, width=width, fields=fields, is_bigendian=False,
-                       point_step=cloud.dtype.itemsize, row_step=cloud.dtype.itemsize * width,
-                       data=cloud.tobytes(), is_dense=False)
+def stamp_ns(header) -> int:
+    """A header's stamp in nanoseconds."""
+    return header.stamp.sec * _NS + header.stamp.nanosec
 
 
 def pose_msg(pose: Pose) -> PoseMsg:

@@ -11,12 +11,12 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import ConfigError
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
 
-    from asr_sim_bridge.node_params import Param
+    from asr_common.node_params import Param
 
 
 def _coerce(name: str, value: Any, default: Any) -> Any:

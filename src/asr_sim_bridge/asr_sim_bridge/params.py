@@ -1,0 +1,64 @@
+"""The simulated bridge's parameters and the typed configuration of its core (no rclpy)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from asr_common import names
+from asr_common.errors import ConfigError
+from asr_common.node_params import Param
+from asr_sim_bridge.frame_messages import Frames
+from asr_sim_bridge.sim.world import BridgeConfig
+
+DEPTH_ENCODINGS = ('16UC1', '32FC1')
+
+PARAMS = {
+    'scene': Param('apartment', 'built-in scene (two_room, apartment, two_storey) or a .ply/.obj/.glb file'),
+    'seed': Param(0, 'scene seed; seeds from 1000000 on are the held-out test family'),
+    'up_axis': Param('z', 'up axis of a mesh file: x, y, z, -x, -y or -z'),
+    'camera_profile': Param('sim', 'sim (512x512, 60x60 deg, 0.3-4 m) or azure_kinect (720P bgra8, 0.5-3.86 m)'),
+    'width': Param(0, 'image width of the sim profile (0: 512)'),
+    'height': Param(0, 'image height of the sim profile (0: 512)'),
+    'depth_encoding': Param('16UC1', '16UC1 (millimetres, 0 invalid) or 32FC1 (metres, NaN invalid)'),
+    'depth_noise': Param(False, 'add axial depth noise and dropouts'),
+    'motion_profile': Param('sim', 'sim (1 m/s) or real (0.5 m/s, 0.2 m/s^2, limited height and pitch)'),
+    'mode': Param('free_flying', 'free_flying or ground'),
+    'step': Param(0.3, 'metres per step; one frame per step'),
+    'frame_budget': Param(200, 'frames per episode, the first one included'),
+    'real_time_factor': Param(0.0, 'sim seconds per wall second; 0: as fast as rendering allows'),
+    'publish_points': Param(True, 'publish the organised points2 cloud'),
+    'wait_for_subscribers': Param(0, 'hold the first frame until the colour topic has this many subscribers'),
+    'qos_depth': Param(100, 'history of the reliable, transient local sensor publishers'),
+    'threads': Param(1, 'OpenMP and BLAS threads of the renderer (0: every core)'),
+    'episode_id': Param('episode_0', 'id of the first episode'),
+    'map_frame': Param(names.MAP_FRAME, 'world frame of poses'),
+    'camera_frame': Param('rgb_camera_link', 'optical frame of images and points'),
+    'colour_topic': Param(names.COLOUR, 'colour image out'),
+    'colour_info_topic': Param(names.COLOUR_INFO, 'camera info of the colour image'),
+    'depth_topic': Param(names.DEPTH, 'depth registered to colour'),
+    'depth_info_topic': Param(names.DEPTH_INFO, 'camera info of the depth image'),
+    'points_topic': Param('points2', 'organised point cloud (Azure Kinect layout)'),
+    'pose_topic': Param(names.CAMERA_POSE, 'camera (optical frame) pose in the map frame'),
+    'odom_topic': Param('odom', 'odometry of the camera'),
+    'status_topic': Param(names.EPISODE_STATUS, 'episode status out'),
+    'goal_topic': Param(names.GOAL_POSE, 'a goal to move to (PoseStamped)'),
+    'path_topic': Param(names.PLAN, 'a path to follow (nav_msgs/Path)'),
+    'reset_service': Param('reset_episode', 'reset_episode service'),
+    'budget_service': Param('get_frame_budget', 'get_frame_budget service'),
+}
+
+
+def bridge_config(p: dict[str, Any]) -> BridgeConfig:
+    """What the bridge simulates, from its parameter values."""
+    return BridgeConfig(scene=p['scene'], seed=p['seed'], up_axis=p['up_axis'], camera_profile=p['camera_profile'],
+                        width=p['width'], height=p['height'], depth_noise=p['depth_noise'],
+                        motion_profile=p['motion_profile'], mode=p['mode'], step=p['step'],
+                        frame_budget=p['frame_budget'])
+
+
+def frames_config(p: dict[str, Any]) -> Frames:
+    """Frame ids, depth encoding and whether points2 goes out; ConfigError for an unknown depth encoding."""
+    if p['depth_encoding'] not in DEPTH_ENCODINGS:
+        raise ConfigError(f"depth_encoding '{p['depth_encoding']}' is not {' or '.join(DEPTH_ENCODINGS)}.")
+    return Frames(map_frame=p['map_frame'], camera_frame=p['camera_frame'], depth_encoding=p['depth_encoding'],
+                  points=p['publish_points'])
