@@ -8,11 +8,11 @@ import open3d as o3d
 import torch
 from tqdm import tqdm
 
+from asr_common.geometry import Pose
 from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, completeness_accuracy, depth_mae, psnr, ssim
 from asr_mapping.rasterizer import Camera, Surfels, rasterize
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.geometry import Pose
 from asr_sim_bridge.sim.scene import Scene
 
 
@@ -28,7 +28,8 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
     """
     model = sim_camera(width=width, height=height)
     # The truth has no depth range: a real view shows colour near and far, whatever the sensor's depth range.
-    truth_model = sim_camera(width=width * supersample, height=height * supersample)._replace(depth_min=0.0, depth_max=1e3)
+    truth_model = sim_camera(width=width * supersample, height=height * supersample)._replace(
+        depth_min=0.0, depth_max=1e3)
     truth_camera = RgbdCamera(scene, truth_model)
     k = model.intrinsics
     scores = []
@@ -51,13 +52,15 @@ def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 
                 pair = [torch.as_tensor(np.ascontiguousarray(x))[None] for x in (colour, reference)]
                 distances.append(float(lpips(*pair)[0]))
     centres = surfels.means.detach().cpu().numpy()
-    completeness, _ = completeness_accuracy(centres, scene.observable_surface_points(surface_points), threshold=threshold)
+    completeness, _ = completeness_accuracy(centres, scene.observable_surface_points(surface_points),
+                                            threshold=threshold)
     # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
     # from it wherever the samples are sparser than the threshold.
     distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
     accuracy = float((distance <= threshold).mean()) if len(centres) else 0.0
     finite = np.array(scores)
-    return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()), float(finite[:, 2].mean()),
+    return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()),
+                   float(finite[:, 2].mean()),
                    completeness, accuracy, float(np.mean(distances)) if distances else None)
 
 

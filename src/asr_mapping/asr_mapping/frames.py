@@ -9,6 +9,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
+from asr_common.geometry import Intrinsics
 from asr_common.sync import Dropped, Matched, StampSync
 
 COLOUR_ENCODINGS = {'rgb8': (3, (0, 1, 2)), 'bgr8': (3, (2, 1, 0)), 'rgba8': (4, (0, 1, 2)), 'bgra8': (4, (2, 1, 0))}
@@ -36,7 +38,7 @@ class Frame(NamedTuple):
     stamp_ns: int
     rgb: np.ndarray
     depth: np.ndarray
-    intrinsics: tuple[float, float, float, float]  # fx, fy, cx, cy of this image size
+    intrinsics: Intrinsics  # of this image's size
     rotation: np.ndarray
     position: np.ndarray
 
@@ -46,7 +48,8 @@ def _rows(image: ImageFields, bytes_per_pixel: int) -> np.ndarray:
     if image.step < row or len(image.data) < image.step * image.height:
         raise FrameError(f'{image.encoding} image of {image.width}x{image.height} has step {image.step} and '
                          f'{len(image.data)} bytes, too few for its size')
-    buffer = np.frombuffer(image.data, dtype=np.uint8, count=image.step * image.height).reshape(image.height, image.step)
+    count = image.step * image.height
+    buffer = np.frombuffer(image.data, dtype=np.uint8, count=count).reshape(image.height, image.step)
     return buffer[:, :row]
 
 
@@ -70,8 +73,8 @@ def decode_depth(image: ImageFields) -> np.ndarray:
     return metres
 
 
-def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tuple[float, ...], info_size: tuple[int, int],
-               rotation: np.ndarray, position: np.ndarray) -> Frame:
+def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tuple[float, ...],
+               info_size: tuple[int, int], rotation: np.ndarray, position: np.ndarray) -> Frame:
     """Check and decode one frame; intrinsics from camera info ``k`` (row-major 3x3) of an image ``info_size``."""
     if (colour.width, colour.height) != (depth.width, depth.height):
         raise FrameError(f'colour is {colour.width}x{colour.height} but depth is {depth.width}x{depth.height}')
@@ -81,28 +84,30 @@ def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tup
     fx, fy, cx, cy = k[0], k[4], k[2], k[5]
     if not (fx > 0 and fy > 0 and all(np.isfinite([fx, fy, cx, cy]))):
         raise FrameError('camera info has no valid intrinsics')
-    sx, sy = depth.width / info_size[0], depth.height / info_size[1]
-    intrinsics = (fx * sx, fy * sy, (cx + 0.5) * sx - 0.5, (cy + 0.5) * sy - 0.5)
+    camera = Intrinsics(width=info_size[0], height=info_size[1], fx=fx, fy=fy, cx=cx, cy=cy)
+    intrinsics = camera.scaled(depth.width, depth.height)
     if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(position))):
         raise FrameError('the camera pose has NaN or infinite values')
-    return Frame(stamp_ns, rgb, metres, intrinsics, rotation, position)
+    return Frame(stamp_ns=stamp_ns, rgb=rgb, depth=metres, intrinsics=intrinsics, rotation=rotation, position=position)
 
 
 class FrameAssembler:
     """Pairs colour, depth, camera info and pose by stamp (asr_common.sync) into checked frames.
 
-    Colour is the pivot; depth and camera info must lie within ``slop_ns`` of its stamp
-    (the Azure Kinect stamps colour and depth captures apart), the pose within
-    ``max_pose_age_ns``. A frame whose parts have not all come waits up to ``hold_ns`` of
-    arrival time, then is dropped with the reason; so is a depth image no colour came for.
+    Colour is the pivot; depth must lie within ``slop_ns`` of its stamp (the Azure Kinect
+    stamps colour and depth captures apart), the pose within ``max_pose_age_ns``. Camera
+    info is a state: a frame takes the latest one at or before its stamp (plus the slop),
+    so that a camera info stream stalled by a DDS repair does not hold frames up. A frame
+    whose parts have not all come waits up to ``hold_ns`` of arrival time, then is dropped
+    with the reason; so is a depth image no colour came for.
     """
 
     LABELS = {'colour': 'frame', 'depth': 'depth image', 'info': 'camera info', 'pose': 'camera pose'}
 
     def __init__(self, *, max_pose_age_ns: int = 50_000_000, slop_ns: int = 10_000_000,
-                 hold_ns: int = 5_000_000_000, keep: int = 256) -> None:
+                 hold_ns: int = 30_000_000_000, keep: int = 256) -> None:
         self._sync = StampSync(pivot='colour', tolerances={'depth': slop_ns, 'info': slop_ns, 'pose': max_pose_age_ns},
-                               hold_ns=hold_ns, labels=self.LABELS, unmatched=('depth',), keep=keep)
+                               states=('info',), hold_ns=hold_ns, labels=self.LABELS, unmatched=('depth',), keep=keep)
 
     @property
     def pending(self) -> int:

@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from asr_sim_bridge.bag.errors import ConfigError
+from asr_common.errors import DataFileError
 
 _SHIFT = (-0.030, -0.088, -0.188)
 _SCALE = (0.458, 0.448, 0.450)
@@ -36,7 +36,7 @@ class Lpips(nn.Module):
 
     @classmethod
     def from_files(cls, trunk: Path | str, heads: Path | str) -> Lpips:
-        """Load the AlexNet trunk and the linear heads; a missing or mismatched file is a ConfigError."""
+        """Load the AlexNet trunk and the linear heads; a missing or mismatched file is a DataFileError."""
         model = cls()
         state = {}
         for k, (index, *_rest) in enumerate(_CONVS):
@@ -48,9 +48,10 @@ class Lpips(nn.Module):
             values = {name: loaded[path][key] for name, (path, key) in state.items()}
             model.load_state_dict({**values, 'shift': model.shift, 'scale': model.scale})
         except KeyError as exc:
-            raise ConfigError(f'LPIPS weights lack {exc}: give the torchvision AlexNet and lpips alex.pth files.') from None
+            raise DataFileError(f'LPIPS weights lack {exc}: '
+                                'give the torchvision AlexNet and lpips alex.pth files.') from None
         except RuntimeError as exc:
-            raise ConfigError(f'LPIPS weights do not fit AlexNet: {str(exc).splitlines()[0]}') from None
+            raise DataFileError(f'LPIPS weights do not fit AlexNet: {str(exc).splitlines()[0]}') from None
         return model.eval()
 
     def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -77,9 +78,9 @@ def _load(path: Path | str) -> dict[str, torch.Tensor]:
     try:
         state = torch.load(path, map_location='cpu', weights_only=True)
     except FileNotFoundError:
-        raise ConfigError(f"LPIPS weights '{path}' do not exist.") from None
+        raise DataFileError(f"LPIPS weights '{path}' do not exist.") from None
     except Exception as exc:  # torch raises many kinds for a file that is not a state dict
-        raise ConfigError(f"LPIPS weights '{path}' are not a PyTorch state dict ({type(exc).__name__}).") from None
+        raise DataFileError(f"LPIPS weights '{path}' are not a PyTorch state dict ({type(exc).__name__}).") from None
     if not isinstance(state, dict):
-        raise ConfigError(f"LPIPS weights '{path}' are not a PyTorch state dict.")
+        raise DataFileError(f"LPIPS weights '{path}' are not a PyTorch state dict.")
     return state

@@ -12,16 +12,10 @@ from geometry_msgs.msg import Pose as PoseMsg
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
+from asr_common.geometry import rotation_from_quaternion
 from asr_mapping.clouds import FLOAT32, Cloud, MapClouds
 from asr_mapping.frames import ImageFields
 from asr_mapping.scoring import ViewScores
-from asr_sim_bridge.sim.geometry import rotation_from_quaternion
-
-CLOUD_NAMES = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians')
-
-
-def stamp_ns(header: Header) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def image_fields(msg: Image) -> ImageFields:

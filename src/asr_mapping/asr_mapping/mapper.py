@@ -12,14 +12,14 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from asr_common.geometry import Intrinsics, Pose
 from asr_mapping.clouds import MapClouds, map_clouds
 from asr_mapping.frames import Frame
 from asr_mapping.ply import write_ply
 from asr_mapping.rois import Rois
 from asr_mapping.scoring import ScoringConfig, ViewScores, score_viewpoints
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import Pinhole, VoxelMap
-from asr_sim_bridge.sim.geometry import Pose
+from asr_mapping.voxels import VoxelMap
 
 
 class MapperConfig(NamedTuple):
@@ -43,15 +43,14 @@ class Mapper:
         self.voxels = VoxelMap(resolution=config.resolution)
         self.surfels = SurfelMap(config.surfels, device=self.device)
         self.frames = 0
-        self.camera: tuple[tuple[float, float, float, float], tuple[int, int]] | None = None
+        self.camera: Intrinsics | None = None  # of the latest frame
         self.rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
 
     def integrate(self, frame: Frame) -> None:
-        fx, fy, cx, cy = frame.intrinsics
-        self.voxels.integrate(frame.depth, Pinhole(fx, fy, cx, cy), frame.rotation, frame.position)
+        self.voxels.integrate(frame.depth, frame.intrinsics, frame.rotation, frame.position)
         self.surfels.add_frame(frame.rgb, frame.depth, frame.intrinsics, frame.rotation, frame.position)
         self.frames += 1
-        self.camera = (frame.intrinsics, (frame.rgb.shape[1], frame.rgb.shape[0]))
+        self.camera = frame.intrinsics
 
     def clouds(self) -> MapClouds:
         """The maps as clouds; the ROI ids of later scores refer to this call's rois cloud."""
@@ -63,8 +62,7 @@ class Mapper:
         """Scores of candidate poses against the map (call ``clouds`` first, and integrate a frame)."""
         if self.camera is None:
             raise ValueError('the map holds no frame yet')
-        intrinsics, size = self.camera
-        return score_viewpoints(self.voxels, self.surfels.surfels(), self.rois, poses, intrinsics=intrinsics, size=size,
+        return score_viewpoints(self.voxels, self.surfels.surfels(), self.rois, poses, intrinsics=self.camera,
                                 config=self.config.scoring)
 
     def save(self, folder: Path) -> list[Path]:

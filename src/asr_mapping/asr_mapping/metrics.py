@@ -17,7 +17,7 @@ from scipy.ndimage import gaussian_filter
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from asr_sim_bridge.sim.geometry import Pose
+from asr_common.geometry import Pose
 
 
 class Metrics(NamedTuple):
@@ -83,7 +83,8 @@ def ssim(prediction: np.ndarray, truth: np.ndarray, *, sigma: float = 1.5) -> fl
 def depth_mae(prediction: np.ndarray, truth: np.ndarray) -> float:
     """Mean absolute depth error (metres) where the truth is valid; a missing prediction counts as 0 m."""
     valid = truth > 0
-    return float(np.abs(np.where(np.isfinite(prediction), prediction, 0.0)[valid] - truth[valid]).mean()) if valid.any() else 0.0
+    return (float(np.abs(np.where(np.isfinite(prediction), prediction, 0.0)[valid] - truth[valid]).mean())
+            if valid.any() else 0.0)
 
 
 def completeness_accuracy(centres: np.ndarray, surface: np.ndarray, *, threshold: float = 0.05) -> tuple[float, float]:

@@ -18,12 +18,12 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.highlevel.anyreader import AnyReaderError
 
+from asr_common.cli import run_command
+from asr_common.errors import BagError, ConfigError
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, sample_test_views
 from asr_mapping.ply import read_ply
-from asr_sim_bridge.bag.errors import BagError, ConfigError
-from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
@@ -37,7 +37,8 @@ class Episode(NamedTuple):
     positions: np.ndarray  # (N, 3)
 
 
-def read_episode(path: Path | str, *, pose_topic: str = '/camera_pose', status_topic: str = '/episode_status') -> Episode:
+def read_episode(path: Path | str, *, pose_topic: str = '/camera_pose',
+                 status_topic: str = '/episode_status') -> Episode:
     """The scene, seed and camera positions recorded in a bag; raises BagError if it cannot be read."""
     scene, seed, positions = None, None, []
     if not Path(path).is_dir():
@@ -61,8 +62,9 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='asr_map_metrics', description=__doc__.strip().splitlines()[0],
                                      epilog='Example: asr_map_metrics bags/tour_X_map/map.ply --bag bags/tour_X')
     parser.add_argument('map', type=Path, help='map.ply written by the mapping node (save_map)')
-    parser.add_argument('--bag', type=Path, help="the episode's bag: names the scene and seed, and its camera poses are "
-                                                 'kept 0.3 m from every test view')
+    parser.add_argument('--bag', type=Path,
+                        help="the episode's bag: names the scene and seed, and its camera poses are "
+                             'kept 0.3 m from every test view')
     parser.add_argument('--scene', help=f'built-in scene or mesh file (default: the bag\'s, else {DEFAULT_SCENE})')
     parser.add_argument('--seed', type=int, help="the scene's seed (default: the bag's, else 0)")
     parser.add_argument('--up-axis', default='z', help='up axis of a mesh file (default z)')
@@ -99,7 +101,8 @@ def run(args: argparse.Namespace) -> dict:
                               trajectory=episode.positions if len(episode.positions) else None)
     size = dict(width=args.width, height=args.height, lpips=lpips)
     print(f"Map '{args.map}': {len(surfels.means)} Gaussians; scene '{name}' seed {seed}; {args.views} test views at "
-          f'{args.width}x{args.height}' + (f', {len(episode.positions)} trajectory poses kept away' if args.bag else ''))
+          f'{args.width}x{args.height}' + (f', {len(episode.positions)} trajectory poses kept away'
+                                           if args.bag else ''))
     mapped = evaluate(surfels, scene, views, progress=True, **size)
     blank = evaluate(blank_surfels(), scene, views, **size)
     print(_format('map', mapped))

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from asr_common.errors import DataFileError
 from asr_mapping.rasterizer import Surfels, quaternion_matrices
-from asr_sim_bridge.bag.errors import ConfigError
 
 SH_C0 = 0.28209479177387814
 FLAT_SCALE = 1e-4  # metres: the thickness written for a surfel's normal axis
@@ -48,14 +48,14 @@ def read_ply(path: Path | str) -> Surfels:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise ConfigError(f"Cannot read map '{path}': {exc.strerror}.") from None
+        raise DataFileError(f"Cannot read map '{path}': {exc.strerror}.") from None
     end = raw.find(b'end_header\n')
     header = raw[:end].decode('ascii', errors='replace').splitlines() if end > 0 else []
     names = [line.split()[-1] for line in header if line.startswith('property float')]
     counts = [int(line.split()[-1]) for line in header if line.startswith('element vertex')]
     if not header or header[0] != 'ply' or 'format binary_little_endian 1.0' not in header or not counts \
             or not set(FIELDS) <= set(names) or len(names) * 4 * counts[0] != len(raw) - end - len(b'end_header\n'):
-        raise ConfigError(f"'{path}' is not a binary 3DGS PLY with the fields {', '.join(FIELDS)}.")
+        raise DataFileError(f"'{path}' is not a binary 3DGS PLY with the fields {', '.join(FIELDS)}.")
     data = np.frombuffer(raw[end + len(b'end_header\n'):], dtype='<f4').reshape(counts[0], len(names))
     column = {name: torch.as_tensor(data[:, i].copy()) for i, name in enumerate(names)}
 
@@ -64,6 +64,7 @@ def read_ply(path: Path | str) -> Surfels:
 
     return Surfels(
         means=stack('x', 'y', 'z'), quaternions=stack('rot_0', 'rot_1', 'rot_2', 'rot_3'),
-        scales=torch.exp(stack('scale_0', 'scale_1')), colours=(stack('f_dc_0', 'f_dc_1', 'f_dc_2') * SH_C0 + 0.5).clamp(0, 1),
+        scales=torch.exp(stack('scale_0', 'scale_1')),
+        colours=(stack('f_dc_0', 'f_dc_1', 'f_dc_2') * SH_C0 + 0.5).clamp(0, 1),
         opacities=torch.sigmoid(column['opacity']), confidences=torch.zeros(counts[0]),
     )

@@ -172,7 +172,8 @@ def _pairs(splats: _Splats, width: int, height: int) -> tuple[torch.Tensor, torc
     centres, conics, o = splats.centres.detach(), splats.conics.detach(), splats.opacities.detach()
     # alpha = o exp(-q/2) >= ALPHA_MIN needs q <= 2 ln(o / ALPHA_MIN): the box half-size in sigmas.
     sigma = splats.radii.detach() / 3.0
-    half = torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0))).clamp(max=width + height).long()
+    half = (torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0)))
+            .clamp(max=width + height).long())
     pixel_ids, splat_ids = [], []
     base = torch.round(centres).long()
     for size in torch.unique(half).tolist():
@@ -196,7 +197,8 @@ def _pairs(splats: _Splats, width: int, height: int) -> tuple[torch.Tensor, torc
     return pixel_ids[order], splat_ids[order]
 
 
-def _composite(splats: _Splats, pixel_ids: torch.Tensor, splat_ids: torch.Tensor, *, width: int, pixels: int) -> torch.Tensor:
+def _composite(splats: _Splats, pixel_ids: torch.Tensor, splat_ids: torch.Tensor, *, width: int,
+               pixels: int) -> torch.Tensor:
     """Front-to-back compositing of every pixel's pairs: (pixels, F) of sum w_i f_i."""
     dtype, device = splats.features.dtype, splats.features.device
     out = torch.zeros(pixels, splats.features.shape[1], dtype=dtype, device=device)

@@ -60,7 +60,8 @@ def regions_of_interest(voxels: VoxelMap, *, means: np.ndarray, normals: np.ndar
     cells, weak_normals = cells[inside], normals[weak][inside]
     unique, inverse, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
     crowded = counts > min_surfels
-    touches_free = (_neighbour_states(states, unique) == VoxelState.FREE).any(axis=1) if len(unique) else np.zeros(0, bool)
+    touches_free = ((_neighbour_states(states, unique) == VoxelState.FREE).any(axis=1) if len(unique)
+                    else np.zeros(0, bool))
     chosen = crowded & touches_free
     sums = np.zeros((len(unique), 3))
     np.add.at(sums, inverse.reshape(-1), weak_normals)
@@ -68,5 +69,6 @@ def regions_of_interest(voxels: VoxelMap, *, means: np.ndarray, normals: np.ndar
     return Rois(
         np.vstack([frontier, low]).astype(np.int64),
         np.vstack([frontier_normals, _unit(sums[chosen])]),
-        np.concatenate([np.full(len(frontier), RoiKind.FRONTIER), np.full(len(low), RoiKind.LOW_CONFIDENCE)]).astype(np.uint8),
+        np.concatenate([np.full(len(frontier), RoiKind.FRONTIER),
+                        np.full(len(low), RoiKind.LOW_CONFIDENCE)]).astype(np.uint8),
     )

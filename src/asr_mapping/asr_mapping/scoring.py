@@ -21,11 +21,11 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from asr_common.geometry import Intrinsics, Pose
 from asr_mapping.rasterizer import Surfels, rasterize_many
 from asr_mapping.rois import Rois
 from asr_mapping.surfel_map import training_camera
 from asr_mapping.voxels import VoxelMap, VoxelState
-from asr_sim_bridge.sim.geometry import Pose
 
 
 class ScoringConfig(NamedTuple):
@@ -130,14 +130,13 @@ def _render_scores(surfels: Surfels, cameras, depth_max: float):
 
 
 def score_viewpoints(voxels: VoxelMap, surfels: Surfels, rois: Rois, poses: list[Pose], *,
-                     intrinsics: tuple[float, float, float, float], size: tuple[int, int],
-                     config: ScoringConfig = ScoringConfig()) -> ViewScores:
-    """Score camera ``poses`` (optical frames) with the robot camera's ``intrinsics`` of a (width, height) image."""
+                     intrinsics: Intrinsics, config: ScoringConfig = ScoringConfig()) -> ViewScores:
+    """Score camera ``poses`` (optical frames) as seen by the robot's camera (its ``intrinsics``)."""
     if not poses:
         empty = np.zeros(0)
         return ViewScores(empty.astype(np.int64), empty, empty, empty, empty, [])
     device, dtype = surfels.means.device, surfels.means.dtype
-    cameras = [training_camera(intrinsics, size, (config.width, config.height), p.rotation, p.position,
+    cameras = [training_camera(intrinsics, (config.width, config.height), p.rotation, p.position,
                                dtype=dtype, device=device) for p in poses]
     grid = _grid(voxels, rois) if voxels.log_odds.size else None
     directions = _ray_directions(cameras[0])

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 import torch
 
+from asr_common.geometry import Intrinsics
 from asr_mapping import confidence as conf
 from asr_mapping.rasterizer import (
     Camera,
@@ -71,13 +72,12 @@ class FrameStats(NamedTuple):
     loss: float
 
 
-def training_camera(intrinsics: tuple[float, float, float, float], size: tuple[int, int], train: tuple[int, int],
-                    rotation: np.ndarray, position: np.ndarray, *, dtype=torch.float32, device=None) -> Camera:
-    """Intrinsics (fx, fy, cx, cy) of a (width, height) image scaled to the training (width, height)."""
-    fx, fy, cx, cy = intrinsics
-    sx, sy = train[0] / size[0], train[1] / size[1]
-    return Camera(train[0], train[1], fx * sx, fy * sy, (cx + 0.5) * sx - 0.5, (cy + 0.5) * sy - 0.5,
-                  torch.as_tensor(rotation, dtype=dtype, device=device), torch.as_tensor(position, dtype=dtype, device=device))
+def training_camera(intrinsics: Intrinsics, train: tuple[int, int], rotation: np.ndarray, position: np.ndarray, *,
+                    dtype=torch.float32, device=None) -> Camera:
+    """The rasteriser's camera at the training (width, height), from the robot camera's intrinsics and a pose."""
+    k = intrinsics.scaled(*train)
+    return Camera(k.width, k.height, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(rotation, dtype=dtype, device=device),
+                  torch.as_tensor(position, dtype=dtype, device=device))
 
 
 def back_project(depth: torch.Tensor, camera: Camera) -> torch.Tensor:
@@ -136,7 +136,7 @@ class SurfelMap:
     def render(self, camera: Camera) -> Render:
         return rasterize(self.surfels(), camera)
 
-    def add_frame(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: tuple[float, float, float, float],
+    def add_frame(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics,
                   rotation: np.ndarray, position: np.ndarray) -> FrameStats:
         """Integrate one RGB-D frame (uint8 RGB, metres) taken with ``intrinsics`` from a camera pose."""
         frame = self._keyframe(rgb, depth, intrinsics, rotation, position)
@@ -150,14 +150,15 @@ class SurfelMap:
 
     def _keyframe(self, rgb, depth, intrinsics, rotation, position) -> Keyframe:
         c = self.config
-        size = (rgb.shape[1], rgb.shape[0])
         small_rgb = cv2.resize(rgb, (c.train_width, c.train_height), interpolation=cv2.INTER_AREA)
         # Depth is sampled, not averaged (no mixed depths at edges), at the source pixel under each
         # training pixel's centre, which is where the scaled intrinsics put it.
-        rows = np.minimum(((np.arange(c.train_height) + 0.5) * depth.shape[0] / c.train_height).astype(int), depth.shape[0] - 1)
-        cols = np.minimum(((np.arange(c.train_width) + 0.5) * depth.shape[1] / c.train_width).astype(int), depth.shape[1] - 1)
+        rows = np.minimum(((np.arange(c.train_height) + 0.5) * depth.shape[0] / c.train_height).astype(int),
+                          depth.shape[0] - 1)
+        cols = np.minimum(((np.arange(c.train_width) + 0.5) * depth.shape[1] / c.train_width).astype(int),
+                          depth.shape[1] - 1)
         small_depth = np.ascontiguousarray(depth.astype(np.float32)[np.ix_(rows, cols)])
-        camera = training_camera(intrinsics, size, (c.train_width, c.train_height), rotation, position, device=self.device)
+        camera = training_camera(intrinsics, (c.train_width, c.train_height), rotation, position, device=self.device)
         depth_t = torch.as_tensor(small_depth, device=self.device)
         normals = depth_normals(back_project(depth_t, camera)) * (depth_t > 0)[..., None]
         return Keyframe(torch.as_tensor(small_rgb, device=self.device).float() / 255.0, depth_t, normals, camera)
@@ -169,7 +170,8 @@ class SurfelMap:
             with torch.no_grad():
                 r = self.render(frame.camera)
             rendered_depth = r.depth / r.opacity.clamp(min=1e-6)
-            unexplained = (r.opacity < c.spawn_opacity) | ((r.colour - frame.rgb).abs().mean(-1) > c.spawn_rgb_error) | \
+            unexplained = (r.opacity < c.spawn_opacity) | \
+                          ((r.colour - frame.rgb).abs().mean(-1) > c.spawn_rgb_error) | \
                           (frame.depth < rendered_depth * (1 - c.spawn_ahead))
             valid &= unexplained
         if not valid.any():

@@ -3,8 +3,8 @@
 Rays are integrated vectorised: every second valid pixel marks its end voxel as hit,
 a subsample of the rays marks the voxels it passes as missed (every 8th pixel in
 each direction: at 512 pixels over 60 degrees that is 7 cm apart at 4 m, well
-inside a 0.3 m voxel), and each voxel is updated at most once per frame. The grid grows when a frame sees beyond it; nothing about the
-scene is known in advance.
+inside a 0.3 m voxel), and each voxel is updated at most once per frame.
+The grid grows when a frame sees beyond it; nothing about the scene is known in advance.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
+
+from asr_common.geometry import Intrinsics
 
 
 class VoxelState(IntEnum):
@@ -32,15 +34,6 @@ class LogOdds(NamedTuple):
     minimum: float = -2.0
     maximum: float = 3.5
     occupied_above: float = 0.0
-
-
-class Pinhole(NamedTuple):
-    """Intrinsics of the depth image, pixels."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
 
 
 class IntegrationStats(NamedTuple):
@@ -92,7 +85,7 @@ class VoxelMap:
         return np.argwhere((states == VoxelState.FREE) & near_unknown)
 
     def integrate(
-        self, depth: np.ndarray, intrinsics: Pinhole, rotation: np.ndarray, position: np.ndarray, *,
+        self, depth: np.ndarray, intrinsics: Intrinsics, rotation: np.ndarray, position: np.ndarray, *,
         ray_stride: int = 8, hit_stride: int = 2,
     ) -> IntegrationStats:
         """Fuse one depth frame (metres along the optical axis, 0 = no return) taken from a camera pose."""
@@ -100,7 +93,8 @@ class VoxelMap:
         rows, cols = rows * hit_stride, cols * hit_stride
         ends = self._world_points(depth, intrinsics, rotation, position, rows, cols)
         ray_rows, ray_cols = np.nonzero(depth[::ray_stride, ::ray_stride] > 0)
-        ray_ends = self._world_points(depth, intrinsics, rotation, position, ray_rows * ray_stride, ray_cols * ray_stride)
+        ray_ends = self._world_points(depth, intrinsics, rotation, position, ray_rows * ray_stride,
+                                      ray_cols * ray_stride)
         grew = self._cover(np.vstack([ends, position[None]]))
         hit = np.zeros(self.shape, dtype=bool)
         hit[tuple(self.index_of(ends).T)] = True
@@ -114,9 +108,10 @@ class VoxelMap:
         self.observed |= hit | missed
         return IntegrationStats(int(hit.sum()), int(missed.sum()), grew)
 
-    def _world_points(self, depth, intrinsics: Pinhole, rotation, position, rows, cols) -> np.ndarray:
+    def _world_points(self, depth, intrinsics: Intrinsics, rotation, position, rows, cols) -> np.ndarray:
         z = depth[rows, cols].astype(np.float64)
-        camera = np.stack([(cols - intrinsics.cx) / intrinsics.fx * z, (rows - intrinsics.cy) / intrinsics.fy * z, z], 1)
+        camera = np.stack([(cols - intrinsics.cx) / intrinsics.fx * z,
+                           (rows - intrinsics.cy) / intrinsics.fy * z, z], 1)
         return camera @ rotation.T + position
 
     def _ray_samples(self, origin: np.ndarray, ends: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+
 from asr_mapping.confidence import add_view, confidence, empty_record
 
 MEAN = torch.tensor([[0.0, 0.0, 0.0]])

@@ -7,14 +7,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from asr_common import names
+from asr_common.geometry import Intrinsics, camera_pose
 from asr_mapping import map_messages
 from asr_mapping.frames import Frame
 from asr_mapping.mapper import Mapper, MapperConfig
 from asr_mapping.ply import FIELDS, read_ply
 from asr_mapping.scoring import ScoringConfig
-from asr_sim_bridge.sim.geometry import camera_pose
 
-INTRINSICS = (32.0, 32.0, 31.5, 31.5)
+INTRINSICS = Intrinsics(width=64, height=64, fx=32.0, fy=32.0, cx=31.5, cy=31.5)
 
 
 def test_an_empty_map_saves_a_valid_empty_3dgs_ply(tmp_path: Path) -> None:
@@ -30,7 +31,7 @@ def test_an_empty_map_gives_empty_clouds_and_a_zero_count_update() -> None:
     maps = mapper.clouds()
     clouds, updated = map_messages.map_messages(maps, header=map_messages.map_header(None, 'map'), frames=0, dropped=0,
                                                 seconds=0.0, with_gaussians=True)
-    assert set(clouds) == set(map_messages.CLOUD_NAMES)
+    assert set(clouds) == set(names.CLOUDS)
     assert all(c.width == 0 and len(c.data) == 0 for c in clouds.values())
     assert updated.frames_integrated == updated.num_gaussians == updated.num_rois == 0
 

@@ -51,18 +51,19 @@ def assemble(colour_img, depth_img, *, pose_stamp=100, info=(K, (64, 48))) -> li
 
 def test_a_good_frame_matches_by_stamp() -> None:
     (frame,) = assemble(colour(), depth(np.full((48, 64), 2.0, np.float32)))
-    assert isinstance(frame, Frame) and frame.stamp_ns == 100 and frame.intrinsics == (50.0, 50.0, 31.5, 23.5)
+    assert isinstance(frame, Frame) and frame.stamp_ns == 100 and frame.intrinsics == (64, 48, 50.0, 50.0, 31.5, 23.5)
 
 
 def test_intrinsics_scale_to_the_image_size() -> None:
     (frame,) = assemble(colour(32, 24), depth(np.full((24, 32), 2.0, np.float32)))
-    assert frame.intrinsics == pytest.approx((25.0, 25.0, 15.5, 11.5))
+    assert frame.intrinsics[:2] == (32, 24) and frame.intrinsics[2:] == pytest.approx((25.0, 25.0, 15.5, 11.5))
 
 
 @pytest.mark.parametrize(('case', 'phrase'), [
     ('all_nan', 'no valid pixel'), ('all_zero', 'no valid pixel'), ('sizes', 'but depth is'),
     ('encoding', "depth encoding 'mono16'"), ('colour_encoding', "colour encoding 'yuv422'"),
-    ('no_info', 'no camera info has arrived within'), ('old_pose', 'away from the frame'), ('short', 'too few for its size'),
+    ('no_info', 'no camera info has arrived within'), ('old_pose', 'away from the frame'),
+    ('short', 'too few for its size'),
 ])
 def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
     good_depth = depth(np.full((48, 64), 2.0, np.float32))

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 import torch
+
+from asr_common.errors import DataFileError
 from asr_mapping.lpips import Lpips
-from asr_sim_bridge.bag.errors import ConfigError
 
 CONVS = ((0, 3, 64, 11), (3, 64, 192, 5), (6, 192, 384, 3), (8, 384, 256, 3), (10, 256, 256, 3))
 
@@ -18,7 +19,8 @@ def weight_files(folder: Path, *, seed: int = 0) -> tuple[Path, Path]:
     trunk = {}
     heads = {}
     for k, (index, cin, cout, size) in enumerate(CONVS):
-        trunk[f'features.{index}.weight'] = torch.randn(cout, cin, size, size, generator=g) * (2 / (cin * size * size)) ** 0.5
+        trunk[f'features.{index}.weight'] = (torch.randn(cout, cin, size, size, generator=g) *
+                                             (2 / (cin * size * size)) ** 0.5)
         trunk[f'features.{index}.bias'] = torch.zeros(cout)
         heads[f'lin{k}.model.1.weight'] = torch.rand(1, cout, 1, 1, generator=g)
     trunk['classifier.1.weight'] = torch.zeros(2, 2)  # the rest of torchvision's file is ignored
@@ -40,15 +42,15 @@ def test_identical_images_are_at_zero_and_different_ones_are_not(tmp_path: Path)
 
 def test_missing_or_wrong_weights_are_one_clear_error(tmp_path: Path) -> None:
     trunk, heads = weight_files(tmp_path)
-    with pytest.raises(ConfigError, match='lack'):
+    with pytest.raises(DataFileError, match='lack'):
         Lpips.from_files(heads, heads)  # the heads file has no AlexNet trunk
-    with pytest.raises(ConfigError, match='do not exist'):
+    with pytest.raises(DataFileError, match='do not exist'):
         Lpips.from_files(tmp_path / 'missing.pth', heads)
     (tmp_path / 'text.pth').write_text('not a checkpoint')
-    with pytest.raises(ConfigError, match='not a PyTorch state dict'):
+    with pytest.raises(DataFileError, match='not a PyTorch state dict'):
         Lpips.from_files(trunk, tmp_path / 'text.pth')
     wrong = torch.load(heads)
     wrong['lin0.model.1.weight'] = torch.ones(1, 32, 1, 1)
     torch.save(wrong, tmp_path / 'wrong.pth')
-    with pytest.raises(ConfigError, match='do not fit'):
+    with pytest.raises(DataFileError, match='do not fit'):
         Lpips.from_files(trunk, tmp_path / 'wrong.pth')

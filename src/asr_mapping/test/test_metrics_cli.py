@@ -1,4 +1,5 @@
-"""asr_map_metrics: a saved map is scored against the scene with LPIPS only from given weights; bad input is one sentence."""
+"""asr_map_metrics: a saved map is scored against the scene with LPIPS only from given weights;
+bad input is one sentence."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from asr_mapping.metrics_cli import main
 from asr_mapping.ply import write_ply
 from asr_mapping.surfel_map import MapConfig, SurfelMap
@@ -24,7 +26,7 @@ def saved_map(tmp_path_factory) -> Path:
     k = model.intrinsics
     surfel_map = SurfelMap(MapConfig(iterations=1))
     frame = RgbdCamera(scene, model).render(scene.start_pose)
-    surfel_map.add_frame(frame.rgb, frame.depth, (k.fx, k.fy, k.cx, k.cy), scene.start_pose.rotation,
+    surfel_map.add_frame(frame.rgb, frame.depth, k, scene.start_pose.rotation,
                          scene.start_pose.position)
     return write_ply(surfel_map.surfels(), tmp_path_factory.mktemp('map') / 'map.ply')
 
@@ -51,7 +53,8 @@ def test_metrics_of_a_saved_map_with_and_without_lpips(saved_map: Path, tmp_path
     (['--json', '/nonexistent/dir/m.json'], 'cannot write /nonexistent/dir/m.json: its folder does not exist'),
 ])
 def test_bad_arguments_exit_2_with_one_sentence(saved_map: Path, extra: list[str], phrase: str, capsys) -> None:
-    assert main([str(saved_map), '--scene', 'two_room', *extra] if '--scene' not in extra else [str(saved_map), *extra]) == 2
+    assert main([str(saved_map), '--scene', 'two_room', *extra] if '--scene' not in extra
+                else [str(saved_map), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert phrase in err and len(err.splitlines()) == 1
 

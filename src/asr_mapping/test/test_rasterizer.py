@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import torch
+
 from asr_mapping.rasterizer import (
     ALPHA_MAX,
     ALPHA_MIN,
@@ -16,7 +17,6 @@ from asr_mapping.rasterizer import (
     rasterize,
     rasterize_many,
 )
-
 
 
 @pytest.fixture(autouse=True)
@@ -55,7 +55,8 @@ def brute_force(surfels: Surfels, cam: Camera) -> np.ndarray:
                     continue
                 dx, dy = col - float(p.centres[i, 0]), row - float(p.centres[i, 1])
                 a, b, c = (float(v) for v in p.conics[i])
-                alpha = min(ALPHA_MAX, float(surfels.opacities[i]) * math.exp(min(0.0, -0.5 * (a * dx * dx + 2 * b * dx * dy + c * dy * dy))))
+                alpha = min(ALPHA_MAX, float(surfels.opacities[i]) *
+                            math.exp(min(0.0, -0.5 * (a * dx * dx + 2 * b * dx * dy + c * dy * dy))))
                 if alpha < ALPHA_MIN:
                     continue
                 out[row, col, :8] += transmittance * alpha * features[i]
@@ -86,7 +87,8 @@ def test_gradients_match_finite_differences() -> None:
         maps = torch.cat([r.colour, r.depth[..., None], r.confidence[..., None], r.normal, r.opacity[..., None]], -1)
         return (maps * weights).sum()
 
-    inputs = tuple(t.clone().requires_grad_(True) for t in (base.means, base.quaternions, base.scales, base.colours, base.opacities))
+    inputs = tuple(t.clone().requires_grad_(True)
+                   for t in (base.means, base.quaternions, base.scales, base.colours, base.opacities))
     assert torch.autograd.gradcheck(loss, inputs, eps=1e-6, atol=1e-5, rtol=1e-4)
 
 

@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 
+from asr_common.geometry import Intrinsics
+from asr_mapping.clouds import map_clouds, unpack
+from asr_mapping.rasterizer import Surfels
 from asr_mapping.rois import RoiKind, regions_of_interest
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap, VoxelState
 
 LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
 def mapped_plane() -> VoxelMap:
     grid = VoxelMap(resolution=0.3)
-    grid.integrate(np.full((128, 128), 2.1, np.float32), Pinhole(100.0, 100.0, 63.5, 63.5), LOOK_X, np.array([0.15, 0.15, 0.15]))
+    grid.integrate(np.full((128, 128), 2.1, np.float32),
+                   Intrinsics(width=128, height=128, fx=100.0, fy=100.0, cx=63.5, cy=63.5), LOOK_X,
+                   np.array([0.15, 0.15, 0.15]))
     return grid
 
 
@@ -36,22 +42,20 @@ def test_crowded_low_confidence_voxels_touching_free_space_are_rois() -> None:
     rng = np.random.default_rng(0)
     means = centre + rng.uniform(-0.1, 0.1, size=(8, 3))
     normals = np.tile([-1.0, 0.0, 0.0], (8, 1))
-    rois = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9), confidences=np.full(8, 0.1))
+    rois = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9),
+                               confidences=np.full(8, 0.1))
     low = rois.indices[rois.kinds == RoiKind.LOW_CONFIDENCE]
     assert [tuple(x) for x in low] == [tuple(wall_voxel)]
     assert np.allclose(rois.normals[rois.kinds == RoiKind.LOW_CONFIDENCE], [[-1.0, 0.0, 0.0]])
-    few = regions_of_interest(grid, means=means[:5], normals=normals[:5], opacities=np.full(5, 0.9), confidences=np.full(5, 0.1))
-    confident = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9), confidences=np.full(8, 0.5))
+    few = regions_of_interest(grid, means=means[:5], normals=normals[:5], opacities=np.full(5, 0.9),
+                              confidences=np.full(5, 0.1))
+    confident = regions_of_interest(grid, means=means, normals=normals, opacities=np.full(8, 0.9),
+                                    confidences=np.full(8, 0.5))
     for rois in (few, confident):
         assert not np.any(rois.kinds == RoiKind.LOW_CONFIDENCE)
 
 
 def test_map_clouds_carry_named_fields_and_counts() -> None:
-    import torch
-
-    from asr_mapping.clouds import map_clouds, unpack
-    from asr_mapping.rasterizer import Surfels
-
     grid = mapped_plane()
     n = 3
     surfels = Surfels(torch.zeros(n, 3), torch.tensor([[1.0, 0, 0, 0]] * n), torch.full((n, 2), 0.02),

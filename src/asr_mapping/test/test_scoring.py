@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+
+from asr_common.geometry import Intrinsics, Pose, camera_pose
 from asr_mapping.rasterizer import Surfels, rasterize
 from asr_mapping.rois import RoiKind, Rois
 from asr_mapping.scoring import ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import training_camera
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
-from asr_sim_bridge.sim.geometry import Pose, camera_pose
+from asr_mapping.voxels import VoxelMap, VoxelState
 
-K = (100.0, 100.0, 63.5, 63.5)
-SIZE = (128, 128)
+K = Intrinsics(width=128, height=128, fx=100.0, fy=100.0, cx=63.5, cy=63.5)
 START = np.array([0.15, 0.15, 1.05])
 FORWARD = camera_pose(START, yaw=0.0)  # looks along +x at a wall 2.1 m away
 BACKWARD = camera_pose(START, yaw=np.pi)
@@ -21,7 +21,7 @@ BACKWARD = camera_pose(START, yaw=np.pi)
 
 def mapped_wall() -> VoxelMap:
     grid = VoxelMap(resolution=0.3)
-    grid.integrate(np.full((128, 128), 2.1, np.float32), Pinhole(*K), FORWARD.rotation, FORWARD.position)
+    grid.integrate(np.full((128, 128), 2.1, np.float32), K, FORWARD.rotation, FORWARD.position)
     return grid
 
 
@@ -34,7 +34,8 @@ def wall_surfels(confidence: float) -> Surfels:
     ys, zs = np.meshgrid(np.arange(-2.0, 2.0, 0.02), np.arange(-1.0, 3.0, 0.02))
     n = ys.size
     means = torch.tensor(np.stack([np.full(n, 2.25), ys.ravel(), zs.ravel()], 1), dtype=torch.float32)
-    facing = torch.tensor([[np.cos(np.pi / 4), 0.0, -np.sin(np.pi / 4), 0.0]], dtype=torch.float32).expand(n, 4)  # +z to -x
+    facing = torch.tensor([[np.cos(np.pi / 4), 0.0, -np.sin(np.pi / 4), 0.0]],
+                          dtype=torch.float32).expand(n, 4)  # +z to -x
     return Surfels(means, facing, torch.full((n, 2), 0.02), torch.full((n, 3), 0.5), torch.full((n,), 0.95),
                    torch.full((n,), confidence))
 
@@ -43,7 +44,7 @@ def brute_force_frontiers(grid: VoxelMap, pose: Pose, config: ScoringConfig) -> 
     """Fine steps along each scoring ray, collecting frontier voxels until the first non-free one."""
     states = grid.states()
     frontier = {tuple(i) for i in grid.frontiers()}
-    camera = training_camera(K, SIZE, (config.width, config.height), pose.rotation, pose.position)
+    camera = training_camera(K, (config.width, config.height), pose.rotation, pose.position)
     found = set()
     for v in range(config.height):
         for u in range(config.width):
@@ -62,7 +63,7 @@ def test_visible_frontiers_are_those_the_rays_reach() -> None:
     grid = mapped_wall()
     config = ScoringConfig(width=16, height=16)
     side = camera_pose(START + np.array([0.9, 0.0, 0.0]), yaw=np.pi / 2)  # inside the free wedge, looking across it
-    scores = score_viewpoints(grid, wall_surfels(0.0), no_rois(), [FORWARD, BACKWARD, side], intrinsics=K, size=SIZE,
+    scores = score_viewpoints(grid, wall_surfels(0.0), no_rois(), [FORWARD, BACKWARD, side], intrinsics=K,
                               config=config)
     for k, pose in enumerate([FORWARD, BACKWARD, side]):
         truth = len(brute_force_frontiers(grid, pose, config))
@@ -79,7 +80,7 @@ def test_a_roi_counts_when_a_ray_reaches_it_and_it_faces_the_camera() -> None:
     rois = Rois(np.stack([wall, wall + np.array([0, 1, 0]), behind]),
                 np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]),
                 np.full(3, RoiKind.LOW_CONFIDENCE, np.uint8))
-    scores = score_viewpoints(grid, wall_surfels(0.0), rois, [FORWARD, BACKWARD], intrinsics=K, size=SIZE)
+    scores = score_viewpoints(grid, wall_surfels(0.0), rois, [FORWARD, BACKWARD], intrinsics=K)
     assert scores.roi_ids[0].tolist() == [0]  # 1 faces away, 2 is hidden behind the wall
     assert scores.roi_ids[1].tolist() == []
 
@@ -89,9 +90,9 @@ def test_render_sums_follow_the_rendered_maps() -> None:
     config = ScoringConfig(width=24, height=24)
     for confidence in (0.0, 0.6):
         surfels = wall_surfels(confidence)
-        scores = score_viewpoints(grid, surfels, no_rois(), [FORWARD, BACKWARD], intrinsics=K, size=SIZE, config=config)
+        scores = score_viewpoints(grid, surfels, no_rois(), [FORWARD, BACKWARD], intrinsics=K, config=config)
         with torch.no_grad():
-            render = rasterize(surfels, training_camera(K, SIZE, (24, 24), FORWARD.rotation, FORWARD.position))
+            render = rasterize(surfels, training_camera(K, (24, 24), FORWARD.rotation, FORWARD.position))
         assert scores.opacity_sum[0] == pytest.approx(float(render.opacity.sum()), rel=1e-5)
         assert scores.confidence_sum[0] == pytest.approx(float(render.confidence.sum()), rel=1e-5, abs=1e-6)
         assert scores.opacity_sum[0] > 0.9 * 24 * 24 and scores.opacity_sum[1] == 0
@@ -102,6 +103,6 @@ def test_render_sums_follow_the_rendered_maps() -> None:
 
 def test_an_empty_map_sees_only_unknown_space() -> None:
     empty = Surfels(*(torch.zeros(0, k) for k in (3, 4, 2, 3)), torch.zeros(0), torch.zeros(0))
-    scores = score_viewpoints(VoxelMap(), empty, no_rois(), [FORWARD], intrinsics=K, size=SIZE)
+    scores = score_viewpoints(VoxelMap(), empty, no_rois(), [FORWARD], intrinsics=K)
     assert scores.visible_frontiers.tolist() == [0] and scores.unexplored_share.tolist() == [1.0]
     assert scores.opacity_sum.tolist() == [0.0] and scores.roi_ids[0].tolist() == []

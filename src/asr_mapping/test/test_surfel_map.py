@@ -5,6 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import torch
+
+from asr_common.geometry import camera_pose
+from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.rasterizer import quaternion_matrices
 from asr_mapping.surfel_map import (
     MapConfig,
@@ -14,7 +17,6 @@ from asr_mapping.surfel_map import (
 )
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.geometry import camera_pose
 
 
 def test_normals_become_the_surfel_axis() -> None:
@@ -33,12 +35,12 @@ def test_three_frames_are_explained_far_better_than_by_a_blank_map() -> None:
     surfel_map = SurfelMap(MapConfig(iterations=3, seed=1))
     for pose in poses:
         frame = camera.render(pose)
-        stats = surfel_map.add_frame(frame.rgb, frame.depth, (k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
+        stats = surfel_map.add_frame(frame.rgb, frame.depth, k, pose.rotation, pose.position)
     assert stats.surfels > 1000
     assert float(surfel_map.surfels().confidences.max()) > 0  # seen surfels gained confidence
     pose = camera_pose(start, yaw=0.45)  # between the mapped views
     frame = camera.render(pose)
-    cam = training_camera((k.fx, k.fy, k.cx, k.cy), (k.width, k.height), (64, 64), pose.rotation, pose.position)
+    cam = training_camera(k, (64, 64), pose.rotation, pose.position)
     truth = torch.as_tensor(cv2.resize(frame.rgb, (64, 64), interpolation=cv2.INTER_AREA)).float() / 255
     depth = torch.as_tensor(cv2.resize(frame.depth, (64, 64), interpolation=cv2.INTER_NEAREST))
     with torch.no_grad():
@@ -54,8 +56,6 @@ def test_three_frames_are_explained_far_better_than_by_a_blank_map() -> None:
 
 
 def test_evaluation_ranks_a_map_above_the_blank_map() -> None:
-    from asr_mapping.evaluation import blank_surfels, evaluate
-
     scene = builtin_scene('two_room', 0)
     model = sim_camera(width=96, height=96)
     k = model.intrinsics
@@ -65,7 +65,7 @@ def test_evaluation_ranks_a_map_above_the_blank_map() -> None:
     poses = [camera_pose(start, yaw=yaw) for yaw in np.linspace(0, 2 * np.pi, 6, endpoint=False)]
     for pose in poses:
         frame = camera.render(pose)
-        surfel_map.add_frame(frame.rgb, frame.depth, (k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
+        surfel_map.add_frame(frame.rgb, frame.depth, k, pose.rotation, pose.position)
     views = [camera_pose(start + [0.3, 0.2, 0.0], yaw=yaw, pitch=0.2) for yaw in (0.5, 2.5, 4.5)]
     mapped = evaluate(surfel_map.surfels(), scene, views, surface_points=20_000)
     blank = evaluate(blank_surfels(), scene, views, surface_points=20_000)

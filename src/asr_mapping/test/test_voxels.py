@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from asr_mapping.voxels import LogOdds, Pinhole, VoxelMap, VoxelState
+
+from asr_common.geometry import Intrinsics
+from asr_mapping.voxels import LogOdds, VoxelMap, VoxelState
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 
 # Camera looking along world +x (optical z), y down = world -z, x right = world -y.
 LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-K = Pinhole(fx=100.0, fy=100.0, cx=63.5, cy=63.5)
+K = Intrinsics(width=128, height=128, fx=100.0, fy=100.0, cx=63.5, cy=63.5)
 
 
 def plane_depth(distance: float, size: int = 128) -> np.ndarray:
@@ -64,15 +68,12 @@ def test_frontiers_are_free_voxels_next_to_unknown_ones() -> None:
 
 
 def test_rendered_frame_of_a_built_in_scene_agrees_with_its_free_space() -> None:
-    from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-    from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-
     scene = builtin_scene('apartment', 0)
     model = sim_camera()
     frame = RgbdCamera(scene, model).render(scene.start_pose)
     k = model.intrinsics
     grid = VoxelMap(resolution=0.3)
-    grid.integrate(frame.depth, Pinhole(k.fx, k.fy, k.cx, k.cy), scene.start_pose.rotation, scene.start_pose.position)
+    grid.integrate(frame.depth, k, scene.start_pose.rotation, scene.start_pose.position)
     states = grid.states()
     free_centres = grid.centres(np.argwhere(states == VoxelState.FREE))
     # Voxels the map calls free lie in the scene's free space (their centres, give or take a voxel at surfaces).

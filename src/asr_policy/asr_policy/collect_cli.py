@@ -1,4 +1,5 @@
-"""asr_collect: offline-RL data, N episodes of the expert with a little exploration noise on training scenes, one bag each."""
+"""asr_collect: offline-RL data, N episodes of the expert with a little exploration noise on training scenes,
+one bag each."""
 
 from __future__ import annotations
 
@@ -10,13 +11,13 @@ from typing import NamedTuple
 
 from tqdm import tqdm
 
+from asr_common.bag.writer import check_new_bag_folder
+from asr_common.cli import run_command
+from asr_common.errors import ConfigError
 from asr_common.threads import available_cores
 from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
 from asr_policy.workers import default_threads, in_workers
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.cli import run_command
-from asr_sim_bridge.bag.writer import check_new_bag_folder
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -37,7 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--jobs', type=int, default=available_cores(),
                         help='worker processes, one episode each at a time (default: one per core)')
     parser.add_argument('--threads', type=int, default=0,
-                        help='torch, OpenMP and BLAS threads per worker (default 0: the cores shared out among the workers)')
+                        help='torch, OpenMP and BLAS threads per worker '
+                             '(default 0: the cores shared out among the workers)')
     return parser
 
 

@@ -15,12 +15,12 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
+from asr_common.geometry import Pose
+from asr_common.ros_convert import pose_from_msg, pose_msg
 from asr_policy.observation import observation
 from asr_policy.paths import Reach, path_to, reach_from
 from asr_policy.policies import Choice, Observation, Policy
 from asr_policy.rewards import reward
-from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg
-from asr_sim_bridge.sim.geometry import Pose
 
 
 class Decision(NamedTuple):

@@ -8,13 +8,12 @@ from typing import Protocol
 import yaml
 from rclpy.serialization import serialize_message
 
-from asr_sim_bridge import node_runtime
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.bag.topics import TopicSpec, import_message_class, parse_topic_specs
-from asr_sim_bridge.bag.typestore import build_typestore
-from asr_sim_bridge.bag.writer import EpisodeBagWriter
-from asr_sim_bridge.launch_description import package_share
-from asr_sim_bridge.recorder_node import to_bag_qos
+from asr_common import node_runtime
+from asr_common.bag.topics import TopicSpec, import_message_class, parse_topic_specs
+from asr_common.bag.typestore import build_typestore
+from asr_common.bag.writer import EpisodeBagWriter
+from asr_common.errors import ConfigError
+from asr_common.launch_description import package_share
 
 MAP_TOPICS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians', 'map_updated', 'graph', 'bev',
               'graph_markers')  # latched with depth 1 by their nodes, as the bag's QoS metadata says
@@ -36,7 +35,7 @@ class NoBag:
 
 def recorder_topics(path: Path | None = None) -> list[TopicSpec]:
     """The topic list of the recorder's YAML (by default the installed config/recorder.yaml)."""
-    path = path or package_share('asr_sim_bridge') / 'config' / 'recorder.yaml'
+    path = path or package_share('asr_common') / 'config' / 'recorder.yaml'
     try:
         document = yaml.safe_load(path.read_text(encoding='utf-8'))
         entries = document['episode_recorder']['ros__parameters']['topics']
@@ -61,7 +60,7 @@ class EpisodeBag:
             return
         if name not in self._writer.counts:
             depth = 1 if name.lstrip('/') in MAP_TOPICS else 100
-            qos = to_bag_qos(node_runtime.reliable_latched(depth))
+            qos = node_runtime.to_bag_qos(node_runtime.reliable_latched(depth))
             self._writer.add_topic(name, self._types[name], offered_qos=[qos])
         self._writer.write(name, stamp_ns, serialize_message(msg))
 

@@ -1,4 +1,5 @@
-"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner; the paper's Table I as CSV and Markdown."""
+"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner;
+the paper's Table I as CSV and Markdown."""
 
 from __future__ import annotations
 
@@ -9,12 +10,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from asr_common.cli import run_command
+from asr_common.errors import ConfigError
 from asr_common.threads import available_cores
 from asr_policy.evaluation import jobs, run_jobs, write_tables
 from asr_policy.policies import PolicyName
 from asr_policy.workers import default_threads
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -31,12 +32,14 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
     parser.add_argument('--jobs', type=int, default=available_cores(), help='worker processes (default: one per core)')
     parser.add_argument('--threads', type=int, default=0,
-                        help='torch, OpenMP and BLAS threads per worker (default 0: the cores shared out among the workers)')
+                        help='torch, OpenMP and BLAS threads per worker '
+                             '(default 0: the cores shared out among the workers)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
     parser.add_argument('--lpips-heads', type=Path, help='LPIPS linear heads weights')
-    parser.add_argument('--output', type=Path, default=None, help='folder for the tables (default: results/eval_<time>)')
+    parser.add_argument('--output', type=Path, default=None,
+                        help='folder for the tables (default: results/eval_<time>)')
     return parser
 
 

@@ -53,7 +53,8 @@ class EpisodeRow(NamedTuple):
 
 def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
          overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None) -> list[Job]:
-    return [Job(method, scene, scene_seed, run_seed, tuple(overrides), views, lpips)
+    return [Job(method=method, scene=scene, scene_seed=scene_seed, run_seed=run_seed, overrides=tuple(overrides),
+                views=views, lpips=lpips)
             for scene_seed in scene_seeds for run_seed in run_seeds for method in methods]
 
 
@@ -65,7 +66,8 @@ def run_job(job: Job) -> EpisodeRow:
     from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
     settings = load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
                               f'policy:policy:={job.method}', f'policy:seed:={job.run_seed}',
-                              f'skeleton:seed:={job.run_seed}', f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
+                              f'skeleton:seed:={job.run_seed}',
+                              f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
                               *job.overrides])
     summary = run_episode(settings, sink=NoBag())
     scene = load_scene(job.scene, seed=job.scene_seed)
@@ -74,9 +76,10 @@ def run_job(job: Job) -> EpisodeRow:
     metrics = evaluate(summary.surfels, scene, views, lpips=network)
     t = summary.timings
     decision = float(np.mean(np.add(np.add(t.graph, t.scoring), t.selection))) if t.graph else 0.0
-    return EpisodeRow(job.method, job.scene, job.scene_seed, job.run_seed, summary.frames, summary.terminal,
-                      summary.path_length, metrics.psnr, metrics.ssim, metrics.lpips, metrics.depth_mae,
-                      metrics.completeness, decision, summary.wall_seconds)
+    return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
+                      frames=summary.frames, complete=summary.terminal, path_length=summary.path_length,
+                      psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
+                      completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
 
 
 def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:

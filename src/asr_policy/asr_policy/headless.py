@@ -1,50 +1,50 @@
 """Headless runner: one closed-loop episode in one process, without DDS, with the node graph's bag layout.
 
-The four halves are the nodes' own cores, called through the nodes' own message
-conversions (the bridge's frame messages, the mapper, the skeleton's prepare and
-finish, the policy's decide), in the order the node graph runs them: frame, map
-update, decision request, graph, plan, motion. With the mapping's fixed number of
-optimisation steps per frame, an episode gives the same trajectory as the node
+The four nodes' cores (bridge_core, mapping_core, graph_core and the policy loop) wired
+as the node graph wires them: every message a node would publish goes to the bag and
+to the cores that subscribe to it, in the order the node graph takes them (frame, map
+update, decision request, graph, plan, motion). The parameters come from the nodes'
+own YAML files and tables; no node module is imported. With the mapping's fixed number
+of optimisation steps per frame, an episode gives the same trajectory as the node
 graph for the same scene, seeds and policy.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from pathlib import Path
 from typing import Callable, NamedTuple
 
 import numpy as np
-from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
-from asr_msgs.srv import ScoreViewpoints
+from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, TopoGraph
 from std_msgs.msg import Header
 
-from asr_mapping import map_messages
-from asr_mapping.frames import FrameError, make_frame
-from asr_mapping.mapper import Mapper
+from asr_common.launch_description import package_share
+from asr_common.logs import LogLine
+from asr_common.node_config import node_parameters
+from asr_mapping.mapping_core import MappingCore
+from asr_mapping.params import PARAMS as MAPPING_PARAMS
+from asr_mapping.params import mapping_config
 from asr_mapping.rasterizer import Surfels
-from asr_mapping.mapping_node import PARAMS as MAPPING_PARAMS
-from asr_mapping.mapping_node import mapper_config, publish_gaussians
 from asr_policy import decision
 from asr_policy.episode_bag import Sink
-from asr_policy.policies import make_policy
-from asr_policy.policy_node import PARAMS as POLICY_PARAMS
-from asr_sim_bridge.frame_messages import Frames, frame_messages, status_message
-from asr_sim_bridge.launch_description import package_share
-from asr_sim_bridge.node_config import node_parameters
-from asr_sim_bridge.ros_convert import pose_from_msg, pose_msg, stamp_at
-from asr_sim_bridge.sim.episode import Motion, MotionOutcome
-from asr_sim_bridge.sim.world import BridgeConfig, load_scene, make_world
-from asr_sim_bridge.sim_bridge_node import PARAMS as BRIDGE_PARAMS
-from asr_skeleton import messages
-from asr_skeleton.skeleton_node import PARAMS as SKELETON_PARAMS
-from asr_skeleton.skeleton_node import topology_config
-from asr_skeleton.topology import finish, prepare
+from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record
+from asr_policy.params import PARAMS as POLICY_PARAMS
+from asr_policy.params import loop_config
+from asr_sim_bridge.bridge_core import BridgeCore, Output
+from asr_sim_bridge.params import PARAMS as BRIDGE_PARAMS
+from asr_sim_bridge.params import bridge_config, frames_config
+from asr_skeleton.graph_core import GraphOutput, SkeletonCore
+from asr_skeleton.params import PARAMS as SKELETON_PARAMS
+from asr_skeleton.params import skeleton_config
 
 NODE_FILES = {'sim_bridge': ('asr_sim_bridge', 'sim_bridge.yaml', BRIDGE_PARAMS),
               'mapping': ('asr_mapping', 'mapping.yaml', MAPPING_PARAMS),
               'skeleton': ('asr_skeleton', 'skeleton.yaml', SKELETON_PARAMS),
               'policy': ('asr_policy', 'policy.yaml', POLICY_PARAMS)}
+# What the mapping node takes of a frame, in the order the headless runner hands it over.
+FRAME_PARTS = (('info', 'colour_info'), ('pose', 'pose'), ('colour', 'colour'), ('depth', 'depth'))
 
 
 class Settings(NamedTuple):
@@ -60,7 +60,8 @@ def load_settings(overrides: list[str] | tuple[str, ...] = ()) -> Settings:
     """The installed YAML files of the four nodes, then ``NODE:NAME:=VALUE`` overrides (asr_launch's --param)."""
     values = {}
     for node, (package, name, params) in NODE_FILES.items():
-        values[node] = node_parameters(node, params, files=[package_share(package) / 'config' / name], overrides=overrides)
+        files = [package_share(package) / 'config' / name]
+        values[node] = node_parameters(node, params, files=files, overrides=overrides)
     return Settings(**values)
 
 
@@ -91,242 +92,138 @@ class EpisodeSummary(NamedTuple):
     map_files: list[Path]  # saved when the policy's map_directory is set
 
 
-def _topic(name: str) -> str:
-    return '/' + name.lstrip('/')
+class _Episode:
+    """The cores of one episode, and the messages between them."""
 
+    def __init__(self, settings: Settings, sink: Sink, on_frame: Callable[[int, int], None] | None) -> None:
+        self.settings, self.sink, self.on_frame = settings, sink, on_frame
+        bridge = settings.sim_bridge
+        self.bridge = BridgeCore(bridge_config(bridge), frames=frames_config(bridge), episode_id=bridge['episode_id'])
+        self.mapping = MappingCore(mapping_config(settings.mapping))
+        self.skeleton = SkeletonCore(skeleton_config(settings.skeleton))
+        self.loop = PolicyLoop(loop_config(settings.policy), header=lambda: self._header('policy'))
+        self.actions: deque[Action] = deque()
+        self.mapping_seconds: list[float] = []
 
-class _Bridge:
-    """The sim_bridge node's half: robot, camera and the messages it would publish."""
+    def _header(self, node: str) -> Header:
+        return Header(stamp=self.bridge.stamp(), frame_id=getattr(self.settings, node)['map_frame'])
 
-    def __init__(self, p: dict, sink: Sink) -> None:
-        self.p, self.sink = p, sink
-        config = BridgeConfig(p['scene'], p['seed'], p['up_axis'], p['camera_profile'], p['width'], p['height'],
-                              p['depth_noise'], p['motion_profile'], p['mode'], p['step'], p['frame_budget'])
-        self.scene = load_scene(config.scene, seed=config.seed, up_axis=config.up_axis)
-        self.camera, self.robot = make_world(config, self.scene)
-        self.motion = Motion(self.robot)
-        self.frames = Frames(p['map_frame'], p['camera_frame'], p['depth_encoding'], p['publish_points'])
-        self.outcome, self.motions, self.message = MotionOutcome.NONE, 0, 'episode started'
+    def _write(self, node: str, topic_param: str, msg: object) -> None:
+        stamp = self.bridge.stamp()
+        name = '/clock' if topic_param == 'clock_topic' else getattr(self.settings, node)[topic_param]
+        topic = '/' + name.lstrip('/')
+        self.sink.write(topic, stamp.sec * 1_000_000_000 + stamp.nanosec, msg)
 
-    def stamp(self):
-        return stamp_at(self.robot.sim_time)
+    def run(self) -> End:
+        self._bridge_output(self.bridge.frame())
+        while True:
+            if self.actions:
+                action = self.actions.popleft()
+                if isinstance(action, End):
+                    return action
+                self._act(action)
+            elif (output := self.bridge.tick()) is not None:
+                self._bridge_output(output)
+            else:
+                return End('nothing more happened: the bridge is idle and the policy waits', False,
+                           self.bridge.robot.frames_used)
 
-    def now_ns(self) -> int:
-        stamp = self.stamp()
-        return stamp.sec * 1_000_000_000 + stamp.nanosec
+    def _act(self, action: Action) -> None:
+        if isinstance(action, Ask):
+            self._write('policy', 'request_topic', action.request)
+            graph, bev = self._graph(action.request)
+            self.actions.extend(self.loop.on_graph(graph, decision.bev_array(bev) if bev is not None else None))
+        elif isinstance(action, Move):
+            self._write('policy', 'plan_topic', action.plan)
+            self._write('policy', 'goal_topic', action.goal)
+            self._bridge_output(self.bridge.start([s.pose for s in action.plan.poses], 'path'))
+        elif isinstance(action, Record):
+            self._write('policy', 'record_topic', action.record)
+        elif not isinstance(action, LogLine):
+            raise TypeError(f'unknown action {action!r}')
 
-    def frame(self, velocity: np.ndarray) -> dict:
-        out = frame_messages(self.camera.render(self.robot.pose), pose=self.robot.pose, velocity=velocity,
-                             stamp=self.stamp(), model=self.camera.model, frames=self.frames)
-        now = self.now_ns()
-        self.sink.write('/clock', now, out['clock'])
-        for name, msg in out.items():
-            if name != 'clock':
-                self.sink.write(_topic(self.p[f'{name}_topic']), now, msg)
-        self.publish_status()
-        return out
+    def _bridge_output(self, output: Output) -> None:
+        """The bridge's messages to the bag, then to the mapping, skeleton and policy, as they subscribe."""
+        for name, msg in output.messages.items():
+            self._write('sim_bridge', f'{name}_topic', msg)
+        messages = output.messages
+        if 'pose' in messages:
+            self._frame(messages)
+            self.skeleton.add_pose(messages['pose'])
+            self.actions.extend(self.loop.on_pose(messages['pose']))
+            if self.on_frame:
+                self.on_frame(self.bridge.robot.frames_used, self.bridge.robot.frame_budget)
+        if 'status' in messages:
+            self.actions.extend(self.loop.on_status(messages['status']))
 
-    def status(self) -> EpisodeStatus:
-        return status_message(self.robot, stamp=self.stamp(), map_frame=self.p['map_frame'],
-                              episode_id=self.p['episode_id'], scene=self.scene.name, seed=self.p['seed'],
-                              moving=self.motion.moving, outcome=self.outcome, motions=self.motions, message=self.message)
+    def _frame(self, messages: dict) -> None:
+        """The mapping node's intake of one frame, its integration, and the map updates the skeleton takes."""
+        dropped = []
+        for kind, name in FRAME_PARTS:
+            try:
+                dropped += self.mapping.add(kind, messages[name], now_ns=0)
+            except ValueError:
+                continue  # as the node: the message is dropped, its frame waits for another pose
+        if dropped:
+            self._map_update({}, self.mapping.drop_update())
+        while self.mapping.ready:
+            output = self.mapping.integrate_next()
+            self.mapping_seconds.append(output.updated.update_time)
+            self._map_update(output.clouds, output.updated)
 
-    def publish_status(self) -> None:
-        self.sink.write(_topic(self.p['status_topic']), self.now_ns(), self.status())
-
-    def follow(self, plan, on_frame: Callable[[dict], None]) -> None:
-        """Follow a Path message as the bridge does: reject it, or step and render until the motion is over."""
-        self.motions += 1
-        rejected = self.motion.start([pose_from_msg(s.pose) for s in plan.poses])
-        if rejected:
-            self.outcome, self.message = MotionOutcome.REJECTED, f'rejected path: {rejected}'
-            return self.publish_status()
-        self.message = f'following a path of {len(self.motion.steps)} steps'
-        while (tick := self.motion.tick()) is not None:
-            if not tick.taken:
-                self.outcome, self.message = tick.outcome, tick.message
-                return self.publish_status()
-            if tick.outcome != MotionOutcome.NONE:
-                self.outcome, self.message = tick.outcome, tick.message
-            on_frame(self.frame(tick.velocity))
-
-
-class _Mapping:
-    """The mapping node's half: frames through the node's decoding into the mapper, map clouds out."""
-
-    def __init__(self, p: dict, sink: Sink) -> None:
-        self.p, self.sink = p, sink
-        self.mapper = Mapper(mapper_config(p))
-        self.clouds: dict[str, object] = {}
-        self.seconds: list[float] = []
-        self.dropped = 0
-        self.stamp: int | None = None
-        self.updated = MapUpdated(header=map_messages.map_header(None, p['map_frame']))
-
-    def integrate(self, out: dict) -> None:
-        info, pose = out['colour_info'], out['pose']
-        rotation, position = map_messages.camera_pose(pose.pose)
-        stamp = map_messages.stamp_ns(pose.header)
-        try:
-            frame = make_frame(stamp_ns=stamp, colour=map_messages.image_fields(out['colour']),
-                               depth=map_messages.image_fields(out['depth']), k=tuple(info.k),
-                               info_size=(info.width, info.height), rotation=rotation, position=position)
-        except FrameError:
-            self.dropped += 1  # as the node: the frame is counted, the map and its clouds stay as they were
-            self.updated.frames_dropped = self.dropped
-            return self.sink.write(_topic(self.p['updated_topic']), stamp, self.updated)
-        start = time.perf_counter()
-        self.mapper.integrate(frame)
-        self.seconds.append(time.perf_counter() - start)
-        self.stamp = frame.stamp_ns
-        self.publish(with_gaussians=publish_gaussians(self.mapper.frames, self.p['gaussians_every']))
-
-    def publish(self, *, with_gaussians: bool) -> None:
-        clouds, self.updated = map_messages.map_messages(
-            self.mapper.clouds(), header=map_messages.map_header(self.stamp, self.p['map_frame']),
-            frames=self.mapper.frames, dropped=self.dropped, seconds=self.seconds[-1], with_gaussians=with_gaussians)
+    def _map_update(self, clouds: dict, updated) -> None:
         for name, msg in clouds.items():
-            self.clouds[name] = msg
-            self.sink.write(_topic(self.p[f'{name}_topic']), self.stamp, msg)
-        self.sink.write(_topic(self.p['updated_topic']), self.stamp, self.updated)
+            self._write('mapping', f'{name}_topic', msg)
+            self.skeleton.add_cloud(name, msg, now_ns=0)
+        self._write('mapping', 'updated_topic', updated)
+        self.skeleton.add_update(updated, now_ns=0)
 
-    def save(self, folder: Path) -> list[Path]:
+    def _graph(self, request: DecisionRequest) -> tuple[TopoGraph, BevImage | None]:
+        """The skeleton node's answer to ``request``, with the mapping core scoring the candidates."""
+        header = self._header('skeleton')
+        if not self.skeleton.map_ready(request):
+            reason = f'the map holds {self.skeleton.latest_frames} frames, not the {request.frames_required} asked for'
+            out: GraphOutput = self.skeleton.partial(request, reason, header=header)
+        else:
+            begun = self.skeleton.begin(request, header=header)
+            if isinstance(begun, GraphOutput):
+                out = begun
+            else:
+                answer, started = None, time.perf_counter()
+                if begun.scoring is not None:
+                    answer = self.mapping.score(begun.scoring)
+                out = self.skeleton.finish(begun, answer, header=header, scoring_time=time.perf_counter() - started)
+        self._write('skeleton', 'graph_topic', out.graph)
+        if out.bev is not None:
+            self._write('skeleton', 'bev_topic', out.bev)
+        self._write('skeleton', 'markers_topic', out.markers)
+        return out.graph, out.bev
+
+    def save_map(self, folder: str) -> list[Path]:
         """The save_map service: the files, then the saved map on the topics."""
-        files = self.mapper.save(folder)
-        if self.mapper.frames:
-            self.publish(with_gaussians=True)
-        return files
-
-    def score(self, request: ScoreViewpoints.Request) -> ScoreViewpoints.Response:
-        """The score_viewpoints service's answer, from the same conversions."""
-        start = time.perf_counter()
-        scores = self.mapper.score([pose_from_msg(m) for m in request.candidate_poses])
-        scoring = self.mapper.config.scoring
-        return map_messages.fill_scores(ScoreViewpoints.Response(frames_integrated=self.mapper.frames), scores,
-                                        pixels=scoring.width * scoring.height, seconds=time.perf_counter() - start)
+        response, output = self.mapping.save(folder)
+        if not response.success:
+            raise OSError(response.message)
+        if output is not None:
+            self._map_update(output.clouds, output.updated)
+        return [Path(f) for f in response.files]
 
 
-class _Skeleton:
-    """The skeleton node's half: on a request, the graph, BEV and markers of the latest maps."""
-
-    def __init__(self, p: dict, sink: Sink) -> None:
-        self.p, self.sink = p, sink
-        self.config = topology_config(p)
-        self.rng = np.random.default_rng(p['seed'])
-        self.trajectory: list[np.ndarray] = []
-
-    def add_pose(self, msg) -> None:
-        position = msg.pose.position
-        self.trajectory.append(np.array([position.x, position.y, position.z]))
-
-    def graph(self, request: DecisionRequest, mapping: _Mapping, header: Header) -> tuple[TopoGraph, BevImage]:
-        """The graph and BEV answering ``request`` (the graph's timing fields say how long extraction and scoring took)."""
-        view = messages.view_from_clouds(mapping.clouds, resolution=self.p['resolution'])
-        prepared = prepare(view, pose_from_msg(request.robot_pose), config=self.config, rng=self.rng)
-        scored, failure, scoring_seconds = None, 'nothing to score', 0.0
-        if prepared.candidates:
-            started = time.perf_counter()
-            answer = mapping.score(ScoreViewpoints.Request(candidate_poses=[pose_msg(c) for c in prepared.candidates],
-                                                           frames_required=request.frames_required))
-            scoring_seconds = time.perf_counter() - started
-            scored, failure = messages.scores_from_answer(answer, len(prepared.candidates)), None
-        trajectory = np.array(self.trajectory).reshape(-1, 3)
-        topology = finish(prepared, view, *(scored or (None, None)), trajectory=trajectory, config=self.config,
-                          failure=failure or '')
-        graph = messages.graph_msg(topology, header=header, episode_id=request.episode_id, step_id=request.step_id,
-                                   kind=self.p['graph_kind'], scoring_time=scoring_seconds)
-        stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-        gaussians = messages.gaussian_columns(mapping.clouds.get('gaussians'))
-        bev = messages.bev_msg(messages.graph_bev(view, gaussians, trajectory, size=self.p['bev_size']), header=header,
-                               step_id=request.step_id)
-        self.sink.write(_topic(self.p['graph_topic']), stamp, graph)
-        self.sink.write(_topic(self.p['bev_topic']), stamp, bev)
-        self.sink.write(_topic(self.p['markers_topic']), stamp, messages.markers(topology, header=header))
-        return graph, bev
-
-
-class _Policy:
-    """The policy node's half: request, decide, plan, record, and when the episode ends."""
-
-    def __init__(self, p: dict, sink: Sink) -> None:
-        self.p, self.sink = p, sink
-        self.policy = make_policy(p['policy'], epsilon=p['epsilon'])
-        self.rng = np.random.default_rng(p['seed'])
-        self.records: list[DecisionRecord] = []
-        self.open: DecisionRecord | None = None
-        self.path_at_goal = 0.0
-
-    def close(self, status: EpisodeStatus, *, complete: bool, stamp_ns: int) -> None:
-        if self.open is None:
-            return
-        record = decision.close_record(self.open, travel_cost=status.path_length - self.path_at_goal, complete=complete)
-        self.records.append(record)
-        self.sink.write(_topic(self.p['record_topic']), stamp_ns, record)
-        self.open = None
-
-
-def _ask(settings: Settings, step: int, status: EpisodeStatus, pose, bridge: _Bridge, skeleton: _Skeleton,
-         mapping: _Mapping) -> tuple[DecisionRequest, TopoGraph, BevImage]:
-    """The policy's decision request for the map of every frame so far, and the skeleton's graph and BEV for it."""
-    header = Header(stamp=bridge.stamp(), frame_id=settings.policy['map_frame'])
-    request = DecisionRequest(header=header, episode_id=status.episode_id, step_id=step,
-                              frames_required=status.frames_used, robot_pose=pose)
-    bridge.sink.write(_topic(settings.policy['request_topic']), bridge.now_ns(), request)
-    return request, *skeleton.graph(request, mapping, header)
-
-
-def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int], None] | None = None) -> EpisodeSummary:
+def run_episode(settings: Settings, *, sink: Sink,
+                on_frame: Callable[[int, int], None] | None = None) -> EpisodeSummary:
     """One episode until the graph offers no reachable viewpoint, the budget is spent or the robot stalls."""
     started = time.perf_counter()
-    bridge, mapping = _Bridge(settings.sim_bridge, sink), _Mapping(settings.mapping, sink)
-    skeleton, policy = _Skeleton(settings.skeleton, sink), _Policy(settings.policy, sink)
-    timings = Timings([], [], [], mapping.seconds)
-    latest: dict = {}
-
-    def took(out: dict) -> None:
-        latest.update(out)
-        skeleton.add_pose(out['pose'])
-        mapping.integrate(out)
-        if on_frame:
-            on_frame(bridge.robot.frames_used, bridge.robot.frame_budget)
-    took(bridge.frame(np.zeros(3)))
-    step, stalled, blocked, ending, terminal = 0, 0, [], '', False
-    while not ending:
-        step += 1
-        status, now = bridge.status(), bridge.now_ns()
-        requested = time.perf_counter()
-        request, graph, bev = _ask(settings, step, status, latest['pose'].pose, bridge, skeleton, mapping)
-        chosen_at = time.perf_counter()
-        chosen = decision.decide(graph, request.robot_pose, policy=policy.policy, rng=policy.rng, blocked=blocked,
-                                 completion_share=settings.policy['completion_share'], bev=decision.bev_array(bev))
-        selection_seconds = time.perf_counter() - chosen_at
-        policy.close(status, complete=chosen.terminal, stamp_ns=now)
-        if chosen.ending:
-            ending, terminal = chosen.ending, chosen.terminal
-            break
-        plan, goal = decision.motion_messages(chosen, request.header)
-        sink.write(_topic(settings.policy['plan_topic']), now, plan)
-        sink.write(_topic(settings.policy['goal_topic']), now, goal)
-        policy.path_at_goal, frames_at_goal = status.path_length, status.frames_used
-        policy.open = decision.open_record(chosen, graph, header=request.header, episode_id=status.episode_id,
-                                           step_id=step, policy=policy.policy.name,
-                                           decision_time=time.perf_counter() - requested,
-                                           selection_time=selection_seconds)
-        timings.graph.append(graph.graph_time)
-        timings.scoring.append(graph.scoring_time)
-        timings.selection.append(selection_seconds)
-        bridge.follow(plan, took)
-        verdict = decision.after_motion(bridge.status(), chosen, start=pose_from_msg(request.robot_pose).position,
-                                        frames_at_goal=frames_at_goal, stalled=stalled, blocked=blocked,
-                                        max_stalled=settings.policy['max_stalled'], step=settings.policy['step'])
-        stalled, blocked, ending = verdict.stalled, verdict.blocked, verdict.ending
-        if ending:
-            policy.close(bridge.status(), complete=False, stamp_ns=bridge.now_ns())
+    episode = _Episode(settings, sink, on_frame)
+    end = episode.run()
     folder = settings.policy['map_directory']
-    map_files = mapping.save(Path(folder)) if folder else []
-    robot = bridge.robot
-    trajectory = np.array(skeleton.trajectory).reshape(-1, 3)
-    return EpisodeSummary(settings.sim_bridge['episode_id'], bridge.scene.name, settings.sim_bridge['seed'],
-                          policy.policy.name, robot.frames_used, robot.path_length, step, ending, terminal, trajectory,
-                          policy.records, timings,
-                          time.perf_counter() - started, mapping.mapper.surfels.surfels(), map_files)
+    map_files = episode.save_map(folder) if folder else []
+    records, robot = episode.loop.records, episode.bridge.robot
+    timings = Timings(graph=[r.graph_time for r in records], scoring=[r.scoring_time for r in records],
+                      selection=[r.selection_time for r in records], mapping=episode.mapping_seconds)
+    return EpisodeSummary(
+        episode_id=episode.bridge.episode_id, scene=episode.bridge.scene.name, seed=settings.sim_bridge['seed'],
+        policy=episode.loop.policy.name, frames=robot.frames_used, path_length=robot.path_length,
+        steps=episode.loop.step, ending=end.why, terminal=end.terminal,
+        trajectory=np.array(episode.skeleton.trajectory).reshape(-1, 3), records=records, timings=timings,
+        wall_seconds=time.perf_counter() - started, surfels=episode.mapping.mapper.surfels.surfels(),
+        map_files=map_files)

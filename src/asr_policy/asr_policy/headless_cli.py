@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from asr_common.cli import run_command
+from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
 from asr_policy.policies import make_policy
-from asr_sim_bridge.bag.errors import ConfigError
-from asr_sim_bridge.cli import run_command
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -35,7 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-bag', action='store_true', help='record nothing (only the summary)')
     parser.add_argument('--json', type=Path, help='write the episode summary here')
     parser.add_argument('--threads', type=int, default=0,
-                        help='torch, OpenMP and BLAS threads (default 0: every core; give 1 when episodes run side by side)')
+                        help='torch, OpenMP and BLAS threads (default 0: every core; '
+                             'give 1 when episodes run side by side)')
     return parser
 
 

@@ -1,4 +1,5 @@
-"""An episode's report from its bag: the last BEV with the skeleton graph, candidates and trajectory, and curves over frames.
+"""An episode's report from its bag: the last BEV with the skeleton graph, candidates and trajectory,
+and curves over frames.
 
 Completeness over frames is measured from each recorded Gaussians cloud against the
 simulated scene's surface (the scene named in episode_status), so it needs the scene;
@@ -17,8 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 
+from asr_common.errors import BagError  # noqa: E402
 from asr_mapping.metrics import completeness_accuracy  # noqa: E402
-from asr_sim_bridge.bag.errors import BagError  # noqa: E402
 from asr_sim_bridge.sim.scene import Scene  # noqa: E402
 from asr_skeleton.messages import cloud_columns  # noqa: E402
 
@@ -83,7 +84,8 @@ def _bev_panel(ax, trace: EpisodeTrace) -> None:
         shade = 0.25 * data[channel['known']][..., None]  # known but uncoloured space in grey
         image = np.where(image.sum(-1, keepdims=True) > 0, image, shade)
         x0, y0 = bev.origin.position.x, bev.origin.position.y
-        ax.imshow(image, origin='lower', extent=(x0, x0 + bev.width * bev.resolution, y0, y0 + bev.height * bev.resolution))
+        ax.imshow(image, origin='lower',
+                  extent=(x0, x0 + bev.width * bev.resolution, y0, y0 + bev.height * bev.resolution))
     graph = trace.graph
     if graph is not None and len(graph.node_positions):
         nodes = np.array([[p.x, p.y] for p in graph.node_positions])
@@ -140,5 +142,6 @@ def episode_lines(trace: EpisodeTrace, completeness: tuple[np.ndarray, np.ndarra
              f'return {sum(r.reward for r in records):.2f} (eq. 1, R_f = 100, lambda = 1); '
              f'decision time {np.mean(times) if times else 0.0:.2f} s mean']
     if completeness is not None and len(completeness[1]):
-        lines.append(f'completeness at 5 cm: {completeness[1][-1]:.3f} (last Gaussians cloud, frame {completeness[0][-1]})')
+        lines.append(f'completeness at 5 cm: {completeness[1][-1]:.3f} '
+                     f'(last Gaussians cloud, frame {completeness[0][-1]})')
     return lines

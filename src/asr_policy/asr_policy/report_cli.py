@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from asr_common.cli import run_command
+from asr_common.errors import BagError
 from asr_policy.report import completeness_curve, episode_lines, plot_report, read_trace
-from asr_sim_bridge.bag.errors import BagError
-from asr_sim_bridge.cli import run_command
 from asr_sim_bridge.sim.world import load_scene
 
 
@@ -19,7 +19,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--scene', help="scene for completeness (default: the bag's episode_status)")
     parser.add_argument('--seed', type=int, help="scene seed (default: the bag's)")
     parser.add_argument('--up-axis', default='z', help='up axis of a mesh-file scene')
-    parser.add_argument('--no-completeness', action='store_true', help='leave out the completeness curve (no scene needed)')
+    parser.add_argument('--no-completeness', action='store_true',
+                        help='leave out the completeness curve (no scene needed)')
     return parser
 
 

@@ -8,7 +8,7 @@ policy:
     pose_topic: "camera_pose"
     graph_topic: "graph"
     bev_topic: "bev"            # paired with the graph by step id, in either arrival order
-    bev_timeout: 5.0            # seconds a graph waits for its BEV before the policy decides on the graph alone
+    bev_timeout: 10.0           # seconds a graph waits for its BEV before the policy decides on the graph alone
     threads: 1                  # torch/OpenMP/BLAS threads
     request_topic: "decision_request"
     plan_topic: "plan"          # the bridge follows it

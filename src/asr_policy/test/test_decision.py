@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from asr_msgs.msg import EpisodeStatus, TopoGraph
+from geometry_msgs.msg import Point
+
+from asr_common.geometry import camera_pose
+from asr_common.ros_convert import pose_msg
 from asr_policy import decision
 from asr_policy.policies import ActiveGsPolicy, RandomPolicy, WithExplorationNoise, make_policy
-from asr_sim_bridge.ros_convert import pose_msg
-from asr_sim_bridge.sim.geometry import camera_pose
-from geometry_msgs.msg import Point
 
 RNG = np.random.default_rng(0)
 ROBOT = camera_pose(np.array([0.0, 0.0, 1.0]), yaw=0.0)

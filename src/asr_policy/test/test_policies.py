@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from asr_policy.paths import path_to, reach_from
 from asr_policy.policies import ActiveGsPolicy, NearestFrontierPolicy, Observation, RandomPolicy, make_policy
 from asr_policy.rewards import reward

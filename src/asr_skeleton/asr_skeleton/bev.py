@@ -93,12 +93,14 @@ def bev_image(states: np.ndarray, frontier: np.ndarray, *, voxel_origin: np.ndar
     return Bev(np.clip(data, 0.0, 1.0).reshape(len(CHANNELS), size, size), CHANNELS, resolution, origin)
 
 
-def _gaussian_channels(data, channel, g: GaussianColumns, origin, resolution, size, *, cut, low_confidence, depth) -> None:
+def _gaussian_channels(data, channel, g: GaussianColumns, origin, resolution, size, *, cut, low_confidence,
+                       depth) -> None:
     if not len(g.means):
         return
     pixel, inside = _pixels(g.means, origin, resolution, size)
     weak = inside & (g.confidences < low_confidence) & (g.opacities > 0.5)
-    data[channel['low_confidence']] = np.minimum(np.bincount(pixel[weak], minlength=size * size) / max(depth, 1) / 10, 1)
+    data[channel['low_confidence']] = np.minimum(
+        np.bincount(pixel[weak], minlength=size * size) / max(depth, 1) / 10, 1)
     below = np.flatnonzero(inside & (g.means[:, 2] < cut) & (g.opacities > 0.5))
     if not len(below):
         return

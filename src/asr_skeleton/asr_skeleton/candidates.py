@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from asr_sim_bridge.sim.geometry import Pose, camera_pose
+from asr_common.geometry import Pose, camera_pose
 from asr_skeleton.graph import Graph, line_is_free
 
 

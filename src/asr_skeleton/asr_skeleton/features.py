@@ -14,20 +14,11 @@
 
 from __future__ import annotations
 
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
-FEATURES = ('x', 'y', 'z', 'dx', 'dy', 'dz', 'visited', 'frontiers', 'confidence', 'opacity')
-
-
-class NodeType(IntEnum):
-    """Matches asr_msgs/TopoGraph's NODE_* constants."""
-
-    SKELETON = 0
-    VIEWPOINT = 1
-    ROBOT = 2
+from asr_common.graph_layout import FEATURE_DIM, NodeType
 
 
 class CandidateScores(NamedTuple):
@@ -41,12 +32,13 @@ class CandidateScores(NamedTuple):
     exploitation: np.ndarray | None = None  # ActiveGS's exploitation term, per candidate
 
 
-def node_features(positions: np.ndarray, types: np.ndarray, directions: np.ndarray, *, bounds: tuple[np.ndarray, np.ndarray],
+def node_features(positions: np.ndarray, types: np.ndarray, directions: np.ndarray, *,
+                  bounds: tuple[np.ndarray, np.ndarray],
                   trajectory: np.ndarray, scores: CandidateScores, visit_radius: float = 0.5) -> np.ndarray:
     """(N, 10) features; ``directions`` are unit vectors (zero for skeleton nodes), scores per viewpoint node."""
     low, high = bounds
     span = np.maximum(high - low, 1e-9)
-    features = np.zeros((len(positions), len(FEATURES)))
+    features = np.zeros((len(positions), FEATURE_DIM))
     features[:, 0:3] = np.clip((positions - low) / span, 0.0, 1.0)
     features[:, 3:6] = (np.clip(directions, -1.0, 1.0) + 1.0) / 2.0
     if len(trajectory) and len(positions):

@@ -10,10 +10,11 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from asr_common.graph_layout import NodeType
+from asr_common.ros_convert import pose_msg
 from asr_mapping.voxels import VoxelState
-from asr_sim_bridge.ros_convert import pose_msg
 from asr_skeleton.bev import Bev, GaussianColumns, bev_image
-from asr_skeleton.features import CandidateScores, NodeType
+from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import MapView, Topology
 
 FLOAT32 = 7
@@ -63,14 +64,16 @@ def map_view(*, occupied: np.ndarray, free: np.ndarray, frontiers: np.ndarray, r
         frontier[cells(frontiers)] = True
     order = np.argsort(rois['id']) if len(rois['id']) else np.zeros(0, dtype=int)
     centres = np.stack([rois[k][order] for k in 'xyz'], 1).astype(float) if len(order) else np.zeros((0, 3))
-    normals = np.stack([rois[k][order] for k in ('nx', 'ny', 'nz')], 1).astype(float) if len(order) else np.zeros((0, 3))
+    normals = (np.stack([rois[k][order] for k in ('nx', 'ny', 'nz')], 1).astype(float) if len(order)
+               else np.zeros((0, 3)))
     kinds = np.round(rois['kind'][order]).astype(np.uint8) if len(order) else np.zeros(0, np.uint8)
     return MapView(states, frontier, origin, resolution, centres, normals, kinds)
 
 
 def view_from_clouds(clouds: dict[str, PointCloud2], *, resolution: float) -> MapView:
     """The map view of the mapping node's occupancy, free_space, frontiers and rois clouds; CloudError if unusable."""
-    return map_view(occupied=xyz(clouds['occupancy']), free=xyz(clouds['free_space']), frontiers=xyz(clouds['frontiers']),
+    return map_view(occupied=xyz(clouds['occupancy']), free=xyz(clouds['free_space']),
+                    frontiers=xyz(clouds['frontiers']),
                     rois=cloud_columns(clouds['rois'], ROI_FIELDS), resolution=resolution)
 
 
@@ -111,7 +114,8 @@ def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: i
         node_positions=[Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in topology.positions],
         node_types=topology.types.astype(np.uint8).tolist(),
         node_features=topology.features.astype(np.float32).ravel().tolist(),
-        edge_sources=topology.edges[:, 0].astype(np.uint32).tolist(), edge_targets=topology.edges[:, 1].astype(np.uint32).tolist(),
+        edge_sources=topology.edges[:, 0].astype(np.uint32).tolist(),
+        edge_targets=topology.edges[:, 1].astype(np.uint32).tolist(),
         edge_lengths=topology.lengths.astype(np.float32).tolist(),
         candidate_nodes=topology.candidate_nodes.astype(np.uint32).tolist(),
         candidate_poses=[pose_msg(p) for p in topology.candidate_poses],
@@ -123,7 +127,8 @@ def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: i
 
 def bev_msg(bev: Bev, *, header: Header, step_id: int) -> BevImage:
     msg = BevImage(header=header, step_id=step_id, resolution=float(bev.resolution), height=bev.data.shape[1],
-                   width=bev.data.shape[2], channels=list(bev.channels), data=bev.data.astype(np.float32).ravel().tolist())
+                   width=bev.data.shape[2], channels=list(bev.channels),
+                   data=bev.data.astype(np.float32).ravel().tolist())
     msg.origin.position.x, msg.origin.position.y = float(bev.origin[0]), float(bev.origin[1])
     msg.origin.orientation.w = 1.0
     return msg

@@ -24,7 +24,8 @@ from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 from skimage.morphology import skeletonize as skeletonize_2d
 from skimage.morphology import thin
 
-NEIGHBOURS_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
+NEIGHBOURS_26 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                          if (i, j, k) != (0, 0, 0)])
 _CUBE = np.ones((3, 3, 3), dtype=bool)
 
 
@@ -78,7 +79,8 @@ def _free_graph(free: np.ndarray, distance: np.ndarray):
         depth = np.minimum(distance[tuple(cells[a].T)], distance[tuple(cells[b].T)])
         weights.append(np.linalg.norm(offset) / np.maximum(depth, 1e-3))
     rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-    graph = coo_matrix((np.concatenate([weights, weights]), (np.concatenate([rows, cols]), np.concatenate([cols, rows]))),
+    graph = coo_matrix((np.concatenate([weights, weights]),
+                        (np.concatenate([rows, cols]), np.concatenate([cols, rows]))),
                        shape=(len(cells), len(cells))).tocsr()
     return cells, index, graph
 

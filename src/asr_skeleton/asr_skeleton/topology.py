@@ -15,10 +15,11 @@ from typing import NamedTuple
 import numpy as np
 from scipy import ndimage
 
+from asr_common.geometry import Pose
+from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
-from asr_sim_bridge.sim.geometry import Pose
 from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, robot_links, sample_candidates
-from asr_skeleton.features import CandidateScores, NodeType, node_features
+from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
 
@@ -194,9 +195,11 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     picked = _scores_of(scores, reachable)
     features = node_features(positions, types, directions, bounds=known_bounds(view), trajectory=trajectory,
                              scores=picked)
-    return Topology(positions, types, features, np.vstack(edges).astype(np.int64), np.concatenate(lengths),
-                    np.arange(count, count + len(reachable)), [prepared.candidates[k] for k in reachable],
-                    [roi_sets[k] for k in reachable] if roi_sets else [], picked.unexplored_share, picked.exploitation,
-                    len(positions) - 1, bool(problems),
-                    '; '.join(problems), prepared.graph_seconds,
-                    prepared.sampling_seconds + time.perf_counter() - start)
+    return Topology(
+        positions=positions, types=types, features=features, edges=np.vstack(edges).astype(np.int64),
+        lengths=np.concatenate(lengths), candidate_nodes=np.arange(count, count + len(reachable)),
+        candidate_poses=[prepared.candidates[k] for k in reachable],
+        candidate_rois=[roi_sets[k] for k in reachable] if roi_sets else [],
+        candidate_exploration=picked.unexplored_share, candidate_exploitation=picked.exploitation,
+        robot_node=len(positions) - 1, partial=bool(problems), status='; '.join(problems),
+        graph_seconds=prepared.graph_seconds, candidate_seconds=prepared.sampling_seconds + time.perf_counter() - start)

@@ -13,7 +13,7 @@ skeleton:
     bev_size: 128               # BEV image pixels per side
     scoring_timeout: 30.0       # seconds to wait for score_viewpoints
     map_timeout: 120.0          # seconds a request may wait for the map to hold its frames
-    sync_timeout: 5.0           # seconds a map update waits for its clouds (any arrival order) before it is left out
+    sync_timeout: 10.0          # seconds a map update waits for its clouds (any arrival order) before it is left out
     threads: 1                  # torch/OpenMP/BLAS threads
     seed: 0
     map_frame: "map"

@@ -4,17 +4,28 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
 from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
-from asr_skeleton.candidates import CandidateConfig, cluster, jaccard, link_to_skeleton, looking_at, sample_candidates
-from asr_skeleton.features import CandidateScores, NodeType, node_features
+from asr_skeleton.candidates import (
+    CandidateConfig,
+    cluster,
+    jaccard,
+    link_to_skeleton,
+    looking_at,
+    roi_order,
+    sample_candidates,
+)
+from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import contract
 from asr_skeleton.skeleton import skeletonize
 
 
 def test_identical_roi_sets_merge_disjoint_ones_never_and_the_widest_is_kept() -> None:
     config = CandidateConfig(min_for_merging=0)
-    sets = [np.array([1, 2, 3]), np.array([1, 2, 3, 4]), np.array([1, 2, 3]), np.array([10, 11]), np.array([20]), np.array([])]
+    sets = [np.array([1, 2, 3]), np.array([1, 2, 3, 4]), np.array([1, 2, 3]), np.array([10, 11]), np.array([20]),
+            np.array([])]
     kept = cluster(sets, config=config)
     assert 1 in kept and 0 not in kept and 2 not in kept  # {1,2,3} twice merges into {1,2,3,4}, of maximal coverage
     assert 3 in kept and 4 in kept  # disjoint sets are never merged
@@ -32,7 +43,8 @@ def test_roi_candidates_lie_in_the_cone_and_look_at_their_roi() -> None:
     roi = np.array([[2.0, 2.0, 1.05]])
     normal = np.array([[1.0, 0.0, 0.0]])
     config = CandidateConfig(count=40, roi_candidates=5, per_roi=5)
-    poses = sample_candidates(grid, roi, normal, np.array([0.3, 0.3, 1.05]), rng=np.random.default_rng(0), config=config)
+    poses = sample_candidates(grid, roi, normal, np.array([0.3, 0.3, 1.05]), rng=np.random.default_rng(0),
+                              config=config)
     assert len(poses) >= 5
     for pose in poses[:5]:
         offset = pose.position - roi[0]
@@ -85,9 +97,11 @@ def test_bev_channels_show_the_map() -> None:
     channel = dict(zip(CHANNELS, bev.data))
 
     def at(name: str, x: float, y: float) -> float:
-        return float(channel[name][int((y - bev.origin[1]) / bev.resolution), int((x - bev.origin[0]) / bev.resolution)])
+        return float(channel[name][int((y - bev.origin[1]) / bev.resolution),
+                                   int((x - bev.origin[0]) / bev.resolution)])
     assert at('known', 1.5, 1.0) > 0 and at('known', 0.1, 0.1) == 0  # the unknown border
-    assert at('occupied', 1.5, 1.0) > 0 and at('height', 1.5, 1.0) == pytest.approx(0.3 / 1.2)  # floor top over the known height
+    # floor top over the known height
+    assert at('occupied', 1.5, 1.0) > 0 and at('height', 1.5, 1.0) == pytest.approx(0.3 / 1.2)
     assert at('frontier', 2.55, 1.0) > 0 and at('frontier', 1.0, 1.0) == 0
     assert at('red', 1.0, 1.0) == 1.0 and at('green', 1.0, 1.0) == 0.0 and at('low_confidence', 1.0, 1.0) > 0
     assert at('visited', 1.5, 1.2) == 1.0
@@ -101,7 +115,6 @@ def test_looking_at_has_no_roll() -> None:
 
 
 def test_roi_kinds_take_turns_nearest_first_within_each() -> None:
-    from asr_skeleton.candidates import roi_order
     centres = np.array([[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0], [9.0, 0, 0], [8.0, 0, 0]])
     kinds = np.array([1, 1, 1, 0, 0])  # three low-confidence ROIs near the robot, two frontiers far away
     assert roi_order(centres, np.zeros(3), kinds).tolist() == [4, 0, 3, 1, 2]

@@ -1,12 +1,14 @@
-"""The skeleton graph on synthetic free space: corridors, junctions, rooms joined by a door, two floors by a stairwell."""
+"""The skeleton graph on synthetic free space: corridors, junctions, rooms joined by a door,
+two floors by a stairwell."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
+
 from asr_skeleton.graph import contract
 from asr_skeleton.skeleton import skeletonize
-from scipy import ndimage
 
 RESOLUTION = 0.3
 CUBE = np.ones((3, 3, 3), dtype=bool)

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
+
+from asr_common.geometry import camera_pose
+from asr_common.graph_layout import NodeType
 from asr_mapping.clouds import map_clouds
 from asr_mapping.scoring import ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.geometry import camera_pose
-from asr_skeleton.features import CandidateScores, NodeType
+from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare
 
 
@@ -20,21 +23,22 @@ def mapped():
     scene = builtin_scene('two_room', 0)
     model = sim_camera(width=64, height=64)
     k = model.intrinsics
-    intrinsics = (k.fx, k.fy, k.cx, k.cy)
+    intrinsics = k
     camera, voxels, surfels = RgbdCamera(scene, model), VoxelMap(), SurfelMap(MapConfig(iterations=1))
     start = scene.start_pose.position
     for yaw in np.arange(0, 2 * np.pi, np.pi / 3):  # look around from the start
         pose = camera_pose(start, yaw=float(yaw))
         frame = camera.render(pose)
-        voxels.integrate(frame.depth, Pinhole(*intrinsics), pose.rotation, pose.position)
+        voxels.integrate(frame.depth, intrinsics, pose.rotation, pose.position)
         surfels.add_frame(frame.rgb, frame.depth, intrinsics, pose.rotation, pose.position)
     rois = map_clouds(voxels, surfels.surfels()).rois
     frontier = np.zeros(voxels.shape, dtype=bool)
     frontier[tuple(voxels.frontiers().T)] = True
-    view = MapView(voxels.states(), frontier, voxels.origin, voxels.resolution, voxels.centres(rois.indices), rois.normals)
+    view = MapView(voxels.states(), frontier, voxels.origin, voxels.resolution, voxels.centres(rois.indices),
+                   rois.normals)
 
     def scorer(poses):
-        s = score_viewpoints(voxels, surfels.surfels(), rois, poses, intrinsics=intrinsics, size=(64, 64),
+        s = score_viewpoints(voxels, surfels.surfels(), rois, poses, intrinsics=intrinsics,
                              config=ScoringConfig(width=16, height=16))
         return CandidateScores(s.visible_frontiers, s.confidence_sum, s.opacity_sum, 16 * 16, s.unexplored_share,
                                s.exploitation), s.roi_ids
@@ -105,27 +109,11 @@ def test_the_ground_profile_keeps_nodes_in_its_height_band(mapped) -> None:
     assert len(heights) and np.all((heights >= 0.9 - 0.15) & (heights <= 1.5 + 0.15 + 0.3))
 
 
-def test_every_policy_chooses_a_reachable_candidate_of_a_real_graph(mapped) -> None:
-    from asr_policy.observation import from_topology
-    from asr_policy.policies import PolicyName, make_policy
-    scene, view, scorer = mapped
-    config = TopologyConfig()
-    robot = camera_pose(scene.start_pose.position, yaw=0.0)
-    prepared = prepare(view, robot, config=config, rng=np.random.default_rng(0))
-    topology = finish(prepared, view, *scorer(prepared.candidates), trajectory=robot.position[None], config=config)
-    seen = from_topology(topology)
-    for name in PolicyName:
-        choice = make_policy(name.value).choose(seen, rng=np.random.default_rng(0))
-        assert choice.candidate >= 0 and np.isfinite(choice.path_length), name
-        assert choice.node == topology.candidate_nodes[choice.candidate]
-    assert (seen.exploration > 0).any()  # the expert has utility to work with
-
-
 def test_roi_candidates_keep_clear_of_walls_floor_and_unknown_space(mapped) -> None:
-    from scipy import ndimage
     scene, view, _ = mapped
     config = TopologyConfig()
-    prepared = prepare(view, camera_pose(scene.start_pose.position, yaw=0.0), config=config, rng=np.random.default_rng(0))
+    prepared = prepare(view, camera_pose(scene.start_pose.position, yaw=0.0), config=config,
+                       rng=np.random.default_rng(0))
     free = view.states == VoxelState.FREE
     depth = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1, 1:-1]
     roi_driven = prepared.candidates[:config.candidates.roi_candidates]

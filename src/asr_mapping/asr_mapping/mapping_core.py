@@ -1,0 +1,155 @@
+"""The mapping node's work per message and per request, without ROS: the one copy the node and the headless runner call.
+
+Frame intake (pairing by stamp, decoding, the reasons a frame is dropped), integration
+with its map messages, the score_viewpoints answer with its guards and save_map.
+Message classes in and out, no Node.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from asr_msgs.msg import MapUpdated
+from asr_msgs.srv import SaveMap, ScoreViewpoints
+from sensor_msgs.msg import PointCloud2
+
+from asr_common.ros_convert import pose_from_msg, stamp_ns
+from asr_mapping import map_messages
+from asr_mapping.frames import Frame, FrameAssembler, FrameError
+from asr_mapping.mapper import Mapper
+from asr_mapping.params import MappingConfig
+
+PART_KINDS = ('colour', 'depth', 'info', 'pose')
+
+
+class MapOutput(NamedTuple):
+    """What one map update publishes: the clouds (the Gaussians only every few frames) and map_updated."""
+
+    clouds: dict[str, PointCloud2]
+    updated: MapUpdated
+
+
+def publish_gaussians(frames: int, every: int) -> bool:
+    """Whether the update after ``frames`` frames carries the (large) Gaussians cloud."""
+    return (frames - 1) % max(every, 1) == 0
+
+
+def part_value(kind: str, msg) -> object:
+    """What the frame assembler keeps of one message; ValueError for a pose with a degenerate orientation."""
+    if kind in ('colour', 'depth'):
+        return map_messages.image_fields(msg)
+    if kind == 'info':
+        return tuple(msg.k), (msg.width, msg.height)
+    if kind == 'pose':
+        return map_messages.camera_pose(msg.pose)
+    raise KeyError(f'{kind!r} is not one of {", ".join(PART_KINDS)}')
+
+
+class MappingCore:
+    """Holds the mapper, the frames waiting for their parts or for integration, and the drop count."""
+
+    def __init__(self, config: MappingConfig) -> None:
+        self.config = config
+        self.mapper = Mapper(config.mapper)
+        self._assembler = FrameAssembler(max_pose_age_ns=int(config.max_pose_age * 1e9),
+                                         slop_ns=int(config.sync_slop * 1e9), hold_ns=int(config.sync_timeout * 1e9))
+        self._queue: deque[Frame] = deque()
+        self.dropped = 0
+        self._stamp: int | None = None
+        self._updated: MapUpdated | None = None
+
+    @property
+    def frames(self) -> int:
+        return self.mapper.frames
+
+    @property
+    def waiting(self) -> int:
+        """Frames still waiting for a part."""
+        return self._assembler.pending
+
+    @property
+    def ready(self) -> int:
+        """Complete frames waiting to be integrated."""
+        return len(self._queue)
+
+    def add(self, kind: str, msg, *, now_ns: int) -> list[str]:
+        """One message of a frame (colour, depth, info, pose); the reasons of the frames it drops.
+
+        Raises ValueError for a pose message that cannot be a pose (its frame waits for another).
+        """
+        value = part_value(kind, msg)
+        return self._take(self._assembler.add(kind, stamp_ns(msg.header), value, now_ns=now_ns))
+
+    def expire(self, *, now_ns: int) -> list[str]:
+        """Frames that waited ``sync_timeout`` for a part: kept if complete, else their reasons."""
+        return self._take(self._assembler.expire(now_ns=now_ns))
+
+    def _take(self, results: list[Frame | FrameError]) -> list[str]:
+        reasons = []
+        for result in results:
+            if isinstance(result, FrameError):
+                self.dropped += 1
+                reasons.append(str(result))
+            else:
+                self._queue.append(result)
+        return reasons
+
+    def drop_update(self) -> MapUpdated:
+        """map_updated with the drops counted, at once, so that whoever waits for a frame count is not kept waiting."""
+        if self._updated is None:
+            self._updated = MapUpdated(header=map_messages.map_header(None, self.config.map_frame))
+        self._updated.frames_dropped = self.dropped
+        return self._updated
+
+    def integrate_next(self) -> MapOutput:
+        """Integrate the oldest complete frame; the update to publish."""
+        frame = self._queue.popleft()
+        start = time.perf_counter()
+        self.mapper.integrate(frame)
+        self._stamp = frame.stamp_ns
+        return self._output(time.perf_counter() - start,
+                            with_gaussians=publish_gaussians(self.frames, self.config.gaussians_every))
+
+    def _output(self, seconds: float, *, with_gaussians: bool) -> MapOutput:
+        clouds, self._updated = map_messages.map_messages(
+            self.mapper.clouds(), header=map_messages.map_header(self._stamp, self.config.map_frame),
+            frames=self.frames, dropped=self.dropped, seconds=seconds, with_gaussians=with_gaussians)
+        return MapOutput(clouds, self._updated)
+
+    def score(self, request: ScoreViewpoints.Request) -> ScoreViewpoints.Response:
+        """The score_viewpoints answer: refused (with the reason) until the map holds the frames asked for,
+        and for a candidate pose that is not finite."""
+        response = ScoreViewpoints.Response(frames_integrated=self.frames)
+        if self.frames + self.dropped < request.frames_required or self.mapper.camera is None:
+            response.message = (f'the map holds {self.frames} frames ({self.dropped} dropped), '
+                                 f'{max(request.frames_required, 1)} required')
+            return response
+        try:
+            poses = [pose_from_msg(m) for m in request.candidate_poses]
+            if not all(np.all(np.isfinite(p.position)) for p in poses):
+                raise ValueError('NaN or infinite position')
+        except ValueError as exc:
+            response.message = f'a candidate pose is invalid: {exc}'
+            return response
+        start = time.perf_counter()
+        scores = self.mapper.score(poses)
+        scoring = self.mapper.config.scoring
+        return map_messages.fill_scores(response, scores, pixels=scoring.width * scoring.height,
+                                        seconds=time.perf_counter() - start)
+
+    def save(self, directory: str) -> tuple[SaveMap.Response, MapOutput | None]:
+        """save_map: map.ply and voxels.npz (an empty map too); the saved map is also the last one to publish."""
+        response, folder = SaveMap.Response(), Path(directory or '.')
+        try:
+            files = self.mapper.save(folder)
+        except OSError as exc:
+            response.success, response.message = False, f'Cannot save the map in {folder}: {exc.strerror}'
+            return response, None
+        response.success, response.message = True, f'saved {self.frames} frames'
+        response.files = [str(f) for f in files]
+        last = self._updated.update_time if self._updated else 0.0
+        return response, self._output(last, with_gaussians=True) if self.frames else None

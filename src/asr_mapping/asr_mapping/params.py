@@ -1,0 +1,65 @@
+"""The mapping node's parameters and the typed configuration the core takes (no rclpy).
+
+The node declares this table; the headless runner reads the same YAML into the same
+configuration, so both map with the same settings.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from asr_common import names
+from asr_common.node_params import Param
+from asr_mapping.mapper import MapperConfig
+from asr_mapping.scoring import ScoringConfig
+from asr_mapping.surfel_map import MapConfig
+
+PARAMS = {
+    'resolution': Param(0.3, 'voxel size, metres'),
+    'train_width': Param(64, 'training image width of the surfel map (camera info is scaled to it)'),
+    'train_height': Param(64, 'training image height of the surfel map'),
+    'iterations': Param(3, 'Adam steps per frame: a fixed amount, so that mapping is deterministic'),
+    'history': Param(1, 'history frames per optimisation step besides the newest'),
+    'spawn_spacing': Param(0.04, 'voxel-downsampling of new surfels, metres'),
+    'device': Param('auto', 'torch device: auto (CUDA when present), cpu or cuda[:N]'),
+    'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
+    'sync_slop': Param(0.01, 'seconds depth and camera info may be away from the colour image they pair with'),
+    'sync_timeout': Param(30.0, 'seconds a frame waits for its missing parts (a reliable stream that lost a sample on '
+                          'the wire stalls until it is repaired) before it is dropped'),
+    'threads': Param(0, 'torch, OpenMP and BLAS threads (0: every core but one, which the bridge renders on)'),
+    'map_frame': Param(names.MAP_FRAME, 'frame of the published maps'),
+    'colour_topic': Param(names.COLOUR, 'colour image (rgb8, bgr8, rgba8 or bgra8)'),
+    'depth_topic': Param(names.DEPTH, 'depth image registered to colour (16UC1 mm or 32FC1 m)'),
+    'info_topic': Param(names.COLOUR_INFO, 'camera info of the colour image'),
+    'pose_topic': Param(names.CAMERA_POSE, 'camera (optical frame) pose in the map frame'),
+    **{f'{cloud}_topic': Param(cloud, f'{cloud} cloud (PointCloud2, reliable, transient local)')
+       for cloud in names.CLOUDS},
+    'updated_topic': Param(names.MAP_UPDATED, 'map_updated: frames integrated and dropped, map sizes'),
+    'save_service': Param(names.SAVE_MAP, 'save_map service: 3DGS PLY and voxel grid'),
+    'score_service': Param(names.SCORE_VIEWPOINTS, 'score_viewpoints service'),
+    'gaussians_every': Param(5, 'publish the Gaussians cloud every N frames (and on saving): it is large'),
+    'scoring_width': Param(32, 'render and ray grid width of the viewpoint scoring'),
+    'scoring_height': Param(32, 'render and ray grid height of the viewpoint scoring'),
+    'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
+}
+
+
+class MappingConfig(NamedTuple):
+    """What the mapping core needs of the node's parameters."""
+
+    mapper: MapperConfig
+    max_pose_age: float
+    sync_slop: float
+    sync_timeout: float
+    gaussians_every: int
+    map_frame: str
+
+
+def mapping_config(p: dict[str, Any]) -> MappingConfig:
+    """The core's configuration from the node's parameter values."""
+    surfels = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
+                        history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'])
+    scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'])
+    mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'])
+    return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],
+                         sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'])

@@ -1,0 +1,171 @@
+"""The policy node's decision loop without ROS: the one copy the node and the headless runner drive.
+
+Fed the bridge's episode status, the camera poses and the skeleton's graphs (with
+their BEVs), it says what to do, as a list of actions: ask for a graph, move along a
+plan, publish a decision record, end the episode, or log a line. It is synchronised
+by step ids and frame counts, never by time: a request goes out once the bridge is
+idle after a motion and the pose of its latest frame has come.
+"""
+
+from __future__ import annotations
+
+import time
+from enum import Enum
+from typing import Callable, NamedTuple
+
+import numpy as np
+from asr_msgs.msg import DecisionRecord, DecisionRequest, EpisodeStatus, TopoGraph
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import Header
+
+from asr_common import logs
+from asr_common.logs import LogLine
+from asr_common.ros_convert import pose_from_msg
+from asr_policy import decision
+from asr_policy.params import LoopConfig
+from asr_policy.policies import make_policy
+
+
+class Waiting(Enum):
+    """What the loop waits for next."""
+
+    START = 'the bridge and a first pose'
+    GRAPH = 'the graph of its request'
+    MOTION = 'the end of the motion'
+    DONE = 'nothing: the episode is over'
+
+
+class Ask(NamedTuple):
+    """Publish a decision request."""
+
+    request: DecisionRequest
+
+
+class Move(NamedTuple):
+    """Publish the plan (which the bridge follows) and the goal alone."""
+
+    plan: Path
+    goal: PoseStamped
+
+
+class Record(NamedTuple):
+    """Publish a decision's record, now that its next state is known."""
+
+    record: DecisionRecord
+
+
+class End(NamedTuple):
+    """The episode is over: why, whether it is the paper's terminal state, the frames the map must hold."""
+
+    why: str
+    terminal: bool
+    frames_used: int
+
+
+Action = Ask | Move | Record | End | LogLine
+
+
+class PolicyLoop:
+    """The loop's state: step, what it waits for, the open record and the ways found blocked."""
+
+    def __init__(self, config: LoopConfig, *, header: Callable[[], Header],
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        self.config = config
+        self.policy = make_policy(config.policy, epsilon=config.epsilon)
+        self.rng = np.random.default_rng(config.seed)
+        self._header, self._clock = header, clock
+        self.status: EpisodeStatus | None = None
+        self.pose = None
+        self.step = 0
+        self.waiting = Waiting.START
+        self.records: list[DecisionRecord] = []
+        self._poses_seen = 0
+        self._motions_sent = 0
+        self._requested_at = 0.0
+        self._path_at_goal = 0.0
+        self._frames_at_goal = 0
+        self._stalled = 0
+        self._blocked: list[decision.Segment] = []
+        self._decision: decision.Decision | None = None
+        self._start: np.ndarray | None = None
+        self._open: DecisionRecord | None = None
+
+    def on_pose(self, msg: PoseStamped) -> list[Action]:
+        self.pose = msg.pose
+        self._poses_seen += 1
+        return self._advance()
+
+    def on_status(self, msg: EpisodeStatus) -> list[Action]:
+        self.status = msg
+        return self._advance()
+
+    def _advance(self) -> list[Action]:
+        if self.status is None or self.pose is None or self.waiting is Waiting.DONE:
+            return []
+        if self._poses_seen < self.status.frames_used:
+            return []  # the pose of the latest frame is still on its way: the request must carry it
+        status = self.status
+        if self.waiting is Waiting.START:
+            return self._ask()
+        if self.waiting is not Waiting.MOTION or not self._motion_over(status):
+            return []
+        actions: list[Action] = []
+        if status.last_outcome != EpisodeStatus.OUTCOME_REACHED:
+            actions.append(logs.warning(f'Step {self.step}: the goal ended {status.message}'))
+        verdict = decision.after_motion(status, self._decision, start=self._start, frames_at_goal=self._frames_at_goal,
+                                        stalled=self._stalled, blocked=self._blocked,
+                                        max_stalled=self.config.max_stalled, step=self.config.step)
+        self._stalled, self._blocked = verdict.stalled, verdict.blocked
+        return actions + (self._end(terminal=False, why=verdict.ending) if verdict.ending else self._ask())
+
+    def _motion_over(self, status: EpisodeStatus) -> bool:
+        return (status.motions >= self._motions_sent and status.motion == EpisodeStatus.MOTION_IDLE
+                and status.last_outcome != EpisodeStatus.OUTCOME_NONE and status.frames_used >= self._frames_at_goal)
+
+    def _ask(self) -> list[Action]:
+        self.step += 1
+        self.waiting = Waiting.GRAPH
+        self._requested_at = self._clock()
+        return [Ask(DecisionRequest(header=self._header(), episode_id=self.status.episode_id, step_id=self.step,
+                                    frames_required=self.status.frames_used, robot_pose=self.pose))]
+
+    def on_graph(self, graph: TopoGraph, bev: np.ndarray | None) -> list[Action]:
+        """Decide on the graph of the pending request (others are stale and ignored); ``bev`` as decision.bev_array."""
+        if self.waiting is not Waiting.GRAPH or graph.step_id != self.step:
+            return []
+        started = self._clock()
+        chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
+                                 completion_share=self.config.completion_share, bev=bev)
+        if chosen.ending:
+            return self._end(terminal=chosen.terminal, why=chosen.ending)
+        actions = self._close_record(complete=False)
+        header = self._header()
+        plan, goal = decision.motion_messages(chosen, header)
+        self._decision, self._start = chosen, pose_from_msg(self.pose).position
+        self._motions_sent = self.status.motions + 1
+        self._frames_at_goal = self.status.frames_used
+        self._path_at_goal = self.status.path_length
+        now = self._clock()
+        self._open = decision.open_record(
+            chosen, graph, header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
+            decision_time=now - self._requested_at, selection_time=now - started)
+        self.waiting = Waiting.MOTION
+        return actions + [Move(plan, goal), logs.info(
+            f'Step {self.step}: candidate {chosen.choice.candidate} of {len(chosen.observation.candidate_nodes)}, '
+            f'{chosen.choice.path_length:.2f} m along the graph')]
+
+    def _close_record(self, *, complete: bool) -> list[Action]:
+        if self._open is None:
+            return []
+        record = decision.close_record(self._open, travel_cost=self.status.path_length - self._path_at_goal,
+                                       complete=complete)
+        self._open = None
+        self.records.append(record)
+        return [Record(record)]
+
+    def _end(self, *, terminal: bool, why: str) -> list[Action]:
+        actions = self._close_record(complete=terminal)
+        self.waiting = Waiting.DONE
+        return actions + [logs.info(f'Episode over after {self.step} steps: {why}'),
+                          End(why, terminal, self.status.frames_used)]

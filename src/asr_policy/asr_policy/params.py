@@ -1,0 +1,50 @@
+"""The policy node's parameters and the typed configuration of its loop (no rclpy)."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from asr_common import names
+from asr_common.node_params import Param
+
+PARAMS = {
+    'policy': Param('activegs', 'activegs, nearest_frontier or random'),
+    'seed': Param(0, "seed of the policy's random choices"),
+    'epsilon': Param(0.0, 'exploration noise: the share of decisions that take a random reachable candidate'),
+    'map_directory': Param('', 'when set, have the mapping node save the map there once the episode is over'),
+    'save_service': Param(names.SAVE_MAP, "the mapping node's save_map service"),
+    'updated_topic': Param(names.MAP_UPDATED, "the mapping node's map_updated (saving waits for every frame)"),
+    'max_stalled': Param(5, 'end the episode after this many motions in a row that took no frame (refused, blocked)'),
+    'completion_share': Param(0.01, 'a candidate is a viewpoint while this share of its rays ends in unknown space; '
+                              'none reachable: the reconstruction is complete'),
+    'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
+    'threads': Param(1, 'torch, OpenMP and BLAS threads (the node idles while the others map and score)'),
+    'map_frame': Param(names.MAP_FRAME, 'frame of the requests, plans and goals'),
+    'status_topic': Param(names.EPISODE_STATUS, "the bridge's (or robot's) episode status"),
+    'pose_topic': Param(names.CAMERA_POSE, 'camera pose'),
+    'graph_topic': Param(names.GRAPH, "the skeleton node's graphs"),
+    'bev_topic': Param(names.BEV, "the skeleton's BEV, paired with the graph by step id"),
+    'bev_timeout': Param(10.0, 'seconds a complete graph waits for its BEV (either may arrive first) before the policy '
+                         'decides on the graph alone'),
+    'request_topic': Param(names.DECISION_REQUEST, 'decision requests out'),
+    'plan_topic': Param(names.PLAN, 'the path along the graph, ending on the goal: what the bridge follows'),
+    'goal_topic': Param('goal', 'the chosen camera pose alone (remap to goal_pose for a base that plans its own path)'),
+    'record_topic': Param(names.DECISION_RECORD, 'decision records out (choice, scores, eq. (1) terms, timing)'),
+}
+
+
+class LoopConfig(NamedTuple):
+    """What the decision loop needs of the node's parameters."""
+
+    policy: str
+    seed: int
+    epsilon: float
+    max_stalled: int
+    completion_share: float
+    step: float
+
+
+def loop_config(p: dict[str, Any]) -> LoopConfig:
+    """The loop's configuration from the node's parameter values."""
+    return LoopConfig(policy=p['policy'], seed=p['seed'], epsilon=p['epsilon'], max_stalled=p['max_stalled'],
+                      completion_share=p['completion_share'], step=p['step'])

@@ -1,0 +1,62 @@
+"""The skeleton node's parameters and the typed configuration its core takes (no rclpy)."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from asr_common import names
+from asr_common.node_params import Param
+from asr_skeleton.candidates import CandidateConfig
+from asr_skeleton.topology import GraphKind, Profile, TopologyConfig
+
+PARAMS = {
+    'resolution': Param(0.3, "voxel size of the mapping node's grid, metres"),
+    'graph_kind': Param('skeleton3d', 'skeleton3d (the paper) or voronoi2d (the ablation)'),
+    'profile': Param('free_flying', 'free_flying keeps every node; ground keeps those in the height band'),
+    'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
+    'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
+    'spacing': Param(1.0, 'metres between nodes along a long branch'),
+    'candidates': Param(100, 'candidates sampled per step (ActiveGS: 100, of which 30 ROI-driven)'),
+    'jaccard': Param(0.5, 'Jaccard similarity at which two candidates merge'),
+    'min_for_merging': Param(10, 'no merging below this many candidates'),
+    'bev_size': Param(128, 'BEV image width and height, pixels'),
+    'scoring_timeout': Param(30.0, 'seconds to wait for the scoring service'),
+    'map_timeout': Param(120.0, 'seconds a request may wait for the map to hold its frames'),
+    'sync_timeout': Param(10.0, 'seconds a map update waits for its clouds (any arrival order) before it is left out'),
+    'threads': Param(1, 'torch, OpenMP and BLAS threads (the skeleton is light next to the mapping)'),
+    'seed': Param(0, 'seed of the candidate sampling'),
+    'map_frame': Param(names.MAP_FRAME, 'frame of the graph, BEV and markers'),
+    'request_topic': Param(names.DECISION_REQUEST, 'decision requests, answered in order'),
+    'updated_topic': Param(names.MAP_UPDATED, "the mapping node's map_updated"),
+    **{f'{cloud}_topic': Param(cloud, f"the mapping node's {cloud} cloud") for cloud in names.CLOUDS},
+    'pose_topic': Param(names.CAMERA_POSE, 'camera pose (the trajectory for the visited feature and the BEV)'),
+    'score_service': Param(names.SCORE_VIEWPOINTS, "the mapping node's score_viewpoints service"),
+    'graph_topic': Param(names.GRAPH, 'TopoGraph out'),
+    'bev_topic': Param(names.BEV, 'BevImage out'),
+    'markers_topic': Param(names.GRAPH_MARKERS, 'MarkerArray out (RViz, Foxglove)'),
+}
+
+
+class SkeletonConfig(NamedTuple):
+    """What the skeleton core needs of the node's parameters."""
+
+    topology: TopologyConfig
+    graph_kind: str
+    resolution: float
+    bev_size: int
+    sync_timeout: float
+    seed: int
+
+
+def topology_config(p: dict[str, Any]) -> TopologyConfig:
+    """The graph extraction's configuration from the node's parameter values."""
+    return TopologyConfig(
+        kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
+        height_band=(p['height_min'], p['height_max']),
+        candidates=CandidateConfig(count=p['candidates'], jaccard=p['jaccard'], min_for_merging=p['min_for_merging']))
+
+
+def skeleton_config(p: dict[str, Any]) -> SkeletonConfig:
+    """The core's configuration from the node's parameter values."""
+    return SkeletonConfig(topology=topology_config(p), graph_kind=p['graph_kind'], resolution=p['resolution'],
+                          bev_size=p['bev_size'], sync_timeout=p['sync_timeout'], seed=p['seed'])
