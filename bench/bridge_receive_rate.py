@@ -17,23 +17,24 @@ import subprocess
 import time
 
 import rclpy
-from asr_sim_bridge.ros_convert import pose_msg
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Header
 
-from asr_msgs.msg import EpisodeStatus
+from asr_common.ros_convert import pose_msg
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.tour import scripted_tour
 
 TOPICS = {'rgb/image_raw': Image, 'depth_to_rgb/image_raw': Image, 'points2': PointCloud2}
 
 
 def run(scene_name: str, *, points: bool, size: int) -> dict:
     bridge = subprocess.Popen(
-        ['sim_bridge', '--ros-args', '-p', f'scene:={scene_name}', '-p', 'frame_budget:=1000', '-p', 'wait_for_subscribers:=1',
+        ['sim_bridge', '--ros-args', '-p', f'scene:={scene_name}',
+         '-p', 'frame_budget:=1000', '-p', 'wait_for_subscribers:=1',
          '-p', f'publish_points:={str(points).lower()}', '-p', f'width:={size}', '-p', f'height:={size}'],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
     )
@@ -93,7 +94,8 @@ def main() -> int:
     results = [run(args.scene, points=p, size=args.size) for p in (True, False)]
     rclpy.shutdown()
     for r in results:
-        print(f"{args.scene} {args.size}x{args.size} {'colour+depth+points2' if r['points2'] else 'colour+depth        '}: "
+        print(f"{args.scene} {args.size}x{args.size} "
+              f"{'colour+depth+points2' if r['points2'] else 'colour+depth        '}: "
               f"{r['frames']} frames, {r['frames_per_s']:.1f} frames/s received, {r['mb_per_s']:.1f} MB/s, "
               f"dropped {r['dropped']}")
     print(f"points2 costs {results[1]['frames_per_s'] / results[0]['frames_per_s']:.2f}x in frame rate")

@@ -1,4 +1,5 @@
-"""Short closed-loop episodes over DDS in a row, as a newcomer's first runs: does every frame the bridge sent reach the map?
+"""Short closed-loop episodes over DDS in a row, as a newcomer's first runs:
+does every frame the bridge sent reach the map?
 
 Each episode is `asr_launch asr_sim_bridge explore.yaml` at the main job's 512x512 frames
 with a small budget (8 frames, one Adam step, 16x16 scoring by default). From each bag
@@ -64,7 +65,7 @@ def episode(folder: Path, overrides: list[str], timeout: float) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--runs', type=int, default=5, help='episodes in a row')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE', help='extra overrides')
     parser.add_argument('--timeout', type=float, default=600.0, help='seconds per episode')

@@ -23,7 +23,7 @@ from asr_mapping.clouds import map_clouds
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.metrics import sample_test_views
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import Pinhole, VoxelMap
+from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
@@ -64,9 +64,9 @@ def main() -> int:
     for pose in tqdm(poses, desc='mapping', unit='frame'):
         frame = camera.render(pose)
         start = time.perf_counter()
-        voxels.integrate(frame.depth, Pinhole(k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
+        voxels.integrate(frame.depth, k, pose.rotation, pose.position)
         integrated = time.perf_counter()
-        surfel_map.add_frame(frame.rgb, frame.depth, (k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position)
+        surfel_map.add_frame(frame.rgb, frame.depth, k, pose.rotation, pose.position)
         mapped_at = time.perf_counter()
         map_clouds(voxels, surfel_map.surfels())
         parts.append((integrated - start, mapped_at - integrated, time.perf_counter() - mapped_at))
@@ -77,13 +77,15 @@ def main() -> int:
     size = dict(width=config.train_width, height=config.train_height)
     mapped = evaluate(surfel_map.surfels(), scene, views, **size)
     blank = evaluate(blank_surfels(), scene, views, **size)
-    print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, mapped at {config.train_width}x{config.train_height} '
+    print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, '
+          f'mapped at {config.train_width}x{config.train_height} '
           f'on {args.device}: {len(surfel_map)} surfels')
     print(f'mapping time per frame: median {np.median(times):.2f} s, mean {np.mean(times):.2f} s '
           f'({1 / np.mean(times):.2f} frames/s against the aim of 1); first 10 frames {np.mean(times[:10]):.2f} s, '
           f'last 10 {np.mean(times[-10:]):.2f} s')
     voxel_s, surfel_s, cloud_s = parts.mean(0)
-    print(f'  of which voxel integration {voxel_s:.3f} s, surfel map {surfel_s:.3f} s, map clouds and ROIs {cloud_s:.3f} s')
+    print(f'  of which voxel integration {voxel_s:.3f} s, surfel map {surfel_s:.3f} s, '
+          f'map clouds and ROIs {cloud_s:.3f} s')
     print(f"completeness of the frames' own depth points: {bound:.3f} (the most a map of these frames can reach)")
     for name, m in (('map', mapped), ('blank map', blank)):
         print(f'{name:>9}: PSNR {m.psnr:5.2f} dB  SSIM {m.ssim:.3f}  depth MAE {m.depth_mae:.3f} m  '

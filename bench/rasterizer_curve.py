@@ -4,7 +4,8 @@ Random surfels (1-5 cm, random orientations) fill the view 1-4 m in front of the
 camera; the loss is an L1 on colour, depth and opacity, as in mapping. Prints one
 row per count and, with --plot, writes the curve as a PNG.
 
-    source scripts/env.sh && python bench/rasterizer_curve.py --counts 10000 50000 200000 --plot bench/rasterizer_curve.png
+    source scripts/env.sh && python bench/rasterizer_curve.py --counts 10000 50000 200000 \\
+        --plot bench/rasterizer_curve.png
 """
 
 from __future__ import annotations
@@ -66,10 +67,10 @@ def main() -> int:
         print(f'{n:>8} surfels: forward {1000 * forward:8.1f} ms, backward {1000 * backward:8.1f} ms, '
               f'total {1000 * (forward + backward):8.1f} ms', flush=True)
     if args.plot:
-        import matplotlib
+        import matplotlib  # noqa: PLC0415 - optional, only for --plot
 
         matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415 - only after matplotlib.use('Agg')
 
         fig, ax = plt.subplots(figsize=(6, 4))
         counts = [r[0] for r in rows]

@@ -21,8 +21,9 @@ import time
 from pathlib import Path
 
 import psutil
-from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 from mcap.reader import make_reader
+
+from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 
 TOPICS = PUBLISHED_TOPICS
 

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import open3d as o3d
+
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, azure_kinect_720p, sim_camera
 from asr_sim_bridge.sim.tour import scripted_tour
@@ -45,13 +46,15 @@ def main() -> int:
     parser.add_argument('--scenes', nargs='+', default=['two_room', 'apartment', 'two_storey'])
     parser.add_argument('--frames', type=int, default=40, help='tour poses rendered per scene')
     args = parser.parse_args()
-    print(f'{"scene":<12} {"profile":<13} {"triangles":>9} {"ms/frame":>9} {"cast ms":>8} {"frames/s":>9} {"vs 30/s":>8}')
+    print(f'{"scene":<12} {"profile":<13} {"triangles":>9} {"ms/frame":>9} '
+          f'{"cast ms":>8} {"frames/s":>9} {"vs 30/s":>8}')
     for name in args.scenes:
         scene = builtin_scene(name, 0)
         poses = scripted_tour(scene)[: args.frames]
         for model in (sim_camera(), azure_kinect_720p()):
             total, cast = time_profile(scene, model, poses)
-            print(f'{name:<12} {model.name + " " + str(model.intrinsics.width) + "x" + str(model.intrinsics.height):<13} '
+            print(f'{name:<12} '
+                  f'{model.name + " " + str(model.intrinsics.width) + "x" + str(model.intrinsics.height):<13} '
                   f'{len(scene.mesh.triangles):>9} {1000 * total:>9.1f} {1000 * cast:>8.1f} {1 / total:>9.1f} '
                   f'{1 / total / AIM_FPS:>8.2f}', flush=True)
     return 0

@@ -18,14 +18,14 @@ import torch
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
+from asr_common.geometry import Pose
 from asr_mapping import scoring
 from asr_mapping.clouds import map_clouds
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.geometry import Pose
 from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
 from asr_sim_bridge.sim.tour import scripted_tour
 
@@ -52,11 +52,11 @@ def main() -> int:
     poses = ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[: args.frames]
     model = sim_camera()
     k = model.intrinsics
-    intrinsics = (k.fx, k.fy, k.cx, k.cy)
+    intrinsics = k
     camera, voxels, surfel_map = RgbdCamera(scene, model), VoxelMap(), SurfelMap(MapConfig(), device=args.device)
     for pose in tqdm(poses, desc='mapping', unit='frame'):
         frame = camera.render(pose)
-        voxels.integrate(frame.depth, Pinhole(*intrinsics), pose.rotation, pose.position)
+        voxels.integrate(frame.depth, intrinsics, pose.rotation, pose.position)
         surfel_map.add_frame(frame.rgb, frame.depth, intrinsics, pose.rotation, pose.position)
     surfels = surfel_map.surfels()
     rois = map_clouds(voxels, surfels).rois
@@ -67,17 +67,18 @@ def main() -> int:
     candidates = [Pose(r, p) for r, p in zip(rotations, picks)]
     config = scoring.ScoringConfig(width=args.width, height=args.width, batch=args.candidates)
     total, scores = timed(lambda: scoring.score_viewpoints(voxels, surfels, rois, candidates, intrinsics=intrinsics,
-                                                           size=(k.width, k.height), config=config), args.repeats)
+                                                           config=config), args.repeats)
     grid = scoring._grid(voxels, rois)
-    directions = scoring._ray_directions(scoring.training_camera(intrinsics, (k.width, k.height), (args.width, args.width),
+    directions = scoring._ray_directions(scoring.training_camera(intrinsics, (args.width, args.width),
                                                                  np.eye(3), np.zeros(3)))
     rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, config), args.repeats)
-    cameras = [scoring.training_camera(intrinsics, (k.width, k.height), (args.width, args.width), c.rotation, c.position,
+    cameras = [scoring.training_camera(intrinsics, (args.width, args.width), c.rotation, c.position,
                                        device=args.device) for c in candidates]
     renders, _ = timed(lambda: scoring._render_scores(surfels, cameras, config.depth_max), args.repeats)
     print(f'map of {len(poses)} frames: {voxels.shape} voxels, {len(surfels.means)} surfels, {len(rois.kinds)} ROIs; '
           f'{args.candidates} candidates at {args.width}x{args.width} on {args.device}')
-    print(f'scoring time: {total:.3f} s for {args.candidates} candidates ({1000 * total / args.candidates:.1f} ms each), '
+    print(f'scoring time: {total:.3f} s for {args.candidates} candidates '
+          f'({1000 * total / args.candidates:.1f} ms each), '
           f'median of {args.repeats}')
     print(f'  voxel ray marching {rays:.3f} s, surfel renders {renders:.3f} s')
     print(f'  candidates seeing a frontier: {(scores.visible_frontiers > 0).mean():.2f}, '

@@ -16,8 +16,8 @@ import argparse
 
 import numpy as np
 
+from asr_common.geometry import camera_pose
 from asr_mapping.voxels import VoxelState
-from asr_sim_bridge.sim.geometry import camera_pose
 from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import MapView, TopologyConfig, finish, prepare
 
@@ -66,7 +66,8 @@ def run(states: np.ndarray, repeats: int) -> tuple[float, float, float, int, int
         rois = [rng.choice(len(view.roi_centres), size=rng.integers(1, 20), replace=False) for _ in range(n)]
         scores = CandidateScores(rng.integers(0, 50, n), rng.uniform(0, 500, n), rng.uniform(0, 1000, n), 1024)
         topology = finish(prepared, view, scores, rois, trajectory=robot.position[None], config=config)
-        times.append((topology.graph_seconds, prepared.sampling_seconds, topology.candidate_seconds - prepared.sampling_seconds))
+        times.append((topology.graph_seconds, prepared.sampling_seconds,
+                      topology.candidate_seconds - prepared.sampling_seconds))
     graph, sampling, assembly = np.median(np.array(times), axis=0)
     return graph, sampling, assembly, len(topology.positions), len(topology.candidate_nodes)
 
@@ -78,14 +79,16 @@ def main() -> int:
     args = parser.parse_args()
     houses = [(1, 1, 1), (2, 1, 1), (3, 3, 1), (4, 3, 1), (4, 4, 1), (4, 3, 2), (4, 4, 2), (6, 4, 2)]
     rows = []
-    print('rooms      area m2   voxels   skeleton+graph   candidate sampling   clustering+linking+features   total   nodes  candidates')
+    print('rooms      area m2   voxels   skeleton+graph   candidate sampling   '
+          'clustering+linking+features   total   nodes  candidates')
     for cols, depth, floors in houses:
         states = house(cols, depth, floors)
         graph, sampling, assembly, nodes, kept = run(states, args.repeats)
         area = cols * depth * floors * (ROOM * 0.3) ** 2
         total = graph + sampling + assembly
         rows.append((states.size, area, total))
-        print(f'{cols}x{depth}x{floors:<5} {area:8.0f} {states.size:8d} {1000 * graph:12.1f} ms {1000 * sampling:16.1f} ms '
+        print(f'{cols}x{depth}x{floors:<5} {area:8.0f} {states.size:8d} {1000 * graph:12.1f} ms '
+              f'{1000 * sampling:16.1f} ms '
               f'{1000 * assembly:24.1f} ms {1000 * total:6.0f} ms {nodes:6d} {kept:6d}')
     near = min(rows, key=lambda r: abs(r[1] - 100))
     print(f'at {near[1]:.0f} m2: {1000 * near[2]:.0f} ms against the aim of 100 ms ({100 / (1000 * near[2]):.2f}x)')
@@ -93,9 +96,9 @@ def main() -> int:
     slope = np.polyfit(np.log(sizes), np.log(totals), 1)[0]
     print(f'growth: time ~ voxels^{slope:.2f}')
     if args.plot:
-        import matplotlib
+        import matplotlib  # noqa: PLC0415 - optional, only for --plot
         matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415 - only after matplotlib.use('Agg')
         figure, axis = plt.subplots(figsize=(6, 4))
         axis.loglog(sizes, totals * 1000, 'o-')
         axis.set_xlabel('voxels in the map (0.3 m)')

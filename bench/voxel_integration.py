@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from asr_mapping.voxels import Pinhole, VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
@@ -40,11 +40,12 @@ def main() -> int:
     times = []
     for pose, depth in zip(poses, frames):
         start = time.perf_counter()
-        grid.integrate(depth, Pinhole(k.fx, k.fy, k.cx, k.cy), pose.rotation, pose.position, ray_stride=args.ray_stride)
+        grid.integrate(depth, k, pose.rotation, pose.position, ray_stride=args.ray_stride)
         times.append(1000 * (time.perf_counter() - start))
     states = grid.states()
     ms = np.array(times)
-    print(f'{args.scene}: {len(frames)} frames of {k.width}x{k.height}, {args.resolution} m voxels, ray stride {args.ray_stride}')
+    print(f'{args.scene}: {len(frames)} frames of {k.width}x{k.height}, {args.resolution} m voxels, '
+          f'ray stride {args.ray_stride}')
     print(f'integration per frame: median {np.median(ms):.1f} ms, mean {ms.mean():.1f} ms, max {ms.max():.1f} ms '
           f'({AIM_MS / np.median(ms):.2f}x the {AIM_MS:.0f} ms aim)')
     print(f'grid {grid.shape}: {int((states == VoxelState.FREE).sum())} free, '

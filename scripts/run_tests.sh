@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Every test: set up what is missing, then run the unit tests of each package and the
-# system tests across processes over DDS (loopback only, a ROS domain of its own).
-# Extra arguments go to pytest, e.g. -k recorder
+# Every test: set up what is missing, run the lint gate (ruff, ruff.toml) on the whole tree,
+# then the unit tests of each package and the system tests across processes over DDS
+# (loopback only, a ROS domain of its own). Extra arguments go to pytest, e.g. -k recorder
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
+echo "[tests] ruff check (the lint gate)"
+ruff check .
 exec python -m pytest "$@"

@@ -1,4 +1,5 @@
-"""The closed loop over real DDS and in the headless runner: two rooms explored to completion, the same path both ways."""
+"""The closed loop over real DDS and in the headless runner: two rooms explored to completion,
+the same path both ways."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from asr_msgs.msg import EpisodeStatus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
+
 
 def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:
     params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra]

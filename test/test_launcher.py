@@ -17,9 +17,9 @@ from processes import SUPPORT, start, stop, wait_for_text  # noqa: E402
 
 RECORDER = """
   - name: episode_recorder
-    package: asr_sim_bridge
+    package: asr_common
     executable: episode_recorder
-    parameters: [package://asr_sim_bridge/config/recorder.yaml]
+    parameters: [package://asr_common/config/recorder.yaml]
     arguments: ["-p", "output:={bag}"]
 """
 
@@ -83,7 +83,8 @@ def test_bad_launch_file_is_one_sentence(tmp_path: Path) -> None:
 """)
     result = subprocess.run(['asr_launch', str(launch)], capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 2
-    assert result.stderr.strip() == "asr_launch: Package 'asr_sim_bridge' has no executable 'no_such_node' under AMENT_PREFIX_PATH."
+    assert result.stderr.strip() == ("asr_launch: Package 'asr_sim_bridge' has no executable 'no_such_node' "
+                                     'under AMENT_PREFIX_PATH.')
 
 
 def test_demo_launch_records_every_frame_of_every_topic(tmp_path: Path) -> None:

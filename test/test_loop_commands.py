@@ -1,4 +1,5 @@
-"""The loop's commands on tiny episodes: headless runs, data collection, episode reports, evaluation tables, bad input."""
+"""The loop's commands on tiny episodes: headless runs, data collection, episode reports, evaluation tables,
+bad input."""
 
 from __future__ import annotations
 
@@ -9,12 +10,14 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from asr_policy.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import SMALL, read_bag  # noqa: E402
 
-TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32'] for word in ('--param', override)]
+TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32']
+        for word in ('--param', override)]
 
 
 def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:
@@ -63,7 +66,9 @@ def test_a_bag_that_is_not_an_episode_gets_a_clear_error(tmp_path: Path) -> None
 
 
 def row(method: str, completeness: float, lpips: float | None = None) -> EpisodeRow:
-    return EpisodeRow(method, 'two_room', 1_000_000, 0, 100, True, 10.0, 20.0, 0.5, lpips, 0.2, completeness, 1.0, 60.0)
+    return EpisodeRow(method=method, scene='two_room', scene_seed=1_000_000, run_seed=0, frames=100, complete=True,
+                      path_length=10.0, psnr=20.0, ssim=0.5, lpips=lpips, depth_mae=0.2, completeness=completeness,
+                      decision_time=1.0, wall_seconds=60.0)
 
 
 def test_the_table_has_one_row_per_method_with_the_means(tmp_path: Path) -> None:

@@ -1,4 +1,5 @@
-"""The mapping node over real DDS: frames from the bridge become a map that beats a blank one; bad frames are dropped."""
+"""The mapping node over real DDS: frames from the bridge become a map that beats a blank one;
+bad frames are dropped."""
 
 from __future__ import annotations
 
@@ -14,12 +15,12 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
+from asr_common.geometry import camera_pose, quaternion_xyzw
+from asr_common.ros_convert import pose_msg
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.ros_convert import pose_msg
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.geometry import camera_pose, quaternion_xyzw
 from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode, slerp_yaw_pitch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))

@@ -8,8 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 from rosbags.highlevel import AnyReader
+
+from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import recorder_argv, start, stop, wait_for_text  # noqa: E402

@@ -11,17 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_msgs.msg import EpisodeStatus
+from asr_msgs.srv import GetFrameBudget, ResetEpisode
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
-from asr_msgs.msg import EpisodeStatus
-from asr_msgs.srv import GetFrameBudget, ResetEpisode
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
+from asr_sim_bridge.sim.tour import scripted_tour
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
@@ -70,15 +70,18 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     assert len(topics['/plan']) == 1  # the tour waited for the recorder before sending it
     status = topics['/episode_status'][-1]
     assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
-    assert status.path_length == pytest.approx((stamps[-1] - stamps[0]) / 1e9) and status.path_length >= moves.sum() - 1e-9
+    assert (status.path_length == pytest.approx((stamps[-1] - stamps[0]) / 1e9)
+            and status.path_length >= moves.sum() - 1e-9)
     # The mapping node took every frame before the tour had it save the map beside the bag.
     assert topics['/map_updated'][-1].frames_integrated == frames and topics['/map_updated'][-1].frames_dropped == 0
     assert len(topics['/gaussians']) >= 2 and topics['/gaussians'][-1].width == topics['/map_updated'][-1].num_gaussians
-    metrics = subprocess.run(['asr_map_metrics', str(tmp_path / 'tour_map' / 'map.ply'), '--bag', str(bag), '--views', '10',
+    metrics = subprocess.run(['asr_map_metrics', str(tmp_path / 'tour_map' / 'map.ply'), '--bag', str(bag),
+                              '--views', '10',
                               '--json', str(tmp_path / 'metrics.json')], capture_output=True, text=True, timeout=300)
     assert metrics.returncode == 0, metrics.stderr
     result = json.loads((tmp_path / 'metrics.json').read_text())
-    assert (result['scene'], result['seed'], result['gaussians']) == ('two_room', 0, topics['/map_updated'][-1].num_gaussians)
+    assert (result['scene'], result['seed'], result['gaussians']) == \
+        ('two_room', 0, topics['/map_updated'][-1].num_gaussians)
     mapped, blank = result['metrics'], result['blank']
     assert mapped['psnr'] > blank['psnr'] + 5 and mapped['completeness'] > 0.3 and mapped['lpips'] is None
     assert 'LPIPS not computed (no weights given)' in metrics.stdout
@@ -95,7 +98,8 @@ class Driver:
 
     def __init__(self) -> None:
         self.node = rclpy.create_node('bridge_test_driver')
-        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.statuses: list[EpisodeStatus] = []
         self.node.create_subscription(EpisodeStatus, 'episode_status', self.statuses.append, latched)
         self.goal = self.node.create_publisher(PoseStamped, 'goal_pose', 10)

@@ -19,13 +19,13 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.ros_convert import pose_msg
 from asr_mapping.clouds import map_clouds
 from asr_mapping.map_messages import cloud_msg
 from asr_mapping.rasterizer import Surfels
-from asr_mapping.voxels import Pinhole, VoxelMap
-from asr_sim_bridge.ros_convert import pose_msg
+from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT, builtin_scene
-from asr_sim_bridge.sim.geometry import camera_pose
 from asr_sim_bridge.sim.tour import VoxelPaths, look_around, with_headings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
@@ -51,7 +51,8 @@ class GraphWatcher(Watcher):
         self.requests = self.node.create_publisher(DecisionRequest, 'decision_request', LATCHED)
 
     def ask(self, step: int, frames: int, robot) -> TopoGraph:
-        self.requests.publish(DecisionRequest(episode_id='test', step_id=step, frames_required=frames, robot_pose=pose_msg(robot)))
+        self.requests.publish(DecisionRequest(episode_id='test', step_id=step, frames_required=frames,
+                                              robot_pose=pose_msg(robot)))
         self.spin_until(lambda: any(g.step_id == step for g in self.graphs), timeout=240)
         return next(g for g in self.graphs if g.step_id == step)
 
@@ -81,11 +82,13 @@ def two_floor_path(scene) -> list:
 
 def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: GraphWatcher) -> None:
     scene = builtin_scene('two_storey', 0)
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'scoring_width:=16', '-p', 'scoring_height:=16'],
+    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'scoring_width:=16',
+                     '-p', 'scoring_height:=16'],
                     log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_storey', '-p', 'width:=64', '-p', 'height:=64',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
-    skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0', '-p', 'scoring_timeout:=600.0'], log=tmp_path / 'skeleton.log')  # a slow CI machine
+    skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0', '-p', 'scoring_timeout:=600.0'],
+                     log=tmp_path / 'skeleton.log')  # a slow CI machine
     try:
         wait_for_text(skeleton, 'Skeleton graphs', timeout=60)
         wait_for_text(mapping, 'Mapping at', timeout=60)
@@ -117,7 +120,8 @@ def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: 
         assert (reach & upstairs).any() and (reach & ~upstairs).any()
         assert reach[candidates].any()
         assert len(graph.candidate_exploration) == len(graph.candidate_exploitation) == len(candidates)
-        assert len(graph.node_features) == 10 * len(positions) and 0 <= min(graph.node_features) <= max(graph.node_features) <= 1
+        assert (len(graph.node_features) == 10 * len(positions) and
+                0 <= min(graph.node_features) <= max(graph.node_features) <= 1)
         ros.spin_until(lambda: ros.bevs and ros.markers, timeout=30)
         bev = ros.bevs[-1]
         assert bev.step_id == 1 and len(bev.data) == len(bev.channels) * bev.height * bev.width
@@ -145,7 +149,9 @@ def publish_map(ros: GraphWatcher) -> None:
     """A small mapped wall, as the mapping node would publish it (no mapping node, so no scoring service)."""
     voxels = VoxelMap()
     look_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    voxels.integrate(np.full((64, 64), 2.1, np.float32), Pinhole(50.0, 50.0, 31.5, 31.5), look_x, np.array([0.15, 0.15, 1.05]))
+    voxels.integrate(np.full((64, 64), 2.1, np.float32),
+                     Intrinsics(width=64, height=64, fx=50.0, fy=50.0, cx=31.5, cy=31.5), look_x,
+                     np.array([0.15, 0.15, 1.05]))
     no_surfels = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
                          torch.zeros(0))
     header = Header(frame_id='map')

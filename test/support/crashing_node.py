@@ -3,7 +3,6 @@
 import time
 
 import rclpy
-
 from asr_msgs.msg import EpisodeStatus
 
 

@@ -23,12 +23,12 @@ class Running(NamedTuple):
         return self.log.read_text(errors='replace')
 
 
-def start(argv: list[str], *, log: Path, cwd: Path | None = None) -> Running:
-    """Start ``argv`` in its own process group, stdout and stderr into ``log``."""
+def start(argv: list[str], *, log: Path, cwd: Path | None = None, env: dict[str, str] | None = None) -> Running:
+    """Start ``argv`` in its own process group (in ``env``, default this one), stdout and stderr into ``log``."""
     handle = log.open('wb')
     process = subprocess.Popen(
         argv, stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-        cwd=cwd, start_new_session=True, env={**os.environ, 'PYTHONUNBUFFERED': '1'},
+        cwd=cwd, start_new_session=True, env={**(os.environ if env is None else env), 'PYTHONUNBUFFERED': '1'},
     )
     handle.close()
     return Running(process, log)
@@ -41,7 +41,8 @@ def wait_for_text(running: Running, text: str, *, timeout: float = 30.0) -> None
         if text in running.output():
             return
         if running.process.poll() is not None:
-            raise AssertionError(f'process exited ({running.process.returncode}) before printing {text!r}:\n{running.output()}')
+            raise AssertionError(f'process exited ({running.process.returncode}) before printing {text!r}:\n'
+                                 f'{running.output()}')
         time.sleep(0.05)
     raise AssertionError(f'{text!r} did not appear within {timeout} s:\n{running.output()}')
 
