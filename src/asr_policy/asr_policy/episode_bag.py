@@ -15,7 +15,7 @@ from asr_common.bag.writer import EpisodeBagWriter
 from asr_common.errors import ConfigError
 from asr_common.launch_description import package_share
 
-MAP_TOPICS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians', 'map_updated', 'graph', 'bev',
+MAP_TOPICS = ('occupancy', 'free_space', 'frontiers', 'rois', 'gaussians', 'map_updated',
               'graph_markers')  # latched with depth 1 by their nodes, as the bag's QoS metadata says
 
 

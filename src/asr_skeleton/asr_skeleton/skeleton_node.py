@@ -49,8 +49,10 @@ class SkeletonNode(Node):
         self.create_subscription(PoseStamped, p['pose_topic'], self.core.add_pose, deep)
         self.create_subscription(DecisionRequest, p['request_topic'], self._on_request, deep)
         self._client = self.create_client(ScoreViewpoints, p['score_service'])
-        self._graph_pub = self.create_publisher(TopoGraph, p['graph_topic'], latched)
-        self._bev_pub = self.create_publisher(BevImage, p['bev_topic'], latched)
+        # One graph and BEV per decision, an event stream: with a history of one, a graph published
+        # before a slower reader (the recorder) acknowledged the previous one replaced it there.
+        self._graph_pub = self.create_publisher(TopoGraph, p['graph_topic'], deep)
+        self._bev_pub = self.create_publisher(BevImage, p['bev_topic'], deep)
         self._marker_pub = self.create_publisher(MarkerArray, p['markers_topic'], latched)
         self.create_timer(0.5, self._check_timeouts)
         self.get_logger().info(f"Skeleton graphs ({p['graph_kind']}, {p['profile']}) at {p['resolution']} m voxels")
