@@ -20,9 +20,11 @@ import numpy as np
 from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, TopoGraph
 from std_msgs.msg import Header
 
+from asr_common.geometry import Pose
 from asr_common.launch_description import package_share
 from asr_common.logs import LogLine
 from asr_common.node_config import node_parameters
+from asr_common.ros_convert import pose_from_msg
 from asr_mapping.mapping_core import MappingCore
 from asr_mapping.params import PARAMS as MAPPING_PARAMS
 from asr_mapping.params import mapping_config
@@ -35,6 +37,7 @@ from asr_policy.params import loop_config
 from asr_sim_bridge.bridge_core import BridgeCore, Output
 from asr_sim_bridge.params import PARAMS as BRIDGE_PARAMS
 from asr_sim_bridge.params import bridge_config, frames_config
+from asr_sim_bridge.sim.scene import Scene
 from asr_skeleton.graph_core import GraphOutput, SkeletonCore
 from asr_skeleton.params import PARAMS as SKELETON_PARAMS
 from asr_skeleton.params import skeleton_config
@@ -85,6 +88,8 @@ class EpisodeSummary(NamedTuple):
     ending: str
     terminal: bool
     trajectory: np.ndarray  # (F, 3) camera positions, one per frame
+    poses: list[Pose]  # the camera pose of each frame
+    world: Scene  # the simulated scene the bridge rendered
     records: list[DecisionRecord]
     timings: Timings
     wall_seconds: float
@@ -104,6 +109,7 @@ class _Episode:
         self.loop = PolicyLoop(loop_config(settings.policy), header=lambda: self._header('policy'))
         self.actions: deque[Action] = deque()
         self.mapping_seconds: list[float] = []
+        self.poses: list[Pose] = []
 
     def _header(self, node: str) -> Header:
         return Header(stamp=self.bridge.stamp(), frame_id=getattr(self.settings, node)['map_frame'])
@@ -149,6 +155,7 @@ class _Episode:
         messages = output.messages
         if 'pose' in messages:
             self._frame(messages)
+            self.poses.append(pose_from_msg(messages['pose'].pose))
             self.skeleton.add_pose(messages['pose'])
             self.actions.extend(self.loop.on_pose(messages['pose']))
             if self.on_frame:
@@ -224,6 +231,7 @@ def run_episode(settings: Settings, *, sink: Sink,
         episode_id=episode.bridge.episode_id, scene=episode.bridge.scene.name, seed=settings.sim_bridge['seed'],
         policy=episode.loop.policy.name, frames=robot.frames_used, path_length=robot.path_length,
         steps=episode.loop.step, ending=end.why, terminal=end.terminal,
-        trajectory=np.array(episode.skeleton.trajectory).reshape(-1, 3), records=records, timings=timings,
+        trajectory=np.array(episode.skeleton.trajectory).reshape(-1, 3), poses=episode.poses,
+        world=episode.bridge.scene, records=records, timings=timings,
         wall_seconds=time.perf_counter() - started, surfels=episode.mapping.mapper.surfels.surfels(),
         map_files=map_files)

@@ -1,0 +1,170 @@
+"""Exploration apart from mapping: frames' coverage, map completeness and where the decisions went.
+
+Runs headless episodes (no bag) of each policy on held-out test scenes of a built-in
+family and prints, per episode and on average:
+
+- frames' coverage: the share of the observable surface the frames' own depth points
+  reach (``asr_mapping.coverage``), and the map's completeness at 5 cm;
+- the share of frames that added new surface (at least 0.1 % of it);
+- candidate locality: the mean share of each graph's candidates lying more than 3 m
+  from the robot, and the mean distance of the farthest one;
+- revisits: the share of decisions whose goal looks at a point that at least 3 earlier
+  frames already saw (the point the goal's optical axis hits, checked against each
+  earlier frame's depth), and the share of decisions whose utility came mostly from
+  the low-confidence (exploitation) term;
+- frames and coverage at given checkpoints (``--at``), e.g. 96 for the scripted tour.
+
+    source scripts/env.sh && python bench/exploration.py --scene apartment --scenes 2 --budget 200
+    python bench/exploration.py --scene two_room --budget 120 --reduced --policies activegs
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import open3d as o3d
+from tqdm import tqdm
+
+from asr_common.ros_convert import pose_from_msg
+from asr_common.threads import limit_threads
+from asr_mapping.coverage import frames_coverage
+from asr_mapping.metrics import completeness_accuracy
+from asr_policy.headless import load_settings, run_episode
+from asr_policy.policies import EXPLORATION_WEIGHT
+from asr_sim_bridge.sim.builtin_scenes import SeedFamily, seed_for
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+
+REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
+           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
+
+
+class Capture:
+    """A sink that keeps the graphs and decision records an episode publishes."""
+
+    def __init__(self) -> None:
+        self.graphs, self.records = {}, []
+
+    def write(self, topic: str, stamp_ns: int, msg: object) -> None:
+        if topic == '/graph':
+            self.graphs[msg.step_id] = msg
+        elif topic == '/decision_record':
+            self.records.append(msg)
+
+    def close(self) -> None:
+        pass
+
+
+def locality(graphs: dict) -> tuple[float, float]:
+    """Mean share of candidates over 3 m from the robot, mean distance of the farthest candidate."""
+    far, farthest = [], []
+    for graph in graphs.values():
+        if not len(graph.candidate_nodes):
+            continue
+        nodes = np.array([[p.x, p.y, p.z] for p in graph.node_positions])
+        distance = np.linalg.norm(nodes[list(graph.candidate_nodes)] - nodes[graph.robot_node], axis=1)
+        far.append(float((distance > 3.0).mean()))
+        farthest.append(float(distance.max()))
+    return (float(np.mean(far)), float(np.mean(farthest))) if far else (0.0, 0.0)
+
+
+def revisits(scene, poses, records, graphs, *, size: int = 64, seen_by: int = 3) -> tuple[float, float]:
+    """Share of decisions looking at a point ``seen_by`` earlier frames saw; share driven by exploitation."""
+    model = sim_camera(width=size, height=size)
+    k, camera = model.intrinsics, RgbdCamera(scene, model)
+    depths = [camera.render(p).depth for p in poses]
+    caster = scene.raycasting_scene()
+    positions = np.array([p.position for p in poses])
+    revisited, exploiting = [], []
+    for record in records:
+        goal = pose_from_msg(record.goal)
+        ray = np.array([[*goal.position, *goal.forward]], np.float32)
+        t = float(caster.cast_rays(o3d.core.Tensor(ray))['t_hit'].numpy()[0])
+        graph = graphs.get(record.step_id)
+        if graph is not None and 0 <= record.chosen_candidate < len(graph.candidate_exploration):
+            explore = EXPLORATION_WEIGHT * graph.candidate_exploration[record.chosen_candidate]
+            exploiting.append(float(graph.candidate_exploitation[record.chosen_candidate] > explore))
+        if not np.isfinite(t) or t > model.depth_max:
+            revisited.append(0.0)
+            continue
+        point = goal.position + t * goal.forward
+        count = 0
+        for f in range(_frame_index(positions, goal.position)):
+            local = poses[f].rotation.T @ (point - poses[f].position)
+            if local[2] <= model.depth_min or local[2] > model.depth_max:
+                continue
+            u, v = k.fx * local[0] / local[2] + k.cx, k.fy * local[1] / local[2] + k.cy
+            if 0 <= u < size and 0 <= v < size and abs(depths[f][int(v), int(u)] - local[2]) < 0.15:
+                count += 1
+        revisited.append(float(count >= seen_by))
+    return (float(np.mean(revisited)) if revisited else 0.0, float(np.mean(exploiting)) if exploiting else 0.0)
+
+
+def _frame_index(positions: np.ndarray, goal: np.ndarray) -> int:
+    """The frames before the robot reached ``goal`` (the first frame within 1 cm of it; all when none)."""
+    at = np.flatnonzero(np.linalg.norm(positions - goal, axis=1) < 0.01)
+    return int(at[0]) if len(at) else len(positions)
+
+
+def episode(args, policy: str, scene_seed: int) -> dict:
+    settings = load_settings([f'sim_bridge:scene:={args.scene}', f'sim_bridge:seed:={scene_seed}',
+                              f'sim_bridge:frame_budget:={args.budget}', f'policy:policy:={policy}',
+                              f'policy:seed:={args.run_seed}', f'skeleton:seed:={args.run_seed}',
+                              *(REDUCED if args.reduced else []), *args.param])
+    capture = Capture()
+    summary = run_episode(settings, sink=capture)
+    coverage = frames_coverage(summary.world, summary.poses)
+    surface = summary.world.observable_surface_points(100_000)
+    completeness = completeness_accuracy(summary.surfels.means.detach().cpu().numpy(), surface)[0]
+    far, farthest = locality(capture.graphs)
+    revisited, exploiting = revisits(summary.world, summary.poses, capture.records, capture.graphs)
+    at = {n: float(coverage.curve[min(n, len(coverage.curve)) - 1]) for n in args.at}
+    return dict(policy=policy, seed=scene_seed, frames=summary.frames, decisions=summary.steps,
+                path=summary.path_length, complete=summary.terminal, coverage=coverage.final,
+                completeness=completeness, adding=coverage.adding_share(), far=far, farthest=farthest,
+                revisited=revisited, exploiting=exploiting, at=at, wall=summary.wall_seconds, ending=summary.ending)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--scene', default='apartment')
+    parser.add_argument('--scenes', type=int, default=2, help='held-out test scenes (seeds from 1000000 on)')
+    parser.add_argument('--first', type=int, default=0, help='index of the first test scene')
+    parser.add_argument('--budget', type=int, default=200)
+    parser.add_argument('--policies', nargs='+', default=['activegs', 'nearest_frontier', 'random'])
+    parser.add_argument('--run-seed', type=int, default=0)
+    parser.add_argument('--reduced', action='store_true', help="the loop tests' reduced setting (64x64 frames, ...)")
+    parser.add_argument('--at', type=int, nargs='*', default=[96, 120], help='frames to report the coverage at')
+    parser.add_argument('--param', action='append', default=[])
+    parser.add_argument('--threads', type=int, default=2)
+    args = parser.parse_args()
+    limit_threads(args.threads)
+    print(f'{len(os.sched_getaffinity(0))} cores; {args.scene} test scenes {args.first}..'
+          f'{args.first + args.scenes - 1}, budget {args.budget}, {"reduced" if args.reduced else "full"} setting, '
+          f'overrides {args.param or "none"}')
+    rows = []
+    work = [(p, seed_for(SeedFamily.TEST, args.first + i)) for i in range(args.scenes) for p in args.policies]
+    for policy, seed in tqdm(work, desc='episodes', unit='episode'):
+        row = episode(args, policy, seed)
+        rows.append(row)
+        at = ' '.join(f'@{n}: {v:.3f}' for n, v in row['at'].items())
+        tqdm.write(f"{policy:>16} seed {seed}: {row['frames']} frames, {row['decisions']} decisions, "
+                   f"{row['path']:.1f} m, coverage {row['coverage']:.3f} ({at}), completeness "
+                   f"{row['completeness']:.3f}, frames adding {row['adding']:.2f}, candidates >3 m "
+                   f"{row['far']:.2f} (farthest {row['farthest']:.1f} m), revisits {row['revisited']:.2f}, "
+                   f"exploiting {row['exploiting']:.2f}, {row['wall']:.0f} s; {row['ending']}")
+    for policy in args.policies:
+        mine = [r for r in rows if r['policy'] == policy]
+        mean = {k: np.mean([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness', 'adding',
+                                                           'far', 'revisited', 'exploiting')}
+        at = ' '.join(f"@{n}: {np.mean([r['at'][n] for r in mine]):.3f}" for n in args.at)
+        print(f"{policy:>16} mean of {len(mine)}: frames {mean['frames']:.0f}, path {mean['path']:.1f} m, "
+              f"coverage {mean['coverage']:.3f} ({at}), completeness {mean['completeness']:.3f}, "
+              f"frames adding {mean['adding']:.2f}, candidates >3 m {mean['far']:.2f}, revisits "
+              f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, completed "
+              f"{sum(r['complete'] for r in mine)}")
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,62 @@
+"""What the frames themselves saw: the share of the observable surface their depth points reach.
+
+This measures exploration apart from mapping. A policy's frames bound what any map made
+from them can hold; the map's completeness then says how much of that the mapper kept.
+Each frame's depth is ray-cast from the simulated scene at ``size`` x ``size`` (the sim
+camera's 60x60 degrees and 0.3-4 m range) and back-projected; a surface point counts as
+covered once some frame's point lies within ``threshold`` of it, as completeness counts.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from asr_common.geometry import Pose
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.scene import Scene
+
+
+class Coverage(NamedTuple):
+    """Per frame, the share of the observable surface covered so far, and the share that frame added."""
+
+    curve: np.ndarray  # (F,) non-decreasing, in [0, 1]
+    added: np.ndarray  # (F,) the step of the curve at each frame
+
+    @property
+    def final(self) -> float:
+        return float(self.curve[-1]) if len(self.curve) else 0.0
+
+    def adding_share(self, *, minimum: float = 0.001) -> float:
+        """The share of frames that added at least ``minimum`` of the observable surface."""
+        return float((self.added >= minimum).mean()) if len(self.added) else 0.0
+
+
+def depth_points(depth: np.ndarray, pose: Pose, *, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """World points (N, 3) of a depth image's valid pixels (metres along the optical axis, 0 = none)."""
+    v, u = np.nonzero(depth > 0)
+    z = depth[v, u]
+    camera = np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], 1)
+    return camera @ pose.rotation.T + pose.position
+
+
+def frames_coverage(scene: Scene, poses: list[Pose], *, size: int = 128, threshold: float = 0.05,
+                    surface_points: int = 100_000) -> Coverage:
+    """The coverage curve of the frames taken at ``poses`` (camera optical frames), in their order."""
+    model = sim_camera(width=size, height=size)
+    k, camera = model.intrinsics, RgbdCamera(scene, model)
+    surface = scene.observable_surface_points(surface_points)
+    first_seen = np.full(len(surface), len(poses))
+    open_points = np.arange(len(surface))
+    for index, pose in enumerate(poses):
+        points = depth_points(camera.render(pose).depth, pose, fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy)
+        if not len(points) or not len(open_points):
+            continue
+        near = cKDTree(points).query(surface[open_points], distance_upper_bound=threshold)[0] <= threshold
+        first_seen[open_points[near]] = index
+        open_points = open_points[~near]
+    counts = np.bincount(first_seen, minlength=len(poses) + 1)[:len(poses)]
+    added = counts / max(len(surface), 1)
+    return Coverage(np.cumsum(added), added)
