@@ -41,6 +41,7 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(tmp_pat
     report = run('asr_episode_report', str(tmp_path / 'data' / 'episode_00000'), '--output', str(tmp_path / 'r.png'))
     assert report.returncode == 0, report.stderr
     assert 'frames' in report.stdout and 'completeness at 5 cm' in report.stdout
+    assert "frames' coverage" in report.stdout
     assert (tmp_path / 'r.png').read_bytes()[:4] == b'\x89PNG'
 
 
@@ -67,7 +68,8 @@ def test_a_bag_that_is_not_an_episode_gets_a_clear_error(tmp_path: Path) -> None
 
 def row(method: str, completeness: float, lpips: float | None = None) -> EpisodeRow:
     return EpisodeRow(method=method, scene='two_room', scene_seed=1_000_000, run_seed=0, frames=100, complete=True,
-                      path_length=10.0, psnr=20.0, ssim=0.5, lpips=lpips, depth_mae=0.2, completeness=completeness,
+                      path_length=10.0, psnr=20.0, ssim=0.5, lpips=lpips, depth_mae=0.2, coverage=completeness + 0.1,
+                      completeness=completeness,
                       decision_time=1.0, wall_seconds=60.0)
 
 
@@ -81,4 +83,5 @@ def test_the_table_has_one_row_per_method_with_the_means(tmp_path: Path) -> None
     assert len(list(csv.reader(episodes.open()))) == 4
     text = markdown.read_text()
     assert '| Method |' in text and '| activegs | 2 | 2 |' in text and '—' in text  # LPIPS not computed
-    assert next(csv.DictReader(table_csv.open()))['completeness'] == '0.7'
+    first = next(csv.DictReader(table_csv.open()))
+    assert first['completeness'] == '0.7' and float(first['coverage']) == pytest.approx(0.8)

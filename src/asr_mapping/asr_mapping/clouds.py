@@ -51,7 +51,7 @@ class MapClouds(NamedTuple):
     rois: Rois  # row k is the ROI with id k in the rois cloud
 
 
-def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
+def map_clouds(voxels: VoxelMap, surfels: Surfels, *, roi_max_views: int = 5) -> MapClouds:
     """Occupied and free voxels, frontiers, ROIs (with normals, kind and id) and Gaussians as named-field clouds."""
     states = voxels.states()
     occupied = voxels.centres(np.argwhere(states == VoxelState.OCCUPIED))
@@ -62,7 +62,8 @@ def map_clouds(voxels: VoxelMap, surfels: Surfels) -> MapClouds:
         confidences, colours = surfels.confidences.cpu().numpy(), surfels.colours.cpu().numpy()
         scales = surfels.scales.cpu().numpy()
         normals = quaternion_matrices(surfels.quaternions).cpu().numpy()[:, :, 2] if len(means) else np.zeros((0, 3))
-    rois = regions_of_interest(voxels, means=means, normals=normals, opacities=opacities, confidences=confidences)
+    rois = regions_of_interest(voxels, means=means, normals=normals, opacities=opacities, confidences=confidences,
+                               max_views=roi_max_views)
     roi_centres = voxels.centres(rois.indices)
     clouds = {
         'occupancy': pack(dict(zip('xyz', occupied.T))),

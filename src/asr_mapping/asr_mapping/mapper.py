@@ -27,6 +27,7 @@ class MapperConfig(NamedTuple):
     surfels: MapConfig = MapConfig()
     scoring: ScoringConfig = ScoringConfig()
     device: str = 'auto'  # auto: CUDA when present
+    roi_max_views: int = 5  # a low-confidence ROI that this many frames observed is retired
 
 
 def torch_device(name: str) -> str:
@@ -54,7 +55,7 @@ class Mapper:
 
     def clouds(self) -> MapClouds:
         """The maps as clouds; the ROI ids of later scores refer to this call's rois cloud."""
-        maps = map_clouds(self.voxels, self.surfels.surfels())
+        maps = map_clouds(self.voxels, self.surfels.surfels(), roi_max_views=self.config.roi_max_views)
         self.rois = maps.rois
         return maps
 

@@ -40,6 +40,7 @@ PARAMS = {
     'gaussians_every': Param(5, 'publish the Gaussians cloud every N frames (and on saving): it is large'),
     'scoring_width': Param(32, 'render and ray grid width of the viewpoint scoring'),
     'scoring_height': Param(32, 'render and ray grid height of the viewpoint scoring'),
+    'roi_max_views': Param(5, 'a low-confidence ROI whose voxel this many frames observed is retired'),
     'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
 }
 
@@ -60,6 +61,7 @@ def mapping_config(p: dict[str, Any]) -> MappingConfig:
     surfels = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
                         history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'])
     scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'])
-    mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'])
+    mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
+                          roi_max_views=p['roi_max_views'])
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],
                          sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'])

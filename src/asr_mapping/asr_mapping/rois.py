@@ -2,8 +2,11 @@
 
 A low-confidence ROI is a voxel with more than ``min_surfels`` surfels of opacity
 above ``opacity`` and confidence below ``confidence`` that touches free space; its
-normal is the mean normal of those surfels. A frontier ROI's normal is the mean
-direction to its free neighbours.
+normal is the mean normal of those surfels. One whose voxel ``max_views`` frames have
+already observed is retired: the mapper spawns new, unseen surfels wherever a frame shows
+a gap, so without it some ROI is always in view and holds the robot where it has looked
+most (ActiveGS's confidence rises with views; ours resets with every spawned surfel).
+A frontier ROI's normal is the mean direction to its free neighbours.
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def regions_of_interest(voxels: VoxelMap, *, means: np.ndarray, normals: np.ndarray, opacities: np.ndarray,
                         confidences: np.ndarray, min_surfels: int = 5, opacity: float = 0.7,
-                        confidence: float = 0.3) -> Rois:
+                        confidence: float = 0.3, max_views: int = 5) -> Rois:
     """Frontier and low-confidence ROIs of the current maps (surfel fields as numpy arrays)."""
     states = voxels.states()
     frontier = voxels.frontiers()
@@ -62,7 +65,8 @@ def regions_of_interest(voxels: VoxelMap, *, means: np.ndarray, normals: np.ndar
     crowded = counts > min_surfels
     touches_free = ((_neighbour_states(states, unique) == VoxelState.FREE).any(axis=1) if len(unique)
                     else np.zeros(0, bool))
-    chosen = crowded & touches_free
+    fresh = voxels.views[tuple(unique.T)] < max_views if len(unique) else np.zeros(0, bool)
+    chosen = crowded & touches_free & fresh
     sums = np.zeros((len(unique), 3))
     np.add.at(sums, inverse.reshape(-1), weak_normals)
     low = unique[chosen]

@@ -1,9 +1,12 @@
 """Log-odds voxel occupancy from depth frames, with frontiers, and bounds that grow with what is seen.
 
-Rays are integrated vectorised: every second valid pixel marks its end voxel as hit,
-a subsample of the rays marks the voxels it passes as missed (every 8th pixel in
-each direction: at 512 pixels over 60 degrees that is 7 cm apart at 4 m, well
-inside a 0.3 m voxel), and each voxel is updated at most once per frame.
+Rays are integrated vectorised: valid pixels about 0.26 degrees apart mark their end
+voxels as hit, a subsample of the rays about 1 degree apart marks the voxels it passes
+as missed (at 512 pixels over 60 degrees, every 2nd and every 8th pixel: 7 cm apart
+at 4 m, well inside a 0.3 m voxel), and each voxel is updated at most once per frame.
+The strides follow the focal length, so a small image carves free space as densely as
+a large one (a fixed stride of 8 left a 64-pixel image 64 rays, and free space full of
+unknown holes that looked like frontiers). Each voxel counts the frames that observed it.
 The grid grows when a frame sees beyond it; nothing about the scene is known in advance.
 """
 
@@ -36,6 +39,15 @@ class LogOdds(NamedTuple):
     occupied_above: float = 0.0
 
 
+RAY_SPACING = 1 / 55.0  # radians between free-space rays (8 pixels at the sim camera's 512 x 512)
+HIT_SPACING = 1 / 220.0  # radians between end points marked as hit (2 pixels there)
+
+
+def stride(fx: float, spacing: float) -> int:
+    """Pixels between samples ``spacing`` radians apart at focal length ``fx`` (at least 1)."""
+    return max(1, int(round(fx * spacing)))
+
+
 class IntegrationStats(NamedTuple):
     """Voxels touched by one frame."""
 
@@ -57,6 +69,7 @@ class VoxelMap:
         self.origin = np.zeros(3)
         self.log_odds = np.zeros((0, 0, 0), dtype=np.float32)
         self.observed = np.zeros((0, 0, 0), dtype=bool)
+        self.views = np.zeros((0, 0, 0), dtype=np.uint16)  # frames that observed each voxel
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -86,9 +99,14 @@ class VoxelMap:
 
     def integrate(
         self, depth: np.ndarray, intrinsics: Intrinsics, rotation: np.ndarray, position: np.ndarray, *,
-        ray_stride: int = 8, hit_stride: int = 2,
+        ray_stride: int | None = None, hit_stride: int | None = None,
     ) -> IntegrationStats:
-        """Fuse one depth frame (metres along the optical axis, 0 = no return) taken from a camera pose."""
+        """Fuse one depth frame (metres along the optical axis, 0 = no return) taken from a camera pose.
+
+        The strides default to ``RAY_SPACING`` and ``HIT_SPACING`` at the camera's focal length.
+        """
+        ray_stride = ray_stride or stride(intrinsics.fx, RAY_SPACING)
+        hit_stride = hit_stride or stride(intrinsics.fx, HIT_SPACING)
         rows, cols = np.nonzero(depth[::hit_stride, ::hit_stride] > 0)
         rows, cols = rows * hit_stride, cols * hit_stride
         ends = self._world_points(depth, intrinsics, rotation, position, rows, cols)
@@ -106,6 +124,8 @@ class VoxelMap:
         self.log_odds[hit] += self.model.hit
         np.clip(self.log_odds, self.model.minimum, self.model.maximum, out=self.log_odds)
         self.observed |= hit | missed
+        seen = hit | missed
+        self.views[seen] = np.minimum(self.views[seen].astype(np.int64) + 1, np.iinfo(np.uint16).max)
         return IntegrationStats(int(hit.sum()), int(missed.sum()), grew)
 
     def _world_points(self, depth, intrinsics: Intrinsics, rotation, position, rows, cols) -> np.ndarray:
@@ -138,10 +158,11 @@ class VoxelMap:
         shape = (high - low).astype(int)
         log_odds = np.zeros(shape, dtype=np.float32)
         observed = np.zeros(shape, dtype=bool)
+        views = np.zeros(shape, dtype=np.uint16)
         if self.log_odds.size:
             at = (old_low - low).astype(int)
             region = tuple(slice(a, a + s) for a, s in zip(at, self.shape))
-            log_odds[region], observed[region] = self.log_odds, self.observed
+            log_odds[region], observed[region], views[region] = self.log_odds, self.observed, self.views
         self.origin = low * self.resolution
-        self.log_odds, self.observed = log_odds, observed
+        self.log_odds, self.observed, self.views = log_odds, observed, views
         return True

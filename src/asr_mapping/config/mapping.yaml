@@ -10,6 +10,7 @@ mapping:
     history: 1                  # history frames per step besides the newest
     spawn_spacing: 0.04         # voxel-downsampling of new surfels, metres (ActiveGS: 0.02)
     device: "auto"              # auto: CUDA when present; or cpu, cuda, cuda:1
+    roi_max_views: 5            # a low-confidence ROI whose voxel this many frames observed is retired
     depth_max: 4.0              # camera depth range, metres (confidence and scoring)
     max_pose_age: 0.05          # seconds a pose may be from its frame's stamp
     sync_slop: 0.01             # seconds depth and camera info may be from the colour image's stamp

@@ -69,3 +69,16 @@ def test_map_clouds_carry_named_fields_and_counts() -> None:
     assert len(rois['id']) == maps.num_rois and np.array_equal(rois['id'], np.arange(maps.num_rois))
     assert len(unpack(maps.clouds['occupancy'])['x']) == maps.num_occupied
     assert len(unpack(maps.clouds['free_space'])['x']) == maps.num_free > 0
+
+
+def test_a_low_confidence_roi_that_enough_frames_observed_is_retired() -> None:
+    grid = mapped_plane()
+    wall_voxel = grid.index_of(np.array([[2.25, 0.15, 0.15]]))[0]
+    means = grid.centres(wall_voxel[None])[0] + np.random.default_rng(0).uniform(-0.1, 0.1, size=(8, 3))
+    surfels = dict(means=means, normals=np.tile([-1.0, 0.0, 0.0], (8, 1)), opacities=np.full(8, 0.9),
+                   confidences=np.full(8, 0.1))
+    assert grid.views[tuple(wall_voxel)] == 1  # one frame observed it
+    assert np.any(regions_of_interest(grid, **surfels, max_views=2).kinds == RoiKind.LOW_CONFIDENCE)
+    assert not np.any(regions_of_interest(grid, **surfels, max_views=1).kinds == RoiKind.LOW_CONFIDENCE)
+    frontier = regions_of_interest(grid, **surfels, max_views=1).kinds == RoiKind.FRONTIER
+    assert frontier.sum() == len(grid.frontiers())  # frontiers are never retired

@@ -79,3 +79,16 @@ def test_rendered_frame_of_a_built_in_scene_agrees_with_its_free_space() -> None
     # Voxels the map calls free lie in the scene's free space (their centres, give or take a voxel at surfaces).
     inside = scene.free_space.contains(free_centres)
     assert inside.mean() > 0.9
+
+
+def test_a_small_image_carves_free_space_as_a_large_one_does() -> None:
+    """The ray strides follow the focal length: 64 pixels must not leave free space full of unknown holes."""
+    free = []
+    for size in (512, 64):
+        k = Intrinsics(width=size, height=size, fx=size / (2 * np.tan(np.radians(30))),
+                       fy=size / (2 * np.tan(np.radians(30))), cx=(size - 1) / 2, cy=(size - 1) / 2)
+        grid = VoxelMap(resolution=0.3)
+        grid.integrate(np.full((size, size), 3.9, np.float32), k, LOOK_X, np.zeros(3))
+        free.append(int((grid.states() == VoxelState.FREE).sum()))
+        assert grid.views.max() == 1 and (grid.views > 0).sum() == grid.observed.sum()
+    assert free[1] >= 0.9 * free[0]

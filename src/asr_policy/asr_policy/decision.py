@@ -6,6 +6,7 @@ through these same functions, so a graph gives the same plan either way.
 
 from __future__ import annotations
 
+from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
@@ -15,12 +16,19 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
-from asr_common.geometry import Pose
+from asr_common.geometry import Pose, camera_pose
 from asr_common.ros_convert import pose_from_msg, pose_msg
 from asr_policy.observation import observation
 from asr_policy.paths import Reach, path_to, reach_from
 from asr_policy.policies import Choice, Observation, Policy
 from asr_policy.rewards import reward
+
+
+class Transit(Enum):
+    """Where the camera looks between the robot and the goal."""
+
+    TRAVEL = 'travel'  # along the path; the last stretch turns to the goal's view
+    GOAL = 'goal'  # the goal's view the whole way
 
 
 class Decision(NamedTuple):
@@ -70,6 +78,17 @@ def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: fl
     return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
 
 
+def without_goals(seen: Observation, failed: list[np.ndarray], *, radius: float = 0.3) -> Observation:
+    """The observation without the edges of candidates within ``radius`` of a goal the robot failed to reach."""
+    if not failed or not len(seen.edges) or not len(seen.candidate_nodes):
+        return seen
+    points = seen.positions[seen.candidate_nodes]
+    near = (np.linalg.norm(points[:, None, :] - np.asarray(failed)[None], axis=2) <= radius).any(1)
+    dropped = np.asarray(seen.candidate_nodes)[near]
+    keep = ~np.isin(seen.edges, dropped).any(1)
+    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+
+
 def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool:
     """Whether a candidate reachable from the robot still sees ``share`` or more unexplored space."""
     reach = reach or reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
@@ -79,7 +98,8 @@ def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool
 
 def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
            blocked: list[Segment] | None = None, completion_share: float = 0.01,
-           bev: np.ndarray | None = None) -> Decision:
+           bev: np.ndarray | None = None, transit: Transit = Transit.TRAVEL,
+           failed_goals: list[np.ndarray] | None = None) -> Decision:
     """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
 
     A viewpoint is a reachable candidate that still sees unexplored space: at least
@@ -91,11 +111,14 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     ``blocked``: segments the robot could not take a single step along from where it stands;
     paths avoid them, and viewpoints reachable only through them do not count as reachable.
     ``bev``: the same step's BEV (``bev_array``), which the observation carries for policies that look at it.
+    ``transit``: where the camera looks on the way (the bridge turns between waypoints' headings).
+    ``failed_goals``: goals whose motion was blocked or refused; candidates there are not offered
+    again, or the robot walks the same blocked way to the same goal over and over.
     """
     full = graph_observation(graph, bev)
     if not len(full.positions):
         return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
-    seen = without_segments(full, blocked or [])
+    seen = without_goals(without_segments(full, blocked or []), failed_goals or [])
     reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
     if not _has_viewpoint(seen, reach, completion_share):
         if len(seen.edges) < len(full.edges) and _has_viewpoint(full, None, completion_share):
@@ -106,10 +129,27 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     choice = policy.choose(seen, rng=rng)
     goal = pose_from_msg(graph.candidate_poses[choice.candidate])
     nodes = path_to(reach, choice.node)
-    # On the way the camera turns toward the goal's view and keeps it: the frames taken in
-    # transit then already look where the policy chose to look.
-    waypoints = [*(Pose(goal.rotation, p) for p in seen.positions[nodes[1:-1]]), goal]
+    waypoints = [*transit_poses(seen.positions[nodes[1:-1]], goal, transit=transit), goal]
     return Decision(seen, choice, goal, waypoints, '', False)
+
+
+def transit_poses(points: np.ndarray, goal: Pose, *, transit: Transit) -> list[Pose]:
+    """The camera poses at the path's graph nodes between the robot and the goal.
+
+    TRAVEL: each faces level toward the next point, so that the frames on the way look
+    ahead into where the robot goes (often a door into unseen space); the bridge turns
+    from one heading to the next along each stretch, and to the goal's view on the last.
+    GOAL: each holds the goal's view, so the frames in transit look where the goal will.
+    """
+    if transit is Transit.GOAL:
+        return [Pose(goal.rotation, p) for p in points]
+    following = [*points[1:], goal.position]
+    poses = []
+    for point, ahead in zip(points, following):
+        d = np.asarray(ahead) - point
+        yaw = float(np.arctan2(d[1], d[0])) if np.linalg.norm(d[:2]) > 1e-6 else None
+        poses.append(camera_pose(point, yaw=yaw, pitch=0.0) if yaw is not None else Pose(goal.rotation, point))
+    return poses
 
 
 def motion_messages(decision: Decision, header: Header) -> tuple[Path, PoseStamped]:
@@ -141,6 +181,7 @@ def close_record(record: DecisionRecord, *, travel_cost: float, complete: bool) 
 class AfterMotion(NamedTuple):
     stalled: int  # motions in a row that took no frame
     blocked: list[Segment]  # first segments that were blocked from where the robot stands
+    failed_goals: list[np.ndarray]  # goals of motions that were blocked or refused, for the whole episode
     ending: str  # why the episode ends ('' when it goes on)
 
 
@@ -157,7 +198,8 @@ def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float
 
 
 def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray, frames_at_goal: int, stalled: int,
-                 blocked: list[Segment], max_stalled: int, step: float) -> AfterMotion:
+                 blocked: list[Segment], max_stalled: int, step: float,
+                 failed_goals: list[np.ndarray] = ()) -> AfterMotion:
     """What the end of a motion from ``start`` means for the episode: budget spent, stalled, or go on.
 
     A path blocked at its first step (of ``step`` metres, the bridge's), or one into a goal
@@ -165,6 +207,9 @@ def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray
     another way; once the robot moves, the memory is cleared.
     """
     moved = status.frames_used != frames_at_goal
+    failed_goals = list(failed_goals)
+    if status.last_outcome in (EpisodeStatus.OUTCOME_BLOCKED, EpisodeStatus.OUTCOME_REJECTED) and decision.goal is not None:
+        failed_goals.append(decision.goal.position)
     stalled = 0 if moved else stalled + 1
     if moved:
         blocked = []
@@ -174,7 +219,8 @@ def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray
         points = [np.asarray(start, float), *(w.position for w in decision.waypoints)]
         blocked = [*blocked, (points[-2], points[-1])]  # the way into a goal the bridge refused
     if stalled >= max_stalled:
-        return AfterMotion(stalled, blocked, f'{stalled} goals in a row took no frame (last: {status.message})')
+        return AfterMotion(stalled, blocked, failed_goals,
+                           f'{stalled} goals in a row took no frame (last: {status.message})')
     if status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
-        return AfterMotion(stalled, blocked, f'the frame budget of {status.frame_budget} frames is spent')
-    return AfterMotion(stalled, blocked, '')
+        return AfterMotion(stalled, blocked, failed_goals, f'the frame budget of {status.frame_budget} frames is spent')
+    return AfterMotion(stalled, blocked, failed_goals, '')

@@ -18,10 +18,10 @@ from asr_policy.headless import load_settings, run_episode
 from asr_policy.workers import in_workers
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'psnr', 'ssim', 'lpips', 'depth_mae',
-           'completeness', 'decision_time')
+           'coverage', 'completeness', 'decision_time')
 HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed', 'frames': 'Frames',
             'path_length': 'Len. (m)', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS', 'depth_mae': 'DMAE (m)',
-            'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
+            'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
 
 
 class Job(NamedTuple):
@@ -46,6 +46,7 @@ class EpisodeRow(NamedTuple):
     ssim: float
     lpips: float | None
     depth_mae: float
+    coverage: float  # of the observable surface, by the frames' own depth points
     completeness: float
     decision_time: float
     wall_seconds: float
@@ -60,17 +61,17 @@ def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_
 
 def run_job(job: Job) -> EpisodeRow:
     """One episode and its metrics (in a worker process, whose thread count ``run_jobs`` set)."""
+    from asr_mapping.coverage import frames_coverage  # noqa: PLC0415
     from asr_mapping.evaluation import evaluate  # noqa: PLC0415
     from asr_mapping.lpips import Lpips  # noqa: PLC0415
     from asr_mapping.metrics import sample_test_views  # noqa: PLC0415
-    from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
     settings = load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
                               f'policy:policy:={job.method}', f'policy:seed:={job.run_seed}',
                               f'skeleton:seed:={job.run_seed}',
                               f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
                               *job.overrides])
     summary = run_episode(settings, sink=NoBag())
-    scene = load_scene(job.scene, seed=job.scene_seed)
+    scene = summary.world
     views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=summary.trajectory)
     network = Lpips.from_files(*job.lpips) if job.lpips else None
     metrics = evaluate(summary.surfels, scene, views, lpips=network)
@@ -79,7 +80,7 @@ def run_job(job: Job) -> EpisodeRow:
     return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
                       frames=summary.frames, complete=summary.terminal, path_length=summary.path_length,
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
-                      completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
+                      coverage=frames_coverage(scene, summary.poses).final, completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
 
 
 def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:

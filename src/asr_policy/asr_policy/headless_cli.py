@@ -14,6 +14,7 @@ from tqdm import tqdm
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
+from asr_mapping.coverage import Coverage, frames_coverage
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
 from asr_policy.policies import make_policy
@@ -47,19 +48,22 @@ def overrides_of(args: argparse.Namespace) -> list[str]:
     return [f'{name}:={value}' for name, value in shorthands if value is not None] + list(args.param)
 
 
-def summary_dict(summary: EpisodeSummary) -> dict:
+def summary_dict(summary: EpisodeSummary, coverage: Coverage) -> dict:
     timings = {name: float(np.mean(values)) if values else 0.0 for name, values in summary.timings._asdict().items()}
     return {'episode_id': summary.episode_id, 'scene': summary.scene, 'seed': summary.seed, 'policy': summary.policy,
             'frames': summary.frames, 'path_length': summary.path_length, 'steps': summary.steps,
             'ending': summary.ending, 'complete': summary.terminal, 'wall_seconds': summary.wall_seconds,
-            'mean_seconds': timings, 'trajectory': summary.trajectory.tolist()}
+            'mean_seconds': timings, 'coverage': coverage.final, 'frames_adding': coverage.adding_share(),
+            'coverage_curve': coverage.curve.tolist(), 'trajectory': summary.trajectory.tolist()}
 
 
-def describe(summary: EpisodeSummary) -> str:
+def describe(summary: EpisodeSummary, coverage: Coverage) -> str:
     t = {name: float(np.mean(v)) if v else 0.0 for name, v in summary.timings._asdict().items()}
     return (f"Episode '{summary.episode_id}' on {summary.scene} (seed {summary.seed}), policy {summary.policy}: "
             f'{summary.frames} frames, {summary.path_length:.2f} m, {summary.steps} decisions in '
             f'{summary.wall_seconds:.1f} s; {summary.ending}.\n'
+            f"Frames' coverage: {coverage.final:.3f} of the observable surface "
+            f'({100 * coverage.adding_share():.0f} % of the frames added new surface).\n'
             f"Per decision: graph {t['graph']:.3f} s, scoring {t['scoring']:.3f} s, selection {t['selection']:.4f} s; "
             f"mapping {t['mapping']:.3f} s per frame.")
 
@@ -86,13 +90,14 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
         sink.close()
         for bar in bars:
             bar.close()
-    print(describe(summary))
+    coverage = frames_coverage(summary.world, summary.poses)
+    print(describe(summary, coverage))
     if not args.no_bag:
         print(f'Bag: {output}')
     if summary.map_files:
         print(f"Map: {', '.join(str(f) for f in summary.map_files)}")
     if args.json:
-        args.json.write_text(json.dumps(summary_dict(summary), indent=2) + '\n')
+        args.json.write_text(json.dumps(summary_dict(summary, coverage), indent=2) + '\n')
     return summary
 
 

@@ -87,6 +87,7 @@ class PolicyLoop:
         self._frames_at_goal = 0
         self._stalled = 0
         self._blocked: list[decision.Segment] = []
+        self._failed_goals: list[np.ndarray] = []
         self._decision: decision.Decision | None = None
         self._start: np.ndarray | None = None
         self._open: DecisionRecord | None = None
@@ -115,8 +116,9 @@ class PolicyLoop:
             actions.append(logs.warning(f'Step {self.step}: the goal ended {status.message}'))
         verdict = decision.after_motion(status, self._decision, start=self._start, frames_at_goal=self._frames_at_goal,
                                         stalled=self._stalled, blocked=self._blocked,
-                                        max_stalled=self.config.max_stalled, step=self.config.step)
-        self._stalled, self._blocked = verdict.stalled, verdict.blocked
+                                        max_stalled=self.config.max_stalled, step=self.config.step,
+                                        failed_goals=self._failed_goals)
+        self._stalled, self._blocked, self._failed_goals = verdict.stalled, verdict.blocked, verdict.failed_goals
         return actions + (self._end(terminal=False, why=verdict.ending) if verdict.ending else self._ask())
 
     def _motion_over(self, status: EpisodeStatus) -> bool:
@@ -136,7 +138,9 @@ class PolicyLoop:
             return []
         started = self._clock()
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
-                                 completion_share=self.config.completion_share, bev=bev)
+                                 completion_share=self.config.completion_share, bev=bev,
+                                 transit=decision.Transit(self.config.transit_heading),
+                                 failed_goals=self._failed_goals)
         if chosen.ending:
             return self._end(terminal=chosen.terminal, why=chosen.ending)
         actions = self._close_record(complete=False)

@@ -17,6 +17,8 @@ PARAMS = {
     'max_stalled': Param(5, 'end the episode after this many motions in a row that took no frame (refused, blocked)'),
     'completion_share': Param(0.01, 'a candidate is a viewpoint while this share of its rays ends in unknown space; '
                               'none reachable: the reconstruction is complete'),
+    'transit_heading': Param('travel', "where the camera looks on the way: 'travel' (along the path, turning to "
+                             "the goal's view on the last stretch) or 'goal' (the goal's view from the start)"),
     'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
     'threads': Param(1, 'torch, OpenMP and BLAS threads (the node idles while the others map and score)'),
     'map_frame': Param(names.MAP_FRAME, 'frame of the requests, plans and goals'),
@@ -42,9 +44,11 @@ class LoopConfig(NamedTuple):
     max_stalled: int
     completion_share: float
     step: float
+    transit_heading: str = 'travel'
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
     """The loop's configuration from the node's parameter values."""
     return LoopConfig(policy=p['policy'], seed=p['seed'], epsilon=p['epsilon'], max_stalled=p['max_stalled'],
-                      completion_share=p['completion_share'], step=p['step'])
+                      completion_share=p['completion_share'], step=p['step'],
+                      transit_heading=p['transit_heading'])

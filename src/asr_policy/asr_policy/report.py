@@ -2,7 +2,8 @@
 and curves over frames.
 
 Completeness over frames is measured from each recorded Gaussians cloud against the
-simulated scene's surface (the scene named in episode_status), so it needs the scene;
+simulated scene's surface (the scene named in episode_status), and the frames' coverage
+from the recorded camera poses re-rendered in that scene, so both need the scene;
 everything else comes from the bag alone.
 """
 
@@ -19,6 +20,8 @@ import numpy as np  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 
 from asr_common.errors import BagError  # noqa: E402
+from asr_common.ros_convert import pose_from_msg  # noqa: E402
+from asr_mapping.coverage import Coverage, frames_coverage  # noqa: E402
 from asr_mapping.metrics import completeness_accuracy  # noqa: E402
 from asr_sim_bridge.sim.scene import Scene  # noqa: E402
 from asr_skeleton.messages import cloud_columns  # noqa: E402
@@ -30,6 +33,7 @@ class EpisodeTrace(NamedTuple):
     """What a report shows, read from a bag."""
 
     positions: np.ndarray  # (F, 3) camera positions per frame
+    poses: list  # (F,) camera poses (asr_common.geometry.Pose) per frame
     status: object  # the last episode_status
     path: tuple[np.ndarray, np.ndarray]  # frames and path length along the path (metres) at each status
     updates: list  # map_updated messages
@@ -60,10 +64,11 @@ def read_trace(bag: Path) -> EpisodeTrace:
         raise BagError(f"Cannot read the episode bag '{bag}': {exc}") from None
     if not topics['/episode_status'] or not topics['/camera_pose']:
         raise BagError(f"'{bag}' holds no episode: it has no /episode_status or /camera_pose messages.")
-    positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
+    poses = [pose_from_msg(m.pose) for m in topics['/camera_pose']]
+    positions = np.array([p.position for p in poses])
     statuses = topics['/episode_status']
     path = (np.array([s.frames_used for s in statuses]), np.array([s.path_length for s in statuses]))
-    return EpisodeTrace(positions, statuses[-1], path, topics['/map_updated'], topics['/decision_record'],
+    return EpisodeTrace(positions, poses, statuses[-1], path, topics['/map_updated'], topics['/decision_record'],
                         (topics['/graph'] or [None])[-1], (topics['/bev'] or [None])[-1], topics['/gaussians'])
 
 
@@ -73,6 +78,11 @@ def completeness_curve(trace: EpisodeTrace, scene: Scene, *, points: int = 50_00
     frames = np.array([f for f, _ in trace.clouds])
     values = np.array([completeness_accuracy(c, surface)[0] if len(c) else 0.0 for _, c in trace.clouds])
     return frames, values
+
+
+def coverage_curve(trace: EpisodeTrace, scene: Scene) -> Coverage:
+    """The frames' coverage of the observable surface after each recorded frame."""
+    return frames_coverage(scene, trace.poses)
 
 
 def _bev_panel(ax, trace: EpisodeTrace) -> None:
@@ -103,17 +113,21 @@ def _bev_panel(ax, trace: EpisodeTrace) -> None:
     ax.set_title('last BEV: colour of the map, skeleton graph, candidates, trajectory', fontsize=9)
 
 
-def plot_report(trace: EpisodeTrace, output: Path, *, completeness: tuple[np.ndarray, np.ndarray] | None) -> Path:
+def plot_report(trace: EpisodeTrace, output: Path, *, completeness: tuple[np.ndarray, np.ndarray] | None,
+                coverage: Coverage | None = None) -> Path:
     """Write the PNG report."""
     figure = plt.figure(figsize=(13, 6.5))
     grid = figure.add_gridspec(3, 2, width_ratios=(1.2, 1.0))
     _bev_panel(figure.add_subplot(grid[:, 0]), trace)
     frames = np.array([u.frames_integrated for u in trace.updates])
     top = figure.add_subplot(grid[0, 1])
+    if coverage is not None and len(coverage.curve):
+        top.plot(np.arange(1, len(coverage.curve) + 1), coverage.curve, label="frames' coverage")
     if completeness is not None and len(completeness[0]):
-        top.plot(*completeness, marker='o', ms=3)
-        top.set_ylim(0, 1)
-    top.set_ylabel('completeness')
+        top.plot(*completeness, marker='o', ms=3, label='map completeness')
+    top.set_ylim(0, 1)
+    top.set_ylabel('share of surface')
+    top.legend(fontsize=7)
     middle = figure.add_subplot(grid[1, 1], sharex=top)
     middle.plot(frames, [u.num_frontiers for u in trace.updates], label='frontier voxels')
     middle.plot(frames, [u.num_rois for u in trace.updates], label='ROIs')
@@ -132,7 +146,8 @@ def plot_report(trace: EpisodeTrace, output: Path, *, completeness: tuple[np.nda
     return output
 
 
-def episode_lines(trace: EpisodeTrace, completeness: tuple[np.ndarray, np.ndarray] | None) -> list[str]:
+def episode_lines(trace: EpisodeTrace, completeness: tuple[np.ndarray, np.ndarray] | None,
+                  coverage: Coverage | None = None) -> list[str]:
     """The episode's metrics as lines of text."""
     status, records = trace.status, trace.records
     times = [r.decision_time for r in records]
@@ -144,4 +159,7 @@ def episode_lines(trace: EpisodeTrace, completeness: tuple[np.ndarray, np.ndarra
     if completeness is not None and len(completeness[1]):
         lines.append(f'completeness at 5 cm: {completeness[1][-1]:.3f} '
                      f'(last Gaussians cloud, frame {completeness[0][-1]})')
+    if coverage is not None:
+        lines.append(f"frames' coverage: {coverage.final:.3f} of the observable surface "
+                     f'({100 * coverage.adding_share():.0f} % of the frames added new surface)')
     return lines

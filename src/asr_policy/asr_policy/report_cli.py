@@ -8,7 +8,7 @@ from pathlib import Path
 
 from asr_common.cli import run_command
 from asr_common.errors import BagError
-from asr_policy.report import completeness_curve, episode_lines, plot_report, read_trace
+from asr_policy.report import completeness_curve, coverage_curve, episode_lines, plot_report, read_trace
 from asr_sim_bridge.sim.world import load_scene
 
 
@@ -20,7 +20,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--seed', type=int, help="scene seed (default: the bag's)")
     parser.add_argument('--up-axis', default='z', help='up axis of a mesh-file scene')
     parser.add_argument('--no-completeness', action='store_true',
-                        help='leave out the completeness curve (no scene needed)')
+                        help="leave out the completeness and frames' coverage curves (no scene needed)")
     return parser
 
 
@@ -28,14 +28,15 @@ def report(args: argparse.Namespace) -> None:
     if not args.bag.is_dir():
         raise BagError(f"'{args.bag}' is not a bag folder.")
     trace = read_trace(args.bag)
-    curve = None
+    curve = coverage = None
     if not args.no_completeness:
         name = args.scene or trace.status.scene
         scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed, up_axis=args.up_axis)
         curve = completeness_curve(trace, scene)
+        coverage = coverage_curve(trace, scene)
     output = args.output or args.bag.parent / f'{args.bag.name}_report.png'
-    plot_report(trace, output, completeness=curve)
-    print('\n'.join(episode_lines(trace, curve)))
+    plot_report(trace, output, completeness=curve, coverage=coverage)
+    print('\n'.join(episode_lines(trace, curve, coverage)))
     print(f'Report: {output}')
 
 

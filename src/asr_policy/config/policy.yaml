@@ -15,6 +15,7 @@ policy:
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"
     max_stalled: 5              # end the episode after this many goals in a row that took no frame
+    transit_heading: "travel"   # camera on the way: travel (along the path, turning to the goal's view on the last stretch) or goal
     step: 0.3                   # metres per robot step, as the bridge's: a path blocked at its first step is avoided that far
     completion_share: 0.01      # a candidate is a viewpoint while >= 1 % of its scoring rays end in unknown space; none left: complete
     epsilon: 0.0                # exploration noise: share of decisions taking a random reachable candidate (data collection)

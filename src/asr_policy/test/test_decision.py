@@ -87,10 +87,27 @@ def test_after_a_motion_the_loop_remembers_blocked_ways_until_the_robot_moves() 
     assert '3 goals in a row took no frame (last: m)' == stuck.ending
     moved = decision.after_motion(status(frames=14, outcome=EpisodeStatus.OUTCOME_REACHED), chosen, stalled=2,
                                   blocked=rejected.blocked, **args)
-    assert moved == decision.AfterMotion(0, [], '')
+    assert moved == decision.AfterMotion(0, [], [], '')
     spent = decision.after_motion(status(frames=200, outcome=EpisodeStatus.OUTCOME_BUDGET), chosen, stalled=0,
                                   blocked=[], **args)
     assert 'budget of 200 frames' in spent.ending
+
+
+def test_a_goal_the_robot_failed_to_reach_is_not_offered_again() -> None:
+    chosen = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG)
+    assert chosen.choice.candidate == 1
+    args = dict(start=ROBOT.position, frames_at_goal=10, max_stalled=3, step=0.3, blocked=[], stalled=0)
+    halfway = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen, **args)
+    assert [g.tolist() for g in halfway.failed_goals] == [chosen.goal.position.tolist()] and not halfway.blocked
+    reached = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_REACHED), chosen,
+                                    failed_goals=halfway.failed_goals, **args)
+    assert len(reached.failed_goals) == 1  # kept for the whole episode
+    again = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
+                            failed_goals=halfway.failed_goals)
+    assert again.choice.candidate == 0
+    only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
+                           failed_goals=halfway.failed_goals)
+    assert only.ending and not only.terminal  # the only viewpoint left is one it could not reach: no bonus
 
 
 def test_the_record_carries_eq_1_once_closed() -> None:
@@ -114,3 +131,15 @@ def test_exploration_noise_takes_random_candidates_at_its_rate() -> None:
     picks = [noisy.choose(seen, rng=rng).candidate for _ in range(2000)]
     assert np.mean(np.array(picks) == 1) == pytest.approx(0.15, abs=0.03)  # half the random picks
     assert WithExplorationNoise(RandomPolicy(), 0.0).name == 'random'
+
+
+def test_on_the_way_the_camera_looks_along_the_path_or_holds_the_goals_view() -> None:
+    goal = camera_pose(np.array([3.0, 1.0, 1.0]), yaw=2.5, pitch=0.3)
+    points = np.array([[1.0, 0.0, 1.0], [2.0, 0.0, 1.0], [3.0, 0.0, 1.0]])
+    travel = decision.transit_poses(points, goal, transit=decision.Transit.TRAVEL)
+    assert [p.position.tolist() for p in travel] == points.tolist()
+    assert np.allclose([p.forward for p in travel], [[1, 0, 0], [1, 0, 0], [0, 1, 0]])  # level, toward the next point
+    held = decision.transit_poses(points, goal, transit=decision.Transit.GOAL)
+    assert all(np.allclose(p.rotation, goal.rotation) for p in held)
+    chosen = decision.decide(graph(), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, transit=decision.Transit.GOAL)
+    assert all(np.allclose(w.rotation, chosen.goal.rotation) for w in chosen.waypoints)

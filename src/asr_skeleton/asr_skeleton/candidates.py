@@ -1,10 +1,21 @@
-"""Candidate viewpoints (paper IV.A.2): ROI-driven sampling as ActiveGS does it, Jaccard clustering, insertion.
+"""Candidate viewpoints (paper IV.A.2): ROI-driven sampling as ActiveGS does it, global frontier candidates,
+Jaccard clustering, insertion.
 
-Sampling: ROIs nearest the robot first; for each, free voxel centres 0.3-2.0 m from it
-inside the cone around its normal (cos >= 0.5), at most 5 per ROI and 30 in all, each
-looking at its ROI; the rest of the 100 are free voxel centres within 0.5 m of the
-robot with a random heading and pitch (the robot's camera cannot roll, so "random
-rotation" is a random yaw and a pitch within the tour's +-0.6 rad).
+Local sampling (ActiveGS): ROIs nearest the robot first; for each, free voxel centres
+0.3-2.0 m from it inside the cone around its normal (cos >= 0.5), at most 5 per ROI
+and 30 in all, each looking at its ROI.
+
+Global sampling: the frontier ROIs of the whole map, grouped into clusters (26-connected
+pieces, split into ``cluster_size`` cells so that one long frontier through a house is
+several); for each cluster, largest first, up to ``per_cluster`` candidates looking at
+the frontier voxel nearest its centroid, sampled as the local ones are, at most
+``frontier_candidates`` in all. ActiveGS samples near the robot only; on a house that
+never offers the frontier in the next room, and the skeleton graph's path cost is
+there to weigh a far view against a near one.
+
+The rest of the ``count`` are free voxel centres within 0.5 m of the robot with a random
+heading and pitch (the robot's camera cannot roll, so "random rotation" is a random yaw
+and a pitch within the tour's +-0.6 rad).
 
 Clustering: candidates by ROI coverage, largest first; one joins the first kept
 candidate whose visible ROI set it resembles (Jaccard >= threshold) and is dropped,
@@ -21,9 +32,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from asr_common.geometry import Pose, camera_pose
+from asr_mapping.rois import RoiKind
 from asr_skeleton.graph import Graph, line_is_free
 
 
@@ -37,6 +50,9 @@ class CandidateConfig(NamedTuple):
     max_distance: float = 2.0
     cone_cos: float = 0.5
     near_robot: float = 0.5
+    frontier_candidates: int = 30  # global ones, at most, taken from the random ones' share
+    per_cluster: int = 2
+    cluster_size: float = 2.0  # metres: side of the cells a frontier piece is split into
     robot_links: int = 3  # skeleton nodes the robot node joins (the nearest it sees)
     min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
     max_pitch: float = 0.6
@@ -69,13 +85,63 @@ def roi_order(roi_centres: np.ndarray, robot: np.ndarray, kinds: np.ndarray | No
     return np.lexsort((kinds, rank))
 
 
+def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, normal: np.ndarray, robot: np.ndarray,
+                  *, take: int, rng: np.random.Generator, config: CandidateConfig) -> list[Pose]:
+    """Up to ``take`` poses at free voxel centres in the ROI's cone, away from the robot, looking at the ROI."""
+    near = np.array(tree.query_ball_point(roi, config.max_distance), dtype=np.int64)
+    if not len(near) or take <= 0:
+        return []
+    offsets = free_centres[near] - roi
+    distance = np.linalg.norm(offsets, axis=1)
+    cosine = offsets @ normal / np.maximum(distance, 1e-9)
+    away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
+    ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
+    picks = rng.choice(ok, size=min(take, len(ok)), replace=False)
+    return [looking_at(free_centres[i], roi) for i in picks]
+
+
+def frontier_clusters(centres: np.ndarray, *, resolution: float, cell: float) -> list[np.ndarray]:
+    """Groups of frontier ROI rows: 26-connected pieces split into ``cell``-metre cells, largest first."""
+    if not len(centres):
+        return []
+    index = np.floor(centres / resolution).astype(np.int64)
+    low = index.min(0)
+    grid = np.zeros(index.max(0) - low + 1, dtype=bool)
+    grid[tuple((index - low).T)] = True
+    pieces, _ = ndimage.label(grid, structure=np.ones((3, 3, 3), dtype=bool))
+    piece = pieces[tuple((index - low).T)]
+    cells = np.floor(centres / cell).astype(np.int64)
+    _, group = np.unique(np.column_stack([piece, cells]), axis=0, return_inverse=True)
+    groups = [np.flatnonzero(group.reshape(-1) == g) for g in range(group.max() + 1)]
+    return sorted(groups, key=lambda rows: (-len(rows), int(rows[0])))
+
+
+def _global_frontier_views(tree: cKDTree, free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
+                           frontier: np.ndarray, robot: np.ndarray, *, resolution: float, rng: np.random.Generator,
+                           config: CandidateConfig) -> list[Pose]:
+    """Candidates for the frontier clusters beyond the local candidates' reach, largest cluster first."""
+    poses: list[Pose] = []
+    rows = np.flatnonzero(frontier)
+    for members in frontier_clusters(roi_centres[rows], resolution=resolution, cell=config.cluster_size):
+        if len(poses) >= config.frontier_candidates:
+            break
+        points = roi_centres[rows[members]]
+        if np.linalg.norm(points.mean(0) - robot) <= config.max_distance:
+            continue  # the local candidates look at it
+        nearest = rows[members[np.argmin(np.linalg.norm(points - points.mean(0), axis=1))]]
+        take = min(config.per_cluster, config.frontier_candidates - len(poses))
+        poses += _views_of_roi(tree, free_centres, roi_centres[nearest], roi_normals[nearest], robot, take=take,
+                               rng=rng, config=config)
+    return poses
+
+
 def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray, robot: np.ndarray, *,
                       rng: np.random.Generator, config: CandidateConfig = CandidateConfig(),
-                      roi_kinds: np.ndarray | None = None) -> list[Pose]:
-    """Candidate camera poses: ROI-driven ones first, then random ones near the robot.
+                      roi_kinds: np.ndarray | None = None, resolution: float = 0.3) -> list[Pose]:
+    """Candidate camera poses: local ROI-driven ones, then global frontier ones, then random ones near the robot.
 
-    Both come from ``free_centres``: the random ones within ``near_robot`` of the robot,
-    or, when none lies that near, within ``max_distance``.
+    All come from ``free_centres``: the random ones within ``near_robot`` of the robot,
+    or, when none lies that near, within ``max_distance``. Global ones need ``roi_kinds``.
     """
     poses: list[Pose] = []
     if len(free_centres) and len(roi_centres):
@@ -83,16 +149,13 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
         for roi in roi_order(roi_centres, robot, roi_kinds):
             if len(poses) >= config.roi_candidates:
                 break
-            near = np.array(tree.query_ball_point(roi_centres[roi], config.max_distance), dtype=np.int64)
-            if not len(near):
-                continue
-            offsets = free_centres[near] - roi_centres[roi]
-            distance = np.linalg.norm(offsets, axis=1)
-            cosine = offsets @ roi_normals[roi] / np.maximum(distance, 1e-9)
-            away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
-            ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
-            take = min(config.per_roi, len(ok), config.roi_candidates - len(poses))
-            poses += [looking_at(free_centres[i], roi_centres[roi]) for i in rng.choice(ok, size=take, replace=False)]
+            poses += _views_of_roi(tree, free_centres, roi_centres[roi], roi_normals[roi], robot,
+                                   take=min(config.per_roi, config.roi_candidates - len(poses)), rng=rng,
+                                   config=config)
+        if roi_kinds is not None and config.frontier_candidates > 0:
+            poses += _global_frontier_views(tree, free_centres, roi_centres, roi_normals,
+                                            np.asarray(roi_kinds) == RoiKind.FRONTIER, robot, resolution=resolution,
+                                            rng=rng, config=config)
     pool = free_centres
     distance = np.linalg.norm(pool - robot, axis=1) if len(pool) else np.zeros(0)
     away = distance >= config.min_move

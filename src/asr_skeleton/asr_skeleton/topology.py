@@ -127,7 +127,8 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
         centres = _centres(view, allowed)
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
-                                   config=config.candidates, roi_kinds=view.roi_kinds)
+                                   config=config.candidates, roi_kinds=view.roi_kinds,
+                                   resolution=view.resolution)
     if not candidates and allowed.any():
         problems.append('no candidate viewpoint could be placed in free space')
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
@@ -135,6 +136,13 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
 
 def _centres(view: MapView, mask: np.ndarray) -> np.ndarray:
     return view.origin + (np.argwhere(mask) + 0.5) * view.resolution
+
+
+def _standing_clear(view: MapView, position: np.ndarray) -> bool:
+    """Whether ``position`` lies in the grid, in a voxel that is not occupied."""
+    cell = np.floor((position - view.origin) / view.resolution).astype(int)
+    inside = bool(np.all((cell >= 0) & (cell < np.array(view.states.shape))))
+    return inside and view.states[tuple(cell)] != VoxelState.OCCUPIED
 
 
 def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
@@ -174,6 +182,10 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
                              prepared.free, **link_args)
     reachable = [k for k, link in zip(kept, links) if link.node >= 0]
     robot_edges = robot_links(prepared.robot.position, graph, prepared.free, **link_args)
+    if not robot_edges and len(graph.cells) and _standing_clear(view, prepared.robot.position):
+        # Around the robot the map may not be free yet (a voxel no ray has crossed): links
+        # may then pass unknown voxels, not occupied ones; the bridge checks every step.
+        robot_edges = robot_links(prepared.robot.position, graph, view.states != VoxelState.OCCUPIED, **link_args)
     if not robot_edges and len(graph.cells):
         problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
     count = len(graph.cells)

@@ -7,7 +7,10 @@ skeleton:
     height_min: 0.3
     height_max: 1.8
     spacing: 1.0                # metres between nodes along a long branch
-    candidates: 100             # sampled per step (ActiveGS: 100, of which up to 30 ROI-driven)
+    candidates: 100             # sampled per step (ActiveGS: 100, of which up to 30 ROI-driven near the robot)
+    frontier_candidates: 30     # of those, up to 30 for frontier clusters across the whole map (0: ActiveGS's local sampling)
+    per_cluster: 2              # candidates per frontier cluster
+    cluster_size: 2.0           # metres: frontier pieces are split into cells this large, one cluster each
     jaccard: 0.5                # similarity of visible ROI sets at which candidates merge
     min_for_merging: 10         # no merging below this many candidates
     bev_size: 128               # BEV image pixels per side

@@ -11,6 +11,7 @@ from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
 from asr_skeleton.candidates import (
     CandidateConfig,
     cluster,
+    frontier_clusters,
     jaccard,
     link_to_skeleton,
     looking_at,
@@ -119,3 +120,31 @@ def test_roi_kinds_take_turns_nearest_first_within_each() -> None:
     kinds = np.array([1, 1, 1, 0, 0])  # three low-confidence ROIs near the robot, two frontiers far away
     assert roi_order(centres, np.zeros(3), kinds).tolist() == [4, 0, 3, 1, 2]
     assert roi_order(centres, np.zeros(3), None).tolist() == [0, 1, 2, 4, 3]
+
+
+def test_frontier_clusters_split_pieces_by_connection_and_by_cell() -> None:
+    line = np.array([[x, 0.15, 1.05] for x in np.arange(0.15, 6.0, 0.3)])  # one connected piece, 6 m long
+    apart = np.array([[0.15, 3.15, 1.05], [0.45, 3.15, 1.05]])  # another piece, beside the line's first cell
+    groups = frontier_clusters(np.vstack([line, apart]), resolution=0.3, cell=2.0)
+    assert sorted(len(g) for g in groups) == [2, 6, 7, 7]  # cells [0, 2), [2, 4), [4, 6) m and the other piece
+    assert sorted(groups, key=len)[0].tolist() == [len(line), len(line) + 1]
+    assert frontier_clusters(np.zeros((0, 3)), resolution=0.3, cell=2.0) == []
+
+
+def test_a_far_frontier_cluster_gets_candidates_beside_the_local_ones() -> None:
+    free = np.stack(np.meshgrid(np.arange(0.15, 9, 0.3), np.arange(0.15, 3, 0.3), [1.05], indexing='ij'),
+                    -1).reshape(-1, 3)
+    near = np.array([[1.5, y, 1.05] for y in np.arange(0.15, 3, 0.3)])  # ten frontier ROIs beside the robot
+    far = np.array([[8.55, y, 1.05] for y in (1.05, 1.35, 1.65)])  # a frontier 8 m away, facing back into the room
+    rois = np.vstack([near, far])
+    normals = np.tile([-1.0, 0.0, 0.0], (len(rois), 1))
+    kinds = np.zeros(len(rois), np.uint8)
+    robot = np.array([0.45, 1.35, 1.05])
+
+    def near_far(config: CandidateConfig) -> int:
+        poses = sample_candidates(free, rois, normals, robot, rng=np.random.default_rng(0), config=config,
+                                  roi_kinds=kinds)
+        assert len(poses) == config.count
+        return sum(np.linalg.norm(p.position - far[1]) <= 2.0 for p in poses)
+    assert near_far(CandidateConfig(roi_candidates=30, frontier_candidates=30, per_cluster=2)) == 2
+    assert near_far(CandidateConfig(roi_candidates=30, frontier_candidates=0)) == 0  # ActiveGS's local sampling
