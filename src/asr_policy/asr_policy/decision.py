@@ -113,13 +113,19 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     ``bev``: the same step's BEV (``bev_array``), which the observation carries for policies that look at it.
     ``transit``: where the camera looks on the way (the bridge turns between waypoints' headings).
     ``failed_goals``: goals whose motion was blocked or refused; candidates there are not offered
-    again, or the robot walks the same blocked way to the same goal over and over.
+    again while another viewpoint is left, or the robot walks the same blocked way to the same
+    goal over and over.
     """
     full = graph_observation(graph, bev)
     if not len(full.positions):
         return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
-    seen = without_goals(without_segments(full, blocked or []), failed_goals or [])
-    reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
+    seen = without_segments(full, blocked or [])
+    fresh = without_goals(seen, failed_goals or [])
+    reach = reach_from(fresh.robot_node, len(fresh.positions), fresh.edges, fresh.lengths)
+    if _has_viewpoint(fresh, reach, completion_share):  # failed goals only while something else is left
+        seen = fresh
+    else:
+        reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
     if not _has_viewpoint(seen, reach, completion_share):
         if len(seen.edges) < len(full.edges) and _has_viewpoint(full, None, completion_share):
             return Decision(seen, None, None, [], 'every viewpoint lies behind a path the robot found blocked', False)

@@ -107,7 +107,7 @@ def test_a_goal_the_robot_failed_to_reach_is_not_offered_again() -> None:
     assert again.choice.candidate == 0
     only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
                            failed_goals=halfway.failed_goals)
-    assert only.ending and not only.terminal  # the only viewpoint left is one it could not reach: no bonus
+    assert only.choice.candidate == 1  # the only viewpoint left: tried again rather than ending the episode
 
 
 def test_the_record_carries_eq_1_once_closed() -> None:

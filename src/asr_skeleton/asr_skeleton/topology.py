@@ -138,11 +138,11 @@ def _centres(view: MapView, mask: np.ndarray) -> np.ndarray:
     return view.origin + (np.argwhere(mask) + 0.5) * view.resolution
 
 
-def _standing_clear(view: MapView, position: np.ndarray) -> bool:
-    """Whether ``position`` lies in the grid, in a voxel that is not occupied."""
+def _stands_there(view: MapView, position: np.ndarray, trajectory: np.ndarray) -> bool:
+    """Whether the robot's ``position`` is the trajectory's last (the bridge took it there), inside the grid."""
     cell = np.floor((position - view.origin) / view.resolution).astype(int)
     inside = bool(np.all((cell >= 0) & (cell < np.array(view.states.shape))))
-    return inside and view.states[tuple(cell)] != VoxelState.OCCUPIED
+    return inside and len(trajectory) > 0 and float(np.linalg.norm(trajectory[-1] - position)) < 0.05
 
 
 def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
@@ -182,9 +182,10 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
                              prepared.free, **link_args)
     reachable = [k for k, link in zip(kept, links) if link.node >= 0]
     robot_edges = robot_links(prepared.robot.position, graph, prepared.free, **link_args)
-    if not robot_edges and len(graph.cells) and _standing_clear(view, prepared.robot.position):
-        # Around the robot the map may not be free yet (a voxel no ray has crossed): links
-        # may then pass unknown voxels, not occupied ones; the bridge checks every step.
+    if not robot_edges and len(graph.cells) and _stands_there(view, prepared.robot.position, trajectory):
+        # The robot stands where the bridge let it go, but the map may disagree (a wall's
+        # surface in its voxel, voxels no ray has crossed): links may then pass unknown
+        # voxels, not occupied ones; the bridge checks every step.
         robot_edges = robot_links(prepared.robot.position, graph, view.states != VoxelState.OCCUPIED, **link_args)
     if not robot_edges and len(graph.cells):
         problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
