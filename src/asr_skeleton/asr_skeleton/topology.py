@@ -18,7 +18,7 @@ from scipy import ndimage
 from asr_common.geometry import Pose
 from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
-from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, robot_links, sample_candidates
+from asr_skeleton.candidates import CandidateConfig, Link, cluster, link_to_skeleton, robot_links, sample_candidates
 from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
@@ -184,9 +184,13 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     robot_edges = robot_links(prepared.robot.position, graph, prepared.free, **link_args)
     if not robot_edges and len(graph.cells) and _stands_there(view, prepared.robot.position, trajectory):
         # The robot stands where the bridge let it go, but the map may disagree (a wall's
-        # surface in its voxel, voxels no ray has crossed): links may then pass unknown
-        # voxels, not occupied ones; the bridge checks every step.
+        # surface in its voxel and the next, voxels no ray has crossed): links may then pass
+        # unknown voxels, and failing that go straight to the nearest node; the bridge
+        # checks every step, and the loop avoids a way found blocked.
         robot_edges = robot_links(prepared.robot.position, graph, view.states != VoxelState.OCCUPIED, **link_args)
+        if not robot_edges:
+            distance = np.linalg.norm(graph.positions - prepared.robot.position, axis=1)
+            robot_edges = [Link(int(np.argmin(distance)), float(distance.min()))]
     if not robot_edges and len(graph.cells):
         problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
     count = len(graph.cells)

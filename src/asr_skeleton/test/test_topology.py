@@ -92,6 +92,11 @@ def test_partial_graphs_say_why(mapped) -> None:
         lost = finish(prepare(view, robot_there, config=config, rng=np.random.default_rng(0)), view, *scorer([]),
                       trajectory=np.zeros((0, 3)), config=config)
         assert lost.partial and 'robot pose is not connected' in lost.status
+    # Where the trajectory ends, the bridge took the robot: the map's disagreement does not cut it off.
+    there = finish(prepare(view, camera_pose(wall, yaw=0.0), config=config, rng=np.random.default_rng(0)), view,
+                   *scorer([]), trajectory=wall[None], config=config)
+    assert 'robot pose is not connected' not in there.status
+    assert np.any(there.edges == there.robot_node)
     for states, phrase in ((np.zeros((0, 0, 0), np.uint8), 'the map is empty'),
                            (np.full((4, 4, 4), VoxelState.OCCUPIED, np.uint8), 'no free space')):
         empty = view._replace(states=states, frontier=np.zeros(states.shape, bool))
