@@ -214,7 +214,8 @@ def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray
     """
     moved = status.frames_used != frames_at_goal
     failed_goals = list(failed_goals)
-    if status.last_outcome in (EpisodeStatus.OUTCOME_BLOCKED, EpisodeStatus.OUTCOME_REJECTED) and decision.goal is not None:
+    failed = status.last_outcome in (EpisodeStatus.OUTCOME_BLOCKED, EpisodeStatus.OUTCOME_REJECTED)
+    if failed and decision.goal is not None:
         failed_goals.append(decision.goal.position)
     stalled = 0 if moved else stalled + 1
     if moved:

@@ -80,7 +80,8 @@ def run_job(job: Job) -> EpisodeRow:
     return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
                       frames=summary.frames, complete=summary.terminal, path_length=summary.path_length,
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
-                      coverage=frames_coverage(scene, summary.poses).final, completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
+                      coverage=frames_coverage(scene, summary.poses).final,
+                      completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
 
 
 def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:
