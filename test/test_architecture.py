@@ -9,8 +9,8 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / 'src'
 # Tools that measure against the simulated scene's ground truth or drive simulated episodes.
 SIMULATOR_TOOLS = {'asr_mapping/evaluation.py', 'asr_mapping/coverage.py', 'asr_mapping/metrics_cli.py',
-                   'asr_policy/headless.py', 'asr_policy/evaluation.py', 'asr_policy/evaluate_cli.py', 'asr_policy/collect_cli.py',
-                   'asr_policy/report.py', 'asr_policy/report_cli.py'}
+                   'asr_policy/headless.py', 'asr_policy/evaluation.py', 'asr_policy/evaluate_cli.py',
+                   'asr_policy/collect_cli.py', 'asr_policy/report.py', 'asr_policy/report_cli.py'}
 
 
 def modules() -> list[tuple[str, ast.Module]]:
