@@ -40,6 +40,7 @@ class Decision(NamedTuple):
     waypoints: list[Pose]
     ending: str
     terminal: bool  # the ending is the paper's completion: no reachable viewpoint
+    cornered: bool = False  # the ending is that every viewpoint lies behind a way found blocked
 
 
 def bev_array(bev: BevImage) -> np.ndarray:
@@ -128,7 +129,8 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
         reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
     if not _has_viewpoint(seen, reach, completion_share):
         if len(seen.edges) < len(full.edges) and _has_viewpoint(full, None, completion_share):
-            return Decision(seen, None, None, [], 'every viewpoint lies behind a path the robot found blocked', False)
+            return Decision(seen, None, None, [], 'every viewpoint lies behind a path the robot found blocked', False,
+                            cornered=True)
         why = ('the graph offers no reachable viewpoint: the reconstruction is complete' if not graph.partial
                else f'the graph offers no reachable viewpoint ({graph.status})')
         return Decision(seen, None, None, [], why, not graph.partial)
@@ -156,6 +158,29 @@ def transit_poses(points: np.ndarray, goal: Pose, *, transit: Transit) -> list[P
         yaw = float(np.arctan2(d[1], d[0])) if np.linalg.norm(d[:2]) > 1e-6 else None
         poses.append(camera_pose(point, yaw=yaw, pitch=0.0) if yaw is not None else Pose(goal.rotation, point))
     return poses
+
+
+def retreat(trail: list[Pose], *, distance: float) -> list[Pose]:
+    """Waypoints back along the camera's own trail (newest pose last) for ``distance`` metres.
+
+    The way out of a corner: every pose of the trail is one the robot stood at, so the
+    way back is clear, where the graph's ways out were found blocked. Empty when the
+    trail is too short to leave the current pose.
+    """
+    if not trail or distance <= 0:
+        return []
+    here = trail[-1].position
+    way: list[Pose] = []
+    travelled, last = 0.0, here
+    for pose in reversed(trail[:-1]):
+        step = float(np.linalg.norm(pose.position - last))
+        if step < 1e-3:
+            continue
+        way.append(pose)
+        travelled, last = travelled + step, pose.position
+        if travelled >= distance:
+            break
+    return way
 
 
 def motion_messages(decision: Decision, header: Header) -> tuple[Path, PoseStamped]:

@@ -26,6 +26,8 @@ from asr_policy import decision
 from asr_policy.params import LoopConfig
 from asr_policy.policies import make_policy
 
+MAX_RETREATS = 3  # retreats in a row without a decision before a cornered episode ends
+
 
 class Waiting(Enum):
     """What the loop waits for next."""
@@ -91,10 +93,13 @@ class PolicyLoop:
         self._decision: decision.Decision | None = None
         self._start: np.ndarray | None = None
         self._open: DecisionRecord | None = None
+        self._trail: list = []  # asr_common.geometry.Pose of every frame, oldest first
+        self._retreats = 0
 
     def on_pose(self, msg: PoseStamped) -> list[Action]:
         self.pose = msg.pose
         self._poses_seen += 1
+        self._trail.append(pose_from_msg(msg.pose))
         return self._advance()
 
     def on_status(self, msg: EpisodeStatus) -> list[Action]:
@@ -142,7 +147,11 @@ class PolicyLoop:
                                  transit=decision.Transit(self.config.transit_heading),
                                  failed_goals=self._failed_goals)
         if chosen.ending:
+            way = decision.retreat(self._trail, distance=self.config.retreat_distance) if chosen.cornered else []
+            if way and self._retreats < MAX_RETREATS:
+                return self._retreat(chosen, way)
             return self._end(terminal=chosen.terminal, why=chosen.ending)
+        self._retreats = 0
         actions = self._close_record(complete=False)
         header = self._header()
         plan, goal = decision.motion_messages(chosen, header)
@@ -158,6 +167,20 @@ class PolicyLoop:
         return actions + [Move(plan, goal), logs.info(
             f'Step {self.step}: candidate {chosen.choice.candidate} of {len(chosen.observation.candidate_nodes)}, '
             f'{chosen.choice.path_length:.2f} m along the graph')]
+
+    def _retreat(self, cornered: decision.Decision, way: list) -> list[Action]:
+        """Back along the trail, when every viewpoint lies behind a way found blocked; no decision is recorded."""
+        actions = self._close_record(complete=False)
+        self._retreats += 1
+        self._decision = cornered._replace(goal=way[-1], waypoints=way, ending='', cornered=False)
+        self._start = pose_from_msg(self.pose).position
+        self._motions_sent = self.status.motions + 1
+        self._frames_at_goal = self.status.frames_used
+        self.waiting = Waiting.MOTION
+        plan, goal = decision.motion_messages(self._decision, self._header())
+        return actions + [Move(plan, goal), logs.warning(
+            f'Step {self.step}: every viewpoint lies behind a way found blocked; backing up '
+            f'{len(way)} poses along the trail (retreat {self._retreats} of {MAX_RETREATS})')]
 
     def _close_record(self, *, complete: bool) -> list[Action]:
         if self._open is None:

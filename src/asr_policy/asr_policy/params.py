@@ -19,6 +19,8 @@ PARAMS = {
                               'none reachable: the reconstruction is complete'),
     'transit_heading': Param('travel', "where the camera looks on the way: 'travel' (along the path, turning to "
                              "the goal's view on the last stretch) or 'goal' (the goal's view from the start)"),
+    'retreat_distance': Param(1.0, 'metres to back up along the trail when every viewpoint lies behind a way found '
+                              'blocked (0: end the episode there)'),
     'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
     'threads': Param(1, 'torch, OpenMP and BLAS threads (the node idles while the others map and score)'),
     'map_frame': Param(names.MAP_FRAME, 'frame of the requests, plans and goals'),
@@ -45,10 +47,11 @@ class LoopConfig(NamedTuple):
     completion_share: float
     step: float
     transit_heading: str = 'travel'
+    retreat_distance: float = 1.0
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
     """The loop's configuration from the node's parameter values."""
     return LoopConfig(policy=p['policy'], seed=p['seed'], epsilon=p['epsilon'], max_stalled=p['max_stalled'],
                       completion_share=p['completion_share'], step=p['step'],
-                      transit_heading=p['transit_heading'])
+                      transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'])

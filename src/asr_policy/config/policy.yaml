@@ -16,6 +16,7 @@ policy:
     record_topic: "decision_record"
     max_stalled: 5              # end the episode after this many goals in a row that took no frame
     transit_heading: "travel"   # camera on the way: travel (along the path, turning to the goal's view on the last stretch) or goal
+    retreat_distance: 1.0       # metres to back up along the trail when every viewpoint lies behind a way found blocked (0: end there)
     step: 0.3                   # metres per robot step, as the bridge's: a path blocked at its first step is avoided that far
     completion_share: 0.01      # a candidate is a viewpoint while >= 1 % of its scoring rays end in unknown space; none left: complete
     epsilon: 0.0                # exploration noise: share of decisions taking a random reachable candidate (data collection)

@@ -1,0 +1,73 @@
+"""The decision loop: a robot cornered by ways found blocked backs up along its own trail."""
+
+from __future__ import annotations
+
+import numpy as np
+from asr_msgs.msg import EpisodeStatus, TopoGraph
+from geometry_msgs.msg import Point, PoseStamped
+from std_msgs.msg import Header
+
+from asr_common.geometry import camera_pose
+from asr_common.ros_convert import pose_msg
+from asr_policy import decision
+from asr_policy.loop import End, Move, PolicyLoop
+from asr_policy.params import LoopConfig
+
+TRAIL = [np.array([x, 0.0, 1.0]) for x in (-0.6, -0.3, 0.0)]  # ends where the test graph's robot node stands
+
+
+def graph(step_id: int) -> TopoGraph:
+    """Skeleton node 0, candidate 1 off it (seeing unexplored space), the robot 2 joined to node 0 only."""
+    positions = [(1.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.0, 0.0, 1.0)]
+    return TopoGraph(
+        step_id=step_id, node_positions=[Point(x=x, y=y, z=z) for x, y, z in positions], node_features=[0.0] * 30,
+        edge_sources=[0, 0], edge_targets=[1, 2], edge_lengths=[1.0, 1.0], candidate_nodes=[1],
+        candidate_poses=[pose_msg(camera_pose(np.array(positions[1]), yaw=1.0))], candidate_exploration=[0.5],
+        candidate_exploitation=[0.1], robot_node=2)
+
+
+def config(retreat_distance: float) -> LoopConfig:
+    return LoopConfig(policy='activegs', seed=0, epsilon=0.0, max_stalled=5, completion_share=0.01, step=1.5,
+                      transit_heading='travel', retreat_distance=retreat_distance)
+
+
+def status(*, frames: int, motions: int, outcome: int) -> EpisodeStatus:
+    return EpisodeStatus(episode_id='e', frames_used=frames, frame_budget=200, motions=motions,
+                         motion=EpisodeStatus.MOTION_IDLE, last_outcome=outcome)
+
+
+def cornered_loop(retreat_distance: float) -> tuple[PolicyLoop, list]:
+    """A loop whose first motion was blocked at its first step, answering its second graph."""
+    loop = PolicyLoop(config(retreat_distance), header=Header)
+    for position in TRAIL:
+        loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(position, yaw=0.0))))
+    asked = loop.on_status(status(frames=3, motions=0, outcome=EpisodeStatus.OUTCOME_NONE))
+    assert asked[0].request.step_id == 1
+    assert any(isinstance(a, Move) for a in loop.on_graph(graph(1), None))
+    again = loop.on_status(status(frames=3, motions=1, outcome=EpisodeStatus.OUTCOME_BLOCKED))
+    assert again[-1].request.step_id == 2  # blocked at the first step from where the robot stands
+    return loop, loop.on_graph(graph(2), None)
+
+
+def test_a_cornered_robot_backs_up_along_its_trail_and_decides_again() -> None:
+    loop, actions = cornered_loop(1.0)
+    moves = [a for a in actions if isinstance(a, Move)]
+    assert len(moves) == 1 and not any(isinstance(a, End) for a in actions)
+    way = [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in moves[0].plan.poses]
+    assert np.allclose(way, [[-0.3, 0.0, 1.0], [-0.6, 0.0, 1.0]])
+    assert len(loop.records) == 1  # the first decision's record is closed; the retreat is none
+    for position in way:  # the two frames taken on the way back
+        loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(np.array(position), yaw=0.0))))
+    after = loop.on_status(status(frames=5, motions=2, outcome=EpisodeStatus.OUTCOME_REACHED))
+    assert after[-1].request.step_id == 3
+
+
+def test_without_a_retreat_a_cornered_episode_ends_with_its_reason() -> None:
+    _, actions = cornered_loop(0.0)
+    assert isinstance(actions[-1], End) and 'lies behind a path the robot found blocked' in actions[-1].why
+
+
+def test_the_retreat_goes_back_the_given_distance_and_skips_standing_still() -> None:
+    poses = [camera_pose(np.array([x, 0.0, 1.0]), yaw=0.0) for x in (0.0, 0.5, 1.0, 1.0, 1.5)]
+    assert [p.position[0] for p in decision.retreat(poses, distance=0.9)] == [1.0, 0.5]
+    assert decision.retreat(poses[:1], distance=1.0) == [] and decision.retreat(poses, distance=0.0) == []
