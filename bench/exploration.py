@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 import numpy as np
 import open3d as o3d
@@ -120,6 +121,10 @@ def episode(args, policy: str, scene_seed: int) -> dict:
     far, farthest = locality(capture.graphs)
     revisited, exploiting = revisits(summary.world, summary.poses, capture.records, capture.graphs)
     at = {n: float(coverage.curve[min(n, len(coverage.curve)) - 1]) for n in args.at}
+    if args.save:
+        args.save.mkdir(parents=True, exist_ok=True)
+        np.savez(args.save / f'{policy}_{scene_seed}.npz', positions=np.array([p.position for p in summary.poses]),
+                 rotations=np.array([p.rotation for p in summary.poses]), coverage=coverage.curve)
     return dict(policy=policy, seed=scene_seed, frames=summary.frames, decisions=summary.steps,
                 path=summary.path_length, complete=summary.terminal, coverage=coverage.final,
                 completeness=completeness, adding=coverage.adding_share(), far=far, farthest=farthest,
@@ -138,6 +143,7 @@ def main() -> None:
     parser.add_argument('--at', type=int, nargs='*', default=[96, 120], help='frames to report the coverage at')
     parser.add_argument('--param', action='append', default=[])
     parser.add_argument('--threads', type=int, default=2)
+    parser.add_argument('--save', type=Path, help="folder for each episode's camera poses and coverage curve (.npz)")
     args = parser.parse_args()
     limit_threads(args.threads)
     print(f'{len(os.sched_getaffinity(0))} cores; {args.scene} test scenes {args.first}..'

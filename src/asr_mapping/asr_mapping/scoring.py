@@ -2,9 +2,14 @@
 
 Per candidate, on a small pinhole image of the robot's camera:
 
-- rays marched through the voxel map stop at the first occupied or unknown voxel; the
-  frontier voxels they pass are the candidate's visible frontiers, and the share of
-  rays that end in unknown space is ActiveGS's exploration term;
+- rays marched through the voxel map stop at the first occupied or unknown voxel, or
+  at the surfel map's surface (its rendered depth where opacity passes 0.5), whichever
+  comes first; the frontier voxels they pass are the candidate's visible frontiers, and
+  the share of rays that end in unknown space is ActiveGS's exploration term. The
+  surface stops them because a 0.3 m voxel that holds a wall can count as free (more
+  rays passed its free part than hit the wall), and a ray marched through it then
+  "sees" the unknown behind the wall: space no camera can ever see, which kept
+  candidates looking at walls already mapped;
 - a render of the surfel map gives the confidence and opacity sums over the pixels and
   ActiveGS's exploitation term, the mean of (1 - confidence) x depth / d_max over
   pixels (pixels with no surface within d_max count as confidence 1);
@@ -73,8 +78,13 @@ def _ray_directions(camera) -> np.ndarray:
     return np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones(u.shape)], -1).reshape(-1, 3)
 
 
-def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndarray, depth_max: float):
-    """Flat voxel ids (C, R, S) along every ray, and which samples the ray reaches (up to its first blocker)."""
+def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndarray, depth_max: float,
+           surface: np.ndarray):
+    """Flat voxel ids (C, R, S) along every ray, and which samples the ray reaches (up to its first blocker).
+
+    ``surface`` (C, R): the depth of the mapped surface along each ray (inf: none); a ray
+    that reaches it before any blocking voxel stops there, ending in no voxel state.
+    """
     t = np.arange(voxels.resolution / 4, depth_max, voxels.resolution / 2)
     rotations = np.stack([p.rotation for p in poses])
     origins = np.stack([p.position for p in poses])
@@ -88,22 +98,24 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
     blocked = state != VoxelState.FREE
     first = np.where(blocked.any(-1), blocked.argmax(-1), blocked.shape[-1])
     steps = np.arange(blocked.shape[-1])
-    before = steps[None, None, :] < first[..., None]
-    at_block = steps[None, None, :] == first[..., None]
-    return flat, state, before, at_block
+    at_surface = np.searchsorted(t, surface - voxels.resolution / 2)  # the first sample at (about) the surface
+    stop = np.minimum(first, at_surface)
+    before = steps[None, None, :] < stop[..., None]
+    at_stop = steps[None, None, :] == stop[..., None]
+    return flat, state, before, at_stop, first < at_surface
 
 
 def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
-                config: ScoringConfig):
-    flat, state, before, at_block = _march(voxels, grid, poses, directions, config.depth_max)
+                surface: np.ndarray, config: ScoringConfig):
+    flat, state, before, at_stop, by_voxel = _march(voxels, grid, poses, directions, config.depth_max, surface)
     count = len(poses)
     camera_of = np.broadcast_to(np.arange(count)[:, None, None], flat.shape)
     seen = before & grid.frontier[flat]
     keys = np.unique(camera_of[seen] * len(grid.states) + flat[seen])
     frontiers = np.bincount(keys // len(grid.states), minlength=count)
-    ends_unknown = (at_block & (state == VoxelState.UNKNOWN)).any(-1)
+    ends_unknown = (at_stop & (state == VoxelState.UNKNOWN)).any(-1) & by_voxel
     unexplored = ends_unknown.mean(-1)
-    reached = before | (at_block & (state == VoxelState.OCCUPIED))
+    reached = before | (at_stop & (state != VoxelState.UNKNOWN))  # the voxel that stops it, unless unknown
     ids = grid.roi_id[flat]
     hit = reached & (ids >= 0)
     pairs = np.unique(camera_of[hit] * max(len(rois.indices), 1) + ids[hit])
@@ -125,8 +137,10 @@ def _render_scores(surfels: Surfels, cameras, depth_max: float):
     confidence = (render.confidence / opacity.clamp(min=1e-6)).clamp(0, 1)
     surface = (opacity > 0.5) & (depth <= depth_max)
     exploitation = torch.where(surface, (1 - confidence) * depth / depth_max, torch.zeros_like(depth))
-    return (render.confidence.sum((1, 2)).cpu().numpy(), opacity.sum((1, 2)).cpu().numpy(),
-            exploitation.mean((1, 2)).cpu().numpy())
+    surface_depth = torch.where(opacity > 0.5, depth, torch.full_like(depth, np.inf))
+    scores = (render.confidence.sum((1, 2)).cpu().numpy(), opacity.sum((1, 2)).cpu().numpy(),
+              exploitation.mean((1, 2)).cpu().numpy())
+    return scores, surface_depth.reshape(len(cameras), -1).cpu().numpy()
 
 
 def score_viewpoints(voxels: VoxelMap, surfels: Surfels, rois: Rois, poses: list[Pose], *,
@@ -143,12 +157,13 @@ def score_viewpoints(voxels: VoxelMap, surfels: Surfels, rois: Rois, poses: list
     parts = []
     for start in range(0, len(poses), config.batch):
         batch = slice(start, start + config.batch)
+        rendered, surface = _render_scores(surfels, cameras[batch], config.depth_max)
         if grid is None:  # nothing integrated yet: every ray ends in unknown space
             n = len(poses[batch])
             rays = (np.zeros(n, np.int64), np.ones(n), [np.zeros(0, np.int64)] * n)
         else:
-            rays = _ray_scores(voxels, grid, rois, poses[batch], directions, config)
-        parts.append((*rays, *_render_scores(surfels, cameras[batch], config.depth_max)))
+            rays = _ray_scores(voxels, grid, rois, poses[batch], directions, surface, config)
+        parts.append((*rays, *rendered))
     frontiers, unexplored, roi_ids, confidence, opacity, exploitation = zip(*parts)
     return ViewScores(np.concatenate(frontiers), np.concatenate(unexplored), np.concatenate(confidence),
                       np.concatenate(opacity), np.concatenate(exploitation), [ids for part in roi_ids for ids in part])
