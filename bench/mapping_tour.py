@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 from tqdm import tqdm
 
 from asr_mapping.clouds import map_clouds
+from asr_mapping.coverage import frames_coverage
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.metrics import sample_test_views
 from asr_mapping.surfel_map import MapConfig, SurfelMap
@@ -29,19 +29,6 @@ from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
 from asr_sim_bridge.sim.tour import scripted_tour
-
-
-def seen_surface(scene, poses, *, size: int = 128) -> float:
-    model = sim_camera(width=size, height=size)
-    k, camera = model.intrinsics, RgbdCamera(scene, model)
-    points = []
-    for pose in poses:
-        depth = camera.render(pose).depth
-        v, u = np.nonzero(depth > 0)
-        z = depth[v, u]
-        points.append(np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], 1) @ pose.rotation.T + pose.position)
-    surface = scene.observable_surface_points(100_000)
-    return float((cKDTree(np.concatenate(points)).query(surface)[0] <= 0.05).mean())
 
 
 def main() -> int:
@@ -72,7 +59,7 @@ def main() -> int:
         parts.append((integrated - start, mapped_at - integrated, time.perf_counter() - mapped_at))
     parts = np.array(parts)
     times = parts.sum(1)
-    bound = seen_surface(scene, poses)
+    bound = frames_coverage(scene, poses).final
     views = sample_test_views(scene.free_space, args.views, seed=7, trajectory=np.array([p.position for p in poses]))
     size = dict(width=config.train_width, height=config.train_height)
     mapped = evaluate(surfel_map.surfels(), scene, views, **size)

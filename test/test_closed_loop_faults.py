@@ -26,9 +26,9 @@ def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: P
     bag = tmp_path / 'episode'
     launch = start(launch_words(bag), log=tmp_path / 'launch.log')
     try:
-        # The policy chose on the third graph: the second one has been out for a whole step, so the
+        # The policy chose on the fourth graph: the second one has been out for two whole steps, so the
         # recorder holds it (a sample still in flight when its writer is killed can be lost).
-        wait_for_text(launch, 'Step 3: candidate', timeout=600)
+        wait_for_text(launch, 'Step 4: candidate', timeout=600)
         pid = int(re.search(r"started 'skeleton' \(pid (\d+)\)", launch.output()).group(1))
         os.kill(pid, signal.SIGKILL)
         assert launch.process.wait(timeout=120) != 0

@@ -14,7 +14,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from asr_common.geometry import Pose
+from asr_common.geometry import Intrinsics, Pose
+from asr_mapping.voxels import pixel_points
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.scene import Scene
 
@@ -34,12 +35,10 @@ class Coverage(NamedTuple):
         return float((self.added >= minimum).mean()) if len(self.added) else 0.0
 
 
-def depth_points(depth: np.ndarray, pose: Pose, *, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+def depth_points(depth: np.ndarray, pose: Pose, intrinsics: Intrinsics) -> np.ndarray:
     """World points (N, 3) of a depth image's valid pixels (metres along the optical axis, 0 = none)."""
-    v, u = np.nonzero(depth > 0)
-    z = depth[v, u]
-    camera = np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], 1)
-    return camera @ pose.rotation.T + pose.position
+    rows, cols = np.nonzero(depth > 0)
+    return pixel_points(depth, intrinsics, pose.rotation, pose.position, rows, cols)
 
 
 def frames_coverage(scene: Scene, poses: list[Pose], *, size: int = 128, threshold: float = 0.05,
@@ -51,7 +50,7 @@ def frames_coverage(scene: Scene, poses: list[Pose], *, size: int = 128, thresho
     first_seen = np.full(len(surface), len(poses))
     open_points = np.arange(len(surface))
     for index, pose in enumerate(poses):
-        points = depth_points(camera.render(pose).depth, pose, fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy)
+        points = depth_points(camera.render(pose).depth, pose, k)
         if not len(points) or not len(open_points):
             continue
         near = cKDTree(points).query(surface[open_points], distance_upper_bound=threshold)[0] <= threshold

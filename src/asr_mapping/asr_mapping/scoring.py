@@ -80,7 +80,7 @@ def _ray_directions(camera) -> np.ndarray:
 
 def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndarray, depth_max: float,
            surface: np.ndarray):
-    """Flat voxel ids (C, R, S) along every ray, and which samples the ray reaches (up to its first blocker).
+    """Flat voxel ids (C, R, S) along every ray, the samples before its stop, the stop, and whether a voxel stopped it.
 
     ``surface`` (C, R): the depth of the mapped surface along each ray (inf: none); a ray
     that reaches it before any blocking voxel stops there, ending in no voxel state.

@@ -48,6 +48,14 @@ def stride(fx: float, spacing: float) -> int:
     return max(1, int(round(fx * spacing)))
 
 
+def pixel_points(depth: np.ndarray, intrinsics: Intrinsics, rotation: np.ndarray, position: np.ndarray,
+                 rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """World points (N, 3) of the depth image's pixels (rows, cols), depth along the optical axis."""
+    z = depth[rows, cols].astype(np.float64)
+    camera = np.stack([(cols - intrinsics.cx) / intrinsics.fx * z, (rows - intrinsics.cy) / intrinsics.fy * z, z], 1)
+    return camera @ rotation.T + position
+
+
 class IntegrationStats(NamedTuple):
     """Voxels touched by one frame."""
 
@@ -109,10 +117,9 @@ class VoxelMap:
         hit_stride = hit_stride or stride(intrinsics.fx, HIT_SPACING)
         rows, cols = np.nonzero(depth[::hit_stride, ::hit_stride] > 0)
         rows, cols = rows * hit_stride, cols * hit_stride
-        ends = self._world_points(depth, intrinsics, rotation, position, rows, cols)
+        ends = pixel_points(depth, intrinsics, rotation, position, rows, cols)
         ray_rows, ray_cols = np.nonzero(depth[::ray_stride, ::ray_stride] > 0)
-        ray_ends = self._world_points(depth, intrinsics, rotation, position, ray_rows * ray_stride,
-                                      ray_cols * ray_stride)
+        ray_ends = pixel_points(depth, intrinsics, rotation, position, ray_rows * ray_stride, ray_cols * ray_stride)
         grew = self._cover(np.vstack([ends, position[None]]))
         hit = np.zeros(self.shape, dtype=bool)
         hit[tuple(self.index_of(ends).T)] = True
@@ -127,12 +134,6 @@ class VoxelMap:
         seen = hit | missed
         self.views[seen] = np.minimum(self.views[seen].astype(np.int64) + 1, np.iinfo(np.uint16).max)
         return IntegrationStats(int(hit.sum()), int(missed.sum()), grew)
-
-    def _world_points(self, depth, intrinsics: Intrinsics, rotation, position, rows, cols) -> np.ndarray:
-        z = depth[rows, cols].astype(np.float64)
-        camera = np.stack([(cols - intrinsics.cx) / intrinsics.fx * z,
-                           (rows - intrinsics.cy) / intrinsics.fy * z, z], 1)
-        return camera @ rotation.T + position
 
     def _ray_samples(self, origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """Points every half voxel from ``origin`` to just before each end voxel (float32)."""

@@ -20,8 +20,7 @@ def scene():
 def test_depth_points_lie_on_the_surface(scene) -> None:
     model = sim_camera(width=32, height=32)
     k = model.intrinsics
-    points = depth_points(RgbdCamera(scene, model).render(scene.start_pose).depth, scene.start_pose,
-                          fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy)
+    points = depth_points(RgbdCamera(scene, model).render(scene.start_pose).depth, scene.start_pose, k)
     distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
     assert len(points) > 500 and np.all(distance < 0.01)
 

@@ -106,3 +106,16 @@ def test_an_empty_map_sees_only_unknown_space() -> None:
     scores = score_viewpoints(VoxelMap(), empty, no_rois(), [FORWARD], intrinsics=K)
     assert scores.visible_frontiers.tolist() == [0] and scores.unexplored_share.tolist() == [1.0]
     assert scores.opacity_sum.tolist() == [0.0] and scores.roi_ids[0].tolist() == []
+
+
+def test_a_ray_stops_at_the_mapped_surface_even_where_its_voxel_counts_as_free() -> None:
+    grid = mapped_wall()
+    wall = grid.states() == VoxelState.OCCUPIED
+    grid.log_odds[wall] = grid.model.minimum  # the wall's voxels count as free: more rays missed than hit them
+    assert not (grid.states() == VoxelState.OCCUPIED).any()
+    empty = Surfels(*(torch.zeros(0, k) for k in (3, 4, 2, 3)), torch.zeros(0), torch.zeros(0))
+    config = ScoringConfig(width=16, height=16)
+    without = score_viewpoints(grid, empty, no_rois(), [FORWARD], intrinsics=K, config=config)
+    with_wall = score_viewpoints(grid, wall_surfels(0.5), no_rois(), [FORWARD], intrinsics=K, config=config)
+    assert without.unexplored_share[0] > 0.5  # through the "free" wall into the unknown behind it
+    assert with_wall.unexplored_share[0] < 0.2  # the surfel map's wall stops the rays
