@@ -24,6 +24,8 @@ PARAMS = {
     'motion_profile': Param('sim', 'sim (1 m/s) or real (0.5 m/s, 0.2 m/s^2, limited height and pitch)'),
     'mode': Param('free_flying', 'free_flying or ground'),
     'step': Param(0.3, 'metres per step; one frame per step'),
+    'turn_step': Param(0.0, 'radians per frame when a goal asks only for a turn on the spot '
+                            '(0: the paper, no frame and the goal is refused)'),
     'frame_budget': Param(200, 'frames per episode, the first one included'),
     'real_time_factor': Param(0.0, 'sim seconds per wall second; 0: as fast as rendering allows'),
     'publish_points': Param(True, 'publish the organised points2 cloud'),
@@ -53,7 +55,7 @@ def bridge_config(p: dict[str, Any]) -> BridgeConfig:
     return BridgeConfig(scene=p['scene'], seed=p['seed'], up_axis=p['up_axis'], camera_profile=p['camera_profile'],
                         width=p['width'], height=p['height'], depth_noise=p['depth_noise'],
                         motion_profile=p['motion_profile'], mode=p['mode'], step=p['step'],
-                        frame_budget=p['frame_budget'])
+                        frame_budget=p['frame_budget'], turn_step=p['turn_step'])
 
 
 def frames_config(p: dict[str, Any]) -> Frames:

@@ -15,6 +15,8 @@ sim_bridge:
     motion_profile: "sim"       # sim: 1 m/s; real: 0.5 m/s, 0.2 m/s^2, camera height 0.4-1.5 m, pitch +-30 deg
     mode: "free_flying"         # or ground
     step: 0.3                   # metres per step, one frame per step
+    turn_step: 0.0              # radians per frame for a goal that only turns on the spot; 0: the paper (no frame,
+                                # the goal is refused); a real base that turns and captures: e.g. 0.5, with skeleton:min_move:=0.0
     frame_budget: 200
     real_time_factor: 0.0       # 0: as fast as rendering allows
     publish_points: true

@@ -179,3 +179,17 @@ def test_a_step_that_passes_a_waypoint_goes_through_it() -> None:
     assert plan.distances == pytest.approx([0.3, 0.1])  # along the path, not the 0.22 m chord
     outcome = robot.follow([camera_pose(corner, yaw=0.0), camera_pose(end, yaw=0.0)])
     assert outcome.reached and robot.path_length == pytest.approx(0.4)
+
+
+def test_a_turn_on_the_spot_takes_a_frame_per_turn_step_only_when_asked_to() -> None:
+    start = SCENE.start_pose
+    yaw, _ = yaw_pitch(start)
+    turned = camera_pose(start.position, yaw=yaw + 2.0)
+    paper = SimRobot(CollisionChecker(SCENE), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    assert not paper.follow([turned]).steps and paper.frames_used == 1  # no frame on the spot
+    turning = SimRobot(CollisionChecker(SCENE), profile=SIM_MOTION, mode=Mode.FREE_FLYING, turn_step=0.5)
+    outcome = turning.follow([turned])
+    assert outcome.reached and len(outcome.steps) == 4 and turning.frames_used == 5 and turning.path_length == 0.0
+    assert all(np.allclose(s.pose.position, start.position) for s in outcome.steps)
+    headings = [yaw_pitch(s.pose)[0] for s in outcome.steps]
+    assert np.allclose(np.diff([yaw, *headings]), 0.5) and turning.sim_time == pytest.approx(2.0 / (np.pi / 2))

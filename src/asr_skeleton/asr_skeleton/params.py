@@ -17,6 +17,8 @@ PARAMS = {
     'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
     'spacing': Param(1.0, 'metres between nodes along a long branch'),
     'candidates': Param(100, 'candidates sampled per step (ActiveGS: 100, of which 30 ROI-driven)'),
+    'min_move': Param(0.2, 'metres a candidate keeps from the robot: a turn on the spot takes no frame unless the '
+                           "bridge's turn_step is set (then 0 offers turns)"),
     'frontier_candidates': Param(30, 'of those, at most this many for frontier clusters across the whole map'),
     'per_cluster': Param(2, 'candidates per frontier cluster'),
     'cluster_size': Param(2.0, 'metres: a frontier piece is split into cells this large, one cluster each'),
@@ -56,8 +58,9 @@ def topology_config(p: dict[str, Any]) -> TopologyConfig:
     return TopologyConfig(
         kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
         height_band=(p['height_min'], p['height_max']),
-        candidates=CandidateConfig(count=p['candidates'], frontier_candidates=p['frontier_candidates'],
-                                   per_cluster=p['per_cluster'], cluster_size=p['cluster_size'], jaccard=p['jaccard'],
+        candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'],
+                                   frontier_candidates=p['frontier_candidates'], per_cluster=p['per_cluster'],
+                                   cluster_size=p['cluster_size'], jaccard=p['jaccard'],
                                    min_for_merging=p['min_for_merging']))
 
 

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from asr_common.geometry import Pose, camera_pose
+from asr_common.geometry import Pose, camera_pose, yaw_pitch
 from asr_sim_bridge.sim.robot import (
     CollisionChecker,
     Mode,
@@ -44,6 +44,7 @@ class SimRobot:
     def __init__(
         self, checker: CollisionChecker, *, profile: MotionProfile, mode: Mode, step: float = STEP,
         frame_budget: int = FRAME_BUDGET, camera_height: float = 1.2, max_climb: float = 0.35,
+        turn_step: float = 0.0,
     ) -> None:
         self.checker = checker
         self.profile = profile
@@ -52,6 +53,7 @@ class SimRobot:
         self.frame_budget = frame_budget
         self.camera_height = camera_height
         self.max_climb = max_climb
+        self.turn_step = turn_step  # radians per frame turning on the spot; 0: no frame on the spot (the paper)
         self.reset(checker.scene.start_pose)
 
     def reset(self, pose: Pose) -> None:
@@ -86,6 +88,8 @@ class SimRobot:
         if rejected:
             return Plan([], [], [], rejected)
         marks = step_marks(self.pose.position, [w.position for w in waypoints], step=self.step)
+        if not marks and self.turn_step > 0:
+            return self._turn(waypoints[-1])
         # Each pose of a path carries its orientation: a step turns from the orientation of
         # its segment's first waypoint (the robot's own at the start) toward the next one's.
         headings = [self.pose, *waypoints]
@@ -112,6 +116,16 @@ class SimRobot:
         distances = [_chain_length([a.position, *via, b.position])
                      for a, b, via in zip([self.pose, *poses[:-1]], poses, corners)]
         return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem, corners)
+
+    def _turn(self, goal: Pose) -> Plan:
+        """A turn on the spot to the goal's heading and pitch, one frame every ``turn_step`` radians."""
+        (y0, p0), (y1, p1) = yaw_pitch(self.pose), yaw_pitch(goal)
+        angle = max(abs((y1 - y0 + np.pi) % (2 * np.pi) - np.pi), abs(p1 - p0))
+        count = int(np.ceil(angle / self.turn_step - 1e-9))
+        poses = [self._constrained(self.pose.position, *slerp_yaw_pitch(self.pose, goal, (k + 1) / count))
+                 for k in range(count)]
+        duration = angle / count / self.profile.turn_rate if count else 0.0
+        return Plan(poses, [0.0] * count, [duration] * count, '', [[] for _ in range(count)])
 
     def advance(self, pose: Pose, distance: float, duration: float, *, corners: list[np.ndarray] = ()) -> str:
         """Take one planned step (through ``corners``), or say why not ('' when taken): budget spent or path blocked."""

@@ -34,6 +34,7 @@ class MotionProfile(NamedTuple):
     acceleration: float | None  # m/s^2; None: speed reached at once
     height_range: tuple[float, float] | None  # camera height limits above the floor (ground) or world z
     pitch_limit: float | None  # radians either way
+    turn_rate: float = np.pi / 2  # rad/s when turning on the spot
 
 
 SIM_MOTION = MotionProfile('sim', 1.0, None, None, None)

@@ -34,6 +34,7 @@ class BridgeConfig(NamedTuple):
     mode: str
     step: float
     frame_budget: int
+    turn_step: float = 0.0  # radians per frame when turning on the spot; 0: no frame (the paper)
 
 
 def load_scene(name: str, *, seed: int, up_axis: str = 'z') -> Scene:
@@ -61,10 +62,10 @@ def make_world(config: BridgeConfig, scene: Scene) -> tuple[RgbdCamera, SimRobot
         mode = Mode(config.mode)
     except ValueError:
         raise ConfigError(f"Unknown robot mode '{config.mode}'; use free_flying or ground.") from None
-    if config.step <= 0 or config.frame_budget < 1:
-        raise ConfigError('step must be positive and frame_budget at least 1.')
+    if config.step <= 0 or config.frame_budget < 1 or config.turn_step < 0:
+        raise ConfigError('step must be positive, frame_budget at least 1 and turn_step 0 or more.')
     camera = RgbdCamera(scene, camera_model(config), noise=DepthNoise() if config.depth_noise else None,
                         seed=config.seed)
     robot = SimRobot(CollisionChecker(scene), profile=MOTION_PROFILES[config.motion_profile], mode=mode,
-                     step=config.step, frame_budget=config.frame_budget)
+                     step=config.step, frame_budget=config.frame_budget, turn_step=config.turn_step)
     return camera, robot
