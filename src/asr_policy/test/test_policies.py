@@ -69,3 +69,17 @@ def test_reward_follows_equation_one() -> None:
     assert reward(travel_cost=2.5, complete=False).reward == -2.5
     final = reward(travel_cost=2.5, complete=True)
     assert final.reward == 97.5 and final.terminal and final.terminal_bonus == 100.0
+
+
+def test_the_normalised_utility_weighs_the_path_less_as_far_candidates_join() -> None:
+    """The check issue 13 asks for on large maps: U / sum U - 0.5 L / sum L depends on the candidate set.
+
+    Near candidate 4 (2 m) and a better but farther one (5, 3 m): alone, the near one wins. A
+    far candidate that sees nothing (6, 4 m) adds to sum L, not to sum U, and the choice turns
+    to the farther, better one: the more far candidates a large map offers, the less a metre costs.
+    """
+    rng = np.random.default_rng(0)
+    alone = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0], cut=True)  # 6 unreachable
+    assert ActiveGsPolicy().choose(alone, rng=rng).candidate == 0
+    joined = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0])
+    assert ActiveGsPolicy().choose(joined, rng=rng).candidate == 1
