@@ -20,6 +20,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
 from asr_common import logs
+from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg
 from asr_policy import decision
@@ -93,7 +94,7 @@ class PolicyLoop:
         self._decision: decision.Decision | None = None
         self._start: np.ndarray | None = None
         self._open: DecisionRecord | None = None
-        self._trail: list = []  # asr_common.geometry.Pose of every frame, oldest first
+        self._trail: list[Pose] = []  # the camera pose of every frame, oldest first
         self._retreats = 0
 
     def on_pose(self, msg: PoseStamped) -> list[Action]:
@@ -154,31 +155,30 @@ class PolicyLoop:
         self._retreats = 0
         actions = self._close_record(complete=False)
         header = self._header()
-        plan, goal = decision.motion_messages(chosen, header)
-        self._decision, self._start = chosen, pose_from_msg(self.pose).position
-        self._motions_sent = self.status.motions + 1
-        self._frames_at_goal = self.status.frames_used
+        move = self._move(chosen, header)
         self._path_at_goal = self.status.path_length
         now = self._clock()
         self._open = decision.open_record(
             chosen, graph, header=header, episode_id=self.status.episode_id, step_id=self.step, policy=self.policy.name,
             decision_time=now - self._requested_at, selection_time=now - started)
-        self.waiting = Waiting.MOTION
-        return actions + [Move(plan, goal), logs.info(
+        return actions + [move, logs.info(
             f'Step {self.step}: candidate {chosen.choice.candidate} of {len(chosen.observation.candidate_nodes)}, '
             f'{chosen.choice.path_length:.2f} m along the graph')]
 
-    def _retreat(self, cornered: decision.Decision, way: list) -> list[Action]:
-        """Back along the trail, when every viewpoint lies behind a way found blocked; no decision is recorded."""
-        actions = self._close_record(complete=False)
-        self._retreats += 1
-        self._decision = cornered._replace(goal=way[-1], waypoints=way, ending='', cornered=False)
-        self._start = pose_from_msg(self.pose).position
+    def _move(self, motion: decision.Decision, header: Header) -> Move:
+        """Send the robot along ``motion``'s waypoints and wait for the end of the motion."""
+        self._decision, self._start = motion, pose_from_msg(self.pose).position
         self._motions_sent = self.status.motions + 1
         self._frames_at_goal = self.status.frames_used
         self.waiting = Waiting.MOTION
-        plan, goal = decision.motion_messages(self._decision, self._header())
-        return actions + [Move(plan, goal), logs.warning(
+        return Move(*decision.motion_messages(motion, header))
+
+    def _retreat(self, cornered: decision.Decision, way: list[Pose]) -> list[Action]:
+        """Back along the trail, when every viewpoint lies behind a way found blocked; no decision is recorded."""
+        actions = self._close_record(complete=False)
+        self._retreats += 1
+        move = self._move(cornered._replace(goal=way[-1], waypoints=way, ending='', cornered=False), self._header())
+        return actions + [move, logs.warning(
             f'Step {self.step}: every viewpoint lies behind a way found blocked; backing up '
             f'{len(way)} poses along the trail (retreat {self._retreats} of {MAX_RETREATS})')]
 

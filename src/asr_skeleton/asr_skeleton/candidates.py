@@ -218,18 +218,35 @@ def link_to_skeleton(points: np.ndarray, graph: Graph, free: np.ndarray, *, orig
 
 
 def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
-                config: CandidateConfig = CandidateConfig()) -> list[Link]:
+                config: CandidateConfig = CandidateConfig(), open_space: np.ndarray | None = None) -> list[Link]:
     """Up to ``robot_links`` skeleton nodes the robot sees, nearest first: the ways it can set off.
 
     More than one, because the voxel map cannot tell whether the robot's body fits
     along a segment; when the first way is blocked the loop takes another.
+
+    ``open_space`` (the voxels that are not occupied) is for a robot known to stand at
+    ``point`` (the bridge took it there) where the map disagrees: a wall's surface in its
+    voxel and the next, voxels no ray has crossed. With no way through free voxels, the
+    ways may then pass unknown ones, and failing that go straight to the nearest node
+    inside the grid; the bridge checks every step, and the loop avoids a way found blocked.
     """
     if not len(graph.cells):
         return []
     cell = tuple(np.floor((point - origin) / resolution).astype(int))
-    if all(0 <= c < n for c, n in zip(cell, free.shape)) and not free[cell]:
-        free = free.copy()  # the robot stands there: its voxel is passable even if a surface lies in it
-        free[cell] = True
-    links = _links_in_sight(point, cKDTree(graph.positions), graph, free, origin=origin, resolution=resolution,
-                            nearest=config.links)
-    return [link for _, link in zip(range(config.robot_links), links)]
+    inside = all(0 <= c < n for c, n in zip(cell, free.shape))
+    tree = cKDTree(graph.positions)
+    for passable in (free, open_space):
+        if passable is None:
+            continue
+        if inside and not passable[cell]:
+            passable = passable.copy()  # the robot stands there: its voxel is passable even if a surface lies in it
+            passable[cell] = True
+        links = _links_in_sight(point, tree, graph, passable, origin=origin, resolution=resolution,
+                                nearest=config.links)
+        ways = [link for _, link in zip(range(config.robot_links), links)]
+        if ways:
+            return ways
+    if open_space is None or not inside:
+        return []
+    distance, node = tree.query(point)
+    return [Link(int(node), float(distance))]

@@ -18,7 +18,7 @@ from scipy import ndimage
 from asr_common.geometry import Pose
 from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
-from asr_skeleton.candidates import CandidateConfig, Link, cluster, link_to_skeleton, robot_links, sample_candidates
+from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, robot_links, sample_candidates
 from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
@@ -138,13 +138,6 @@ def _centres(view: MapView, mask: np.ndarray) -> np.ndarray:
     return view.origin + (np.argwhere(mask) + 0.5) * view.resolution
 
 
-def _stands_there(view: MapView, position: np.ndarray, trajectory: np.ndarray) -> bool:
-    """Whether the robot's ``position`` is the trajectory's last (the bridge took it there), inside the grid."""
-    cell = np.floor((position - view.origin) / view.resolution).astype(int)
-    inside = bool(np.all((cell >= 0) & (cell < np.array(view.states.shape))))
-    return inside and len(trajectory) > 0 and float(np.linalg.norm(trajectory[-1] - position)) < 0.05
-
-
 def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
     """The low and high corners of the known voxels (the unit cube for an empty map)."""
     known = np.argwhere(view.states != VoxelState.UNKNOWN)
@@ -181,16 +174,9 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     links = link_to_skeleton(np.array([prepared.candidates[k].position for k in kept]).reshape(-1, 3), graph,
                              prepared.free, **link_args)
     reachable = [k for k, link in zip(kept, links) if link.node >= 0]
-    robot_edges = robot_links(prepared.robot.position, graph, prepared.free, **link_args)
-    if not robot_edges and len(graph.cells) and _stands_there(view, prepared.robot.position, trajectory):
-        # The robot stands where the bridge let it go, but the map may disagree (a wall's
-        # surface in its voxel and the next, voxels no ray has crossed): links may then pass
-        # unknown voxels, and failing that go straight to the nearest node; the bridge
-        # checks every step, and the loop avoids a way found blocked.
-        robot_edges = robot_links(prepared.robot.position, graph, view.states != VoxelState.OCCUPIED, **link_args)
-        if not robot_edges:
-            distance = np.linalg.norm(graph.positions - prepared.robot.position, axis=1)
-            robot_edges = [Link(int(np.argmin(distance)), float(distance.min()))]
+    stands = bool(len(trajectory)) and float(np.linalg.norm(trajectory[-1] - prepared.robot.position)) < 0.05
+    robot_edges = robot_links(prepared.robot.position, graph, prepared.free,
+                              open_space=view.states != VoxelState.OCCUPIED if stands else None, **link_args)
     if not robot_edges and len(graph.cells):
         problems.append('the robot pose is not connected to the graph (inside an obstacle or unknown space?)')
     count = len(graph.cells)
