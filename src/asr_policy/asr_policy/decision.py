@@ -65,6 +65,13 @@ def graph_observation(graph: TopoGraph, bev: np.ndarray | None = None) -> Observ
 Segment = tuple[np.ndarray, np.ndarray]
 
 
+class Avoided(NamedTuple):
+    """What the robot learnt to avoid for the rest of the episode, while another viewpoint is left."""
+
+    goals: list[np.ndarray] = []  # goals whose motion was blocked or refused
+    segments: list[Segment] = []  # path segments a motion was blocked on after it had set off
+
+
 def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: float = 1e-3) -> Observation:
     """The observation without the edges the robot found blocked (their end points, in either order)."""
     if not blocked or not len(seen.edges):
@@ -100,7 +107,7 @@ def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool
 def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
            blocked: list[Segment] | None = None, completion_share: float = 0.01,
            bev: np.ndarray | None = None, transit: Transit = Transit.TRAVEL,
-           failed_goals: list[np.ndarray] | None = None) -> Decision:
+           avoided: Avoided = Avoided()) -> Decision:
     """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
 
     A viewpoint is a reachable candidate that still sees unexplored space: at least
@@ -113,17 +120,17 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     paths avoid them, and viewpoints reachable only through them do not count as reachable.
     ``bev``: the same step's BEV (``bev_array``), which the observation carries for policies that look at it.
     ``transit``: where the camera looks on the way (the bridge turns between waypoints' headings).
-    ``failed_goals``: goals whose motion was blocked or refused; candidates there are not offered
-    again while another viewpoint is left, or the robot walks the same blocked way to the same
-    goal over and over.
+    ``avoided``: goals whose motion was blocked or refused and segments a motion was blocked on;
+    candidates there and paths along them are not offered again while another viewpoint is left,
+    or the robot walks the same blocked way over and over.
     """
     full = graph_observation(graph, bev)
     if not len(full.positions):
         return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
     seen = without_segments(full, blocked or [])
-    fresh = without_goals(seen, failed_goals or [])
+    fresh = without_goals(without_segments(seen, avoided.segments), avoided.goals)
     reach = reach_from(fresh.robot_node, len(fresh.positions), fresh.edges, fresh.lengths)
-    if _has_viewpoint(fresh, reach, completion_share):  # failed goals only while something else is left
+    if _has_viewpoint(fresh, reach, completion_share):  # what it avoids only while something else is left
         seen = fresh
     else:
         reach = reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
@@ -212,7 +219,7 @@ def close_record(record: DecisionRecord, *, travel_cost: float, complete: bool) 
 class AfterMotion(NamedTuple):
     stalled: int  # motions in a row that took no frame
     blocked: list[Segment]  # first segments that were blocked from where the robot stands
-    failed_goals: list[np.ndarray]  # goals of motions that were blocked or refused, for the whole episode
+    avoided: Avoided  # for the rest of the episode
     ending: str  # why the episode ends ('' when it goes on)
 
 
@@ -228,20 +235,36 @@ def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float
     return segments
 
 
+def blocked_segment(start: np.ndarray, waypoints: list[Pose], here: np.ndarray) -> Segment:
+    """The segment of the path start -> waypoints nearest to ``here``, where a blocked motion stopped."""
+    points = [np.asarray(start, float), *(w.position for w in waypoints)]
+    gaps = []
+    for a, b in zip(points[:-1], points[1:]):
+        t = np.clip(np.dot(here - a, b - a) / max(float(np.dot(b - a, b - a)), 1e-12), 0.0, 1.0)
+        gaps.append(float(np.linalg.norm(a + t * (b - a) - here)))
+    k = int(np.argmin(gaps))
+    return points[k], points[k + 1]
+
+
 def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray, frames_at_goal: int, stalled: int,
-                 blocked: list[Segment], max_stalled: int, step: float,
-                 failed_goals: list[np.ndarray] = ()) -> AfterMotion:
+                 blocked: list[Segment], max_stalled: int, step: float, here: np.ndarray | None = None,
+                 avoided: Avoided = Avoided()) -> AfterMotion:
     """What the end of a motion from ``start`` means for the episode: budget spent, stalled, or go on.
 
     A path blocked at its first step (of ``step`` metres, the bridge's), or one into a goal
     the bridge refused, is remembered, so that the next decision from the same place takes
-    another way; once the robot moves, the memory is cleared.
+    another way; once the robot moves, the memory is cleared. For the rest of the episode the
+    goal of a blocked or refused motion is avoided, and so is the segment a motion was blocked
+    on after it had set off from ``here`` (where it stopped).
     """
     moved = status.frames_used != frames_at_goal
-    failed_goals = list(failed_goals)
+    goals, segments = list(avoided.goals), list(avoided.segments)
     failed = status.last_outcome in (EpisodeStatus.OUTCOME_BLOCKED, EpisodeStatus.OUTCOME_REJECTED)
     if failed and decision.goal is not None:
-        failed_goals.append(decision.goal.position)
+        goals.append(decision.goal.position)
+    if moved and status.last_outcome == EpisodeStatus.OUTCOME_BLOCKED and decision.waypoints and here is not None:
+        segments.append(blocked_segment(start, decision.waypoints, np.asarray(here, float)))
+    avoided = Avoided(goals, segments)
     stalled = 0 if moved else stalled + 1
     if moved:
         blocked = []
@@ -251,8 +274,8 @@ def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray
         points = [np.asarray(start, float), *(w.position for w in decision.waypoints)]
         blocked = [*blocked, (points[-2], points[-1])]  # the way into a goal the bridge refused
     if stalled >= max_stalled:
-        return AfterMotion(stalled, blocked, failed_goals,
-                           f'{stalled} goals in a row took no frame (last: {status.message})')
+        why = f'{stalled} goals in a row took no frame (last: {status.message})'
+        return AfterMotion(stalled, blocked, avoided, why)
     if status.frames_used >= status.frame_budget or status.last_outcome == EpisodeStatus.OUTCOME_BUDGET:
-        return AfterMotion(stalled, blocked, failed_goals, f'the frame budget of {status.frame_budget} frames is spent')
-    return AfterMotion(stalled, blocked, failed_goals, '')
+        return AfterMotion(stalled, blocked, avoided, f'the frame budget of {status.frame_budget} frames is spent')
+    return AfterMotion(stalled, blocked, avoided, '')

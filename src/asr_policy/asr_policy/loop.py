@@ -90,7 +90,7 @@ class PolicyLoop:
         self._frames_at_goal = 0
         self._stalled = 0
         self._blocked: list[decision.Segment] = []
-        self._failed_goals: list[np.ndarray] = []
+        self._avoided = decision.Avoided()
         self._decision: decision.Decision | None = None
         self._start: np.ndarray | None = None
         self._open: DecisionRecord | None = None
@@ -123,8 +123,8 @@ class PolicyLoop:
         verdict = decision.after_motion(status, self._decision, start=self._start, frames_at_goal=self._frames_at_goal,
                                         stalled=self._stalled, blocked=self._blocked,
                                         max_stalled=self.config.max_stalled, step=self.config.step,
-                                        failed_goals=self._failed_goals)
-        self._stalled, self._blocked, self._failed_goals = verdict.stalled, verdict.blocked, verdict.failed_goals
+                                        here=pose_from_msg(self.pose).position, avoided=self._avoided)
+        self._stalled, self._blocked, self._avoided = verdict.stalled, verdict.blocked, verdict.avoided
         return actions + (self._end(terminal=False, why=verdict.ending) if verdict.ending else self._ask())
 
     def _motion_over(self, status: EpisodeStatus) -> bool:
@@ -146,7 +146,7 @@ class PolicyLoop:
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
                                  completion_share=self.config.completion_share, bev=bev,
                                  transit=decision.Transit(self.config.transit_heading),
-                                 failed_goals=self._failed_goals)
+                                 avoided=self._avoided)
         if chosen.ending:
             way = decision.retreat(self._trail, distance=self.config.retreat_distance) if chosen.cornered else []
             if way and self._retreats < MAX_RETREATS:

@@ -87,26 +87,31 @@ def test_after_a_motion_the_loop_remembers_blocked_ways_until_the_robot_moves() 
     assert '3 goals in a row took no frame (last: m)' == stuck.ending
     moved = decision.after_motion(status(frames=14, outcome=EpisodeStatus.OUTCOME_REACHED), chosen, stalled=2,
                                   blocked=rejected.blocked, **args)
-    assert moved == decision.AfterMotion(0, [], [], '')
+    assert moved == decision.AfterMotion(0, [], decision.Avoided(), '')
     spent = decision.after_motion(status(frames=200, outcome=EpisodeStatus.OUTCOME_BUDGET), chosen, stalled=0,
                                   blocked=[], **args)
     assert 'budget of 200 frames' in spent.ending
 
 
-def test_a_goal_the_robot_failed_to_reach_is_not_offered_again() -> None:
+def test_a_goal_or_segment_the_robot_was_blocked_at_is_not_offered_again() -> None:
     chosen = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG)
     assert chosen.choice.candidate == 1
     args = dict(start=ROBOT.position, frames_at_goal=10, max_stalled=3, step=0.3, blocked=[], stalled=0)
     halfway = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen, **args)
-    assert [g.tolist() for g in halfway.failed_goals] == [chosen.goal.position.tolist()] and not halfway.blocked
+    assert [g.tolist() for g in halfway.avoided.goals] == [chosen.goal.position.tolist()] and not halfway.blocked
     reached = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_REACHED), chosen,
-                                    failed_goals=halfway.failed_goals, **args)
-    assert len(reached.failed_goals) == 1  # kept for the whole episode
-    again = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
-                            failed_goals=halfway.failed_goals)
+                                    avoided=halfway.avoided, **args)
+    assert len(reached.avoided.goals) == 1  # kept for the whole episode
+    stopped = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen,
+                                    here=np.array([2.5, 0.0, 1.0]), **args)
+    assert [(a.tolist(), b.tolist()) for a, b in stopped.avoided.segments] == [([2, 0, 1], [3, 0, 1])]
+    edge_only = decision.Avoided(segments=stopped.avoided.segments)
+    around = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=edge_only)
+    assert around.choice.candidate == 0  # candidate 1 lies behind the segment it was blocked on
+    only_goals = decision.Avoided(goals=halfway.avoided.goals)
+    again = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=only_goals)
     assert again.choice.candidate == 0
-    only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
-                           failed_goals=halfway.failed_goals)
+    only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=only_goals)
     assert only.choice.candidate == 1  # the only viewpoint left: tried again rather than ending the episode
 
 
