@@ -22,6 +22,8 @@ PARAMS = {
     'frontier_candidates': Param(30, 'of those, at most this many for frontier clusters across the whole map'),
     'per_cluster': Param(2, 'candidates per frontier cluster'),
     'cluster_size': Param(2.0, 'metres: a frontier piece is split into cells this large, one cluster each'),
+    'candidate_links': Param(3, 'skeleton nodes each candidate joins (the nearest it sees along free voxels)'),
+    'direct_links': Param(True, 'the robot joins each candidate it sees along free voxels straight'),
     'jaccard': Param(0.5, 'Jaccard similarity at which two candidates merge'),
     'min_for_merging': Param(10, 'no merging below this many candidates'),
     'bev_size': Param(128, 'BEV image width and height, pixels'),
@@ -60,7 +62,8 @@ def topology_config(p: dict[str, Any]) -> TopologyConfig:
         height_band=(p['height_min'], p['height_max']),
         candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'],
                                    frontier_candidates=p['frontier_candidates'], per_cluster=p['per_cluster'],
-                                   cluster_size=p['cluster_size'], jaccard=p['jaccard'],
+                                   cluster_size=p['cluster_size'], candidate_links=p['candidate_links'],
+                                   direct_links=p['direct_links'], jaccard=p['jaccard'],
                                    min_for_merging=p['min_for_merging']))
 
 

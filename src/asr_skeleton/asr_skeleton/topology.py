@@ -18,7 +18,14 @@ from scipy import ndimage
 from asr_common.geometry import Pose
 from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
-from asr_skeleton.candidates import CandidateConfig, cluster, link_to_skeleton, robot_links, sample_candidates
+from asr_skeleton.candidates import (
+    CandidateConfig,
+    cluster,
+    direct_links,
+    link_to_skeleton,
+    robot_links,
+    sample_candidates,
+)
 from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
@@ -173,7 +180,7 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     link_args = dict(origin=view.origin, resolution=view.resolution, config=config.candidates)
     links = link_to_skeleton(np.array([prepared.candidates[k].position for k in kept]).reshape(-1, 3), graph,
                              prepared.free, **link_args)
-    reachable = [k for k, link in zip(kept, links) if link.node >= 0]
+    reachable = [k for k, link in zip(kept, links) if link]
     stands = bool(len(trajectory)) and float(np.linalg.norm(trajectory[-1] - prepared.robot.position)) < 0.05
     robot_edges = robot_links(prepared.robot.position, graph, prepared.free,
                               open_space=view.states != VoxelState.OCCUPIED if stands else None, **link_args)
@@ -186,23 +193,25 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     directions = np.zeros((len(positions), 3))
     directions[count:-1] = [prepared.candidates[k].forward for k in reachable] or np.zeros((0, 3))
     directions[-1] = prepared.robot.forward
-    edges = [graph.edges]
-    lengths = [graph.lengths]
+    robot_node = len(positions) - 1
     link_by_candidate = dict(zip(kept, links))
-    for offset, k in enumerate(reachable):
-        edges.append(np.array([[link_by_candidate[k].node, count + offset]]))
-        lengths.append(np.array([link_by_candidate[k].length]))
-    for link in robot_edges:
-        edges.append(np.array([[link.node, len(positions) - 1]]))
-        lengths.append(np.array([link.length]))
+    pairs = [(link.node, count + offset, link.length)
+             for offset, k in enumerate(reachable) for link in link_by_candidate[k]]
+    pairs += [(link.node, robot_node, link.length) for link in robot_edges]
+    if config.candidates.direct_links and robot_edges:
+        seen = direct_links(prepared.robot.position, positions[count:-1], prepared.free, origin=view.origin,
+                            resolution=view.resolution)
+        pairs += [(robot_node, count + i, float(np.linalg.norm(positions[count + i] - positions[-1]))) for i in seen]
+    edges = np.vstack([graph.edges, np.array([p[:2] for p in pairs], np.int64).reshape(-1, 2)])
+    lengths = np.concatenate([graph.lengths, np.array([p[2] for p in pairs], float)])
     picked = _scores_of(scores, reachable)
     features = node_features(positions, types, directions, bounds=known_bounds(view), trajectory=trajectory,
                              scores=picked)
     return Topology(
-        positions=positions, types=types, features=features, edges=np.vstack(edges).astype(np.int64),
-        lengths=np.concatenate(lengths), candidate_nodes=np.arange(count, count + len(reachable)),
+        positions=positions, types=types, features=features, edges=edges.astype(np.int64),
+        lengths=lengths, candidate_nodes=np.arange(count, count + len(reachable)),
         candidate_poses=[prepared.candidates[k] for k in reachable],
         candidate_rois=[roi_sets[k] for k in reachable] if roi_sets else [],
         candidate_exploration=picked.unexplored_share, candidate_exploitation=picked.exploitation,
-        robot_node=len(positions) - 1, partial=bool(problems), status='; '.join(problems),
+        robot_node=robot_node, partial=bool(problems), status='; '.join(problems),
         graph_seconds=prepared.graph_seconds, candidate_seconds=prepared.sampling_seconds + time.perf_counter() - start)

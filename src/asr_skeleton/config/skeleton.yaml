@@ -12,6 +12,8 @@ skeleton:
     frontier_candidates: 30     # of those, up to 30 for frontier clusters across the whole map (0: ActiveGS's local sampling)
     per_cluster: 2              # candidates per frontier cluster
     cluster_size: 2.0           # metres: frontier pieces are split into cells this large, one cluster each
+    candidate_links: 3          # skeleton nodes each candidate joins (the nearest it sees along free voxels)
+    direct_links: true          # the robot joins each candidate it sees straight (false: only through skeleton nodes)
     jaccard: 0.5                # similarity of visible ROI sets at which candidates merge
     min_for_merging: 10         # no merging below this many candidates
     bev_size: 128               # BEV image pixels per side

@@ -11,6 +11,7 @@ from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
 from asr_skeleton.candidates import (
     CandidateConfig,
     cluster,
+    direct_links,
     frontier_clusters,
     jaccard,
     link_to_skeleton,
@@ -56,16 +57,35 @@ def test_roi_candidates_lie_in_the_cone_and_look_at_their_roi() -> None:
         assert 0.2 <= np.linalg.norm(pose.position - [0.3, 0.3, 1.05]) <= 0.5 + 1e-9
 
 
-def test_links_go_to_the_nearest_node_in_sight() -> None:
+def _walled_room() -> tuple[np.ndarray, object]:
     free = np.zeros((20, 12, 6), dtype=bool)
     free[1:19, 1:11, 1:5] = True
     free[10, 1:9, 1:5] = False  # a wall with a gap at y 9..10
-    graph = contract(skeletonize(free).voxels, origin=np.zeros(3), resolution=0.3, free=free)
+    return free, contract(skeletonize(free).voxels, origin=np.zeros(3), resolution=0.3, free=free)
+
+
+def test_links_go_to_the_nearest_nodes_in_sight() -> None:
+    free, graph = _walled_room()
     point = np.array([[9 * 0.3 + 0.15, 2 * 0.3 + 0.15, 2 * 0.3 + 0.15]])  # just left of the wall
-    link = link_to_skeleton(point, graph, free, origin=np.zeros(3), resolution=0.3)[0]
-    assert link.node >= 0 and graph.cells[link.node][0] < 10  # never through the wall
+    links = link_to_skeleton(point, graph, free, origin=np.zeros(3), resolution=0.3)[0]
+    assert 1 <= len(links) <= CandidateConfig().candidate_links
+    assert [link.length for link in links] == sorted(link.length for link in links)  # nearest first
+    assert all(graph.cells[link.node][0] < 10 for link in links)  # never through the wall
     inside_wall = np.array([[10 * 0.3 + 0.15, 2 * 0.3 + 0.15, 2 * 0.3 + 0.15]])
-    assert link_to_skeleton(inside_wall, graph, free, origin=np.zeros(3), resolution=0.3)[0].node == -1
+    assert link_to_skeleton(inside_wall, graph, free, origin=np.zeros(3), resolution=0.3)[0] == []
+
+
+def _centre(i: int, j: int) -> np.ndarray:
+    return np.array([i * 0.3 + 0.15, j * 0.3 + 0.15, 2 * 0.3 + 0.15])
+
+
+def test_the_robot_joins_straight_the_candidates_it_sees() -> None:
+    free, _ = _walled_room()
+    robot = _centre(3, 3)
+    points = np.array([_centre(8, 5), _centre(14, 3)])  # in the robot's room; behind the wall
+    seen = direct_links(robot, points, free, origin=np.zeros(3), resolution=0.3)
+    assert 0 in seen and 1 not in seen
+    assert direct_links(robot + [0, 0, 9.0], points, free, origin=np.zeros(3), resolution=0.3) == []  # off the grid
 
 
 def test_features_are_in_the_unit_range_whatever_the_scene_size() -> None:

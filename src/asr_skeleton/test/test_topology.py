@@ -67,6 +67,12 @@ def test_a_mapped_room_gives_a_connected_graph_with_candidates(mapped, kind: Gra
         assert reached == set(range(len(topology.positions)))
     else:  # a horizontal layer may split what is one component in 3D
         assert reached & set(topology.candidate_nodes.tolist())
+    candidates = set(topology.candidate_nodes.tolist())
+    direct = [(e, length) for e, length in zip(topology.edges.tolist(), topology.lengths)
+              if topology.robot_node in e and candidates & set(e)]
+    assert direct  # the robot joins the candidates it sees straight, not only through skeleton nodes
+    for (a, b), length in direct:
+        assert length == pytest.approx(np.linalg.norm(topology.positions[a] - topology.positions[b]))
     assert topology.features.shape == (len(topology.positions), 10)
     assert topology.features.min() >= 0 and topology.features.max() <= 1
     assert topology.features[topology.robot_node, 6] == 1  # visited
