@@ -26,8 +26,8 @@ Insertion: each kept candidate connects to its ``candidate_links`` nearest skele
 nodes reachable by a straight segment through free voxels (a candidate with none is
 unreachable and left out), the robot to its ``robot_links`` nearest, and the robot
 straight to each candidate it sees along free voxels (``direct_links``). With one link
-to the nearest node only, a path went to the node past a candidate and back: 40 % of a
-two_room episode's path was such detours.
+to the nearest node only, a path often went to a node past its goal and back (on a
+two_room test scene, 11 m walked for a goal 3.9 m away).
 """
 
 from __future__ import annotations
