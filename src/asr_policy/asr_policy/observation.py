@@ -9,7 +9,7 @@ from asr_policy.policies import Observation
 
 
 def observation(*, positions, features, edges, lengths, candidate_nodes, exploration, exploitation,
-                robot_node: int) -> Observation:
+                robot_node: int, types=None) -> Observation:
     """Arrays in the layout of asr_msgs/TopoGraph (features row-major N x 10)."""
     positions = np.asarray(positions, float).reshape(-1, 3)
     features = np.asarray(features, float).reshape(len(positions), FEATURE_DIM)
@@ -17,4 +17,4 @@ def observation(*, positions, features, edges, lengths, candidate_nodes, explora
     frontiers = features[candidates, Feature.FRONTIERS] if len(candidates) else np.zeros(0)
     return Observation(positions, features, np.asarray(edges, np.int64).reshape(-1, 2), np.asarray(lengths, float),
                        candidates, np.asarray(exploration, float), np.asarray(exploitation, float), frontiers,
-                       int(robot_node))
+                       int(robot_node), types=None if types is None else np.asarray(types, np.int64))

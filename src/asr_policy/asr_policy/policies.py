@@ -38,6 +38,7 @@ class Observation(NamedTuple):
     visible_frontiers: np.ndarray  # (K,) normalised frontier counts (feature 7 of the candidate nodes)
     robot_node: int
     bev: np.ndarray | None = None  # (C, H, W) bird's-eye view of the same step, when it came with the graph
+    types: np.ndarray | None = None  # (N,) NodeType of each node, for policies that tell node kinds apart
 
 
 class Choice(NamedTuple):
