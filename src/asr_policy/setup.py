@@ -25,5 +25,7 @@ setup(
         f'asr_evaluate = {PACKAGE}.evaluate_cli:main',
         f'asr_collect = {PACKAGE}.collect_cli:main',
         f'asr_episode_report = {PACKAGE}.report_cli:main',
+        f'asr_dataset = {PACKAGE}.dataset_cli:main',
+        f'asr_train = {PACKAGE}.train_cli:main',
     ]},
 )
