@@ -13,8 +13,7 @@ from tqdm import tqdm
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import available_cores
-from asr_policy.evaluation import jobs, run_jobs, write_tables
-from asr_policy.policies import PolicyName
+from asr_policy.evaluation import BASELINES, LEARNED_METHODS, METHODS, check_jobs, jobs, run_jobs, write_tables
 from asr_policy.workers import default_threads
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
@@ -24,7 +23,12 @@ def _parser() -> argparse.ArgumentParser:
         prog='asr_evaluate', description=__doc__,
         epilog='Scenes are the held-out test family of a built-in scene (seeds from 1000000 on). '
                'e.g. asr_evaluate --scene two_room --scenes 5 --seeds 3 --output results/two_room')
-    parser.add_argument('--methods', nargs='+', default=[p.value for p in PolicyName], help='policies to compare')
+    parser.add_argument('--methods', nargs='+', default=list(BASELINES),
+                        help=f"policies to compare, of {', '.join(METHODS)} (default: the baselines)")
+    parser.add_argument('--checkpoints', type=Path, default=None,
+                        help=f"folder of the learned methods' model files, <method>.pt "
+                             f"({', '.join(f'{m}.pt' for m in LEARNED_METHODS)}; default: the package's shipped "
+                             'checkpoints folder)')
     parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES, help='built-in scene family')
     parser.add_argument('--scenes', type=int, default=5, help='held-out test scenes of that family')
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
@@ -44,9 +48,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def evaluate(args: argparse.Namespace) -> None:
-    unknown = [m for m in args.methods if m not in {p.value for p in PolicyName}]
+    unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
-        raise ConfigError(f'unknown method {unknown[0]!r}')
+        raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
     if min(args.scenes, args.seeds, args.jobs, args.views) < 1 or args.threads < 0:
         raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1, and --threads 0 or more.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
@@ -54,7 +58,9 @@ def evaluate(args: argparse.Namespace) -> None:
     overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
     lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
     work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
-                run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips)
+                run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
+                checkpoints=args.checkpoints)
+    check_jobs(work)  # a learned method's missing or unfit model file, before any episode
     threads = args.threads or default_threads(args.jobs)
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
     print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '

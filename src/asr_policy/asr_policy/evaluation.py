@@ -3,6 +3,12 @@
 Each job runs one episode without a bag and measures its final map against the
 simulated scene on test views kept away from the trajectory. Jobs run in worker
 processes, each with its share of the cores.
+
+Methods: the three baselines, and the learned policy with its ablations, each from its own
+model file ``<method>.pt`` in a checkpoints folder (by default the package's shipped one);
+``learned_no_topology`` runs on the 2-D Voronoi graphs (skeleton:graph_kind:=voronoi2d).
+``check_jobs`` refuses a learned method whose model file is missing or does not fit it
+before any episode starts.
 """
 
 from __future__ import annotations
@@ -13,8 +19,12 @@ from typing import Iterable, Iterator, NamedTuple
 
 import numpy as np
 
+from asr_common.errors import ConfigError
+from asr_common.launch_description import package_share
 from asr_policy.episode_bag import NoBag
-from asr_policy.headless import load_settings, run_episode
+from asr_policy.headless import Settings, episode_policy, load_settings, run_episode
+from asr_policy.learned.training import read_checkpoint
+from asr_policy.policies import LEARNED, PolicyName
 from asr_policy.workers import in_workers
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'psnr', 'ssim', 'lpips', 'depth_mae',
@@ -24,12 +34,44 @@ HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed',
             'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
 
 
+class LearnedMethod(NamedTuple):
+    """A learned method: its extra settings and what its model file must have been trained with."""
+
+    overrides: tuple[str, ...] = ()
+    injection: bool = True  # the BEV injection branch
+    mmd: bool | None = True  # the MMD term (None: either; without injection it is 0 anyway)
+
+
+BASELINES = tuple(p.value for p in PolicyName)
+LEARNED_METHODS = {
+    'learned': LearnedMethod(),
+    'learned_no_injection': LearnedMethod(injection=False, mmd=None),
+    'learned_no_topology': LearnedMethod(overrides=('skeleton:graph_kind:=voronoi2d',)),
+    'learned_no_mmd': LearnedMethod(mmd=False),
+}
+METHODS = (*BASELINES, *LEARNED_METHODS)
+
+
+def shipped_checkpoints() -> Path:
+    """The package's checkpoints folder: installed in its share folder, else beside the (symlinked) sources."""
+    installed = package_share('asr_policy') / 'checkpoints'
+    return installed if installed.is_dir() else Path(__file__).resolve().parents[1] / 'checkpoints'
+
+
+def method_overrides(method: str, checkpoints: Path) -> tuple[str, ...]:
+    """The settings that make ``method``: its policy and, for a learned one, its model file and skeleton."""
+    if method not in LEARNED_METHODS:
+        return (f'policy:policy:={method}',)
+    model = (Path(checkpoints) / f'{method}.pt').absolute()
+    return (f'policy:policy:={LEARNED}', f'policy:checkpoint:={model}', *LEARNED_METHODS[method].overrides)
+
+
 class Job(NamedTuple):
     method: str
     scene: str
     scene_seed: int
     run_seed: int  # the policy's and the candidate sampling's seed
-    overrides: tuple[str, ...]
+    overrides: tuple[str, ...]  # the method's (method_overrides), then the run's
     views: int
     lpips: tuple[str, str] | None  # trunk and heads weights
 
@@ -53,10 +95,43 @@ class EpisodeRow(NamedTuple):
 
 
 def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
-         overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None) -> list[Job]:
-    return [Job(method=method, scene=scene, scene_seed=scene_seed, run_seed=run_seed, overrides=tuple(overrides),
-                views=views, lpips=lpips)
+         overrides: Iterable[str] = (), views: int = 20, lpips: tuple[str, str] | None = None,
+         checkpoints: Path | None = None) -> list[Job]:
+    """Every method on every scene and run seed; learned methods' model files from ``checkpoints``."""
+    folder = checkpoints or shipped_checkpoints()
+    return [Job(method=method, scene=scene, scene_seed=scene_seed, run_seed=run_seed,
+                overrides=(*method_overrides(method, folder), *overrides), views=views, lpips=lpips)
             for scene_seed in scene_seeds for run_seed in run_seeds for method in methods]
+
+
+def job_settings(job: Job) -> Settings:
+    """The four nodes' settings of ``job``'s episode."""
+    return load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
+                          f'policy:seed:={job.run_seed}', f'skeleton:seed:={job.run_seed}',
+                          f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}', *job.overrides])
+
+
+def check_jobs(all_jobs: Iterable[Job]) -> None:
+    """ConfigError (or CheckpointError) in one sentence for a learned method whose model file is missing,
+    unusable, trained on another graph kind than its skeleton's, or trained without what the method needs."""
+    for job in {j.method: j for j in all_jobs if j.method in LEARNED_METHODS}.values():
+        settings = job_settings(job)
+        model, method = Path(settings.policy['checkpoint']), LEARNED_METHODS[job.method]
+        if not model.is_file():
+            raise ConfigError(f"Method '{job.method}' needs the model file '{model}', which does not exist; "
+                              f'give the folder that holds {job.method}.pt with --checkpoints.')
+        episode_policy(settings)  # the policy's own checks: format, feature layout, graph kind
+        state, checkpoint = read_checkpoint(model)
+        trained = {'BEV injection': checkpoint.network.bev_injection, 'the MMD term': bool(state.get('mmd', True))}
+        wanted = {'BEV injection': method.injection, 'the MMD term': method.mmd}
+        for what, value in trained.items():
+            if wanted[what] is not None and value != wanted[what]:
+                raise ConfigError(f"Method '{job.method}' needs a model trained {_with(wanted[what])} {what}, "
+                                  f"but '{model}' was trained {_with(value)} it.")
+
+
+def _with(flag: bool) -> str:
+    return 'with' if flag else 'without'
 
 
 def run_job(job: Job) -> EpisodeRow:
@@ -65,12 +140,7 @@ def run_job(job: Job) -> EpisodeRow:
     from asr_mapping.evaluation import evaluate  # noqa: PLC0415
     from asr_mapping.lpips import Lpips  # noqa: PLC0415
     from asr_mapping.metrics import sample_test_views  # noqa: PLC0415
-    settings = load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
-                              f'policy:policy:={job.method}', f'policy:seed:={job.run_seed}',
-                              f'skeleton:seed:={job.run_seed}',
-                              f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}',
-                              *job.overrides])
-    summary = run_episode(settings, sink=NoBag())
+    summary = run_episode(job_settings(job), sink=NoBag())
     scene = summary.world
     views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=summary.trajectory)
     network = Lpips.from_files(*job.lpips) if job.lpips else None

@@ -31,9 +31,10 @@ from asr_mapping.params import mapping_config
 from asr_mapping.rasterizer import Surfels
 from asr_policy import decision
 from asr_policy.episode_bag import Sink
-from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record
+from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record, policy_of
 from asr_policy.params import PARAMS as POLICY_PARAMS
 from asr_policy.params import loop_config
+from asr_policy.policies import Policy
 from asr_sim_bridge.bridge_core import BridgeCore, Output
 from asr_sim_bridge.params import PARAMS as BRIDGE_PARAMS
 from asr_sim_bridge.params import bridge_config, frames_config
@@ -68,6 +69,16 @@ def load_settings(overrides: list[str] | tuple[str, ...] = ()) -> Settings:
     return Settings(**values)
 
 
+def episode_policy(settings: Settings) -> Policy:
+    """The policy the settings name, made before anything runs.
+
+    A bad name, a missing or unusable model file (ConfigError, CheckpointError) or a model trained
+    on another graph kind than the skeleton's ``graph_kind`` (GraphKindError) is refused here, in
+    one sentence, before a bag or a scene exists.
+    """
+    return policy_of(loop_config(settings.policy)._replace(graph_kind=settings.skeleton['graph_kind']))
+
+
 class Timings(NamedTuple):
     """Seconds per decision step (graph extraction, candidate scoring, selection) and per mapped frame."""
 
@@ -100,13 +111,14 @@ class EpisodeSummary(NamedTuple):
 class _Episode:
     """The cores of one episode, and the messages between them."""
 
-    def __init__(self, settings: Settings, sink: Sink, on_frame: Callable[[int, int], None] | None) -> None:
+    def __init__(self, settings: Settings, sink: Sink, on_frame: Callable[[int, int], None] | None,
+                 policy: Policy) -> None:
         self.settings, self.sink, self.on_frame = settings, sink, on_frame
         bridge = settings.sim_bridge
         self.bridge = BridgeCore(bridge_config(bridge), frames=frames_config(bridge), episode_id=bridge['episode_id'])
         self.mapping = MappingCore(mapping_config(settings.mapping))
         self.skeleton = SkeletonCore(skeleton_config(settings.skeleton))
-        self.loop = PolicyLoop(loop_config(settings.policy), header=lambda: self._header('policy'))
+        self.loop = PolicyLoop(loop_config(settings.policy), header=lambda: self._header('policy'), policy=policy)
         self.actions: deque[Action] = deque()
         self.mapping_seconds: list[float] = []
         self.poses: list[Pose] = []
@@ -216,11 +228,14 @@ class _Episode:
         return [Path(f) for f in response.files]
 
 
-def run_episode(settings: Settings, *, sink: Sink,
-                on_frame: Callable[[int, int], None] | None = None) -> EpisodeSummary:
-    """One episode until the graph offers no reachable viewpoint, the budget is spent or the robot stalls."""
+def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int], None] | None = None,
+                policy: Policy | None = None) -> EpisodeSummary:
+    """One episode until the graph offers no reachable viewpoint, the budget is spent or the robot stalls.
+
+    ``policy``: ``episode_policy(settings)``, made by the caller to refuse bad settings early (made here if None).
+    """
     started = time.perf_counter()
-    episode = _Episode(settings, sink, on_frame)
+    episode = _Episode(settings, sink, on_frame, policy if policy is not None else episode_policy(settings))
     end = episode.run()
     folder = settings.policy['map_directory']
     map_files = episode.save_map(folder) if folder else []

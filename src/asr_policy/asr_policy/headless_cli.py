@@ -16,8 +16,7 @@ from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
 from asr_mapping.coverage import Coverage, frames_coverage
 from asr_policy.episode_bag import EpisodeBag, NoBag
-from asr_policy.headless import EpisodeSummary, Settings, load_settings, run_episode
-from asr_policy.policies import make_policy
+from asr_policy.headless import EpisodeSummary, Settings, episode_policy, load_settings, run_episode
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -27,7 +26,8 @@ def _parser() -> argparse.ArgumentParser:
                'e.g. asr_headless --scene two_room --param mapping:iterations:=1 --output bags/two_room')
     parser.add_argument('--scene', help='built-in scene or mesh file (sim_bridge:scene)')
     parser.add_argument('--seed', type=int, help='scene seed (sim_bridge:seed)')
-    parser.add_argument('--policy', help='activegs, nearest_frontier or random (policy:policy)')
+    parser.add_argument('--policy', help='activegs, nearest_frontier, random or learned (policy:policy; learned '
+                                         'needs policy:checkpoint)')
     parser.add_argument('--policy-seed', type=int, help="seed of the policy's random choices (policy:seed)")
     parser.add_argument('--budget', type=int, help='frame budget (sim_bridge:frame_budget)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
     settings: Settings = load_settings(overrides_of(args))
     if args.json and not args.json.parent.is_dir():
         raise ConfigError(f'cannot write {args.json}: its folder does not exist.')
-    make_policy(settings.policy['policy'], epsilon=settings.policy['epsilon'])  # refused before a bag exists
+    policy = episode_policy(settings)  # a bad policy or model file is refused before a bag exists
     output = args.output or Path(time.strftime('bags/headless_%Y%m%d_%H%M%S'))
     sink = NoBag() if args.no_bag else EpisodeBag(output)
     bars: list[tqdm] = []  # opened with the first frame, once the scene and the policy are known to be good
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
             bars.append(tqdm(total=budget, desc='frames', unit='frame'))
         bars[0].update(frames - bars[0].n)
     try:
-        summary = run_episode(settings, sink=sink, on_frame=on_frame)
+        summary = run_episode(settings, sink=sink, on_frame=on_frame, policy=policy)
     finally:
         sink.close()
         for bar in bars:

@@ -25,7 +25,7 @@ from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg
 from asr_policy import decision
 from asr_policy.params import LoopConfig
-from asr_policy.policies import make_policy
+from asr_policy.policies import Policy, check_graph_kind, make_policy
 
 MAX_RETREATS = 3  # retreats in a row without a decision before a cornered episode ends
 
@@ -69,13 +69,21 @@ class End(NamedTuple):
 Action = Ask | Move | Record | End | LogLine
 
 
+def policy_of(config: LoopConfig) -> Policy:
+    """The policy ``config`` names, made now: a bad name, model file or graph kind is refused before the loop runs."""
+    policy = make_policy(config.policy, epsilon=config.epsilon, checkpoint=config.checkpoint, device=config.device)
+    check_graph_kind(policy, config.graph_kind)
+    return policy
+
+
 class PolicyLoop:
     """The loop's state: step, what it waits for, the open record and the ways found blocked."""
 
     def __init__(self, config: LoopConfig, *, header: Callable[[], Header],
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+                 clock: Callable[[], float] = time.perf_counter, policy: Policy | None = None) -> None:
+        """``policy``: one already made of ``config`` (the headless runner checks it before the episode)."""
         self.config = config
-        self.policy = make_policy(config.policy, epsilon=config.epsilon)
+        self.policy = policy if policy is not None else policy_of(config)
         self.rng = np.random.default_rng(config.seed)
         self._header, self._clock = header, clock
         self.status: EpisodeStatus | None = None
@@ -139,9 +147,14 @@ class PolicyLoop:
                                     frames_required=self.status.frames_used, robot_pose=self.pose))]
 
     def on_graph(self, graph: TopoGraph, bev: np.ndarray | None) -> list[Action]:
-        """Decide on the graph of the pending request (others are stale and ignored); ``bev`` as decision.bev_array."""
+        """Decide on the graph of the pending request (others are stale and ignored); ``bev`` as decision.bev_array.
+
+        GraphKindError (a ConfigError: the node stops with exit code 2) for a graph of another kind than the one
+        a learned policy was trained on.
+        """
         if self.waiting is not Waiting.GRAPH or graph.step_id != self.step:
             return []
+        check_graph_kind(self.policy, graph.graph_kind)  # a skeleton whose graph_kind differs from the policy's
         started = self._clock()
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
                                  completion_share=self.config.completion_share, bev=bev,

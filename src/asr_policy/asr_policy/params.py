@@ -8,7 +8,12 @@ from asr_common import names
 from asr_common.node_params import Param
 
 PARAMS = {
-    'policy': Param('activegs', 'activegs, nearest_frontier or random'),
+    'policy': Param('activegs', 'activegs, nearest_frontier, random or learned (the trained network of checkpoint)'),
+    'checkpoint': Param('', "the learned policy's model file (asr_train's model.pt or a checkpoint_<step>.pt); "
+                        'read and checked at start-up'),
+    'graph_kind': Param('skeleton3d', "the skeleton's graph_kind (skeleton3d or voronoi2d): a learned model trained "
+                        'on another kind is refused at start-up'),
+    'device': Param('cpu', "where the learned policy's network runs: cpu, cuda or auto (cuda when torch sees one)"),
     'seed': Param(0, "seed of the policy's random choices"),
     'epsilon': Param(0.0, 'exploration noise: the share of decisions that take a random reachable candidate'),
     'map_directory': Param('', 'when set, have the mapping node save the map there once the episode is over'),
@@ -48,10 +53,14 @@ class LoopConfig(NamedTuple):
     step: float
     transit_heading: str = 'travel'
     retreat_distance: float = 1.0
+    checkpoint: str = ''  # the learned policy's model file
+    device: str = 'cpu'  # the learned policy's torch device: cpu, cuda or auto
+    graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
     """The loop's configuration from the node's parameter values."""
     return LoopConfig(policy=p['policy'], seed=p['seed'], epsilon=p['epsilon'], max_stalled=p['max_stalled'],
                       completion_share=p['completion_share'], step=p['step'],
-                      transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'])
+                      transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'],
+                      checkpoint=p['checkpoint'], device=p['device'], graph_kind=p['graph_kind'])

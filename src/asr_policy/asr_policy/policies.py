@@ -8,8 +8,9 @@
 - ``nearest_frontier``: the reachable candidate that sees frontier voxels and is
   nearest along the graph (any nearest one when none sees a frontier).
 - ``random``: a reachable candidate, uniformly.
-
-The learned policy of the paper plugs into the same interface later.
+- ``learned``: the paper's trained network (``learned.inference``), the argmax of its pointer
+  over the reachable candidates; it needs a model file and refuses graphs of another kind
+  than the one it was trained on (``check_graph_kind``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from asr_common.errors import ConfigError
 from asr_policy.paths import Reach, reach_from
 
 EXPLORATION_WEIGHT = 1000.0
@@ -120,6 +122,8 @@ class WithExplorationNoise:
     def __init__(self, policy: Policy, epsilon: float) -> None:
         self.inner, self.epsilon = policy, epsilon
         self.name = policy.name
+        self.graph_kind: str | None = getattr(policy, 'graph_kind', None)
+        self.source: str = getattr(policy, 'source', policy.name)
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
         choice = self.inner.choose(observation, rng=rng)
@@ -129,19 +133,47 @@ class WithExplorationNoise:
 
 
 class PolicyName(Enum):
+    """The policies that need nothing but the graph (the learned one, LEARNED, needs a model file too)."""
+
     ACTIVEGS = 'activegs'
     NEAREST_FRONTIER = 'nearest_frontier'
     RANDOM = 'random'
 
 
-def make_policy(name: str, *, epsilon: float = 0.0) -> Policy:
-    """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices."""
-    policies = {PolicyName.ACTIVEGS: ActiveGsPolicy, PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy,
-                PolicyName.RANDOM: RandomPolicy}
+LEARNED = 'learned'
+POLICY_NAMES = (*(p.value for p in PolicyName), LEARNED)
+
+
+class GraphKindError(ConfigError):
+    """A learned policy was given graphs of another kind than those it was trained on."""
+
+
+def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device: str = 'cpu') -> Policy:
+    """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices.
+
+    ``learned`` loads its network from the model file ``checkpoint`` onto ``device`` (cpu, cuda or auto) now,
+    so that a missing or unusable file is refused where the policy is made (ConfigError, CheckpointError).
+    """
     if not 0.0 <= epsilon <= 1.0:
         raise ValueError(f'The exploration noise must lie in [0, 1], not {epsilon}.')
-    try:
-        policy = policies[PolicyName(name)]()
-    except ValueError:
-        raise ValueError(f"Unknown policy '{name}'; choose one of {', '.join(p.value for p in PolicyName)}.") from None
+    if name not in POLICY_NAMES:
+        raise ValueError(f"Unknown policy '{name}'; choose one of {', '.join(POLICY_NAMES)}.")
+    if name == LEARNED:
+        from asr_policy.learned.inference import LearnedPolicy  # noqa: PLC0415 - torch only for this policy
+
+        policy: Policy = LearnedPolicy.load(checkpoint, device=device)
+    else:
+        policy = {PolicyName.ACTIVEGS: ActiveGsPolicy, PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy,
+                  PolicyName.RANDOM: RandomPolicy}[PolicyName(name)]()
     return WithExplorationNoise(policy, epsilon) if epsilon > 0 else policy
+
+
+def check_graph_kind(policy: Policy, kind: str) -> None:
+    """GraphKindError when ``policy`` was trained on graphs of another kind than ``kind`` (others take any)."""
+    trained = getattr(policy, 'graph_kind', None)
+    if trained is None or not kind or kind == trained:
+        return
+    source = getattr(policy, 'source', policy.name)
+    raise GraphKindError(f"The model '{source}' was trained on {trained} graphs, but the skeleton makes {kind} "
+                         f"graphs; set skeleton:graph_kind:={trained} (and the policy node's graph_kind) or give a "
+                         f'model trained on {kind} graphs.')

@@ -13,6 +13,11 @@ candidate still sees unexplored space (complete: terminal, with the bonus), when
 graph offers nothing (partial), when the frame budget is spent, or after max_stalled
 motions in a row that took no frame. With map_directory set, the mapping node then
 saves the map there. The node exits 0, or 1 when the map could not be saved.
+
+With policy learned the model file (checkpoint) is read when the node starts: a missing,
+damaged or mismatched file (or one trained on another graph kind than the node's
+graph_kind, which must match the skeleton's) is one FATAL line and exit code 2 before
+anything is asked; a graph of another kind than the model's stops the node the same way.
 """
 
 from __future__ import annotations
@@ -61,7 +66,9 @@ class PolicyNode(Node):
         self.result: int | None = None
         self._saver = MapSaver(self, directory=p['map_directory'], updated_topic=p['updated_topic'],
                                service=p['save_service'], on_done=self._on_saved) if p['map_directory'] else None
-        self.get_logger().info(f"Policy '{self.loop.policy.name}' waits for the bridge")
+        policy = self.loop.policy
+        about = f' ({policy.describe()})' if hasattr(policy, 'describe') else ''
+        self.get_logger().info(f"Policy '{policy.name}'{about} waits for the bridge")
 
     def finished(self) -> bool:
         return self.result is not None

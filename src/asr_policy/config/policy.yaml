@@ -1,7 +1,10 @@
 # The policy node: picks a candidate of each graph, plans the path along the graph.
 policy:
   ros__parameters:
-    policy: "activegs"          # activegs (the expert), nearest_frontier or random
+    policy: "activegs"          # activegs (the expert), nearest_frontier, random or learned (the network of checkpoint)
+    checkpoint: ""              # learned: asr_train's model file (model.pt or checkpoint_<step>.pt), checked at start-up
+    graph_kind: "skeleton3d"    # learned: the skeleton's graph_kind; a model trained on another kind is refused at start-up
+    device: "cpu"               # learned: where the network runs, cpu, cuda or auto (cuda when torch sees one)
     seed: 0
     map_frame: "map"
     status_topic: "episode_status"
