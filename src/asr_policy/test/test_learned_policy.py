@@ -169,9 +169,11 @@ def test_a_model_of_another_graph_kind_is_refused_before_the_episode_and_by_the_
     assert episode_policy(load_settings(learned)).graph_kind == 'skeleton3d'
     with pytest.raises(GraphKindError, match='trained on skeleton3d graphs, but the skeleton makes voronoi2d'):
         episode_policy(load_settings([*learned, 'skeleton:graph_kind:=voronoi2d']))
-    # The node learns the skeleton's kind only from its graphs: the loop refuses the first one of another kind.
     config = LoopConfig(policy='learned', seed=0, epsilon=0.0, max_stalled=5, completion_share=0.01, step=0.3,
                         checkpoint=str(tmp_path / 'model.pt'))
+    with pytest.raises(GraphKindError, match='trained on skeleton3d graphs'):  # the node's graph_kind, at start-up
+        PolicyLoop(config._replace(graph_kind='voronoi2d'), header=Header)
+    # A skeleton whose graph_kind differs from the node's setting: the loop refuses its first graph.
     loop = PolicyLoop(config, header=Header)
     loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(np.zeros(3), yaw=0.0))))
     loop.on_status(EpisodeStatus(episode_id='e', frames_used=1, frame_budget=10))
