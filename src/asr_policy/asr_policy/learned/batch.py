@@ -9,7 +9,8 @@ never written in place; padded nodes and candidates are False in them.
 The network sees the BEV at 32 x 32 (area-averaged from the published 128 x 128): the
 voxel map it is drawn from has 0.3 m cells, so 32 pixels over a 9.6 m map are one per
 voxel, and the U-Net's forward and backward pass on a batch of 32 took 4.1 times
-longer at 64 x 64 (919 ms against 225 ms, one thread, on the 2-core VM).
+longer at 64 x 64 (919 ms against 225 ms, one thread, on the 2-core VM while two
+episodes shared its cores: the ratio, not the times).
 """
 
 from __future__ import annotations
