@@ -17,8 +17,9 @@ import torch
 from asr_common.graph_layout import FEATURE_DIM, NodeType
 from asr_policy.learned.dataset import Transition, TransitionSet
 from asr_policy.learned.inference import LearnedPolicy
+from asr_policy.learned.model_file import Checkpoint
 from asr_policy.learned.network import Actor, NetworkConfig
-from asr_policy.learned.training import Checkpoint, TrainConfig, build_learner, update
+from asr_policy.learned.training import TrainConfig, build_learner, update
 from asr_policy.policies import Observation
 
 
@@ -44,7 +45,8 @@ def inference_ms(args) -> dict[bool, float]:
     times = {}
     for injection in (True, False):
         network = NetworkConfig(bev_injection=injection)
-        policy = LearnedPolicy(Actor(network), Checkpoint(Path('untrained'), 0, network, 'skeleton3d', 10))
+        untrained = Checkpoint(Path('untrained'), 0, network, 'skeleton3d', 10, mmd=True, resumable=False)
+        policy = LearnedPolicy(Actor(network), untrained)
         runs = []
         for _ in range(args.runs + 5):
             start = time.perf_counter()

@@ -23,7 +23,6 @@ from asr_common.errors import ConfigError
 from asr_common.launch_description import package_share
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import Settings, episode_policy, load_settings, run_episode
-from asr_policy.learned.training import read_checkpoint
 from asr_policy.policies import LEARNED, PolicyName
 from asr_policy.workers import in_workers
 
@@ -120,9 +119,8 @@ def check_jobs(all_jobs: Iterable[Job]) -> None:
         if not model.is_file():
             raise ConfigError(f"Method '{job.method}' needs the model file '{model}', which does not exist; "
                               f'give the folder that holds {job.method}.pt with --checkpoints.')
-        episode_policy(settings)  # the policy's own checks: format, feature layout, graph kind
-        state, checkpoint = read_checkpoint(model)
-        trained = {'BEV injection': checkpoint.network.bev_injection, 'the MMD term': bool(state.get('mmd', True))}
+        checkpoint = episode_policy(settings).checkpoint  # the policy's own checks: format, layout, graph kind
+        trained = {'BEV injection': checkpoint.network.bev_injection, 'the MMD term': checkpoint.mmd}
         wanted = {'BEV injection': method.injection, 'the MMD term': method.mmd}
         for what, value in trained.items():
             if wanted[what] is not None and value != wanted[what]:

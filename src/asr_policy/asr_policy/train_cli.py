@@ -1,7 +1,8 @@
 """asr_train: offline IQL training (with the paper's MMD term) of the learned viewpoint policy on a dataset file.
 
 Writes into the output folder: checkpoint_<step>.pt every --checkpoint-every steps, model.pt (the
-latest), losses.csv (every loss term of every step), validation.csv and loss_curves.png.
+latest, what --resume continues), policy.pt (the latest actor alone: the file to ship and run),
+losses.csv (every loss term of every step), validation.csv and loss_curves.png.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from asr_common.errors import ConfigError
 from asr_policy.learned.dataset import format_stats, load_dataset
 from asr_policy.learned.losses import IqlConfig
 from asr_policy.learned.network import NetworkConfig
-from asr_policy.learned.training import TrainConfig, train
+from asr_policy.learned.training import POLICY_FILE, TrainConfig, train
 
 DEVICES = ('auto', 'cpu', 'cuda')
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> None:
     if result.trained:
         print(f'{result.trained} steps in {elapsed:.0f} s ({1000 * elapsed / result.trained:.0f} ms per step, '
               'checkpoints included).')
-    print(f'Model: {result.model}')
+    print(f'Model: {result.model} (policy file: {result.model.with_name(POLICY_FILE)})')
     print(f"Checkpoints: {', '.join(p.name for p in result.checkpoints) or 'none new (already trained)'}")
     print(f'Losses: {result.log}')
     print(f'Curves: {result.curves}')

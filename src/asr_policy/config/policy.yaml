@@ -2,7 +2,7 @@
 policy:
   ros__parameters:
     policy: "activegs"          # activegs (the expert), nearest_frontier, random or learned (the network of checkpoint)
-    checkpoint: ""              # learned: asr_train's model file (model.pt or checkpoint_<step>.pt), checked at start-up
+    checkpoint: ""              # learned: asr_train's policy.pt (or model.pt, checkpoint_<step>.pt), checked at start-up
     graph_kind: "skeleton3d"    # learned: the skeleton's graph_kind; a model trained on another kind is refused at start-up
     device: "cpu"               # learned: where the network runs, cpu, cuda or auto (cuda when torch sees one)
     seed: 0

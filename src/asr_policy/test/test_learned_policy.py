@@ -27,8 +27,9 @@ from asr_policy.evaluation import check_jobs, jobs
 from asr_policy.headless import episode_policy, load_settings, run_episode
 from asr_policy.learned.batch import collate
 from asr_policy.learned.inference import LearnedPolicy
+from asr_policy.learned.model_file import CheckpointError
 from asr_policy.learned.network import Actor, NetworkConfig
-from asr_policy.learned.training import CheckpointError, Rngs, TrainConfig, build_learner, save_checkpoint
+from asr_policy.learned.training import Rngs, TrainConfig, build_learner, save_checkpoint
 from asr_policy.loop import Move, PolicyLoop
 from asr_policy.observation import observation
 from asr_policy.params import LoopConfig

@@ -14,17 +14,9 @@ from asr_common.graph_layout import FEATURE_DIM, Feature, NodeType
 from asr_policy.learned.batch import collate
 from asr_policy.learned.dataset import Transition, TransitionSet, save_dataset
 from asr_policy.learned.losses import IqlConfig, q_loss, q_target, taken, value_loss
+from asr_policy.learned.model_file import CheckpointError, load_actor, read_checkpoint
 from asr_policy.learned.network import NetworkConfig
-from asr_policy.learned.training import (
-    LOG_COLUMNS,
-    CheckpointError,
-    TrainConfig,
-    build_learner,
-    critic_update,
-    load_actor,
-    read_checkpoint,
-    train,
-)
+from asr_policy.learned.training import LOG_COLUMNS, TrainConfig, build_learner, critic_update, train
 from asr_policy.observation import observation
 from asr_policy.paths import reach_from
 from asr_policy.train_cli import main
@@ -164,6 +156,24 @@ def test_resume_and_fresh_runs_refuse_what_does_not_fit(tmp_path: Path) -> None:
         train(dataset, output=tmp_path, config=config._replace(network=TINY._replace(width=8)), resume=True)
     with pytest.raises(CheckpointError, match='does not exist'):
         train(dataset, output=tmp_path / 'empty', config=config, resume=True)
+
+
+def test_the_policy_file_holds_the_actor_alone_and_cannot_be_resumed(tmp_path: Path) -> None:
+    config = TrainConfig(steps=2, checkpoint_every=2, validation=0.0, network=TINY, iql=IqlConfig(batch=4), mmd=False)
+    dataset = synthetic_set(4, seed=3)
+    result = train(dataset, output=tmp_path, config=config)
+    policy = tmp_path / 'policy.pt'
+    state, checkpoint = read_checkpoint(policy)
+    assert not checkpoint.resumable and read_checkpoint(result.model)[1].resumable
+    assert 'critic' not in state and not checkpoint.mmd and checkpoint.step == 2
+    assert policy.stat().st_size < result.model.stat().st_size / 3
+    batch = collate([t.state for t in dataset])
+    with torch.no_grad():
+        same = [load_actor(path)[0](batch).logits for path in (policy, result.model)]
+    assert torch.equal(same[0], same[1])
+    shutil.copy(policy, result.model)
+    with pytest.raises(CheckpointError, match='cannot be resumed'):
+        train(dataset, output=tmp_path, config=config._replace(steps=4), resume=True)
 
 
 def test_load_actor_refuses_missing_corrupt_and_foreign_files(tmp_path: Path) -> None:

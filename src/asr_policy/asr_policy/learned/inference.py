@@ -23,8 +23,8 @@ import torch
 
 from asr_common.errors import ConfigError
 from asr_policy.learned.batch import collate
+from asr_policy.learned.model_file import Checkpoint, load_actor
 from asr_policy.learned.network import Actor
-from asr_policy.learned.training import Checkpoint, load_actor
 from asr_policy.policies import Choice, Observation, _pick, _reach
 
 DEVICES = ('cpu', 'cuda', 'auto')

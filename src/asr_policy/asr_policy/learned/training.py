@@ -12,8 +12,9 @@ expectile; the encoder learns from the Bellman regression alone.
 
 A checkpoint holds everything a resumed run needs to continue bit for bit on a CPU (CUDA's
 atomic adds, as in gather's backward, may differ in the last bits): the weights, both
-optimisers, the numpy, torch and MMD sampling RNG states and the step. The
-actor's learning rate follows a closed-form cosine decay over ``TrainConfig.steps``.
+optimisers, the numpy, torch and MMD sampling RNG states and the step; ``policy.pt`` beside it
+holds the actor alone (``model_file``). The actor's learning rate follows a closed-form cosine
+decay over ``TrainConfig.steps``.
 """
 
 from __future__ import annotations
@@ -30,14 +31,21 @@ import torch
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
-from asr_common.errors import DataFileError
 from asr_common.graph_layout import FEATURE_DIM
 from asr_policy.learned.dataset import TransitionBatch, TransitionSet
 from asr_policy.learned.losses import IqlConfig, actor_loss, node_mmd, q_loss, q_target, taken, value_loss
+from asr_policy.learned.model_file import (
+    FORMAT_VERSION,
+    CheckpointError,
+    load_into,
+    policy_state,
+    read_checkpoint,
+    write_state,
+)
 from asr_policy.learned.network import Actor, Critic, NetworkConfig
 
-FORMAT_VERSION = 1
 MODEL_FILE = 'model.pt'
+POLICY_FILE = 'policy.pt'
 LOG_FILE = 'losses.csv'
 VALIDATION_FILE = 'validation.csv'
 CURVES_FILE = 'loss_curves.png'
@@ -47,12 +55,6 @@ VALIDATION_COLUMNS = ('step', 'v_loss', 'q_loss', 'bc', 'advantage')
 CURVE_TERMS = ('v_loss', 'q_loss', 'actor_loss', 'aw', 'bc', 'mmd', 'advantage', 'q')
 CURVE_SMOOTHING = 50  # steps in the running mean of the curves
 VALIDATION_BATCH = 128  # transitions scored on the held-out share at each checkpoint
-_KEYS = ('version', 'feature_dim', 'network', 'graph_kind', 'step', 'actor', 'critic', 'target', 'actor_optimizer',
-         'critic_optimizer', 'rng')
-
-
-class CheckpointError(DataFileError):
-    """A model file is missing, damaged, of another format version or for another feature layout."""
 
 
 class TrainConfig(NamedTuple):
@@ -67,16 +69,6 @@ class TrainConfig(NamedTuple):
     iql: IqlConfig = IqlConfig()
     network: NetworkConfig = NetworkConfig()
     mmd: bool = True
-
-
-class Checkpoint(NamedTuple):
-    """What a model file says about itself."""
-
-    path: Path
-    step: int
-    network: NetworkConfig
-    graph_kind: str  # the dataset's graph kind: a policy must refuse graphs of another kind
-    feature_dim: int
 
 
 class TrainResult(NamedTuple):
@@ -191,70 +183,31 @@ def _rng_state(rngs: Rngs) -> dict:
 
 
 def save_checkpoint(path: Path, learner: Learner, *, step: int, config: TrainConfig, graph_kind: str,
-                    rngs: Rngs) -> None:
-    """Write the whole training state to ``path`` (through a temporary file, so a kill leaves the old one)."""
+                    rngs: Rngs) -> dict:
+    """Write the whole training state to ``path`` (``write_state``) and return it."""
     state = {'version': FORMAT_VERSION, 'feature_dim': FEATURE_DIM, 'network': config.network._asdict(),
              'graph_kind': graph_kind, 'step': step, 'actor': learner.actor.state_dict(),
              'critic': learner.critic.state_dict(), 'target': learner.target.state_dict(),
              'actor_optimizer': learner.actor_optimizer.state_dict(),
              'critic_optimizer': learner.critic_optimizer.state_dict(), 'rng': _rng_state(rngs),
              'iql': config.iql._asdict(), 'seed': config.seed, 'mmd': config.mmd}
-    partial = path.with_name(path.name + '.partial')
-    torch.save(state, partial)
-    os.replace(partial, path)
-
-
-def read_checkpoint(path: Path, *, device: torch.device | str = 'cpu') -> tuple[dict, Checkpoint]:
-    """The raw state and the description of a model file; CheckpointError with one sentence if unusable."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"The model file '{path}' does not exist.")
-    try:
-        state = torch.load(path, map_location=device, weights_only=True)
-    except Exception as exc:  # torch.load's error type depends on how the file is damaged
-        raise CheckpointError(f"The model file '{path}' is damaged or not a model ({type(exc).__name__}).") from None
-    if not isinstance(state, dict) or any(key not in state for key in _KEYS):
-        raise CheckpointError(f"The model file '{path}' is not a checkpoint of asr_train.")
-    if state['version'] != FORMAT_VERSION:
-        raise CheckpointError(f"The model file '{path}' has format version {state['version']}; "
-                              f'this code reads version {FORMAT_VERSION}.')
-    if state['feature_dim'] != FEATURE_DIM:
-        raise CheckpointError(f"The model file '{path}' expects {state['feature_dim']} node features, "
-                              f'not the {FEATURE_DIM} of this graph layout.')
-    try:
-        network = NetworkConfig(**state['network'])
-    except TypeError:
-        raise CheckpointError(f"The model file '{path}' has a network configuration this code does not know.") from None
-    return state, Checkpoint(path, int(state['step']), network, str(state['graph_kind']), int(state['feature_dim']))
-
-
-def _load_into(module: torch.nn.Module | torch.optim.Optimizer, weights: dict, path: Path) -> None:
-    try:
-        module.load_state_dict(weights)
-    except (RuntimeError, KeyError, ValueError) as exc:
-        raise CheckpointError(f"The model file '{path}' does not fit its own network configuration "
-                              f'({str(exc).splitlines()[0]}).') from None
-
-
-def load_actor(path: Path, *, device: torch.device | str = 'cpu') -> tuple[Actor, Checkpoint]:
-    """The trained actor of a model file, in eval mode, and the file's description (its graph kind included)."""
-    state, checkpoint = read_checkpoint(path, device=device)
-    actor = Actor(checkpoint.network, device=device)
-    _load_into(actor, state['actor'], checkpoint.path)
-    return actor.eval(), checkpoint
+    write_state(path, state)
+    return state
 
 
 def _resume(output: Path, learner: Learner, rngs: Rngs, *, config: TrainConfig, graph_kind: str,
             device: torch.device | str) -> int:
     """Load ``output``/model.pt into the learner and the RNGs; the step it had reached."""
     state, checkpoint = read_checkpoint(output / MODEL_FILE, device=device)
+    if not checkpoint.resumable:
+        raise CheckpointError(f"'{checkpoint.path}' is a policy file without the training state; it cannot be resumed.")
     if checkpoint.network != config.network:
         raise CheckpointError(f"'{checkpoint.path}' was trained with {checkpoint.network}, not {config.network}.")
     if checkpoint.graph_kind != graph_kind:
         raise CheckpointError(f"'{checkpoint.path}' was trained on {checkpoint.graph_kind} graphs, "
                               f'but this dataset holds {graph_kind} graphs.')
     for name in ('actor', 'critic', 'target', 'actor_optimizer', 'critic_optimizer'):
-        _load_into(getattr(learner, name), state[name], checkpoint.path)
+        load_into(getattr(learner, name), state[name], checkpoint.path)
     rng = state['rng']
     rngs.sampling.bit_generator.state = rng['numpy']
     rngs.mmd.set_state(rng['mmd'].cpu())
@@ -353,18 +306,18 @@ def train(dataset: TransitionSet, *, output: Path, config: TrainConfig = TrainCo
 
 def _checkpoint(output: Path, learner: Learner, log: _Log, held_out: TransitionSet | None, *, step: int,
                 config: TrainConfig, graph_kind: str, rngs: Rngs, device: torch.device) -> Path:
-    """Validation losses, checkpoint_<step>.pt, model.pt and the curves; the checkpoint's path."""
+    """Validation losses, checkpoint_<step>.pt, model.pt, policy.pt and the curves; the checkpoint's path."""
     if held_out is not None and len(held_out):
         batch = held_out.sample(min(VALIDATION_BATCH, len(held_out)), rng=np.random.default_rng([config.seed, step]),
                                 reward_scale=config.iql.reward_scale, device=device)
         log.add(1, {'step': step, **validation_terms(learner, batch, config.iql)})
     log.flush()
     path = output / f'checkpoint_{step}.pt'
-    save_checkpoint(path, learner, step=step, config=config, graph_kind=graph_kind, rngs=rngs)
-    save_checkpoint(output / MODEL_FILE, learner, step=step, config=config, graph_kind=graph_kind, rngs=rngs)
+    state = save_checkpoint(path, learner, step=step, config=config, graph_kind=graph_kind, rngs=rngs)
+    write_state(output / MODEL_FILE, state)
+    write_state(output / POLICY_FILE, policy_state(state))
     plot_curves(log.rows[0], log.rows[1], output / CURVES_FILE)
     return path
-
 
 
 def plot_curves(rows: list[dict[str, float]], held_out: list[dict[str, float]], path: Path) -> None:
