@@ -68,7 +68,8 @@ def test_a_bag_that_is_not_an_episode_gets_a_clear_error(tmp_path: Path) -> None
 
 def row(method: str, completeness: float, lpips: float | None = None) -> EpisodeRow:
     return EpisodeRow(method=method, scene='two_room', scene_seed=1_000_000, run_seed=0, frames=100, complete=True,
-                      path_length=10.0, psnr=20.0, ssim=0.5, lpips=lpips, depth_mae=0.2, coverage=completeness + 0.1,
+                      path_length=10.0, episode_return=90.0, psnr=20.0, ssim=0.5, lpips=lpips, depth_mae=0.2,
+                      coverage=completeness + 0.1,
                       completeness=completeness,
                       decision_time=1.0, wall_seconds=60.0)
 

@@ -26,11 +26,11 @@ from asr_policy.headless import Settings, episode_policy, load_settings, run_epi
 from asr_policy.policies import LEARNED, PolicyName
 from asr_policy.workers import in_workers
 
-COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'psnr', 'ssim', 'lpips', 'depth_mae',
-           'coverage', 'completeness', 'decision_time')
+COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
+           'depth_mae', 'coverage', 'completeness', 'decision_time')
 HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed', 'frames': 'Frames',
-            'path_length': 'Len. (m)', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS', 'depth_mae': 'DMAE (m)',
-            'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
+            'path_length': 'Len. (m)', 'episode_return': 'Return', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS',
+            'depth_mae': 'DMAE (m)', 'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
 
 
 class LearnedMethod(NamedTuple):
@@ -83,6 +83,7 @@ class EpisodeRow(NamedTuple):
     frames: int
     complete: bool
     path_length: float
+    episode_return: float  # the sum of eq. (1)'s rewards over the decisions
     psnr: float
     ssim: float
     lpips: float | None
@@ -147,6 +148,7 @@ def run_job(job: Job) -> EpisodeRow:
     decision = float(np.mean(np.add(np.add(t.graph, t.scoring), t.selection))) if t.graph else 0.0
     return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
                       frames=summary.frames, complete=summary.terminal, path_length=summary.path_length,
+                      episode_return=float(sum(r.reward for r in summary.records)),
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
                       coverage=frames_coverage(scene, summary.poses).final,
                       completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
@@ -176,7 +178,7 @@ def _cell(name: str, value) -> str:
         return '—'
     if name in ('method', 'episodes', 'complete'):
         return str(value)
-    digits = {'psnr': 2, 'frames': 1, 'path_length': 2}.get(name, 3)
+    digits = {'psnr': 2, 'frames': 1, 'path_length': 2, 'episode_return': 1}.get(name, 3)
     return f'{value:.{digits}f}'
 
 

@@ -1,0 +1,156 @@
+"""The paper's Fig. 7: return and path length of the checkpoints along training, with and without MMD.
+
+Each ``--run LABEL:METHOD:FOLDER`` is an asr_train output folder whose ``checkpoint_<step>.pt``
+files are run as ``METHOD`` (``learned`` for the run with the MMD term, ``learned_no_mmd``
+without) on held-out test scenes, with the same settings as asr_evaluate; ``--expert`` adds
+the expert on the same episodes as a reference line. Writes ``episodes.csv`` (one row per
+episode and checkpoint) and ``fig7.png`` (means, with each episode as a dot) to ``--output``.
+
+    source scripts/env.sh && python bench/fig7_checkpoints.py \\
+        --run 'with MMD:learned:runs/learned' --run 'without MMD:learned_no_mmd:runs/learned_no_mmd' \\
+        --steps 500 1000 1500 --scenes 3 --budget 160 --expert --reduced --output results/fig7
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import tempfile
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from matplotlib.figure import Figure
+from tqdm import tqdm
+
+from asr_common.errors import ConfigError
+from asr_policy.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
+from asr_policy.workers import default_threads, in_workers
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
+
+REDUCED = ('sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
+           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16')
+EXPERT = 'expert (activegs)'
+
+
+class Run(NamedTuple):
+    label: str
+    method: str
+    folder: Path
+
+
+class Tagged(NamedTuple):
+    label: str
+    step: int  # 0 for the expert
+    job: Job
+
+
+def parse_run(text: str) -> Run:
+    """LABEL:METHOD:FOLDER, METHOD one of the learned methods."""
+    parts = text.split(':', 2)
+    if len(parts) != 3 or parts[1] not in LEARNED_METHODS:
+        raise argparse.ArgumentTypeError(f"'{text}' is not LABEL:METHOD:FOLDER with METHOD one of "
+                                         f"{', '.join(LEARNED_METHODS)}")
+    return Run(parts[0], parts[1], Path(parts[2]))
+
+
+def run_tagged(item: Tagged) -> tuple[Tagged, EpisodeRow]:
+    return item, run_job(item.job)
+
+
+def tagged_jobs(args: argparse.Namespace, links: Path) -> list[Tagged]:
+    """Every (run, step) checkpoint on every test scene, each through a folder holding it as <method>.pt."""
+    overrides = [f'sim_bridge:frame_budget:={args.budget}', *(REDUCED if args.reduced else ()), *args.param]
+    common = dict(scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
+                  run_seeds=range(args.seeds), overrides=overrides, views=args.views)
+    out = []
+    for index, run in enumerate(args.run):
+        for step in args.steps:
+            model = run.folder / f'checkpoint_{step}.pt'
+            if not model.is_file():
+                raise ConfigError(f"Run '{run.label}' has no checkpoint '{model}'.")
+            folder = links / f'{index}_{step}'
+            folder.mkdir()
+            (folder / f'{run.method}.pt').symlink_to(model.absolute())
+            out += [Tagged(run.label, step, job) for job in jobs([run.method], checkpoints=folder, **common)]
+    if args.expert:
+        out += [Tagged(EXPERT, 0, job) for job in jobs(['activegs'], **common)]
+    check_jobs([t.job for t in out])
+    return out
+
+
+def write_rows(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:
+    with path.open('w', newline='') as handle:
+        writer = csv.writer(handle)
+        writer.writerow(('run', 'step', *EpisodeRow._fields))
+        for tag, row in sorted(results, key=lambda r: (r[0].label, r[0].step, r[1].scene_seed, r[1].run_seed)):
+            writer.writerow((tag.label, tag.step, *row))
+
+
+def plot(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:
+    """Two panels, return and path length against the training step; the expert as a dashed line."""
+    figure = Figure(figsize=(11, 4.2), layout='constrained')
+    panels = figure.subplots(1, 2)
+    labels = list(dict.fromkeys(tag.label for tag, _ in results))
+    for panel, field, title in zip(panels, ('episode_return', 'path_length'), ('return', 'path length (m)')):
+        for colour, label in zip(('tab:blue', 'tab:orange', 'tab:green', 'tab:red'), labels):
+            mine = [(tag.step, getattr(row, field)) for tag, row in results if tag.label == label]
+            if label == EXPERT:
+                panel.axhline(np.mean([v for _, v in mine]), color='grey', linestyle='--', label=label)
+                continue
+            steps = sorted({s for s, _ in mine})
+            panel.plot(steps, [np.mean([v for s, v in mine if s == step]) for step in steps], 'o-', color=colour,
+                       label=label)
+            panel.scatter([s for s, _ in mine], [v for _, v in mine], color=colour, alpha=0.3, s=12)
+        panel.set_xlabel('training step')
+        panel.set_title(title)
+    panels[0].legend(fontsize='small')
+    figure.savefig(path, dpi=100)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--run', type=parse_run, action='append', required=True, metavar='LABEL:METHOD:FOLDER')
+    parser.add_argument('--steps', type=int, nargs='+', required=True, help='checkpoint steps to run')
+    parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES)
+    parser.add_argument('--scenes', type=int, default=3, help='held-out test scenes')
+    parser.add_argument('--seeds', type=int, default=1, help='run seeds per scene')
+    parser.add_argument('--budget', type=int, default=160, help='frame budget')
+    parser.add_argument('--views', type=int, default=10, help='test views per episode')
+    parser.add_argument('--reduced', action='store_true', help='64x64 frames, one Adam step, 16x16 scoring')
+    parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE')
+    parser.add_argument('--expert', action='store_true', help='the expert on the same episodes, as a reference')
+    parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--threads', type=int, default=0)
+    parser.add_argument('--output', type=Path, required=True)
+    return parser
+
+
+def main() -> int:
+    args = _parser().parse_args()
+    args.output.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as links:
+        try:
+            work = tagged_jobs(args, Path(links))
+        except ConfigError as error:
+            print(f'fig7_checkpoints: {error}', file=sys.stderr)
+            return 2
+        threads = args.threads or default_threads(args.jobs)
+        results = list(tqdm(in_workers(run_tagged, work, processes=args.jobs, threads=threads), total=len(work),
+                            desc='episodes', unit='episode'))
+    write_rows(results, args.output / 'episodes.csv')
+    plot(results, args.output / 'fig7.png')
+    for label in dict.fromkeys(tag.label for tag, _ in results):
+        for step in sorted({tag.step for tag, _ in results if tag.label == label}):
+            rows = [row for tag, row in results if tag.label == label and tag.step == step]
+            done = sum(r.complete for r in rows)
+            print(f'{label:>18} step {step:>5}: return {np.mean([r.episode_return for r in rows]):7.1f}, '
+                  f'path {np.mean([r.path_length for r in rows]):6.2f} m, completeness '
+                  f'{np.mean([r.completeness for r in rows]):.3f}, complete {done}/{len(rows)}')
+    print(f"Figure: {args.output / 'fig7.png'}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
