@@ -3,12 +3,15 @@
 Each ``--run LABEL:METHOD:FOLDER`` is an asr_train output folder whose ``checkpoint_<step>.pt``
 files are run as ``METHOD`` (``learned`` for the run with the MMD term, ``learned_no_mmd``
 without) on held-out test scenes, with the same settings as asr_evaluate; ``--expert`` adds
-the expert on the same episodes as a reference line. Writes ``episodes.csv`` (one row per
-episode and checkpoint) and ``fig7.png`` (means, with each episode as a dot) to ``--output``.
+the expert on the same episodes as a reference line. ``--final-from`` takes the episodes of
+the final models from an asr_evaluate ``episodes.csv`` made with the same settings (Table I's),
+instead of running them again. Writes ``episodes.csv`` (one row per episode and checkpoint) and
+``fig7.png`` (means, with each episode as a dot) to ``--output``.
 
     source scripts/env.sh && python bench/fig7_checkpoints.py \\
         --run 'with MMD:learned:runs/learned' --run 'without MMD:learned_no_mmd:runs/learned_no_mmd' \\
-        --steps 500 1000 1500 --scenes 3 --budget 160 --expert --reduced --output results/fig7
+        --steps 500 1000 --final-from results/table1/episodes.csv --scenes 3 --budget 200 --expert --reduced \
+        --output results/fig7
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from tqdm import tqdm
 
 from asr_common.errors import ConfigError
 from asr_policy.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
+from asr_policy.learned.model_file import read_checkpoint
 from asr_policy.workers import default_threads, in_workers
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
@@ -80,6 +84,36 @@ def tagged_jobs(args: argparse.Namespace, links: Path) -> list[Tagged]:
     return out
 
 
+def final_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
+    """The final models' episodes on the figure's scenes and seeds, from ``--final-from``, at each run's last step."""
+    if args.final_from is None:
+        return []
+    scenes = {seed_for(SeedFamily.TEST, i) for i in range(args.scenes)}
+    with args.final_from.open(newline='') as handle:
+        table = list(csv.DictReader(handle))
+    out = []
+    for run in args.run:
+        step = read_checkpoint(run.folder / 'model.pt')[1].step
+        mine = [line for line in table if line['method'] == run.method and int(line['scene_seed']) in scenes
+                and int(line['run_seed']) < args.seeds]
+        out += [(Tagged(run.label, step, None), _row(line)) for line in mine]
+        if not any(tag.label == run.label for tag, _ in out):
+            raise ConfigError(f"'{args.final_from}' holds no episode of {run.method} on the figure's scenes.")
+    return out
+
+
+def _row(line: dict[str, str]) -> EpisodeRow:
+    def value(name: str, text: str):
+        if name in ('method', 'scene'):
+            return text
+        if name == 'complete':
+            return text == 'True'
+        if text == '':
+            return None
+        return int(text) if name in ('scene_seed', 'run_seed', 'frames') else float(text)
+    return EpisodeRow(**{name: value(name, line[name]) for name in EpisodeRow._fields})
+
+
 def write_rows(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:
     with path.open('w', newline='') as handle:
         writer = csv.writer(handle)
@@ -120,6 +154,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--views', type=int, default=10, help='test views per episode')
     parser.add_argument('--reduced', action='store_true', help='64x64 frames, one Adam step, 16x16 scoring')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE')
+    parser.add_argument('--final-from', type=Path, help="asr_evaluate's episodes.csv with the final models' episodes")
     parser.add_argument('--expert', action='store_true', help='the expert on the same episodes, as a reference')
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--threads', type=int, default=0)
@@ -133,12 +168,13 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as links:
         try:
             work = tagged_jobs(args, Path(links))
+            reused = final_rows(args)
         except ConfigError as error:
             print(f'fig7_checkpoints: {error}', file=sys.stderr)
             return 2
         threads = args.threads or default_threads(args.jobs)
         results = list(tqdm(in_workers(run_tagged, work, processes=args.jobs, threads=threads), total=len(work),
-                            desc='episodes', unit='episode'))
+                            desc='episodes', unit='episode')) + reused
     write_rows(results, args.output / 'episodes.csv')
     plot(results, args.output / 'fig7.png')
     for label in dict.fromkeys(tag.label for tag, _ in results):
