@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from asr_common.cli import run_command
-from asr_policy.learned.dataset import build_dataset, format_stats, save_dataset
+from asr_policy.learned.dataset import build_dataset, format_stats
+from asr_policy.learned.dataset_file import save_dataset
 
 
 def _parser() -> argparse.ArgumentParser:

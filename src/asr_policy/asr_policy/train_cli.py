@@ -16,7 +16,8 @@ import torch
 
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
-from asr_policy.learned.dataset import format_stats, load_dataset
+from asr_policy.learned.dataset import format_stats
+from asr_policy.learned.dataset_file import load_dataset
 from asr_policy.learned.losses import IqlConfig
 from asr_policy.learned.network import NetworkConfig
 from asr_policy.learned.training import POLICY_FILE, TrainConfig, train

@@ -18,11 +18,11 @@ from asr_policy.learned.dataset import (
     DatasetError,
     TransitionSet,
     build_dataset,
+    describe_sources,
     format_stats,
-    load_dataset,
-    save_dataset,
     transitions_from_bag,
 )
+from asr_policy.learned.dataset_file import load_dataset, save_dataset
 
 SAMPLE = Path(__file__).resolve().parents[3] / 'bags' / 'sample_episode'
 TOPICS = ('/graph', '/bev', '/decision_record')
@@ -133,6 +133,16 @@ def test_save_and_load_keep_every_transition(sample_set, recorded, tmp_path) -> 
     np.testing.assert_allclose(loaded.stats.returns, sample_set.stats.returns)
     np.testing.assert_allclose(loaded.stats.path_lengths, sample_set.stats.path_lengths)
     assert path.stat().st_size / len(loaded) < 10 * BEV_SIZE * BEV_SIZE * 2  # below one raw float16 BEV each
+    assert loaded.sources == sample_set.sources == {'sample_episode': 'two_room:0'}  # from the bag's episode status
+
+
+def test_each_episode_keeps_its_source_and_the_summary_names_the_scenes(small_bag, sample_set) -> None:
+    assert sample_set.stats.sources == ('two_room:0',) and 'scenes: two_room seeds 0' in format_stats(sample_set.stats)
+    without_status = build_dataset([small_bag], progress=False)  # the three dataset topics alone
+    assert without_status.sources == {'small': ''} and 'scenes: unknown 1' in format_stats(without_status.stats)
+    assert describe_sources(['two_room:3', 'two_room:0', 'two_room:1', 'apartment:1000000', 'two_room:2']) == \
+        'two_room seeds 0-3; apartment seeds 1000000'
+    assert describe_sources([]) == 'none'
 
 
 def test_sample_scales_rewards_and_marks_terminal_transitions(sample_set) -> None:

@@ -12,7 +12,8 @@ import torch
 
 from asr_common.graph_layout import FEATURE_DIM, Feature, NodeType
 from asr_policy.learned.batch import collate
-from asr_policy.learned.dataset import Transition, TransitionSet, save_dataset
+from asr_policy.learned.dataset import Transition, TransitionSet
+from asr_policy.learned.dataset_file import save_dataset
 from asr_policy.learned.losses import IqlConfig, q_loss, q_target, taken, value_loss
 from asr_policy.learned.model_file import CheckpointError, load_actor, read_checkpoint
 from asr_policy.learned.network import NetworkConfig
@@ -63,7 +64,8 @@ def synthetic_set(episodes: int, *, seed: int, graph_kind: str = 'skeleton3d') -
             terminal = step == 1
             transitions.append(Transition(seen, action, float(rewards[action]), 0.0, terminal,
                                           None if terminal else graphs[1][0], f'e{episode}', step))
-    return TransitionSet(transitions, graph_kind=graph_kind)
+    return TransitionSet(transitions, graph_kind=graph_kind,
+                         sources={f'e{episode}': f'synthetic:{episode}' for episode in range(episodes)})
 
 
 TINY = NetworkConfig(width=16, gcn_layers=1, heads=2, bev_injection=False)
@@ -166,6 +168,7 @@ def test_the_policy_file_holds_the_actor_alone_and_cannot_be_resumed(tmp_path: P
     state, checkpoint = read_checkpoint(policy)
     assert not checkpoint.resumable and read_checkpoint(result.model)[1].resumable
     assert 'critic' not in state and not checkpoint.mmd and checkpoint.step == 2
+    assert checkpoint.sources == dataset.stats.sources  # the training episodes' scene:seed
     assert policy.stat().st_size < result.model.stat().st_size / 3
     batch = collate([t.state for t in dataset])
     with torch.no_grad():

@@ -1,15 +1,15 @@
-"""The offline-RL dataset: (s, a, r, s', done) transitions from recorded episode bags, kept in one file.
+"""The offline-RL dataset: (s, a, r, s', done) transitions from recorded episode bags (the file: ``dataset_file``).
 
 Pairing goes by step id, never by message order: the DecisionRecord of step s takes the graph (and BEV) of step s
 as its state, the graph with the next larger step id as its next state. BEVs are kept at the network's input size
 (``batch.BEV_SIZE``, area-averaged) in float16, in memory as on disk: at the published 128 x 128 in float32, 500
-episodes of about 35 decisions would take some 11 GB.
+episodes of about 35 decisions would take some 11 GB. Each episode keeps its source, ``scene:seed`` from the
+bag's episode status, so that a model can say which scenes it was trained on (and a test that none was a test scene).
 """
 
 from __future__ import annotations
 
 import bisect
-import os
 from collections.abc import Iterator, Mapping, Sequence
 from functools import cached_property
 from pathlib import Path
@@ -21,21 +21,14 @@ from rosbags.highlevel import AnyReader
 from tqdm import tqdm
 
 from asr_common.errors import DataFileError
-from asr_common.graph_layout import FEATURE_DIM
 from asr_policy.decision import bev_array, graph_observation
-from asr_policy.learned.batch import BEV_CHANNELS, BEV_SIZE, GraphBatch, bev_tensor, collate
-from asr_policy.observation import observation
+from asr_policy.learned.batch import BEV_CHANNELS, GraphBatch, bev_tensor, collate
 from asr_policy.policies import Observation
 
-FORMAT_VERSION = 1
 GRAPH_KINDS = ('skeleton3d', 'voronoi2d')
 TOPICS = ('/graph', '/bev', '/decision_record')
-# The saved observation fields: (name, dtype on disk, the counts that split them per graph, row shape).
-_FIELDS = (('positions', np.float64, 'node_counts', (3,)), ('features', np.float32, 'node_counts', (FEATURE_DIM,)),
-           ('types', np.uint8, 'node_counts', ()), ('edges', np.int32, 'edge_counts', (2,)),
-           ('lengths', np.float32, 'edge_counts', ()), ('candidate_nodes', np.int32, 'candidate_counts', ()),
-           ('exploration', np.float32, 'candidate_counts', ()), ('exploitation', np.float32, 'candidate_counts', ()))
-_COUNTS = {'node_counts': 'positions', 'edge_counts': 'edges', 'candidate_counts': 'candidate_nodes'}
+STATUS_TOPIC = '/episode_status'  # its scene and seed name the episode's source
+UNKNOWN_SOURCE = ''  # a bag without episode status
 DROP_REASONS = 'last decisions without a next graph, where the frame budget cut the episode, or without a candidate'
 
 
@@ -64,6 +57,7 @@ class DatasetStats(NamedTuple):
     path_lengths: np.ndarray  # per episode, sum of the kept transitions' travel_cost
     graph_kind: str  # "skeleton3d" or "voronoi2d"
     dropped: int  # decisions left out (see DROP_REASONS)
+    sources: tuple[str, ...]  # the distinct scene:seed of the episodes, sorted
 
 
 class TransitionBatch(NamedTuple):
@@ -75,15 +69,19 @@ class TransitionBatch(NamedTuple):
 
 
 class TransitionSet:
-    """Transitions of whole episodes that share one graph kind; ``dropped``: decisions left out per episode."""
+    """Transitions of whole episodes that share one graph kind.
+
+    ``dropped``: decisions left out per episode; ``sources``: each episode's ``scene:seed``.
+    """
 
     def __init__(self, transitions: Sequence[Transition], *, graph_kind: str,
-                 dropped: Mapping[str, int] | None = None) -> None:
+                 dropped: Mapping[str, int] | None = None, sources: Mapping[str, str] | None = None) -> None:
         if graph_kind not in GRAPH_KINDS:
             raise DatasetError(f"Unknown graph kind '{graph_kind}'; a dataset holds one of {', '.join(GRAPH_KINDS)}.")
         self._transitions = tuple(transitions)
         self.graph_kind = graph_kind
         self.dropped = dict(dropped or {})
+        self.sources = {episode: (sources or {}).get(episode, UNKNOWN_SOURCE) for episode in self.episodes}
 
     def __len__(self) -> int:
         return len(self._transitions)
@@ -110,7 +108,7 @@ class TransitionSet:
             paths[k] += t.travel_cost
             terminal[k] |= t.terminal
         return DatasetStats(len(index), len(self), int(terminal.sum()), returns, paths, self.graph_kind,
-                            sum(self.dropped.values()))
+                            sum(self.dropped.values()), tuple(sorted(set(self.sources.values()))))
 
     def sample(self, batch_size: int, *, rng: np.random.Generator, reward_scale: float = 100.0,
                device: torch.device | str = 'cpu') -> TransitionBatch:
@@ -141,7 +139,7 @@ class TransitionSet:
         for side in (False, True):
             part = [t for t in self._transitions if (t.episode in held) is side]
             drops = {e: n for e, n in self.dropped.items() if (e in held) is side}
-            parts.append(TransitionSet(part, graph_kind=self.graph_kind, dropped=drops))
+            parts.append(TransitionSet(part, graph_kind=self.graph_kind, dropped=drops, sources=self.sources))
         return parts[0], parts[1]
 
 
@@ -149,13 +147,14 @@ class _BagContent(NamedTuple):
     transitions: list[Transition]
     graph_kind: str
     dropped: int
+    source: str  # scene:seed
 
 
 def _read_messages(bag: Path) -> dict[str, list]:
-    topics: dict[str, list] = {name: [] for name in TOPICS}
+    topics: dict[str, list] = {name: [] for name in (*TOPICS, STATUS_TOPIC)}
     try:
         with AnyReader([Path(bag)]) as reader:
-            wanted = [c for c in reader.connections if c.topic in TOPICS]
+            wanted = [c for c in reader.connections if c.topic in topics]
             for connection, _, raw in reader.messages(connections=wanted):
                 topics[connection.topic].append(reader.deserialize(raw, connection.msgtype))
     except Exception as exc:  # rosbags raises many kinds for a bad bag; the user needs one sentence
@@ -233,7 +232,9 @@ def _read_bag(bag: Path, *, episode: str) -> _BagContent:
         following = None if terminal else state(steps[later])
         transitions.append(Transition(state(step), action, float(record.reward), float(record.travel_cost), terminal,
                                       following, episode, step))
-    return _BagContent(transitions, kind, dropped)
+    statuses = topics[STATUS_TOPIC]
+    source = f'{statuses[0].scene}:{statuses[0].seed}' if statuses else UNKNOWN_SOURCE
+    return _BagContent(transitions, kind, dropped, source)
 
 
 def transitions_from_bag(path: Path) -> list[Transition]:
@@ -270,6 +271,7 @@ def build_dataset(paths: Sequence[Path], *, progress: bool = True) -> Transition
     names = [b.name for b in bags]
     transitions: list[Transition] = []
     dropped: dict[str, int] = {}
+    sources: dict[str, str] = {}
     kind = None
     for bag in tqdm(bags, desc='bags', unit='bag', disable=not progress):
         episode = bag.name if names.count(bag.name) == 1 else str(bag)
@@ -280,111 +282,10 @@ def build_dataset(paths: Sequence[Path], *, progress: bool = True) -> Transition
         kind = content.graph_kind
         transitions += content.transitions
         dropped[episode] = content.dropped
+        sources[episode] = content.source
     if not transitions:
         raise DatasetError(f"The {len(bags)} bag(s) from '{bags[0]}' on hold no complete transition.")
-    return TransitionSet(transitions, graph_kind=kind, dropped=dropped)
-
-
-def _pack(observations: list[Observation]) -> dict[str, np.ndarray]:
-    """Each field of the observations concatenated, with the counts that split them again."""
-    out = {counts: np.array([len(getattr(o, field)) for o in observations], np.int64)
-           for counts, field in _COUNTS.items()}
-    for name, dtype, _, row in _FIELDS:
-        out[name] = np.concatenate([np.reshape(getattr(o, name), (-1, *row)) for o in observations]).astype(dtype)
-    with_bev = [small_bev(o.bev) for o in observations if o.bev is not None]
-    out['bev'] = np.stack(with_bev) if with_bev else np.zeros((0, BEV_CHANNELS, BEV_SIZE, BEV_SIZE), np.float16)
-    out['has_bev'] = np.array([o.bev is not None for o in observations], bool)
-    out['robot'] = np.array([o.robot_node for o in observations], np.int32)
-    return out
-
-
-def save_dataset(dataset: TransitionSet, path: Path) -> None:
-    """Write ``dataset`` to one compressed npz file; each observation once, however many transitions share it."""
-    path = Path(path)
-    if not len(dataset):
-        raise DatasetError(f"Refusing to write the empty dataset to '{path}'.")
-    slots: dict[int, int] = {}
-    observations: list[Observation] = []
-
-    def slot(seen: Observation) -> int:
-        if id(seen) not in slots:
-            slots[id(seen)] = len(observations)
-            observations.append(seen)
-        return slots[id(seen)]
-    states = np.array([slot(t.state) for t in dataset], np.int32)
-    nexts = np.array([-1 if t.next_state is None else slot(t.next_state) for t in dataset], np.int32)
-    episodes = {name: k for k, name in enumerate(dataset.episodes)}
-    arrays = {'format_version': np.array(FORMAT_VERSION), 'graph_kind': np.array(dataset.graph_kind),
-              'state': states, 'next_state': nexts, 'action': np.array([t.action for t in dataset], np.int32),
-              'reward': np.array([t.reward for t in dataset], np.float64),
-              'travel_cost': np.array([t.travel_cost for t in dataset], np.float64),
-              'terminal': np.array([t.terminal for t in dataset], bool),
-              'episode': np.array([episodes[t.episode] for t in dataset], np.int32),
-              'step': np.array([t.step for t in dataset], np.int64), 'episodes': np.array(list(episodes), str),
-              'dropped_episodes': np.array(list(dataset.dropped), str),
-              'dropped_counts': np.array(list(dataset.dropped.values()), np.int64), **_pack(observations)}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(path.name + '.partial')
-    with open(partial, 'wb') as file:
-        np.savez_compressed(file, **arrays)
-    os.replace(partial, path)
-
-
-def _check_layout(a: dict[str, np.ndarray]) -> None:
-    """ValueError unless the arrays' lengths and indices fit together."""
-    for name, _, counts, _ in (*_FIELDS, ('bev', None, 'has_bev', None)):
-        if len(a[name]) != int(a[counts].sum()) or (a[counts] < 0).any():
-            raise ValueError(f'the {name} do not fit the {counts}')
-    graphs = len(a['robot'])
-    per_transition = {len(a[k]) for k in ('state', 'next_state', 'action', 'reward', 'travel_cost', 'terminal',
-                                          'episode', 'step')}
-    if {len(a[k]) for k in (*_COUNTS, 'has_bev')} != {graphs} or len(per_transition) != 1:
-        raise ValueError('the arrays of the graphs or of the transitions differ in length')
-    inside = ((0 <= a['state']) & (a['state'] < graphs) & (-1 <= a['next_state']) & (a['next_state'] < graphs)
-              & (0 <= a['episode']) & (a['episode'] < len(a['episodes'])))
-    if not inside.all() or not ((0 <= a['action']) & (a['action'] < a['candidate_counts'][a['state']])).all():
-        raise ValueError('a transition names a graph, an episode or a candidate that is not there')
-
-
-def _unpack(a: dict[str, np.ndarray]) -> list[Observation]:
-    parts = {name: np.split(a[name], np.cumsum(a[counts])[:-1]) for name, _, counts, _ in _FIELDS}
-    bevs = iter(a['bev'])
-    return [observation(**{name: part[k] for name, part in parts.items()}, robot_node=int(robot))._replace(
-            bev=next(bevs) if has_bev else None) for k, (robot, has_bev) in enumerate(zip(a['robot'], a['has_bev']))]
-
-
-def load_dataset(path: Path) -> TransitionSet:
-    """The dataset ``save_dataset`` wrote; DatasetError for a missing, empty, corrupt or unknown file."""
-    path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f"The dataset file '{path}' does not exist.")
-    if path.stat().st_size == 0:
-        raise DatasetError(f"The dataset file '{path}' is empty.")
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            a = {name: archive[name] for name in archive.files}
-    except Exception as exc:  # zipfile, zlib and numpy each raise their own kind for a damaged file
-        raise DatasetError(f"The dataset file '{path}' is truncated or corrupt: {exc}.") from None
-    if 'format_version' not in a:
-        raise DatasetError(f"'{path}' is no dataset file: it has no format version.")
-    if int(a['format_version']) != FORMAT_VERSION:
-        raise DatasetError(f"The dataset file '{path}' has format version {int(a['format_version'])}; "
-                           f'this code reads version {FORMAT_VERSION}.')
-    try:
-        _check_layout(a)
-        observations = _unpack(a)
-        transitions = [Transition(observations[s], int(act), float(r), float(c), bool(done),
-                                  None if n < 0 else observations[n], str(a['episodes'][e]), int(step))
-                       for s, n, act, r, c, done, e, step in zip(a['state'], a['next_state'], a['action'],
-                                                                 a['reward'], a['travel_cost'], a['terminal'],
-                                                                 a['episode'], a['step'])]
-        dropped = {str(e): int(n) for e, n in zip(a['dropped_episodes'], a['dropped_counts'], strict=True)}
-        kind = str(a['graph_kind'])
-    except (KeyError, ValueError, IndexError) as exc:
-        raise DatasetError(f"The dataset file '{path}' is corrupt: {exc}.") from None
-    if not transitions:
-        raise DatasetError(f"The dataset file '{path}' holds no transitions.")
-    return TransitionSet(transitions, graph_kind=kind, dropped=dropped)
+    return TransitionSet(transitions, graph_kind=kind, dropped=dropped, sources=sources)
 
 
 def format_stats(stats: DatasetStats) -> str:
@@ -396,5 +297,30 @@ def format_stats(stats: DatasetStats) -> str:
              f'{stats.terminal_episodes} of them end complete ({share:.0f} %)',
              f'return per episode (eq. 1): {spread(stats.returns)}',
              f'path length per episode: {spread(stats.path_lengths)} m',
-             f'decisions left out: {stats.dropped}' + (f' ({DROP_REASONS})' if stats.dropped else '')]
+             f'decisions left out: {stats.dropped}' + (f' ({DROP_REASONS})' if stats.dropped else ''),
+             f'scenes: {describe_sources(stats.sources)}']
     return '\n'.join(lines)
+
+
+def describe_sources(sources: Sequence[str]) -> str:
+    """e.g. 'two_room seeds 0-7, 12; unknown 1' for the distinct scene:seed sources."""
+    seeds: dict[str, list[int]] = {}
+    unknown = 0
+    for source in sources:
+        scene, _, seed = source.rpartition(':')
+        if scene and seed.isdigit():
+            seeds.setdefault(scene, []).append(int(seed))
+        else:
+            unknown += 1
+    parts = [f'{scene} seeds {_ranges(sorted(values))}' for scene, values in seeds.items()]
+    return '; '.join(parts + ([f'unknown {unknown}'] if unknown else [])) or 'none'
+
+
+def _ranges(values: list[int]) -> str:
+    runs: list[list[int]] = []
+    for value in values:
+        if runs and value == runs[-1][1] + 1:
+            runs[-1][1] = value
+        else:
+            runs.append([value, value])
+    return ', '.join(f'{a}-{b}' if b > a else str(a) for a, b in runs)

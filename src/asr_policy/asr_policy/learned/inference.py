@@ -66,7 +66,8 @@ class LearnedPolicy:
     def describe(self) -> str:
         """One line for the log: which model, trained how far, on which graphs, where it runs."""
         network = self.checkpoint.network
-        return (f"model '{self.source}' (step {self.checkpoint.step}, {self.graph_kind} graphs, width {network.width}, "
+        return (f"model '{self.source}' (step {self.checkpoint.step}, {self.graph_kind} graphs of "
+                f"{len(self.checkpoint.sources)} training episodes, width {network.width}, "
                 f"BEV injection {'on' if network.bev_injection else 'off'}) on {self.device}")
 
     def logits(self, observation: Observation) -> np.ndarray:

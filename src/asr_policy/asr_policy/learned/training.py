@@ -183,14 +183,14 @@ def _rng_state(rngs: Rngs) -> dict:
 
 
 def save_checkpoint(path: Path, learner: Learner, *, step: int, config: TrainConfig, graph_kind: str,
-                    rngs: Rngs) -> dict:
+                    rngs: Rngs, sources: tuple[str, ...] = ()) -> dict:
     """Write the whole training state to ``path`` (``write_state``) and return it."""
     state = {'version': FORMAT_VERSION, 'feature_dim': FEATURE_DIM, 'network': config.network._asdict(),
              'graph_kind': graph_kind, 'step': step, 'actor': learner.actor.state_dict(),
              'critic': learner.critic.state_dict(), 'target': learner.target.state_dict(),
              'actor_optimizer': learner.actor_optimizer.state_dict(),
              'critic_optimizer': learner.critic_optimizer.state_dict(), 'rng': _rng_state(rngs),
-             'iql': config.iql._asdict(), 'seed': config.seed, 'mmd': config.mmd}
+             'iql': config.iql._asdict(), 'seed': config.seed, 'mmd': config.mmd, 'sources': list(sources)}
     write_state(path, state)
     return state
 
@@ -296,7 +296,8 @@ def train(dataset: TransitionSet, *, output: Path, config: TrainConfig = TrainCo
                             refresh=False)
             if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
                 saved.append(_checkpoint(output, learner, log, held_out, step=step + 1, config=config,
-                                         graph_kind=graph_kind, rngs=rngs, device=device))
+                                         graph_kind=graph_kind, rngs=rngs, device=device,
+                                         sources=dataset.stats.sources))
     finally:
         bar.close()
         log.close()
@@ -305,7 +306,8 @@ def train(dataset: TransitionSet, *, output: Path, config: TrainConfig = TrainCo
 
 
 def _checkpoint(output: Path, learner: Learner, log: _Log, held_out: TransitionSet | None, *, step: int,
-                config: TrainConfig, graph_kind: str, rngs: Rngs, device: torch.device) -> Path:
+                config: TrainConfig, graph_kind: str, rngs: Rngs, device: torch.device,
+                sources: tuple[str, ...]) -> Path:
     """Validation losses, checkpoint_<step>.pt, model.pt, policy.pt and the curves; the checkpoint's path."""
     if held_out is not None and len(held_out):
         batch = held_out.sample(min(VALIDATION_BATCH, len(held_out)), rng=np.random.default_rng([config.seed, step]),
@@ -313,7 +315,8 @@ def _checkpoint(output: Path, learner: Learner, log: _Log, held_out: TransitionS
         log.add(1, {'step': step, **validation_terms(learner, batch, config.iql)})
     log.flush()
     path = output / f'checkpoint_{step}.pt'
-    state = save_checkpoint(path, learner, step=step, config=config, graph_kind=graph_kind, rngs=rngs)
+    state = save_checkpoint(path, learner, step=step, config=config, graph_kind=graph_kind, rngs=rngs,
+                            sources=sources)
     write_state(output / MODEL_FILE, state)
     write_state(output / POLICY_FILE, policy_state(state))
     plot_curves(log.rows[0], log.rows[1], output / CURVES_FILE)
