@@ -3,15 +3,18 @@
 Each ``--run LABEL:METHOD:FOLDER`` is an asr_train output folder whose ``checkpoint_<step>.pt``
 files are run as ``METHOD`` (``learned`` for the run with the MMD term, ``learned_no_mmd``
 without) on held-out test scenes, with the same settings as asr_evaluate; ``--expert`` adds
-the expert on the same episodes as a reference line. ``--final-from`` takes the episodes of
-the final models from an asr_evaluate ``episodes.csv`` made with the same settings (Table I's),
-instead of running them again. Writes ``episodes.csv`` (one row per episode and checkpoint) and
-``fig7.png`` (means, with each episode as a dot) to ``--output``.
+the expert on the same episodes as a reference line. ``--final-from`` takes the final models'
+episodes (and the expert's) from an asr_evaluate ``episodes.csv`` made with the same settings
+(Table I's) instead of running them again; it is read once the checkpoints' episodes are done,
+so Table I may still be running when this starts. ``--replot`` runs nothing and plots the
+``checkpoints.csv`` of an earlier run again. Writes ``checkpoints.csv`` (the episodes run),
+``episodes.csv`` (with the final ones) and ``fig7.png`` (means, each episode a dot) to ``--output``.
 
     source scripts/env.sh && python bench/fig7_checkpoints.py \\
-        --run 'with MMD:learned:runs/learned' --run 'without MMD:learned_no_mmd:runs/learned_no_mmd' \\
-        --steps 500 1000 --final-from results/table1/episodes.csv --scenes 3 --budget 200 --expert --reduced \
-        --output results/fig7
+        --run 'with MMD:learned:runs/checkpoints/learned' \\
+        --run 'without MMD:learned_no_mmd:runs/checkpoints/learned_no_mmd' \\
+        --steps 500 1000 --final-from results/table1/episodes.csv --scenes 2 --budget 200 --views 10 \\
+        --expert --reduced --output results/fig7
 """
 
 from __future__ import annotations
@@ -78,7 +81,7 @@ def tagged_jobs(args: argparse.Namespace, links: Path) -> list[Tagged]:
             folder.mkdir()
             (folder / f'{run.method}.pt').symlink_to(model.absolute())
             out += [Tagged(run.label, step, job) for job in jobs([run.method], checkpoints=folder, **common)]
-    if args.expert:
+    if args.expert and args.final_from is None:
         out += [Tagged(EXPERT, 0, job) for job in jobs(['activegs'], **common)]
     check_jobs([t.job for t in out])
     return out
@@ -91,14 +94,15 @@ def final_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
     scenes = {seed_for(SeedFamily.TEST, i) for i in range(args.scenes)}
     with args.final_from.open(newline='') as handle:
         table = list(csv.DictReader(handle))
+    wanted = [(run.label, run.method, read_checkpoint(run.folder / 'model.pt')[1].step) for run in args.run]
+    wanted += [(EXPERT, 'activegs', 0)] if args.expert else []
     out = []
-    for run in args.run:
-        step = read_checkpoint(run.folder / 'model.pt')[1].step
-        mine = [line for line in table if line['method'] == run.method and int(line['scene_seed']) in scenes
+    for label, method, step in wanted:
+        mine = [line for line in table if line['method'] == method and int(line['scene_seed']) in scenes
                 and int(line['run_seed']) < args.seeds]
-        out += [(Tagged(run.label, step, None), _row(line)) for line in mine]
-        if not any(tag.label == run.label for tag, _ in out):
-            raise ConfigError(f"'{args.final_from}' holds no episode of {run.method} on the figure's scenes.")
+        if not mine:
+            raise ConfigError(f"'{args.final_from}' holds no episode of {method} on the figure's scenes.")
+        out += [(Tagged(label, step, None), _row(line)) for line in mine]
     return out
 
 
@@ -155,6 +159,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--reduced', action='store_true', help='64x64 frames, one Adam step, 16x16 scoring')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE')
     parser.add_argument('--final-from', type=Path, help="asr_evaluate's episodes.csv with the final models' episodes")
+    parser.add_argument('--replot', action='store_true',
+                        help="run nothing: plot the output folder's checkpoints.csv (and --final-from) again")
     parser.add_argument('--expert', action='store_true', help='the expert on the same episodes, as a reference')
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--threads', type=int, default=0)
@@ -162,19 +168,37 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def read_rows(path: Path) -> list[tuple[Tagged, EpisodeRow]]:
+    """The rows ``write_rows`` wrote."""
+    with path.open(newline='') as handle:
+        return [(Tagged(line['run'], int(line['step']), None), _row(line)) for line in csv.DictReader(handle)]
+
+
+def run_checkpoints(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
+    """The checkpoints' episodes, run now (or, with --replot, as the last run wrote them)."""
+    ran = args.output / 'checkpoints.csv'
+    if args.replot:
+        if not ran.is_file():
+            raise ConfigError(f"--replot needs '{ran}' from an earlier run.")
+        return read_rows(ran)
+    with tempfile.TemporaryDirectory() as links:
+        work = tagged_jobs(args, Path(links))
+        threads = args.threads or default_threads(args.jobs)
+        results = list(tqdm(in_workers(run_tagged, work, processes=args.jobs, threads=threads), total=len(work),
+                            desc='episodes', unit='episode'))
+    write_rows(results, ran)
+    return results
+
+
 def main() -> int:
     args = _parser().parse_args()
     args.output.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory() as links:
-        try:
-            work = tagged_jobs(args, Path(links))
-            reused = final_rows(args)
-        except ConfigError as error:
-            print(f'fig7_checkpoints: {error}', file=sys.stderr)
-            return 2
-        threads = args.threads or default_threads(args.jobs)
-        results = list(tqdm(in_workers(run_tagged, work, processes=args.jobs, threads=threads), total=len(work),
-                            desc='episodes', unit='episode')) + reused
+    try:
+        results = run_checkpoints(args)
+        results += final_rows(args)  # read after the run, so that Table I may still be running when it starts
+    except ConfigError as error:
+        print(f'fig7_checkpoints: {error}', file=sys.stderr)
+        return 2
     write_rows(results, args.output / 'episodes.csv')
     plot(results, args.output / 'fig7.png')
     for label in dict.fromkeys(tag.label for tag, _ in results):
