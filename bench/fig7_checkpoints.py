@@ -50,7 +50,7 @@ class Run(NamedTuple):
 class Tagged(NamedTuple):
     label: str
     step: int  # 0 for the expert
-    job: Job
+    job: Job | None  # None for an episode read from a CSV
 
 
 def parse_run(text: str) -> Run:
@@ -91,6 +91,8 @@ def final_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
     """The final models' episodes on the figure's scenes and seeds, from ``--final-from``, at each run's last step."""
     if args.final_from is None:
         return []
+    if not args.final_from.is_file():
+        raise ConfigError(f"The episodes file '{args.final_from}' does not exist.")
     scenes = {seed_for(SeedFamily.TEST, i) for i in range(args.scenes)}
     with args.final_from.open(newline='') as handle:
         table = list(csv.DictReader(handle))
