@@ -9,9 +9,10 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 from asr_common import names
+from asr_common.errors import ConfigError
 from asr_common.node_params import Param
 from asr_mapping.mapper import MapperConfig
-from asr_mapping.scoring import ScoringConfig
+from asr_mapping.scoring import ExplorationTerm, ScoringConfig
 from asr_mapping.surfel_map import MapConfig
 
 PARAMS = {
@@ -41,6 +42,8 @@ PARAMS = {
     'scoring_width': Param(32, 'render and ray grid width of the viewpoint scoring'),
     'scoring_height': Param(32, 'render and ray grid height of the viewpoint scoring'),
     'roi_max_views': Param(5, 'a low-confidence ROI whose voxel this many frames observed is retired'),
+    'exploration_term': Param('rays', "how rays into unknown space score: 'rays' (ActiveGS: the share of rays that "
+                              "end in unknown space) or 'volume' (the share of their length in unknown space)"),
     'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
 }
 
@@ -56,11 +59,20 @@ class MappingConfig(NamedTuple):
     map_frame: str
 
 
+def _exploration_term(value: str) -> ExplorationTerm:
+    try:
+        return ExplorationTerm(value)
+    except ValueError:
+        choices = ', '.join(repr(term.value) for term in ExplorationTerm)
+        raise ConfigError(f'exploration_term {value!r} is none of {choices}.') from None
+
+
 def mapping_config(p: dict[str, Any]) -> MappingConfig:
     """The core's configuration from the node's parameter values."""
     surfels = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
                         history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'])
-    scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'])
+    scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'],
+                            exploration=_exploration_term(p['exploration_term']))
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
                           roi_max_views=p['roi_max_views'])
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],

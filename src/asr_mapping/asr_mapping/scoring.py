@@ -21,6 +21,7 @@ Candidates are marched and rendered in batches; nothing here looks at ground tru
 
 from __future__ import annotations
 
+from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
@@ -33,6 +34,13 @@ from asr_mapping.surfel_map import training_camera
 from asr_mapping.voxels import VoxelMap, VoxelState
 
 
+class ExplorationTerm(str, Enum):
+    """How a candidate's rays into unknown space count."""
+
+    RAYS = 'rays'  # ActiveGS: the share of rays that end in unknown space
+    VOLUME = 'volume'  # the share of the rays' length within depth_max that lies in unknown space
+
+
 class ScoringConfig(NamedTuple):
     """Scoring resolution and limits (ActiveGS renders at 128x128; the CPU default is 32x32)."""
 
@@ -41,6 +49,7 @@ class ScoringConfig(NamedTuple):
     depth_max: float = 4.0
     roi_max_angle: float = np.radians(60.0)  # ActiveGS's candidate cone: cos >= 0.5
     batch: int = 25
+    exploration: ExplorationTerm = ExplorationTerm.RAYS
 
 
 class ViewScores(NamedTuple):
@@ -83,7 +92,9 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
     """Flat voxel ids (C, R, S) along every ray, the samples before its stop, the stop, and whether a voxel stopped it.
 
     ``surface`` (C, R): the depth of the mapped surface along each ray (inf: none); a ray
-    that reaches it before any blocking voxel stops there, ending in no voxel state.
+    that reaches it before any blocking voxel stops there, ending in no voxel state. Last,
+    per ray, the share of its samples in unknown voxels before the first occupied voxel
+    or the surface: the unknown depth a frame from there could uncover.
     """
     t = np.arange(voxels.resolution / 4, depth_max, voxels.resolution / 2)
     rotations = np.stack([p.rotation for p in poses])
@@ -102,19 +113,26 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
     stop = np.minimum(first, at_surface)
     before = steps[None, None, :] < stop[..., None]
     at_stop = steps[None, None, :] == stop[..., None]
-    return flat, state, before, at_stop, first < at_surface
+    occupied = state == VoxelState.OCCUPIED
+    hidden = np.minimum(np.where(occupied.any(-1), occupied.argmax(-1), occupied.shape[-1]), at_surface)
+    unknown_before_hidden = (state == VoxelState.UNKNOWN) & (steps[None, None, :] < hidden[..., None])
+    return flat, state, before, at_stop, first < at_surface, unknown_before_hidden.mean(-1)
 
 
 def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
                 surface: np.ndarray, config: ScoringConfig):
-    flat, state, before, at_stop, by_voxel = _march(voxels, grid, poses, directions, config.depth_max, surface)
+    flat, state, before, at_stop, by_voxel, unknown_depth = _march(voxels, grid, poses, directions, config.depth_max,
+                                                                    surface)
     count = len(poses)
     camera_of = np.broadcast_to(np.arange(count)[:, None, None], flat.shape)
     seen = before & grid.frontier[flat]
     keys = np.unique(camera_of[seen] * len(grid.states) + flat[seen])
     frontiers = np.bincount(keys // len(grid.states), minlength=count)
     ends_unknown = (at_stop & (state == VoxelState.UNKNOWN)).any(-1) & by_voxel
-    unexplored = ends_unknown.mean(-1)
+    if config.exploration == ExplorationTerm.VOLUME:
+        unexplored = np.where(ends_unknown, unknown_depth, 0.0).mean(-1)
+    else:
+        unexplored = ends_unknown.mean(-1)
     reached = before | (at_stop & (state != VoxelState.UNKNOWN))  # the voxel that stops it, unless unknown
     ids = grid.roi_id[flat]
     hit = reached & (ids >= 0)

@@ -18,6 +18,7 @@ mapping:
     threads: 0                  # torch/OpenMP/BLAS threads; 0: every core but one (the bridge renders on that one)
     scoring_width: 32           # viewpoint scoring image (ActiveGS: 128x128)
     scoring_height: 32
+    exploration_term: "rays"    # rays (ActiveGS: share of rays ending in unknown) or volume (share of their length)
     map_frame: "map"
     colour_topic: "rgb/image_raw"
     depth_topic: "depth_to_rgb/image_raw"

@@ -9,7 +9,7 @@ import torch
 from asr_common.geometry import Intrinsics, Pose, camera_pose
 from asr_mapping.rasterizer import Surfels, rasterize
 from asr_mapping.rois import RoiKind, Rois
-from asr_mapping.scoring import ScoringConfig, score_viewpoints
+from asr_mapping.scoring import ExplorationTerm, ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import training_camera
 from asr_mapping.voxels import VoxelMap, VoxelState
 
@@ -119,3 +119,18 @@ def test_a_ray_stops_at_the_mapped_surface_even_where_its_voxel_counts_as_free()
     with_wall = score_viewpoints(grid, wall_surfels(0.5), no_rois(), [FORWARD], intrinsics=K, config=config)
     assert without.unexplored_share[0] > 0.5  # through the "free" wall into the unknown behind it
     assert with_wall.unexplored_share[0] < 0.2  # the surfel map's wall stops the rays
+
+
+def test_the_volume_term_tells_a_small_pocket_from_open_unknown_space() -> None:
+    grid = mapped_wall()
+    centres = grid.centres(np.argwhere(np.ones(grid.shape, bool))).reshape(*grid.shape, 3)
+    pocket = (np.abs(centres[..., 0] - 1.35) < 0.1) & (grid.states() == VoxelState.FREE)
+    grid.observed[pocket] = False  # one unknown slab of voxels between the camera and the mapped wall
+    rays, volume = (score_viewpoints(grid, wall_surfels(0.5), no_rois(), [FORWARD, BACKWARD], intrinsics=K,
+                                     config=ScoringConfig(width=16, height=16, exploration=term))
+                    for term in ExplorationTerm)
+    # By ActiveGS's share of rays the pocket looks like open space ...
+    assert rays.unexplored_share[0] > 0.8 and rays.unexplored_share[1] > 0.9
+    # ... by the unknown length along the rays it is one voxel deep, the space behind the robot 4 m.
+    assert volume.unexplored_share[0] < 0.15 and volume.unexplored_share[1] > 0.85
+    assert np.all(volume.unexplored_share <= rays.unexplored_share)

@@ -86,6 +86,33 @@ def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: fl
     return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
 
 
+def without_headings(seen: Observation, blocked: list[Segment], *, cone: float = np.radians(30.0),
+                     tolerance: float = 0.05) -> Observation:
+    """The observation without the robot's edges that set off within ``cone`` of a heading found blocked.
+
+    A first step that was blocked means an obstacle the map does not show lies ahead;
+    every way that sets off in about that direction meets it too. On an apartment test
+    scene the robot tried five candidates in a row within 3 degrees of one blocked
+    heading, each straight from where it stood, and the episode ended.
+    """
+    if not blocked or not len(seen.edges):
+        return seen
+    robot = seen.positions[seen.robot_node]
+    headings = [_unit(end - start) for start, end in blocked if np.linalg.norm(start - robot) <= tolerance]
+    if not headings:
+        return seen
+    own = (seen.edges == seen.robot_node).any(1)
+    other = np.where(seen.edges[:, 0] == seen.robot_node, seen.edges[:, 1], seen.edges[:, 0])
+    away = np.stack([_unit(d) for d in seen.positions[other] - robot])
+    near_blocked = (away @ np.stack(headings).T >= np.cos(cone)).any(1)
+    keep = ~(own & near_blocked)
+    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / max(float(np.linalg.norm(vector)), 1e-9)
+
+
 def without_goals(seen: Observation, failed: list[np.ndarray], *, radius: float = 0.3) -> Observation:
     """The observation without the edges of candidates within ``radius`` of a goal the robot failed to reach."""
     if not failed or not len(seen.edges) or not len(seen.candidate_nodes):
@@ -107,7 +134,7 @@ def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool
 def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
            blocked: list[Segment] | None = None, completion_share: float = 0.01,
            bev: np.ndarray | None = None, transit: Transit = Transit.TRAVEL,
-           avoided: Avoided = Avoided()) -> Decision:
+           avoided: Avoided = Avoided(), blocked_cone: float = np.radians(30.0)) -> Decision:
     """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
 
     A viewpoint is a reachable candidate that still sees unexplored space: at least
@@ -120,6 +147,8 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     paths avoid them, and viewpoints reachable only through them do not count as reachable.
     ``bev``: the same step's BEV (``bev_array``), which the observation carries for policies that look at it.
     ``transit``: where the camera looks on the way (the bridge turns between waypoints' headings).
+    ``blocked_cone``: radians around a blocked first step's heading within which the robot's
+    other ways out are closed too (``without_headings``; 0: only the blocked segments).
     ``avoided``: goals whose motion was blocked or refused and segments a motion was blocked on;
     candidates there and paths along them are not offered again while another viewpoint is left,
     or the robot walks the same blocked way over and over.
@@ -128,6 +157,8 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     if not len(full.positions):
         return Decision(full, None, None, [], f'the graph is empty ({graph.status or "no nodes"})', False)
     seen = without_segments(full, blocked or [])
+    if blocked_cone > 0:
+        seen = without_headings(seen, blocked or [], cone=blocked_cone)
     fresh = without_goals(without_segments(seen, avoided.segments), avoided.goals)
     reach = reach_from(fresh.robot_node, len(fresh.positions), fresh.edges, fresh.lengths)
     if _has_viewpoint(fresh, reach, completion_share):  # what it avoids only while something else is left

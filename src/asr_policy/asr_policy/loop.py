@@ -159,7 +159,7 @@ class PolicyLoop:
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
                                  completion_share=self.config.completion_share, bev=bev,
                                  transit=decision.Transit(self.config.transit_heading),
-                                 avoided=self._avoided)
+                                 avoided=self._avoided, blocked_cone=np.radians(self.config.blocked_cone))
         if chosen.ending:
             way = decision.retreat(self._trail, distance=self.config.retreat_distance) if chosen.cornered else []
             if way and self._retreats < MAX_RETREATS:

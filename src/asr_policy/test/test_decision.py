@@ -67,6 +67,22 @@ def test_blocked_segments_are_avoided_and_are_not_completion() -> None:
     assert len(seen.edges) == 4 and not any(set(e) == {0, 5} for e in seen.edges.tolist())
 
 
+def test_a_blocked_first_step_closes_every_way_that_sets_off_in_about_its_direction() -> None:
+    linked = graph()
+    linked.edge_sources, linked.edge_targets = [*linked.edge_sources, 5, 5], [*linked.edge_targets, 3, 4]
+    linked.edge_lengths = [*linked.edge_lengths, 2.2, 3.2]  # straight to candidate 3 (27 deg off +x) and 4 (18 deg)
+    start = ROBOT.position
+    seen = decision.without_headings(decision.graph_observation(linked), [(start, start + [0.3, 0.0, 0.0])])
+    assert not any(5 in e for e in seen.edges.tolist())  # all three ways set off within 30 degrees of +x
+    aside = decision.without_headings(decision.graph_observation(linked), [(start, start + [0.0, 0.3, 0.0])])
+    assert len(aside.edges) == len(linked.edge_sources)  # blocked towards +y: nothing sets off that way
+    elsewhere = decision.without_headings(decision.graph_observation(linked), [(start + 1.0, start + [1.3, 1, 1])])
+    assert len(elsewhere.edges) == len(linked.edge_sources)  # a step blocked from another place says nothing here
+    chosen = decision.decide(linked, pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
+                             blocked=[(start, start + [0.3, 0.0, 0.0])])
+    assert chosen.ending and 'blocked' in chosen.ending and not chosen.terminal
+
+
 def status(*, frames: int, outcome: int, budget: int = 200, message: str = '') -> EpisodeStatus:
     return EpisodeStatus(frames_used=frames, frame_budget=budget, last_outcome=outcome, message=message)
 

@@ -3,7 +3,9 @@ Jaccard clustering, insertion.
 
 Local sampling (ActiveGS): ROIs nearest the robot first; for each, free voxel centres
 0.3-2.0 m from it inside the cone around its normal (cos >= 0.5), at most 5 per ROI
-and 30 in all, each looking at its ROI.
+and 30 in all, each looking at its ROI, pitched by at most ``max_pitch`` (a ground
+robot's camera does not look straight up; unclamped, views of the unknown air under
+the ceiling won decision after decision).
 
 Global sampling: the frontier ROIs of the whole map, grouped into clusters (26-connected
 pieces, split into ``cluster_size`` cells so that one long frontier through a house is
@@ -67,11 +69,11 @@ class CandidateConfig(NamedTuple):
     links: int = 8  # nearest skeleton nodes tried when connecting a point
 
 
-def looking_at(position: np.ndarray, target: np.ndarray) -> Pose:
-    """The camera pose at ``position`` looking at ``target`` (no roll)."""
+def looking_at(position: np.ndarray, target: np.ndarray, *, max_pitch: float = np.pi / 2) -> Pose:
+    """The camera pose at ``position`` looking at ``target`` (no roll), pitched by at most ``max_pitch``."""
     d = target - position
     yaw = float(np.arctan2(d[1], d[0]))
-    pitch = float(-np.arctan2(d[2], np.linalg.norm(d[:2])))
+    pitch = float(np.clip(-np.arctan2(d[2], np.linalg.norm(d[:2])), -max_pitch, max_pitch))
     return camera_pose(position, yaw=yaw, pitch=pitch)
 
 
@@ -103,7 +105,7 @@ def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, norm
     away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
     ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
     picks = rng.choice(ok, size=min(take, len(ok)), replace=False)
-    return [looking_at(free_centres[i], roi) for i in picks]
+    return [looking_at(free_centres[i], roi, max_pitch=config.max_pitch) for i in picks]
 
 
 def frontier_clusters(centres: np.ndarray, *, resolution: float, cell: float) -> list[np.ndarray]:
