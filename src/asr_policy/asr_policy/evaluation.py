@@ -52,9 +52,13 @@ METHODS = (*BASELINES, *LEARNED_METHODS)
 
 
 def shipped_checkpoints() -> Path:
-    """The package's checkpoints folder: installed in its share folder, else beside the (symlinked) sources."""
+    """The package's checkpoints folder: installed in its share folder, else beside the (symlinked) sources.
+
+    An installed folder without a model file (a build from before the models were added)
+    does not hide the sources' models.
+    """
     installed = package_share('asr_policy') / 'checkpoints'
-    return installed if installed.is_dir() else Path(__file__).resolve().parents[1] / 'checkpoints'
+    return installed if any(installed.glob('*.pt')) else Path(__file__).resolve().parents[1] / 'checkpoints'
 
 
 def method_overrides(method: str, checkpoints: Path) -> tuple[str, ...]:

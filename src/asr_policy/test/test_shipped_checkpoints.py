@@ -37,3 +37,13 @@ def test_the_shipped_model_runs_a_short_episode_choosing_reachable_viewpoints() 
     chosen = [r for r in summary.records if r.chosen_candidate >= 0]
     assert chosen and all(np.isfinite(r.candidate_scores[r.chosen_candidate]) for r in chosen)
     assert all(r.candidate_scores[r.chosen_candidate] == max(r.candidate_scores) for r in chosen)
+
+
+def test_an_installed_folder_without_models_does_not_hide_the_shipped_ones(tmp_path, monkeypatch) -> None:
+    from asr_policy import evaluation  # noqa: PLC0415 - the module whose package_share is replaced
+
+    (tmp_path / 'checkpoints').mkdir()  # what an install from before the models were added holds
+    monkeypatch.setattr(evaluation, 'package_share', lambda package: tmp_path)
+    assert (shipped_checkpoints() / 'learned.pt').is_file()
+    (tmp_path / 'checkpoints' / 'learned.pt').write_bytes(b'')
+    assert shipped_checkpoints() == tmp_path / 'checkpoints'
