@@ -3,9 +3,9 @@ Jaccard clustering, insertion.
 
 Local sampling (ActiveGS): ROIs nearest the robot first; for each, free voxel centres
 0.3-2.0 m from it inside the cone around its normal (cos >= 0.5), at most 5 per ROI
-and 30 in all, each looking at its ROI, pitched by at most ``max_pitch`` (a ground
-robot's camera does not look straight up; unclamped, views of the unknown air under
-the ceiling won decision after decision).
+and 30 in all, each looking at its ROI; ``roi_max_pitch`` clamps how far such a view
+pitches (by default not at all, as ActiveGS; a robot whose camera pitches less, such
+as the real profile's 30 degrees, sets it so that what is scored is what is taken).
 
 Global sampling: the frontier ROIs of the whole map, grouped into clusters (26-connected
 pieces, split into ``cluster_size`` cells so that one long frontier through a house is
@@ -63,7 +63,8 @@ class CandidateConfig(NamedTuple):
     candidate_links: int = 3  # skeleton nodes each candidate joins (the nearest it sees)
     direct_links: bool = True  # the robot joins each candidate it sees straight
     min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
-    max_pitch: float = 0.6
+    max_pitch: float = 0.6  # the random candidates' pitch range
+    roi_max_pitch: float = np.pi / 2  # views of an ROI: unclamped
     jaccard: float = 0.5
     min_for_merging: int = 10
     links: int = 8  # nearest skeleton nodes tried when connecting a point
@@ -105,7 +106,7 @@ def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, norm
     away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
     ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
     picks = rng.choice(ok, size=min(take, len(ok)), replace=False)
-    return [looking_at(free_centres[i], roi, max_pitch=config.max_pitch) for i in picks]
+    return [looking_at(free_centres[i], roi, max_pitch=config.roi_max_pitch) for i in picks]
 
 
 def frontier_clusters(centres: np.ndarray, *, resolution: float, cell: float) -> list[np.ndarray]:

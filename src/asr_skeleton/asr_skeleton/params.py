@@ -19,8 +19,8 @@ PARAMS = {
     'candidates': Param(100, 'candidates sampled per step (ActiveGS: 100, of which 30 ROI-driven)'),
     'min_move': Param(0.2, 'metres a candidate keeps from the robot: a turn on the spot takes no frame unless the '
                            "bridge's turn_step is set (then 0 offers turns)"),
-    'max_pitch': Param(0.6, 'radians a candidate camera pitches up or down at most (random ones within it, views of '
-                            'an ROI clamped to it)'),
+    'roi_max_pitch': Param(1.5708, 'radians a view of an ROI pitches up or down at most (1.5708: unclamped, as '
+                                   "ActiveGS; the real profile's camera pitches 0.52 at most)"),
     'frontier_candidates': Param(30, 'of those, at most this many for frontier clusters across the whole map'),
     'per_cluster': Param(2, 'candidates per frontier cluster'),
     'cluster_size': Param(2.0, 'metres: a frontier piece is split into cells this large, one cluster each'),
@@ -62,7 +62,7 @@ def topology_config(p: dict[str, Any]) -> TopologyConfig:
     return TopologyConfig(
         kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
         height_band=(p['height_min'], p['height_max']),
-        candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'], max_pitch=p['max_pitch'],
+        candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'], roi_max_pitch=p['roi_max_pitch'],
                                    frontier_candidates=p['frontier_candidates'], per_cluster=p['per_cluster'],
                                    cluster_size=p['cluster_size'], candidate_links=p['candidate_links'],
                                    direct_links=p['direct_links'], jaccard=p['jaccard'],

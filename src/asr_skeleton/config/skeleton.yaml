@@ -9,7 +9,7 @@ skeleton:
     spacing: 1.0                # metres between nodes along a long branch
     candidates: 100             # sampled per step (ActiveGS: 100, of which up to 30 ROI-driven near the robot)
     min_move: 0.2               # metres a candidate keeps from the robot (0 with the bridge's turn_step: turns on the spot)
-    max_pitch: 0.6              # radians a candidate camera pitches at most (the scripted tour: 0.6)
+    roi_max_pitch: 1.5708       # radians a view of an ROI pitches at most (1.5708: unclamped, ActiveGS; real profile 0.52)
     frontier_candidates: 30     # of those, up to 30 for frontier clusters across the whole map (0: ActiveGS's local sampling)
     per_cluster: 2              # candidates per frontier cluster
     cluster_size: 2.0           # metres: frontier pieces are split into cells this large, one cluster each

@@ -135,10 +135,10 @@ def test_looking_at_has_no_roll() -> None:
     assert abs(pose.rotation[:, 0][2]) < 1e-9  # the image x axis stays horizontal
 
 
-def test_a_view_of_an_roi_overhead_is_pitched_no_more_than_max_pitch() -> None:
+def test_a_view_of_an_roi_overhead_is_pitched_no_more_than_roi_max_pitch() -> None:
     grid = np.stack(np.meshgrid(np.arange(0, 2, 0.3), np.arange(0, 2, 0.3), [1.05], indexing='ij'), -1).reshape(-1, 3)
     ceiling = np.array([[0.9, 0.9, 2.4]])
-    config = CandidateConfig(count=10, roi_candidates=5, per_roi=5, cone_cos=0.0, max_pitch=0.6)
+    config = CandidateConfig(count=10, roi_candidates=5, per_roi=5, cone_cos=0.0, roi_max_pitch=0.6)
     poses = sample_candidates(grid, ceiling, np.array([[0.0, 0.0, -1.0]]), np.array([0.0, 0.0, 1.05]),
                               rng=np.random.default_rng(0), config=config)
     assert len(poses) == 10
@@ -146,6 +146,9 @@ def test_a_view_of_an_roi_overhead_is_pitched_no_more_than_max_pitch() -> None:
         assert abs(np.arcsin(pose.forward[2])) <= 0.6 + 1e-9
     up = [np.arcsin(p.forward[2]) for p in poses[:5]]
     assert max(up) == pytest.approx(0.6, abs=1e-9)  # the ROI views that would look up further stop at the limit
+    unclamped = sample_candidates(grid, ceiling, np.array([[0.0, 0.0, -1.0]]), np.array([0.0, 0.0, 1.05]),
+                                  rng=np.random.default_rng(0), config=config._replace(roi_max_pitch=np.pi / 2))
+    assert max(np.arcsin(p.forward[2]) for p in unclamped[:5]) > 0.7  # by default, as ActiveGS, they look at it
 
 
 def test_roi_kinds_take_turns_nearest_first_within_each() -> None:
