@@ -93,8 +93,7 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
 
     ``surface`` (C, R): the depth of the mapped surface along each ray (inf: none); a ray
     that reaches it before any blocking voxel stops there, ending in no voxel state. Last,
-    per ray, the share of its samples in unknown voxels before the first occupied voxel
-    or the surface: the unknown depth a frame from there could uncover.
+    per ray, the index of the first sample at the surface (for ``_unknown_depth``).
     """
     t = np.arange(voxels.resolution / 4, depth_max, voxels.resolution / 2)
     rotations = np.stack([p.rotation for p in poses])
@@ -113,16 +112,21 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
     stop = np.minimum(first, at_surface)
     before = steps[None, None, :] < stop[..., None]
     at_stop = steps[None, None, :] == stop[..., None]
+    return flat, state, before, at_stop, first < at_surface, at_surface
+
+
+def _unknown_depth(state: np.ndarray, at_surface: np.ndarray) -> np.ndarray:
+    """Per ray, the share of its samples in unknown voxels before the first occupied one or the surface."""
     occupied = state == VoxelState.OCCUPIED
     hidden = np.minimum(np.where(occupied.any(-1), occupied.argmax(-1), occupied.shape[-1]), at_surface)
-    unknown_before_hidden = (state == VoxelState.UNKNOWN) & (steps[None, None, :] < hidden[..., None])
-    return flat, state, before, at_stop, first < at_surface, unknown_before_hidden.mean(-1)
+    steps = np.arange(state.shape[-1])
+    return ((state == VoxelState.UNKNOWN) & (steps[None, None, :] < hidden[..., None])).mean(-1)
 
 
 def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
                 surface: np.ndarray, config: ScoringConfig):
-    flat, state, before, at_stop, by_voxel, unknown_depth = _march(voxels, grid, poses, directions, config.depth_max,
-                                                                    surface)
+    flat, state, before, at_stop, by_voxel, at_surface = _march(voxels, grid, poses, directions, config.depth_max,
+                                                                 surface)
     count = len(poses)
     camera_of = np.broadcast_to(np.arange(count)[:, None, None], flat.shape)
     seen = before & grid.frontier[flat]
@@ -130,7 +134,7 @@ def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], di
     frontiers = np.bincount(keys // len(grid.states), minlength=count)
     ends_unknown = (at_stop & (state == VoxelState.UNKNOWN)).any(-1) & by_voxel
     if config.exploration == ExplorationTerm.VOLUME:
-        unexplored = np.where(ends_unknown, unknown_depth, 0.0).mean(-1)
+        unexplored = np.where(ends_unknown, _unknown_depth(state, at_surface), 0.0).mean(-1)  # only here: C x R x S
     else:
         unexplored = ends_unknown.mean(-1)
     reached = before | (at_stop & (state != VoxelState.UNKNOWN))  # the voxel that stops it, unless unknown

@@ -98,19 +98,18 @@ def without_headings(seen: Observation, blocked: list[Segment], *, cone: float =
     if not blocked or not len(seen.edges):
         return seen
     robot = seen.positions[seen.robot_node]
-    headings = [_unit(end - start) for start, end in blocked if np.linalg.norm(start - robot) <= tolerance]
+    headings = [end - start for start, end in blocked if np.linalg.norm(start - robot) <= tolerance]
     if not headings:
         return seen
     own = (seen.edges == seen.robot_node).any(1)
     other = np.where(seen.edges[:, 0] == seen.robot_node, seen.edges[:, 1], seen.edges[:, 0])
-    away = np.stack([_unit(d) for d in seen.positions[other] - robot])
-    near_blocked = (away @ np.stack(headings).T >= np.cos(cone)).any(1)
+    near_blocked = (_units(seen.positions[other] - robot) @ _units(np.stack(headings)).T >= np.cos(cone)).any(1)
     keep = ~(own & near_blocked)
     return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
 
 
-def _unit(vector: np.ndarray) -> np.ndarray:
-    return vector / max(float(np.linalg.norm(vector)), 1e-9)
+def _units(vectors: np.ndarray) -> np.ndarray:
+    return vectors / np.maximum(np.linalg.norm(vectors, axis=1, keepdims=True), 1e-9)
 
 
 def without_goals(seen: Observation, failed: list[np.ndarray], *, radius: float = 0.3) -> Observation:
