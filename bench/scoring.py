@@ -3,7 +3,8 @@
 Maps the first ``--frames`` frames of the apartment tour (voxels and surfels, CPU
 defaults), then scores ``--candidates`` random camera poses in the known free space,
 as the skeleton's candidate generation would, and reports the time split into the
-voxel ray marching and the batched surfel renders.
+voxel ray marching and the batched surfel renders, for the PyTorch reference
+rasteriser and (on the CPU) the native one side by side.
 
     source scripts/env.sh && python bench/scoring.py
 """
@@ -21,6 +22,7 @@ from tqdm import tqdm
 from asr_common.geometry import Pose
 from asr_mapping import scoring
 from asr_mapping.clouds import map_clouds
+from asr_mapping.rasterizer import Backend
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
@@ -66,22 +68,29 @@ def main() -> int:
     rotations = Rotation.random(args.candidates, random_state=rng).as_matrix()
     candidates = [Pose(r, p) for r, p in zip(rotations, picks)]
     config = scoring.ScoringConfig(width=args.width, height=args.width, batch=args.candidates)
-    total, scores = timed(lambda: scoring.score_viewpoints(voxels, surfels, rois, candidates, intrinsics=intrinsics,
-                                                           config=config), args.repeats)
+    print(f'map of {len(poses)} frames: {voxels.shape} voxels, {len(surfels.means)} surfels, {len(rois.kinds)} ROIs; '
+          f'{args.candidates} candidates at {args.width}x{args.width} on {args.device}, '
+          f'{torch.get_num_threads()} threads, median of {args.repeats}')
     grid = scoring._grid(voxels, rois)
     directions = scoring._ray_directions(scoring.training_camera(intrinsics, (args.width, args.width),
                                                                  np.eye(3), np.zeros(3)))
-    rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, config), args.repeats)
     cameras = [scoring.training_camera(intrinsics, (args.width, args.width), c.rotation, c.position,
                                        device=args.device) for c in candidates]
-    renders, _ = timed(lambda: scoring._render_scores(surfels, cameras, config.depth_max), args.repeats)
-    print(f'map of {len(poses)} frames: {voxels.shape} voxels, {len(surfels.means)} surfels, {len(rois.kinds)} ROIs; '
-          f'{args.candidates} candidates at {args.width}x{args.width} on {args.device}')
-    print(f'scoring time: {total:.3f} s for {args.candidates} candidates '
-          f'({1000 * total / args.candidates:.1f} ms each), '
-          f'median of {args.repeats}')
-    print(f'  voxel ray marching {rays:.3f} s, surfel renders {renders:.3f} s')
-    print(f'  candidates seeing a frontier: {(scores.visible_frontiers > 0).mean():.2f}, '
+    backends = [Backend.REFERENCE] + ([Backend.NATIVE] if args.device == 'cpu' else [])
+    totals = {}
+    for backend in backends:
+        chosen = config._replace(backend=backend)
+        totals[backend], scores = timed(lambda: scoring.score_viewpoints(
+            voxels, surfels, rois, candidates, intrinsics=intrinsics, config=chosen), args.repeats)
+        renders, (_, surface) = timed(lambda: scoring._render_scores(surfels, cameras, config.depth_max,
+                                                                      backend=backend), args.repeats)
+        rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, surface, config),
+                        args.repeats)
+        print(f'{backend.value:>9}: scoring {totals[backend]:.3f} s ({1000 * totals[backend] / args.candidates:.1f} ms '
+              f'a candidate): surfel renders {renders:.3f} s, voxel ray marching {rays:.3f} s')
+    if len(totals) == 2:
+        print(f'native is {totals[Backend.REFERENCE] / totals[Backend.NATIVE]:.1f}x faster than the reference')
+    print(f'candidates seeing a frontier: {(scores.visible_frontiers > 0).mean():.2f}, '
           f'seeing an ROI: {np.mean([len(r) > 0 for r in scores.roi_ids]):.2f}')
     return 0
 

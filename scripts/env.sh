@@ -16,6 +16,8 @@ export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
 # DDS stays on this machine unless the user widens it (README: "Robot plus workstation").
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export PYTHONUNBUFFERED=1
+# The native rasteriser (asr_mapping/native) is compiled once per machine into the build folder.
+export TORCH_EXTENSIONS_DIR=${TORCH_EXTENSIONS_DIR:-$_asr_root/build/torch_extensions}
 unset _asr_root _asr_nounset
 # Every package's executables (nodes and tools: asr_launch, asr_bag_repair, ...) on PATH,
 # since ros2cli's `ros2 run` is not available from PyPI.

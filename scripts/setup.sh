@@ -73,6 +73,18 @@ build_workspace() {
   echo "$stamp" > "$ROOT/install/.asr-stamp"
 }
 
+# The compiled rasteriser: built here so that no node pays for it at its first frame; a
+# second run finds it cached and takes the time of importing torch.
+build_native_rasterizer() {
+  (
+    # shellcheck source=/dev/null
+    source "$ROOT/scripts/env.sh"
+    [ -n "$(find "$TORCH_EXTENSIONS_DIR" -name 'asr_rasterizer*.so' 2>/dev/null)" ] || say "compiling the native rasteriser (about a minute)"
+    python -c 'from asr_mapping import native; native.load()'
+  )
+}
+
 install_debian_packages
 make_venv
 build_workspace
+build_native_rasterizer

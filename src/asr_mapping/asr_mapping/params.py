@@ -12,6 +12,7 @@ from asr_common import names
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param
 from asr_mapping.mapper import MapperConfig
+from asr_mapping.rasterizer import Backend
 from asr_mapping.scoring import ExplorationTerm, ScoringConfig
 from asr_mapping.surfel_map import MapConfig
 
@@ -45,6 +46,8 @@ PARAMS = {
     'exploration_term': Param('rays', "how rays into unknown space score: 'rays' (ActiveGS: the share of rays that "
                               "end in unknown space) or 'volume' (the share of their length in unknown space)"),
     'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
+    'rasterizer': Param('auto', "the surfel compositor of training and scoring: 'native' (compiled, CPU only), "
+                        "'reference' (PyTorch, any device) or 'auto' (native on the CPU when it is built)"),
 }
 
 
@@ -67,12 +70,22 @@ def _exploration_term(value: str) -> ExplorationTerm:
         raise ConfigError(f'exploration_term {value!r} is none of {choices}.') from None
 
 
+def _backend(value: str) -> Backend:
+    try:
+        return Backend(value)
+    except ValueError:
+        choices = ', '.join(repr(backend.value) for backend in Backend)
+        raise ConfigError(f'rasterizer {value!r} is none of {choices}.') from None
+
+
 def mapping_config(p: dict[str, Any]) -> MappingConfig:
     """The core's configuration from the node's parameter values."""
+    backend = _backend(p['rasterizer'])
     surfels = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
-                        history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'])
+                        history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'],
+                        backend=backend)
     scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'],
-                            exploration=_exploration_term(p['exploration_term']))
+                            exploration=_exploration_term(p['exploration_term']), backend=backend)
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
                           roi_max_views=p['roi_max_views'])
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],

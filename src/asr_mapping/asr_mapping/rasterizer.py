@@ -9,21 +9,39 @@ back per pixel:
     w_i = alpha_i * prod_{j<i} (1 - alpha_j),   alpha_i = min(0.99, o_i exp(-d^T S_i^-1 d / 2))
 
 giving colour, depth, confidence and normal maps (sum of w_i f_i) and the opacity
-map (sum of w_i). Work and memory grow with the (pixel, surfel) pairs where a
-surfel's alpha reaches 1/255, as in 3DGS's per-tile lists but with one-pixel tiles,
-which plain tensor operations handle without a Python loop over tiles; gradients
-come from autograd.
+map (sum of w_i). As in 3DGS, a pixel's list stops before the surfel that would take
+its transmittance below T_MIN.
+
+Two compositors share the projection: on the CPU the compiled one (``native``: 16x16
+tiles, hand-written gradients), and the PyTorch reference, which CUDA uses and which the
+tests compare the native one with. The reference's work and memory grow with the
+(pixel, surfel) pairs where a surfel's alpha reaches 1/255, as in 3DGS's per-tile lists
+but with one-pixel tiles, which plain tensor operations handle without a Python loop
+over tiles; its gradients come from autograd.
 """
 
 from __future__ import annotations
 
+import math
+from enum import Enum
 from typing import NamedTuple
 
 import torch
 
+from asr_mapping import native
+
 ALPHA_MIN = 1.0 / 255.0
 ALPHA_MAX = 0.99
+T_MIN = 1e-4  # 3DGS: a pixel's list stops before the surfel that would take its transmittance below this
 FRUSTUM_MARGIN = 1.3
+
+
+class Backend(str, Enum):
+    """Which compositor renders."""
+
+    AUTO = 'auto'  # native on the CPU when it is built, the reference elsewhere
+    NATIVE = 'native'  # the compiled CPU compositor (asr_mapping.native)
+    REFERENCE = 'reference'  # plain PyTorch, any device
 
 
 class Camera(NamedTuple):
@@ -163,6 +181,15 @@ def _splats(surfels: Surfels, camera: Camera, camera_index: int, rotations: torc
                    features[keep], first)
 
 
+def _box_half(splats: _Splats, width: int, height: int) -> torch.Tensor:
+    """Per splat, the half-size in pixels of the box outside which its alpha stays below ALPHA_MIN."""
+    # alpha = o exp(-q/2) >= ALPHA_MIN needs q <= 2 ln(o / ALPHA_MIN): the box half-size in sigmas.
+    sigma = splats.radii.detach() / 3.0
+    o = splats.opacities.detach()
+    half = torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0)))
+    return half.clamp(max=width + height).long()
+
+
 def _pairs(splats: _Splats, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Every (pixel, splat) pair where the splat's alpha reaches ALPHA_MIN, by pixel then depth."""
     device = splats.first_pixel.device
@@ -170,10 +197,7 @@ def _pairs(splats: _Splats, width: int, height: int) -> tuple[torch.Tensor, torc
         empty = torch.zeros(0, dtype=torch.int64, device=device)
         return empty, empty
     centres, conics, o = splats.centres.detach(), splats.conics.detach(), splats.opacities.detach()
-    # alpha = o exp(-q/2) >= ALPHA_MIN needs q <= 2 ln(o / ALPHA_MIN): the box half-size in sigmas.
-    sigma = splats.radii.detach() / 3.0
-    half = (torch.ceil(sigma * torch.sqrt(2.0 * torch.log(o / ALPHA_MIN).clamp(min=0.0)))
-            .clamp(max=width + height).long())
+    half = _box_half(splats, width, height)
     pixel_ids, splat_ids = [], []
     base = torch.round(centres).long()
     for size in torch.unique(half).tolist():
@@ -218,8 +242,11 @@ def _composite(splats: _Splats, pixel_ids: torch.Tensor, splat_ids: torch.Tensor
     running = torch.cumsum(logs, 0) - logs  # exclusive
     counts = torch.bincount(pixel_ids, minlength=pixels)
     starts = torch.cumsum(counts, 0) - counts
-    transmittance = torch.exp(running - running[starts[pixel_ids]]).to(dtype)
-    return out.index_add(0, pixel_ids, (alpha * transmittance)[:, None] * splats.features[splat_ids])
+    before = running - running[starts[pixel_ids]]
+    # The running sum falls along a pixel's list, so this cuts each list at its first surfel past T_MIN.
+    counts_here = (before + logs) >= math.log(T_MIN)
+    weights = torch.where(counts_here, alpha * torch.exp(before).to(dtype), torch.zeros_like(alpha))
+    return out.index_add(0, pixel_ids, weights[:, None] * splats.features[splat_ids])
 
 
 def _maps(out: torch.Tensor, background: float) -> Render:
@@ -228,24 +255,45 @@ def _maps(out: torch.Tensor, background: float) -> Render:
     return Render(colour, out[..., 3], opacity, out[..., 4], out[..., 5:8])
 
 
-def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0) -> Render:
-    """Render colour, depth, opacity, confidence and normal maps of ``surfels`` seen from ``camera``.
+def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0, backend: Backend = Backend.AUTO) -> Render:
+    """Render colour, depth, opacity, confidence and normal maps of ``surfels`` seen from ``camera``."""
+    return Render(*(maps[0] for maps in rasterize_many(surfels, [camera], background=background, backend=backend)))
 
-    Surfels are binned per pixel (a pixel is its own tile) by the box where their
-    alpha can reach ALPHA_MIN, so the work grows with the pairs that matter, not with
-    tiles times surfels; each pixel's list is composited front to back.
+
+def _native_here(device: torch.device, backend: Backend) -> bool:
+    if backend is Backend.REFERENCE:
+        return False
+    if device.type != 'cpu':
+        if backend is Backend.NATIVE:
+            raise ValueError(f'the native rasteriser runs on the CPU, not on {device}')
+        return False
+    if backend is Backend.NATIVE:
+        native.load()  # raises with the reason it cannot be built
+        return True
+    return native.available()
+
+
+def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float = 0.0,
+                   backend: Backend = Backend.AUTO) -> Render:
+    """Render from several cameras of one image size at once: maps with a leading camera axis.
+
+    ``backend``: the compiled CPU compositor or the PyTorch reference (AUTO: native on
+    the CPU when it is built).
     """
-    return Render(*(maps[0] for maps in rasterize_many(surfels, [camera], background=background)))
-
-
-def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float = 0.0) -> Render:
-    """Render from several cameras of one image size at once: maps with a leading camera axis."""
     width, height = cameras[0].width, cameras[0].height
     if any((c.width, c.height) != (width, height) for c in cameras):
         raise ValueError('rasterize_many needs cameras of one image size')
+    use_native = _native_here(surfels.means.device, backend)
     rotations = quaternion_matrices(surfels.quaternions)
     splats = _Splats(*(torch.cat(fields) for fields in zip(*(
         _splats(surfels, camera, k, rotations) for k, camera in enumerate(cameras)))))
-    pixel_ids, splat_ids = _pairs(splats, width, height)
-    out = _composite(splats, pixel_ids, splat_ids, width=width, pixels=len(cameras) * width * height)
+    pixels = len(cameras) * width * height
+    if use_native:
+        out = native.composite(splats.centres, splats.conics, splats.opacities, splats.features,
+                               half=_box_half(splats, width, height), camera=splats.first_pixel // (width * height),
+                               order=torch.argsort(splats.depths.detach()),
+                               layout=native.Layout(len(cameras), width, height))
+    else:
+        pixel_ids, splat_ids = _pairs(splats, width, height)
+        out = _composite(splats, pixel_ids, splat_ids, width=width, pixels=pixels)
     return _maps(out.reshape(len(cameras), height, width, -1), background)

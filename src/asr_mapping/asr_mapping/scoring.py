@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from asr_common.geometry import Intrinsics, Pose
-from asr_mapping.rasterizer import Surfels, rasterize_many
+from asr_mapping.rasterizer import Backend, Surfels, rasterize_many
 from asr_mapping.rois import Rois
 from asr_mapping.surfel_map import training_camera
 from asr_mapping.voxels import VoxelMap, VoxelState
@@ -50,6 +50,7 @@ class ScoringConfig(NamedTuple):
     roi_max_angle: float = np.radians(60.0)  # ActiveGS's candidate cone: cos >= 0.5
     batch: int = 25
     exploration: ExplorationTerm = ExplorationTerm.RAYS
+    backend: Backend = Backend.AUTO  # the rasteriser's compositor (native on the CPU)
 
 
 class ViewScores(NamedTuple):
@@ -151,9 +152,9 @@ def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], di
     return frontiers, unexplored, roi_ids
 
 
-def _render_scores(surfels: Surfels, cameras, depth_max: float):
+def _render_scores(surfels: Surfels, cameras, depth_max: float, *, backend: Backend = Backend.AUTO):
     with torch.no_grad():
-        render = rasterize_many(surfels, cameras)
+        render = rasterize_many(surfels, cameras, backend=backend)
     opacity = render.opacity
     depth = render.depth / opacity.clamp(min=1e-6)
     confidence = (render.confidence / opacity.clamp(min=1e-6)).clamp(0, 1)
@@ -179,7 +180,7 @@ def score_viewpoints(voxels: VoxelMap, surfels: Surfels, rois: Rois, poses: list
     parts = []
     for start in range(0, len(poses), config.batch):
         batch = slice(start, start + config.batch)
-        rendered, surface = _render_scores(surfels, cameras[batch], config.depth_max)
+        rendered, surface = _render_scores(surfels, cameras[batch], config.depth_max, backend=config.backend)
         if grid is None:  # nothing integrated yet: every ray ends in unknown space
             n = len(poses[batch])
             rays = (np.zeros(n, np.int64), np.ones(n), [np.zeros(0, np.int64)] * n)

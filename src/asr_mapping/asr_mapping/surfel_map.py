@@ -19,6 +19,7 @@ import torch
 from asr_common.geometry import Intrinsics
 from asr_mapping import confidence as conf
 from asr_mapping.rasterizer import (
+    Backend,
     Camera,
     Render,
     Surfels,
@@ -52,6 +53,7 @@ class MapConfig(NamedTuple):
     prune_opacity: float = 0.1
     depth_max: float = 4.0
     seed: int = 0
+    backend: Backend = Backend.AUTO  # the rasteriser's compositor (native on the CPU)
 
 
 class Keyframe(NamedTuple):
@@ -134,7 +136,7 @@ class SurfelMap:
                        torch.sigmoid(self.opacity_logits), conf.confidence(self.views))
 
     def render(self, camera: Camera) -> Render:
-        return rasterize(self.surfels(), camera)
+        return rasterize(self.surfels(), camera, backend=self.config.backend)
 
     def add_frame(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics,
                   rotation: np.ndarray, position: np.ndarray) -> FrameStats:

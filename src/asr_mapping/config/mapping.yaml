@@ -19,6 +19,7 @@ mapping:
     scoring_width: 32           # viewpoint scoring image (ActiveGS: 128x128)
     scoring_height: 32
     exploration_term: "rays"    # rays (ActiveGS: share of rays ending in unknown) or volume (share of their length)
+    rasterizer: "auto"          # surfel compositor: native (compiled, CPU), reference (PyTorch) or auto (native on CPU)
     map_frame: "map"
     colour_topic: "rgb/image_raw"
     depth_topic: "depth_to_rgb/image_raw"

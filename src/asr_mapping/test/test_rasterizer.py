@@ -11,6 +11,8 @@ import torch
 from asr_mapping.rasterizer import (
     ALPHA_MAX,
     ALPHA_MIN,
+    T_MIN,
+    Backend,
     Camera,
     Surfels,
     project,
@@ -59,17 +61,23 @@ def brute_force(surfels: Surfels, cam: Camera) -> np.ndarray:
                             math.exp(min(0.0, -0.5 * (a * dx * dx + 2 * b * dx * dy + c * dy * dy))))
                 if alpha < ALPHA_MIN:
                     continue
+                if transmittance * (1.0 - alpha) < T_MIN:
+                    break
                 out[row, col, :8] += transmittance * alpha * features[i]
                 out[row, col, 8] += transmittance * alpha
                 transmittance *= 1.0 - alpha
     return out
 
 
+BACKENDS = [Backend.REFERENCE, Backend.NATIVE]
+
+
+@pytest.mark.parametrize('backend', BACKENDS)
 @pytest.mark.parametrize('seed', [4, 8, 16])
-def test_the_render_matches_the_brute_force_reference(seed: int) -> None:
+def test_the_render_matches_the_brute_force_reference(seed: int, backend: Backend) -> None:
     surfels, cam = random_surfels(12, seed=seed), camera()
     with torch.no_grad():
-        render = rasterize(surfels, cam)
+        render = rasterize(surfels, cam, backend=backend)
     reference = brute_force(surfels, cam)
     ours = torch.cat([render.colour, render.depth[..., None], render.confidence[..., None], render.normal,
                       render.opacity[..., None]], -1).numpy()
@@ -77,13 +85,14 @@ def test_the_render_matches_the_brute_force_reference(seed: int) -> None:
     assert np.abs(ours - reference).max() < 1e-9
 
 
-def test_gradients_match_finite_differences() -> None:
+@pytest.mark.parametrize('backend', BACKENDS)
+def test_gradients_match_finite_differences(backend: Backend) -> None:
     base = random_surfels(4, seed=3)
     cam = camera(12, 10, f=10.0)
     weights = torch.rand(10, 12, 9, generator=torch.Generator().manual_seed(0))
 
     def loss(means, quaternions, scales, colours, opacities):
-        r = rasterize(Surfels(means, quaternions, scales, colours, opacities, base.confidences), cam)
+        r = rasterize(Surfels(means, quaternions, scales, colours, opacities, base.confidences), cam, backend=backend)
         maps = torch.cat([r.colour, r.depth[..., None], r.confidence[..., None], r.normal, r.opacity[..., None]], -1)
         return (maps * weights).sum()
 

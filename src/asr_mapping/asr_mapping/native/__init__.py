@@ -1,0 +1,89 @@
+"""The compiled CPU compositor (``rasterizer.cpp``): built once per machine by torch's extension builder.
+
+``scripts/setup.sh`` builds it (about a minute, g++ and ninja), into
+``$TORCH_EXTENSIONS_DIR`` (``scripts/env.sh`` points it into the workspace's build
+folder); later imports load the cached library in milliseconds. Where it cannot be
+built, ``available()`` says why and the rasteriser keeps its PyTorch path.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+from pathlib import Path
+from types import ModuleType
+from typing import NamedTuple
+
+import torch
+
+SOURCE = Path(__file__).with_name('rasterizer.cpp')
+_LOG = logging.getLogger(__name__)
+
+
+class NativeUnavailable(RuntimeError):
+    """The compiled compositor could not be built or loaded here."""
+
+
+@functools.cache
+def _library() -> ModuleType | str:
+    from torch.utils import cpp_extension  # noqa: PLC0415 - only when the native path is used
+
+    try:
+        return cpp_extension.load(name='asr_rasterizer', sources=[str(SOURCE)], extra_cflags=['-O3', '-fopenmp'],
+                                  extra_ldflags=['-fopenmp'],
+                                  verbose=bool(os.environ.get('ASR_NATIVE_VERBOSE')))
+    except (RuntimeError, OSError, ImportError) as error:  # no compiler, no ninja, a failed build
+        reason = f'the native rasteriser could not be built ({str(error).splitlines()[0] if str(error) else error})'
+        _LOG.warning('%s; rendering on the CPU falls back to the PyTorch rasteriser', reason)
+        return reason
+
+
+def load() -> ModuleType:
+    """The compiled module; raises NativeUnavailable with the reason when it cannot be built."""
+    library = _library()
+    if isinstance(library, str):
+        raise NativeUnavailable(library)
+    return library
+
+
+def available() -> bool:
+    """Whether the compiled compositor is built and loads (builds it on the first call)."""
+    return not isinstance(_library(), str)
+
+
+class Layout(NamedTuple):
+    """Images the splats are composited into: ``cameras`` images of ``width`` x ``height``."""
+
+    cameras: int
+    width: int
+    height: int
+
+
+class _Composite(torch.autograd.Function):
+    """Front-to-back compositing per 16x16 tile; gradients to centres, conics, opacities and features."""
+
+    @staticmethod
+    def forward(ctx, centres, conics, opacities, features, half, camera, order, layout: Layout):
+        out, *binning = load().forward(centres, conics, opacities, features, half, camera, order, *layout)
+        ctx.save_for_backward(centres, conics, opacities, features, half, *binning)
+        ctx.layout = layout
+        return out
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        centres, conics, opacities, features, half, offsets, tile_list, transmittance, last = ctx.saved_tensors
+        entries = load().backward(grad_out, centres, conics, opacities, features, half, offsets, tile_list,
+                                  transmittance, last, *ctx.layout)
+        grads = torch.zeros(len(centres), entries.shape[1], dtype=entries.dtype).index_add_(0, tile_list, entries)
+        return grads[:, 0:2], grads[:, 2:5], grads[:, 5], grads[:, 6:], None, None, None, None
+
+
+def composite(centres: torch.Tensor, conics: torch.Tensor, opacities: torch.Tensor, features: torch.Tensor, *,
+              half: torch.Tensor, camera: torch.Tensor, order: torch.Tensor, layout: Layout) -> torch.Tensor:
+    """Sum of w_i f_i per pixel, (cameras x height x width, F), differentiable in the float inputs.
+
+    ``half``: each splat's pixel box half-size (alpha below 1/255 outside it); ``camera``:
+    its image; ``order``: the splats front to back.
+    """
+    return _Composite.apply(centres, conics, opacities, features, half, camera, order, layout)
