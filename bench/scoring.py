@@ -84,7 +84,7 @@ def main() -> int:
             voxels, surfels, rois, candidates, intrinsics=intrinsics, config=chosen), args.repeats)
         renders, (_, surface) = timed(lambda: scoring._render_scores(surfels, cameras, config.depth_max,
                                                                       backend=backend), args.repeats)
-        rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, surface, config),
+        rays, _ = timed(lambda: scoring._ray_scores(voxels, grid, rois, candidates, directions, surface, chosen),
                         args.repeats)
         print(f'{backend.value:>9}: scoring {totals[backend]:.3f} s ({1000 * totals[backend] / args.candidates:.1f} ms '
               f'a candidate): surfel renders {renders:.3f} s, voxel ray marching {rays:.3f} s')

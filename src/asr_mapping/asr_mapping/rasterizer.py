@@ -34,6 +34,8 @@ ALPHA_MIN = 1.0 / 255.0
 ALPHA_MAX = 0.99
 T_MIN = 1e-4  # 3DGS: a pixel's list stops before the surfel that would take its transmittance below this
 FRUSTUM_MARGIN = 1.3
+NEAR = 0.05  # metres: nearer surfels are not drawn
+DILATION = 0.3  # pixels^2 added to every projected covariance
 
 
 class Backend(str, Enum):
@@ -105,7 +107,7 @@ def _frustum_limits(camera: Camera) -> tuple[float, float]:
             FRUSTUM_MARGIN * max(camera.cy + 0.5, camera.height - 0.5 - camera.cy) / camera.fy)
 
 
-def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: float = 0.3,
+def project(surfels: Surfels, camera: Camera, *, near: float = NEAR, dilation: float = DILATION,
             rotations: torch.Tensor | None = None) -> Projected:
     """Project surfels into ``camera`` (differentiable in every surfel field).
 
@@ -145,7 +147,7 @@ def project(surfels: Surfels, camera: Camera, *, near: float = 0.05, dilation: f
     return Projected(centres, conics, z, radii, normals, visible)
 
 
-def _in_view(surfels: Surfels, camera: Camera, *, near: float = 0.05) -> torch.Tensor:
+def _in_view(surfels: Surfels, camera: Camera, *, near: float = NEAR) -> torch.Tensor:
     """Indices of the surfels whose centres lie in front of ``camera`` and within its frustum margin."""
     with torch.no_grad():
         p = (surfels.means - camera.position) @ camera.rotation
@@ -260,7 +262,9 @@ def rasterize(surfels: Surfels, camera: Camera, *, background: float = 0.0, back
     return Render(*(maps[0] for maps in rasterize_many(surfels, [camera], background=background, backend=backend)))
 
 
-def _native_here(device: torch.device, backend: Backend) -> bool:
+def use_native(backend: Backend, device: torch.device | str) -> bool:
+    """Whether ``backend`` on ``device`` runs the native code (raises when NATIVE cannot)."""
+    device = torch.device(device)
     if backend is Backend.REFERENCE:
         return False
     if device.type != 'cpu':
@@ -273,6 +277,16 @@ def _native_here(device: torch.device, backend: Backend) -> bool:
     return native.available()
 
 
+def _native_render(surfels: Surfels, cameras: list[Camera]) -> torch.Tensor:
+    """The whole render in native code (projection too): nothing will be differentiated."""
+    dtype = surfels.means.dtype
+    return native.render(*surfels, rotations=torch.stack([c.rotation for c in cameras]).to(dtype),
+                         positions=torch.stack([c.position for c in cameras]).to(dtype),
+                         intrinsics=torch.tensor([[c.fx, c.fy, c.cx, c.cy] for c in cameras], dtype=torch.float64),
+                         layout=native.Layout(len(cameras), cameras[0].width, cameras[0].height),
+                         near=NEAR, dilation=DILATION)
+
+
 def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float = 0.0,
                    backend: Backend = Backend.AUTO) -> Render:
     """Render from several cameras of one image size at once: maps with a leading camera axis.
@@ -283,12 +297,14 @@ def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float
     width, height = cameras[0].width, cameras[0].height
     if any((c.width, c.height) != (width, height) for c in cameras):
         raise ValueError('rasterize_many needs cameras of one image size')
-    use_native = _native_here(surfels.means.device, backend)
+    native_here = use_native(backend, surfels.means.device)
+    if native_here and not (torch.is_grad_enabled() and any(field.requires_grad for field in surfels)):
+        return _maps(_native_render(surfels, cameras).reshape(len(cameras), height, width, -1), background)
     rotations = quaternion_matrices(surfels.quaternions)
     splats = _Splats(*(torch.cat(fields) for fields in zip(*(
         _splats(surfels, camera, k, rotations) for k, camera in enumerate(cameras)))))
     pixels = len(cameras) * width * height
-    if use_native:
+    if native_here:
         out = native.composite(splats.centres, splats.conics, splats.opacities, splats.features,
                                half=_box_half(splats, width, height), camera=splats.first_pixel // (width * height),
                                order=torch.argsort(splats.depths.detach()),

@@ -28,7 +28,8 @@ import numpy as np
 import torch
 
 from asr_common.geometry import Intrinsics, Pose
-from asr_mapping.rasterizer import Backend, Surfels, rasterize_many
+from asr_mapping import native
+from asr_mapping.rasterizer import Backend, Surfels, rasterize_many, use_native
 from asr_mapping.rois import Rois
 from asr_mapping.surfel_map import training_camera
 from asr_mapping.voxels import VoxelMap, VoxelState
@@ -88,6 +89,11 @@ def _ray_directions(camera) -> np.ndarray:
     return np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones(u.shape)], -1).reshape(-1, 3)
 
 
+def _sample_depths(voxels: VoxelMap, depth_max: float) -> np.ndarray:
+    """Depths along the optical axis of a ray's samples: every half voxel, the first a quarter voxel out."""
+    return np.arange(voxels.resolution / 4, depth_max, voxels.resolution / 2)
+
+
 def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndarray, depth_max: float,
            surface: np.ndarray):
     """Flat voxel ids (C, R, S) along every ray, the samples before its stop, the stop, and whether a voxel stopped it.
@@ -96,7 +102,7 @@ def _march(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndar
     that reaches it before any blocking voxel stops there, ending in no voxel state. Last,
     per ray, the index of the first sample at the surface (for ``_unknown_depth``).
     """
-    t = np.arange(voxels.resolution / 4, depth_max, voxels.resolution / 2)
+    t = _sample_depths(voxels, depth_max)
     rotations = np.stack([p.rotation for p in poses])
     origins = np.stack([p.position for p in poses])
     world = np.einsum('cij,rj->cri', rotations, directions)
@@ -124,8 +130,9 @@ def _unknown_depth(state: np.ndarray, at_surface: np.ndarray) -> np.ndarray:
     return ((state == VoxelState.UNKNOWN) & (steps[None, None, :] < hidden[..., None])).mean(-1)
 
 
-def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
-                surface: np.ndarray, config: ScoringConfig):
+def _march_reference(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
+                     surface: np.ndarray, config: ScoringConfig) -> native.MarchedRays:
+    """The rays in NumPy: every sample of every ray at once (C x R x S arrays)."""
     flat, state, before, at_stop, by_voxel, at_surface = _march(voxels, grid, poses, directions, config.depth_max,
                                                                  surface)
     count = len(poses)
@@ -142,14 +149,34 @@ def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], di
     ids = grid.roi_id[flat]
     hit = reached & (ids >= 0)
     pairs = np.unique(camera_of[hit] * max(len(rois.indices), 1) + ids[hit])
-    cams, roi = pairs // max(len(rois.indices), 1), pairs % max(len(rois.indices), 1)
-    if len(pairs):
+    return native.MarchedRays(frontiers, unexplored, pairs // max(len(rois.indices), 1),
+                              pairs % max(len(rois.indices), 1))
+
+
+def _march_native(voxels: VoxelMap, grid: _Grid, poses: list[Pose], directions: np.ndarray, surface: np.ndarray,
+                  config: ScoringConfig) -> native.MarchedRays:
+    rotations = np.stack([p.rotation for p in poses])
+    return native.march(states=grid.states, frontier=grid.frontier, roi_id=grid.roi_id, shape=tuple(grid.shape),
+                        origin=voxels.origin, resolution=voxels.resolution,
+                        directions=np.einsum('cij,rj->cri', rotations, directions),
+                        origins=np.stack([p.position for p in poses]), t=_sample_depths(voxels, config.depth_max),
+                        surface=surface, volume=config.exploration == ExplorationTerm.VOLUME)
+
+
+def _ray_scores(voxels: VoxelMap, grid: _Grid, rois: Rois, poses: list[Pose], directions: np.ndarray,
+                surface: np.ndarray, config: ScoringConfig):
+    if use_native(config.backend, 'cpu'):
+        marched = _march_native(voxels, grid, poses, directions, surface, config)
+    else:
+        marched = _march_reference(voxels, grid, rois, poses, directions, surface, config)
+    cams, roi = marched.cameras, marched.roi_ids
+    if len(cams):
         towards = np.stack([p.position for p in poses])[cams] - voxels.centres(rois.indices[roi])
         towards /= np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-9)
         facing = np.einsum('ij,ij->i', towards, rois.normals[roi]) >= np.cos(config.roi_max_angle)
         cams, roi = cams[facing], roi[facing]
-    roi_ids = np.split(roi, np.searchsorted(cams, np.arange(1, count)))
-    return frontiers, unexplored, roi_ids
+    roi_ids = np.split(roi, np.searchsorted(cams, np.arange(1, len(poses))))
+    return marched.frontiers, marched.unexplored, roi_ids
 
 
 def _render_scores(surfels: Surfels, cameras, depth_max: float, *, backend: Backend = Backend.AUTO):

@@ -9,15 +9,18 @@ built, ``available()`` says why and the rasteriser keeps its PyTorch path.
 from __future__ import annotations
 
 import functools
+import hashlib
 import logging
 import os
 from pathlib import Path
 from types import ModuleType
 from typing import NamedTuple
 
+import numpy as np
 import torch
 
 SOURCE = Path(__file__).with_name('rasterizer.cpp')
+HEADERS = ('composite.h', 'projection.h', 'rays.h')
 _LOG = logging.getLogger(__name__)
 
 
@@ -29,8 +32,11 @@ class NativeUnavailable(RuntimeError):
 def _library() -> ModuleType | str:
     from torch.utils import cpp_extension  # noqa: PLC0415 - only when the native path is used
 
+    # torch rebuilds when a source or a flag changes, not a header: the name carries them all.
+    digest = hashlib.sha256(b''.join(SOURCE.with_name(f).read_bytes() for f in (SOURCE.name, *HEADERS)))
     try:
-        return cpp_extension.load(name='asr_rasterizer', sources=[str(SOURCE)], extra_cflags=['-O3', '-fopenmp'],
+        return cpp_extension.load(name=f'asr_rasterizer_{digest.hexdigest()[:12]}', sources=[str(SOURCE)],
+                                  extra_cflags=['-O3', '-fopenmp'],
                                   extra_ldflags=['-fopenmp'],
                                   verbose=bool(os.environ.get('ASR_NATIVE_VERBOSE')))
     except (RuntimeError, OSError, ImportError) as error:  # no compiler, no ninja, a failed build
@@ -87,3 +93,42 @@ def composite(centres: torch.Tensor, conics: torch.Tensor, opacities: torch.Tens
     its image; ``order``: the splats front to back.
     """
     return _Composite.apply(centres, conics, opacities, features, half, camera, order, layout)
+
+
+def render(means: torch.Tensor, quaternions: torch.Tensor, scales: torch.Tensor, colours: torch.Tensor,
+           opacities: torch.Tensor, confidences: torch.Tensor, *, rotations: torch.Tensor, positions: torch.Tensor,
+           intrinsics: torch.Tensor, layout: Layout, near: float, dilation: float) -> torch.Tensor:
+    """Project and composite without gradients: (cameras x height x width, 9) sums of w_i f_i.
+
+    ``rotations`` (C, 3, 3) and ``positions`` (C, 3): optical frames in the world;
+    ``intrinsics`` (C, 4): fx, fy, cx, cy.
+    """
+    return load().render(means, quaternions, scales, colours, opacities, confidences, rotations, positions,
+                         intrinsics, layout.width, layout.height, near, dilation)
+
+
+class MarchedRays(NamedTuple):
+    """Per camera: frontier voxels seen, the exploration term; and the (camera, ROI) pairs reached, sorted."""
+
+    frontiers: np.ndarray
+    unexplored: np.ndarray
+    cameras: np.ndarray
+    roi_ids: np.ndarray
+
+
+def march(*, states: np.ndarray, frontier: np.ndarray, roi_id: np.ndarray, shape: tuple[int, int, int],
+          origin: np.ndarray, resolution: float, directions: np.ndarray, origins: np.ndarray, t: np.ndarray,
+          surface: np.ndarray, volume: bool) -> MarchedRays:
+    """Viewpoint scoring's rays (asr_mapping.scoring's reference, sample for sample) in native code.
+
+    ``states``, ``frontier``, ``roi_id``: flat grids with one extra "outside" cell;
+    ``directions`` (C, R, 3): world ray directions with unit optical z; ``t``: the sample
+    depths; ``surface`` (C, R): the mapped surface's depth along each ray (inf: none).
+    """
+    frontiers, unexplored, ids, counts = load().march(
+        torch.from_numpy(np.ascontiguousarray(states, dtype=np.int8)), torch.from_numpy(frontier),
+        torch.from_numpy(roi_id), [int(n) for n in shape], [float(v) for v in origin], float(resolution),
+        torch.from_numpy(directions), torch.from_numpy(origins), torch.from_numpy(t),
+        torch.from_numpy(np.ascontiguousarray(surface, dtype=np.float32)), volume)
+    cameras = np.repeat(np.arange(len(counts)), counts.numpy())
+    return MarchedRays(frontiers.numpy(), unexplored.numpy(), cameras, ids.numpy())
