@@ -31,20 +31,39 @@ from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
 from asr_sim_bridge.sim.tour import scripted_tour
 
 
+def map_config(settings: list[str]) -> MapConfig:
+    """MapConfig with FIELD=VALUE overrides, each converted to its field's type."""
+    defaults = MapConfig()
+    changes = {}
+    for setting in settings:
+        name, _, value = setting.partition('=')
+        if name not in MapConfig._fields or not value:
+            raise ValueError(f'{setting!r} is not FIELD=VALUE with a MapConfig field ({", ".join(MapConfig._fields)})')
+        changes[name] = type(getattr(defaults, name))(value)
+    return defaults._replace(**changes)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--scene', default='apartment')
     parser.add_argument('--frames', type=int, default=60)
     parser.add_argument('--views', type=int, default=100, help='test views for the image metrics')
     parser.add_argument('--device', default='cuda' if torch.cuda.is_available() else 'cpu')
+    parser.add_argument('--set', action='append', default=[], metavar='FIELD=VALUE',
+                        help='a MapConfig field other than its default, e.g. train_width=128 iterations=10 '
+                             '(repeatable); backend=reference maps with the PyTorch rasteriser')
+    parser.add_argument('--eval-size', type=int, default=0, help='test view size (default: the training size)')
     args = parser.parse_args()
+    try:
+        config = map_config(args.set)
+    except ValueError as error:
+        parser.error(str(error))
     scene = builtin_scene(args.scene, 0)
     robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000)
     poses = ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[: args.frames]
     model = sim_camera()
     k = model.intrinsics
     camera = RgbdCamera(scene, model)
-    config = MapConfig()
     surfel_map = SurfelMap(config, device=args.device)
     voxels = VoxelMap()
     parts = []  # per frame: voxel integration, surfel map, map clouds (what the node does per frame)
@@ -61,12 +80,13 @@ def main() -> int:
     times = parts.sum(1)
     bound = frames_coverage(scene, poses).final
     views = sample_test_views(scene.free_space, args.views, seed=7, trajectory=np.array([p.position for p in poses]))
-    size = dict(width=config.train_width, height=config.train_height)
+    size = dict(width=args.eval_size or config.train_width, height=args.eval_size or config.train_height)
     mapped = evaluate(surfel_map.surfels(), scene, views, **size)
     blank = evaluate(blank_surfels(), scene, views, **size)
     print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, '
-          f'mapped at {config.train_width}x{config.train_height} '
-          f'on {args.device}: {len(surfel_map)} surfels')
+          f'mapped at {config.train_width}x{config.train_height}, {config.iterations} Adam steps, '
+          f'{config.history} history frames, {config.backend.value} rasteriser, on {args.device}: '
+          f'{len(surfel_map)} surfels; test views at {size["width"]}x{size["height"]}')
     print(f'mapping time per frame: median {np.median(times):.2f} s, mean {np.mean(times):.2f} s '
           f'({1 / np.mean(times):.2f} frames/s against the aim of 1); first 10 frames {np.mean(times[:10]):.2f} s, '
           f'last 10 {np.mean(times[-10:]):.2f} s')

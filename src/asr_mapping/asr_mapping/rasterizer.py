@@ -282,9 +282,26 @@ def _native_render(surfels: Surfels, cameras: list[Camera]) -> torch.Tensor:
     dtype = surfels.means.dtype
     return native.render(*surfels, rotations=torch.stack([c.rotation for c in cameras]).to(dtype),
                          positions=torch.stack([c.position for c in cameras]).to(dtype),
-                         intrinsics=torch.tensor([[c.fx, c.fy, c.cx, c.cy] for c in cameras], dtype=torch.float64),
+                         intrinsics=_intrinsics(cameras),
                          layout=native.Layout(len(cameras), cameras[0].width, cameras[0].height),
                          near=NEAR, dilation=DILATION)
+
+
+def _native_differentiable(surfels: Surfels, cameras: list[Camera]) -> torch.Tensor:
+    """Projection and compositing in native code, each with its hand-written gradients."""
+    dtype = surfels.means.dtype
+    parts = [native.project(*surfels, rotation=c.rotation.to(dtype), position=c.position.to(dtype),
+                            intrinsics=_intrinsics([c])[0], width=c.width, height=c.height, near=NEAR,
+                            dilation=DILATION) for c in cameras]
+    splats = native.Projected(*(torch.cat(fields) for fields in zip(*parts)))
+    camera = torch.cat([torch.full((len(part.depths),), k, dtype=torch.int64) for k, part in enumerate(parts)])
+    return native.composite(splats.centres, splats.conics, splats.opacities, splats.features, half=splats.half,
+                            camera=camera, order=torch.argsort(splats.depths),
+                            layout=native.Layout(len(cameras), cameras[0].width, cameras[0].height))
+
+
+def _intrinsics(cameras: list[Camera]) -> torch.Tensor:
+    return torch.tensor([[c.fx, c.fy, c.cx, c.cy] for c in cameras], dtype=torch.float64)
 
 
 def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float = 0.0,
@@ -300,16 +317,11 @@ def rasterize_many(surfels: Surfels, cameras: list[Camera], *, background: float
     native_here = use_native(backend, surfels.means.device)
     if native_here and not (torch.is_grad_enabled() and any(field.requires_grad for field in surfels)):
         return _maps(_native_render(surfels, cameras).reshape(len(cameras), height, width, -1), background)
+    if native_here:
+        return _maps(_native_differentiable(surfels, cameras).reshape(len(cameras), height, width, -1), background)
     rotations = quaternion_matrices(surfels.quaternions)
     splats = _Splats(*(torch.cat(fields) for fields in zip(*(
         _splats(surfels, camera, k, rotations) for k, camera in enumerate(cameras)))))
-    pixels = len(cameras) * width * height
-    if native_here:
-        out = native.composite(splats.centres, splats.conics, splats.opacities, splats.features,
-                               half=_box_half(splats, width, height), camera=splats.first_pixel // (width * height),
-                               order=torch.argsort(splats.depths.detach()),
-                               layout=native.Layout(len(cameras), width, height))
-    else:
-        pixel_ids, splat_ids = _pairs(splats, width, height)
-        out = _composite(splats, pixel_ids, splat_ids, width=width, pixels=pixels)
+    pixel_ids, splat_ids = _pairs(splats, width, height)
+    out = _composite(splats, pixel_ids, splat_ids, width=width, pixels=len(cameras) * width * height)
     return _maps(out.reshape(len(cameras), height, width, -1), background)

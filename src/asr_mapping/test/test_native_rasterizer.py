@@ -55,7 +55,7 @@ def test_the_native_gradients_match_the_reference_autograd() -> None:
     for backend in (REFERENCE, NATIVE):
         leaves = [field.clone().requires_grad_(True) for field in surfels]
         (maps(rasterize_many(Surfels(*leaves), views, backend=backend)) * weights).sum().backward()
-        grads.append([leaf.grad for leaf in leaves[:5]])  # confidences only pass through: no gradient is asked
+        grads.append([leaf.grad for leaf in leaves])
     for reference, ours in zip(*grads):
         assert reference.abs().max() > 0
         assert torch.allclose(ours, reference, rtol=1e-7, atol=1e-9 * float(reference.abs().max()))

@@ -85,6 +85,53 @@ class _Composite(torch.autograd.Function):
         return grads[:, 0:2], grads[:, 2:5], grads[:, 5], grads[:, 6:], None, None, None, None
 
 
+class Projected(NamedTuple):
+    """One camera's splats; gradients flow to the surfels through the first four."""
+
+    centres: torch.Tensor  # (M, 2)
+    conics: torch.Tensor  # (M, 3)
+    opacities: torch.Tensor  # (M,)
+    features: torch.Tensor  # (M, 9): colour, depth, confidence, normal, one
+    half: torch.Tensor  # (M,) int64: pixel box half-size
+    depths: torch.Tensor  # (M,)
+
+
+class _Project(torch.autograd.Function):
+    """EWA projection of surfels into one camera (no gradient to the camera)."""
+
+    @staticmethod
+    def forward(ctx, means, quaternions, scales, colours, opacities, confidences, rotation, position, camera):
+        intrinsics, width, height, near, dilation = camera
+        *splats, ids = load().project(means, quaternions, scales, colours, opacities, confidences, rotation, position,
+                                      intrinsics, width, height, near, dilation)
+        ctx.save_for_backward(means, quaternions, scales, colours, opacities, confidences, rotation, position, ids)
+        ctx.camera = camera
+        ctx.mark_non_differentiable(splats[4], splats[5])
+        return tuple(splats)
+
+    @staticmethod
+    def backward(ctx, g_centres, g_conics, g_opacities, g_features, _half, _depths):
+        *surfels, rotation, position, ids = ctx.saved_tensors
+        intrinsics, width, height, _near, dilation = ctx.camera
+        rows = len(ids)
+        zeros = surfels[0].new_zeros
+        g_centres = zeros(rows, 2) if g_centres is None else g_centres
+        g_conics = zeros(rows, 3) if g_conics is None else g_conics
+        g_opacities = zeros(rows) if g_opacities is None else g_opacities
+        g_features = zeros(rows, 9) if g_features is None else g_features
+        grads = load().project_backward(*surfels, rotation, position, intrinsics, width, height, dilation, ids,
+                                        g_centres, g_conics, g_opacities, g_features)
+        return (*grads, None, None, None)
+
+
+def project(means: torch.Tensor, quaternions: torch.Tensor, scales: torch.Tensor, colours: torch.Tensor,
+            opacities: torch.Tensor, confidences: torch.Tensor, *, rotation: torch.Tensor, position: torch.Tensor,
+            intrinsics: torch.Tensor, width: int, height: int, near: float, dilation: float) -> Projected:
+    """The splats of the surfels one camera sees, differentiable in every surfel field (hand-written gradients)."""
+    return Projected(*_Project.apply(means, quaternions, scales, colours, opacities, confidences, rotation, position,
+                                     (intrinsics, width, height, near, dilation)))
+
+
 def composite(centres: torch.Tensor, conics: torch.Tensor, opacities: torch.Tensor, features: torch.Tensor, *,
               half: torch.Tensor, camera: torch.Tensor, order: torch.Tensor, layout: Layout) -> torch.Tensor:
     """Sum of w_i f_i per pixel, (cameras x height x width, F), differentiable in the float inputs.

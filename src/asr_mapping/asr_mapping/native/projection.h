@@ -16,8 +16,8 @@
 
 namespace asr {
 
-constexpr int64_t kFeatures = 9;
-constexpr double kFrustumMargin = 1.3;  // 3DGS: surfels centred beyond 1.3 x the half view are culled  // colour (3), depth, confidence, normal (3), one (the opacity map)
+constexpr int64_t kFeatures = 9;  // colour (3), depth, confidence, normal (3), one (the opacity map)
+constexpr double kFrustumMargin = 1.3;  // 3DGS: surfels centred beyond 1.3 x the half view are culled
 
 template <typename T>
 struct SurfelArrays {
@@ -34,7 +34,7 @@ struct View {
 template <typename T>
 struct SplatList {
   std::vector<T> centres, conics, depths, opacities, features;
-  std::vector<int64_t> half, camera;
+  std::vector<int64_t> half, camera, ids;  // ids: the surfel each splat comes from
   std::vector<int64_t> order;  // front to back within each camera (the compositor's tiles hold one camera each)
 };
 
@@ -101,6 +101,7 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
   out.features.insert(out.features.end(),
                       {colour[0], colour[1], colour[2], z, s.confidences[i], normal[0], normal[1], normal[2], T(1)});
   out.camera.push_back(k);
+  out.ids.push_back(i);
 }
 
 // Every camera's splats, camera after camera, each camera's in surfel order.
@@ -126,9 +127,107 @@ SplatList<T> project_views(const SurfelArrays<T>& s, const std::vector<View<T>>&
     auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
     append(all.centres, part.centres), append(all.conics, part.conics), append(all.depths, part.depths);
     append(all.opacities, part.opacities), append(all.features, part.features), append(all.half, part.half);
-    append(all.camera, part.camera);
+    append(all.camera, part.camera), append(all.ids, part.ids);
   }
   return all;
+}
+
+// Gradients of one camera's splats (centre 2, conic 3, opacity 1, features 9 per row)
+// back to the surfels they come from: means 3, quaternions 4, scales 2, colours 3,
+// opacities 1, confidences 1 per surfel row (rows of surfels no splat came from stay 0).
+template <typename T>
+struct SurfelGrads {
+  T *means, *quaternions, *scales, *colours, *opacities, *confidences;
+};
+
+template <typename T>
+void project_backward(const SurfelArrays<T>& s, const T* quaternions, const View<T>& v, const int64_t* ids,
+                      int64_t count, const T* g_centres, const T* g_conics, const T* g_opacities,
+                      const T* g_features, T dilation, SurfelGrads<T> out) {
+  at::parallel_for(0, count, 256, [&](int64_t begin, int64_t end) {
+    for (int64_t n = begin; n < end; ++n) {
+      const int64_t i = ids[n];
+      const T* r = v.rotation;
+      const T* m = s.means + 3 * i;
+      const T d[3] = {m[0] - v.position[0], m[1] - v.position[1], m[2] - v.position[2]};
+      T p[3];
+      for (int a = 0; a < 3; ++a) p[a] = d[0] * r[0 * 3 + a] + d[1] * r[1 * 3 + a] + d[2] * r[2 * 3 + a];
+      const T* q = s.rotations + 9 * i;
+      T rot[3][3];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          rot[a][b] = r[0 * 3 + a] * q[0 * 3 + b] + r[1 * 3 + a] * q[1 * 3 + b] + r[2 * 3 + a] * q[2 * 3 + b];
+      const T* sc = s.scales + 2 * i;
+      const T z = p[2], ux = p[0] / z, uy = p[1] / z;
+      const T jac[2][3] = {{v.fx / z, T(0), -v.fx * ux / z}, {T(0), v.fy / z, -v.fy * uy / z}};
+      T tangent[3][2], mm[2][2];
+      for (int k = 0; k < 3; ++k)
+        for (int u = 0; u < 2; ++u) tangent[k][u] = rot[k][u] * sc[u];
+      for (int a = 0; a < 2; ++a)
+        for (int u = 0; u < 2; ++u)
+          mm[a][u] = jac[a][0] * tangent[0][u] + jac[a][1] * tangent[1][u] + jac[a][2] * tangent[2][u];
+      const T ca = mm[0][0] * mm[0][0] + mm[0][1] * mm[0][1] + dilation;
+      const T cb = mm[0][0] * mm[1][0] + mm[0][1] * mm[1][1];
+      const T cc = mm[1][0] * mm[1][0] + mm[1][1] * mm[1][1] + dilation;
+      const T det = ca * cc - cb * cb, det2 = det * det;
+      // conic = (c, -b, a) / det
+      const T* gq = g_conics + 3 * n;
+      const T g_a = (-gq[0] * cc * cc + gq[1] * cb * cc - gq[2] * cb * cb) / det2;
+      const T g_b = (T(2) * gq[0] * cb * cc - gq[1] * (det + T(2) * cb * cb) + T(2) * gq[2] * ca * cb) / det2;
+      const T g_c = (-gq[0] * cb * cb + gq[1] * ca * cb - gq[2] * ca * ca) / det2;
+      T g_m[2][2];
+      for (int u = 0; u < 2; ++u) {
+        g_m[0][u] = T(2) * g_a * mm[0][u] + g_b * mm[1][u];
+        g_m[1][u] = g_b * mm[0][u] + T(2) * g_c * mm[1][u];
+      }
+      T g_jac[2][3] = {}, g_rot[3][3] = {};
+      for (int a = 0; a < 2; ++a)
+        for (int k = 0; k < 3; ++k)
+          for (int u = 0; u < 2; ++u) g_jac[a][k] += g_m[a][u] * tangent[k][u];
+      T* gs = out.scales + 2 * i;
+      for (int k = 0; k < 3; ++k)
+        for (int u = 0; u < 2; ++u) {
+          const T g_t = g_m[0][u] * jac[0][k] + g_m[1][u] * jac[1][k];
+          g_rot[k][u] += g_t * sc[u];
+          gs[u] += g_t * rot[k][u];
+        }
+      const T* gf = g_features + kFeatures * n;
+      const bool flipped = rot[0][2] * p[0] + rot[1][2] * p[1] + rot[2][2] * p[2] > T(0);
+      for (int k = 0; k < 3; ++k) g_rot[k][2] += flipped ? -gf[5 + k] : gf[5 + k];
+      // p's gradient: through the Jacobian, the centre and the depth feature.
+      const T* gcen = g_centres + 2 * n;
+      const T z2 = z * z, z3 = z2 * z;
+      T g_p[3] = {g_jac[0][2] * (-v.fx / z2) + gcen[0] * v.fx / z, g_jac[1][2] * (-v.fy / z2) + gcen[1] * v.fy / z,
+                  g_jac[0][0] * (-v.fx / z2) + g_jac[1][1] * (-v.fy / z2) + g_jac[0][2] * (T(2) * v.fx * p[0] / z3) +
+                      g_jac[1][2] * (T(2) * v.fy * p[1] / z3) - gcen[0] * v.fx * p[0] / z2 -
+                      gcen[1] * v.fy * p[1] / z2 + gf[3]};
+      T* gm = out.means + 3 * i;
+      for (int j = 0; j < 3; ++j) gm[j] += r[j * 3 + 0] * g_p[0] + r[j * 3 + 1] * g_p[1] + r[j * 3 + 2] * g_p[2];
+      // rot = R^T Rq, then Rq of the normalised quaternion, then the normalisation.
+      T g_rq[3][3];
+      for (int j = 0; j < 3; ++j)
+        for (int b = 0; b < 3; ++b)
+          g_rq[j][b] = r[j * 3 + 0] * g_rot[0][b] + r[j * 3 + 1] * g_rot[1][b] + r[j * 3 + 2] * g_rot[2][b];
+      const T* qv = quaternions + 4 * i;
+      const T norm = std::sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
+      const T w = qv[0] / norm, x = qv[1] / norm, y = qv[2] / norm, zq = qv[3] / norm;
+      const T(&g)[3][3] = g_rq;
+      const T g_qn[4] = {
+          T(2) * (-zq * g[0][1] + y * g[0][2] + zq * g[1][0] - x * g[1][2] - y * g[2][0] + x * g[2][1]),
+          T(2) * (y * g[0][1] + zq * g[0][2] + y * g[1][0] - T(2) * x * g[1][1] - w * g[1][2] + zq * g[2][0] +
+                  w * g[2][1] - T(2) * x * g[2][2]),
+          T(2) * (-T(2) * y * g[0][0] + x * g[0][1] + w * g[0][2] + x * g[1][0] + zq * g[1][2] - w * g[2][0] +
+                  zq * g[2][1] - T(2) * y * g[2][2]),
+          T(2) * (-T(2) * zq * g[0][0] - w * g[0][1] + x * g[0][2] + w * g[1][0] - T(2) * zq * g[1][1] +
+                  y * g[1][2] + x * g[2][0] + y * g[2][1])};
+      const T dot = w * g_qn[0] + x * g_qn[1] + y * g_qn[2] + zq * g_qn[3];
+      const T qn[4] = {w, x, y, zq};
+      for (int a = 0; a < 4; ++a) out.quaternions[4 * i + a] += (g_qn[a] - qn[a] * dot) / norm;
+      for (int c = 0; c < 3; ++c) out.colours[3 * i + c] += gf[c];
+      out.confidences[i] += gf[4];
+      out.opacities[i] += g_opacities[n];
+    }
+  });
 }
 
 }  // namespace asr

@@ -84,52 +84,78 @@ torch::Tensor from_vector(const std::vector<T>& values, std::vector<int64_t> sha
   return torch::from_blob(const_cast<T*>(values.data()), shape, dtype).clone();
 }
 
+struct SurfelTensors {
+  torch::Tensor means, quaternions, scales, colours, opacities, confidences, axes;
+};
+
+SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales,
+                             torch::Tensor colours, torch::Tensor opacities, torch::Tensor confidences) {
+  TORCH_CHECK(means.device().is_cpu(), "the native rasteriser runs on the CPU only");
+  TORCH_CHECK(means.dim() == 2 && means.size(1) == 3, "means must be (N, 3)");
+  const int64_t n = means.size(0);
+  TORCH_CHECK(quaternions.size(0) == n && scales.size(0) == n && colours.size(0) == n && opacities.size(0) == n &&
+                  confidences.size(0) == n, "every surfel field must have N rows");
+  const auto dtype = means.scalar_type();
+  auto contiguous = [&](const torch::Tensor& t) { return t.to(dtype).contiguous(); };
+  SurfelTensors t{contiguous(means), contiguous(quaternions), contiguous(scales), contiguous(colours),
+                  contiguous(opacities), contiguous(confidences), torch::empty({n, 3, 3}, means.options())};
+  AT_DISPATCH_FLOATING_TYPES(dtype, "asr_axes", [&] {
+    quaternion_matrices(t.quaternions.data_ptr<scalar_t>(), n, t.axes.data_ptr<scalar_t>());
+  });
+  return t;
+}
+
+template <typename T>
+SurfelArrays<T> arrays_of(const SurfelTensors& t) {
+  return {t.means.data_ptr<T>(),   t.axes.data_ptr<T>(),      t.scales.data_ptr<T>(),        t.colours.data_ptr<T>(),
+          t.opacities.data_ptr<T>(), t.confidences.data_ptr<T>(), t.means.size(0)};
+}
+
+// Views of C cameras: rotations (C, 3, 3) and positions (C, 3) in the surfels' type, intrinsics (C, 4) fx fy cx cy.
+template <typename T>
+std::vector<View<T>> views_of(torch::Tensor rotations, torch::Tensor positions, torch::Tensor intrinsics,
+                              int64_t width, int64_t height) {
+  const int64_t cameras = rotations.size(0);
+  TORCH_CHECK(rotations.dim() == 3 && positions.size(0) == cameras && intrinsics.size(0) == cameras &&
+                  intrinsics.size(1) == 4, "rotations, positions and intrinsics must have one row per camera");
+  rotations = rotations.to(c10::CppTypeToScalarType<T>::value).contiguous();
+  positions = positions.to(c10::CppTypeToScalarType<T>::value).contiguous();
+  intrinsics = intrinsics.to(torch::kFloat64).contiguous();
+  std::vector<View<T>> views(cameras);
+  const double* k = intrinsics.data_ptr<double>();
+  for (int64_t c = 0; c < cameras; ++c) {
+    View<T>& v = views[c];
+    std::copy_n(rotations.data_ptr<T>() + 9 * c, 9, v.rotation);
+    std::copy_n(positions.data_ptr<T>() + 3 * c, 3, v.position);
+    const double fx = k[4 * c], fy = k[4 * c + 1], cx = k[4 * c + 2], cy = k[4 * c + 3];
+    v.fx = T(fx), v.fy = T(fy), v.cx = T(cx), v.cy = T(cy);
+    v.limit_x = T(kFrustumMargin * std::max(cx + 0.5, width - 0.5 - cx) / fx);
+    v.limit_y = T(kFrustumMargin * std::max(cy + 0.5, height - 0.5 - cy) / fy);
+  }
+  return views;
+}
+
 // The composited maps (C*H*W, 9) of surfels seen from C cameras, without gradients.
 torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales, torch::Tensor colours,
                      torch::Tensor opacities, torch::Tensor confidences, torch::Tensor rotations,
                      torch::Tensor positions, torch::Tensor intrinsics, int64_t width, int64_t height, double near,
                      double dilation) {
-  TORCH_CHECK(means.device().is_cpu(), "the native rasteriser runs on the CPU only");
-  TORCH_CHECK(means.dim() == 2 && means.size(1) == 3, "means must be (N, 3)");
-  const int64_t n = means.size(0), cameras = rotations.size(0);
-  TORCH_CHECK(quaternions.size(0) == n && scales.size(0) == n && colours.size(0) == n && opacities.size(0) == n &&
-                  confidences.size(0) == n, "every surfel field must have N rows");
-  TORCH_CHECK(positions.size(0) == cameras && intrinsics.size(0) == cameras && intrinsics.size(1) == 4,
-              "rotations, positions and intrinsics must have one row per camera");
+  const SurfelTensors surfels = surfel_tensors(means, quaternions, scales, colours, opacities, confidences);
+  const int64_t cameras = rotations.size(0);
   const Layout l = layout_of(cameras, width, height);
-  const auto dtype = means.scalar_type();
-  auto contiguous = [&](const torch::Tensor& t) { return t.to(dtype).contiguous(); };
-  means = contiguous(means), quaternions = contiguous(quaternions), scales = contiguous(scales);
-  colours = contiguous(colours), opacities = contiguous(opacities), confidences = contiguous(confidences);
-  rotations = contiguous(rotations), positions = contiguous(positions);
-  intrinsics = intrinsics.to(torch::kFloat64).contiguous();
   torch::Tensor out;
-  AT_DISPATCH_FLOATING_TYPES(dtype, "asr_render", [&] {
+  AT_DISPATCH_FLOATING_TYPES(surfels.means.scalar_type(), "asr_render", [&] {
     using T = scalar_t;
-    auto axes = torch::empty({n, 3, 3}, means.options());
-    quaternion_matrices(quaternions.data_ptr<T>(), n, axes.data_ptr<T>());
-    const SurfelArrays<T> surfels{means.data_ptr<T>(), axes.data_ptr<T>(), scales.data_ptr<T>(),
-                                  colours.data_ptr<T>(), opacities.data_ptr<T>(), confidences.data_ptr<T>(), n};
-    std::vector<View<T>> views(cameras);
-    const double* k = intrinsics.data_ptr<double>();
-    for (int64_t c = 0; c < cameras; ++c) {
-      View<T>& v = views[c];
-      std::copy_n(rotations.data_ptr<T>() + 9 * c, 9, v.rotation);
-      std::copy_n(positions.data_ptr<T>() + 3 * c, 3, v.position);
-      const double fx = k[4 * c], fy = k[4 * c + 1], cx = k[4 * c + 2], cy = k[4 * c + 3];
-      v.fx = T(fx), v.fy = T(fy), v.cx = T(cx), v.cy = T(cy);
-      v.limit_x = T(kFrustumMargin * std::max(cx + 0.5, width - 0.5 - cx) / fx);
-      v.limit_y = T(kFrustumMargin * std::max(cy + 0.5, height - 0.5 - cy) / fy);
-    }
-    const SplatList<T> splats = project_views(surfels, views, l, T(near), T(dilation));
+    const auto views = views_of<T>(rotations, positions, intrinsics, width, height);
+    const SplatList<T> splats = project_views(arrays_of<T>(surfels), views, l, T(near), T(dilation));
     const int64_t m = static_cast<int64_t>(splats.depths.size());
-    auto centres = from_vector(splats.centres, {m, 2}, means.scalar_type());
+    auto centres = from_vector(splats.centres, {m, 2}, surfels.means.scalar_type());
     auto half = from_vector(splats.half, {m}, torch::kInt64);
     auto camera = from_vector(splats.camera, {m}, torch::kInt64);
     auto [offsets, list] = bin<T>(centres, half, camera, from_vector(splats.order, {m}, torch::kInt64), l);
     const Splats<T> view{centres.data_ptr<T>(), splats.conics.data(), splats.opacities.data(),
                          splats.features.data(), half.data_ptr<int64_t>(), kFeatures};
-    out = torch::zeros({cameras * width * height, kFeatures}, means.options());
+    out = torch::zeros({cameras * width * height, kFeatures}, surfels.means.options());
     auto transmittance = torch::empty({cameras * width * height}, torch::kFloat64);
     auto last = torch::empty({cameras * width * height}, torch::kInt64);
     composite(view, l, offsets.data_ptr<int64_t>(), list.data_ptr<int64_t>(), out.data_ptr<T>(),
@@ -138,6 +164,61 @@ torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tens
   return out;
 }
 
+// One camera's splats for the differentiable path: centres, conics, opacities, features
+// (what gradients flow to), box half-sizes, depths and the surfel ids they come from.
+std::vector<torch::Tensor> project(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales,
+                                   torch::Tensor colours, torch::Tensor opacities, torch::Tensor confidences,
+                                   torch::Tensor rotation, torch::Tensor position, torch::Tensor intrinsics,
+                                   int64_t width, int64_t height, double near, double dilation) {
+  const SurfelTensors surfels = surfel_tensors(means, quaternions, scales, colours, opacities, confidences);
+  const auto dtype = surfels.means.scalar_type();
+  std::vector<torch::Tensor> out;
+  AT_DISPATCH_FLOATING_TYPES(dtype, "asr_project", [&] {
+    using T = scalar_t;
+    const auto views = views_of<T>(rotation.unsqueeze(0), position.unsqueeze(0), intrinsics.unsqueeze(0), width,
+                                   height);
+    const SplatList<T> splats = project_views(arrays_of<T>(surfels), views, layout_of(1, width, height), T(near),
+                                              T(dilation));
+    const int64_t m = static_cast<int64_t>(splats.depths.size());
+    out = {from_vector(splats.centres, {m, 2}, dtype), from_vector(splats.conics, {m, 3}, dtype),
+           from_vector(splats.opacities, {m}, dtype),  from_vector(splats.features, {m, kFeatures}, dtype),
+           from_vector(splats.half, {m}, torch::kInt64), from_vector(splats.depths, {m}, dtype),
+           from_vector(splats.ids, {m}, torch::kInt64)};
+  });
+  return out;
+}
+
+// The surfels' gradients (means, quaternions, scales, colours, opacities, confidences) from
+// those of one camera's splats.
+std::vector<torch::Tensor> project_gradients(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales,
+                                            torch::Tensor colours, torch::Tensor opacities,
+                                            torch::Tensor confidences, torch::Tensor rotation,
+                                            torch::Tensor position, torch::Tensor intrinsics, int64_t width,
+                                            int64_t height, double dilation, torch::Tensor ids,
+                                            torch::Tensor g_centres, torch::Tensor g_conics,
+                                            torch::Tensor g_opacities, torch::Tensor g_features) {
+  const SurfelTensors surfels = surfel_tensors(means, quaternions, scales, colours, opacities, confidences);
+  const auto options = surfels.means.options();
+  const int64_t n = surfels.means.size(0);
+  std::vector<torch::Tensor> grads = {torch::zeros({n, 3}, options), torch::zeros({n, 4}, options),
+                                      torch::zeros({n, 2}, options), torch::zeros({n, 3}, options),
+                                      torch::zeros({n}, options),    torch::zeros({n}, options)};
+  ids = ids.to(torch::kInt64).contiguous();
+  auto prepared = [&](const torch::Tensor& g) { return g.to(surfels.means.scalar_type()).contiguous(); };
+  g_centres = prepared(g_centres), g_conics = prepared(g_conics), g_opacities = prepared(g_opacities);
+  g_features = prepared(g_features);
+  AT_DISPATCH_FLOATING_TYPES(surfels.means.scalar_type(), "asr_project_backward", [&] {
+    using T = scalar_t;
+    const auto views = views_of<T>(rotation.unsqueeze(0), position.unsqueeze(0), intrinsics.unsqueeze(0), width,
+                                   height);
+    asr::project_backward(arrays_of<T>(surfels), surfels.quaternions.data_ptr<T>(), views[0], ids.data_ptr<int64_t>(),
+                          ids.numel(), g_centres.data_ptr<T>(), g_conics.data_ptr<T>(), g_opacities.data_ptr<T>(),
+                          g_features.data_ptr<T>(), T(dilation),
+                          SurfelGrads<T>{grads[0].data_ptr<T>(), grads[1].data_ptr<T>(), grads[2].data_ptr<T>(),
+                                         grads[3].data_ptr<T>(), grads[4].data_ptr<T>(), grads[5].data_ptr<T>()});
+  });
+  return grads;
+}
 
 // Per camera: frontier voxels seen, the exploration term, and the ROIs reached (ids
 // concatenated, with a count per camera).
@@ -179,5 +260,7 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   m.def("forward", &forward, "composite projected surfels per 16x16 tile, front to back");
   m.def("backward", &backward, "gradients of the composite, per tile-list entry");
   m.def("render", &render, "project and composite surfels for many cameras, without gradients");
+  m.def("project", &project, "one camera's splats, for the differentiable path");
+  m.def("project_backward", &project_gradients, "gradients of one camera's splats back to the surfels");
   m.def("march", &march, "viewpoint scoring's rays through the voxel map");
 }
