@@ -23,5 +23,6 @@ setup(
     entry_points={'console_scripts': [
         f'mapping = {PACKAGE}.mapping_node:main',
         f'asr_map_metrics = {PACKAGE}.metrics_cli:main',
+        f'asr_map_refine = {PACKAGE}.refine_cli:main',
     ]},
 )

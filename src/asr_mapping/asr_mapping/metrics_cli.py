@@ -12,14 +12,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
-from rosbags.highlevel import AnyReader
-from rosbags.highlevel.anyreader import AnyReaderError
 
 from asr_common.cli import run_command
-from asr_common.errors import BagError, ConfigError
+from asr_common.errors import ConfigError
+from asr_mapping.episode import Episode, read_episode
 from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, sample_test_views
@@ -27,35 +25,6 @@ from asr_mapping.ply import read_ply
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
-
-
-class Episode(NamedTuple):
-    """What the metrics need from a bag: the scene it simulated and where the camera went."""
-
-    scene: str | None
-    seed: int | None
-    positions: np.ndarray  # (N, 3)
-
-
-def read_episode(path: Path | str, *, pose_topic: str = '/camera_pose',
-                 status_topic: str = '/episode_status') -> Episode:
-    """The scene, seed and camera positions recorded in a bag; raises BagError if it cannot be read."""
-    scene, seed, positions = None, None, []
-    if not Path(path).is_dir():
-        raise BagError(f"Cannot read bag '{path}': it is not a bag folder.")
-    try:
-        with AnyReader([Path(path)]) as reader:
-            wanted = [c for c in reader.connections if c.topic in (pose_topic, status_topic)]
-            for connection, _, raw in reader.messages(connections=wanted):
-                msg = reader.deserialize(raw, connection.msgtype)
-                if connection.topic == pose_topic:
-                    p = msg.pose.position
-                    positions.append((p.x, p.y, p.z))
-                elif msg.scene:
-                    scene, seed = msg.scene, int(msg.seed)
-    except (AnyReaderError, OSError) as exc:
-        raise BagError(f"Cannot read bag '{path}': {exc}.") from None
-    return Episode(scene, seed, np.array(positions, dtype=float).reshape(-1, 3))
 
 
 def _parser() -> argparse.ArgumentParser:

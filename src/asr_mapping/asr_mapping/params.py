@@ -18,8 +18,9 @@ from asr_mapping.surfel_map import MapConfig
 
 PARAMS = {
     'resolution': Param(0.3, 'voxel size, metres'),
-    'train_width': Param(64, 'training image width of the surfel map (camera info is scaled to it)'),
-    'train_height': Param(64, 'training image height of the surfel map'),
+    'train_width': Param(128, 'training image width of the surfel map, at most the frames\' (camera info is scaled '
+                         'to it)'),
+    'train_height': Param(128, 'training image height of the surfel map, at most the frames\''),
     'iterations': Param(3, 'Adam steps per frame: a fixed amount, so that mapping is deterministic'),
     'history': Param(1, 'history frames per optimisation step besides the newest'),
     'spawn_spacing': Param(0.04, 'voxel-downsampling of new surfels, metres'),

@@ -10,6 +10,7 @@ The amount of work per frame is fixed, so a frame sequence maps deterministicall
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import cv2
@@ -29,10 +30,10 @@ from asr_mapping.rasterizer import (
 
 
 class MapConfig(NamedTuple):
-    """Mapping settings; the defaults are the reduced CPU ones (ActiveGS: 2 cm spacing, 10 x 8 frames)."""
+    """Mapping settings; the defaults are the CPU ones (ActiveGS: full resolution, 2 cm spacing, 10 x 8 frames)."""
 
-    train_width: int = 64
-    train_height: int = 64
+    train_width: int = 128  # at most the frames' own size (smaller frames train at theirs)
+    train_height: int = 128
     iterations: int = 3
     history: int = 1  # history frames per iteration besides the newest
     spawn_spacing: float = 0.04
@@ -129,6 +130,69 @@ class SurfelMap:
     def __len__(self) -> int:
         return len(self.means)
 
+    @classmethod
+    def from_surfels(cls, surfels: Surfels, config: MapConfig = MapConfig(), *,
+                     device: str | torch.device = 'cpu') -> SurfelMap:
+        """A map holding ``surfels`` (e.g. read from a PLY), no keyframes and no views yet."""
+        surfel_map = cls(config, device=device)
+        opacities = surfels.opacities.detach().to(surfel_map.device).clamp(1e-6, 1 - 1e-6)
+        surfel_map.means = surfels.means.detach().to(surfel_map.device).clone()
+        surfel_map.quaternions = surfels.quaternions.detach().to(surfel_map.device).clone()
+        surfel_map.log_scales = torch.log(surfels.scales.detach().to(surfel_map.device).clamp(min=1e-6))
+        surfel_map.colours = surfels.colours.detach().to(surfel_map.device).clone()
+        surfel_map.opacity_logits = torch.log(opacities / (1 - opacities))
+        surfel_map.views = conf.empty_record(len(opacities), device=surfel_map.device)
+        return surfel_map
+
+    def add_keyframe(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics, rotation: np.ndarray,
+                     position: np.ndarray) -> Keyframe:
+        """Keep a frame (at the training resolution) for ``refine`` without spawning or optimising."""
+        frame = self.keyframe(rgb, depth, intrinsics, rotation, position)
+        self.keyframes.append(frame)
+        self._errors.append(1.0)
+        return frame
+
+    def frame_loss(self, frame: Keyframe) -> float:
+        """The mapping loss of one frame (colour L1, depth L1, normals) without a gradient."""
+        with torch.no_grad():
+            return float(self._frame_loss(frame))
+
+    def refine(self, iterations: int, *, progress: Callable[[float], None] = lambda loss: None) -> float:
+        """``iterations`` Adam steps on the keyframes, one frame a step, each pass in a new shuffled order.
+
+        Offline refinement (``asr_map_refine``): every frame of an episode, as often as the
+        workstation's time allows, where mapping on the robot could afford a few steps per
+        frame. Returns the last step's loss; ``progress`` gets each step's.
+        """
+        fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
+        if not len(self) or not self.keyframes:
+            return 0.0
+        for field in fields:
+            field.requires_grad_(True)
+        optimiser = self._optimiser()
+        order: list[int] = []
+        loss = torch.zeros(())
+        for _ in range(iterations):
+            if not order:
+                order = list(self._rng.permutation(len(self.keyframes)))
+            optimiser.zero_grad()
+            loss = self._frame_loss(self.keyframes[order.pop()])
+            loss.backward()
+            optimiser.step()
+            progress(float(loss.detach()))
+        for field in fields:
+            field.requires_grad_(False)
+        return float(loss.detach())
+
+    def _optimiser(self) -> torch.optim.Adam:
+        # Fused Adam: on the CPU the per-tensor loop took 52 ms a step for 41 000 surfels (fused 7 ms).
+        c = self.config
+        return torch.optim.Adam([
+            {'params': [self.means], 'lr': c.lr_means}, {'params': [self.quaternions], 'lr': c.lr_rotations},
+            {'params': [self.log_scales], 'lr': c.lr_scales}, {'params': [self.colours], 'lr': c.lr_colours},
+            {'params': [self.opacity_logits], 'lr': c.lr_opacities},
+        ], fused=True)
+
     def surfels(self) -> Surfels:
         """The current surfels, differentiable in the trained fields."""
         scales = torch.exp(self.log_scales).clamp(max=self.config.max_scale)
@@ -141,7 +205,7 @@ class SurfelMap:
     def add_frame(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics,
                   rotation: np.ndarray, position: np.ndarray) -> FrameStats:
         """Integrate one RGB-D frame (uint8 RGB, metres) taken with ``intrinsics`` from a camera pose."""
-        frame = self._keyframe(rgb, depth, intrinsics, rotation, position)
+        frame = self.keyframe(rgb, depth, intrinsics, rotation, position)
         spawned = self._spawn(frame)
         self.keyframes.append(frame)
         self._errors.append(1.0)
@@ -150,20 +214,24 @@ class SurfelMap:
         pruned = self._prune() if len(self.keyframes) % self.config.prune_every == 0 else 0
         return FrameStats(spawned, pruned, len(self), loss)
 
-    def _keyframe(self, rgb, depth, intrinsics, rotation, position) -> Keyframe:
-        c = self.config
-        small_rgb = cv2.resize(rgb, (c.train_width, c.train_height), interpolation=cv2.INTER_AREA)
+    def keyframe(self, rgb, depth, intrinsics, rotation, position) -> Keyframe:
+        """A frame at the training resolution, never above the frame's own, with its depth normals."""
+        width, height = self.training_size(rgb.shape[1], rgb.shape[0])
+        small_rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
         # Depth is sampled, not averaged (no mixed depths at edges), at the source pixel under each
         # training pixel's centre, which is where the scaled intrinsics put it.
-        rows = np.minimum(((np.arange(c.train_height) + 0.5) * depth.shape[0] / c.train_height).astype(int),
-                          depth.shape[0] - 1)
-        cols = np.minimum(((np.arange(c.train_width) + 0.5) * depth.shape[1] / c.train_width).astype(int),
-                          depth.shape[1] - 1)
+        rows = np.minimum(((np.arange(height) + 0.5) * depth.shape[0] / height).astype(int), depth.shape[0] - 1)
+        cols = np.minimum(((np.arange(width) + 0.5) * depth.shape[1] / width).astype(int), depth.shape[1] - 1)
         small_depth = np.ascontiguousarray(depth.astype(np.float32)[np.ix_(rows, cols)])
-        camera = training_camera(intrinsics, (c.train_width, c.train_height), rotation, position, device=self.device)
+        camera = training_camera(intrinsics, (width, height), rotation, position, device=self.device)
         depth_t = torch.as_tensor(small_depth, device=self.device)
         normals = depth_normals(back_project(depth_t, camera)) * (depth_t > 0)[..., None]
         return Keyframe(torch.as_tensor(small_rgb, device=self.device).float() / 255.0, depth_t, normals, camera)
+
+    def training_size(self, width: int, height: int) -> tuple[int, int]:
+        """The training image size for frames of ``width`` x ``height``: the configured one, never upsampled."""
+        c = self.config
+        return min(c.train_width, width), min(c.train_height, height)
 
     def _spawn(self, frame: Keyframe) -> int:
         c = self.config
@@ -221,11 +289,7 @@ class SurfelMap:
         fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
         for field in fields:
             field.requires_grad_(True)
-        optimiser = torch.optim.Adam([
-            {'params': [self.means], 'lr': c.lr_means}, {'params': [self.quaternions], 'lr': c.lr_rotations},
-            {'params': [self.log_scales], 'lr': c.lr_scales}, {'params': [self.colours], 'lr': c.lr_colours},
-            {'params': [self.opacity_logits], 'lr': c.lr_opacities},
-        ])
+        optimiser = self._optimiser()
         total = 0.0
         newest = len(self.keyframes) - 1
         for _ in range(c.iterations):

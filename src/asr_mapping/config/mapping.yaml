@@ -1,11 +1,12 @@
 # The mapping node: voxel occupancy and the Gaussian surfel map, viewpoint scoring.
-# The surfel settings are the reduced CPU ones; on a GPU raise train_width/height
-# (ActiveGS trains at full resolution), iterations (ActiveGS: 10) and history (7).
+# The surfel settings are the CPU ones (128x128 and 3 Adam steps keep up with the frames on
+# 2 cores with the native rasteriser: README, "Mapping a tour"); on a GPU raise
+# train_width/height (ActiveGS trains at full resolution), iterations (ActiveGS: 10) and history (7).
 mapping:
   ros__parameters:
     resolution: 0.3             # voxel size, metres
-    train_width: 64             # surfel map training resolution (camera info is scaled to it)
-    train_height: 64
+    train_width: 128            # surfel map training resolution, at most the frames' (camera info is scaled to it)
+    train_height: 128
     iterations: 3               # Adam steps per frame: a fixed amount, so mapping is deterministic
     history: 1                  # history frames per step besides the newest
     spawn_spacing: 0.04         # voxel-downsampling of new surfels, metres (ActiveGS: 0.02)
