@@ -6,7 +6,8 @@ configuration, so both map with the same settings.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from enum import Enum
+from typing import Any, NamedTuple, TypeVar
 
 from asr_common import names
 from asr_common.errors import ConfigError
@@ -15,6 +16,8 @@ from asr_mapping.mapper import MapperConfig
 from asr_mapping.rasterizer import Backend
 from asr_mapping.scoring import ExplorationTerm, ScoringConfig
 from asr_mapping.surfel_map import MapConfig
+
+E = TypeVar('E', bound=Enum)
 
 PARAMS = {
     'resolution': Param(0.3, 'voxel size, metres'),
@@ -63,30 +66,24 @@ class MappingConfig(NamedTuple):
     map_frame: str
 
 
-def _exploration_term(value: str) -> ExplorationTerm:
+def _choice(enum: type[E], name: str, value: str) -> E:
+    """The member of ``enum`` a parameter names; ConfigError naming the choices otherwise."""
     try:
-        return ExplorationTerm(value)
+        return enum(value)
     except ValueError:
-        choices = ', '.join(repr(term.value) for term in ExplorationTerm)
-        raise ConfigError(f'exploration_term {value!r} is none of {choices}.') from None
-
-
-def _backend(value: str) -> Backend:
-    try:
-        return Backend(value)
-    except ValueError:
-        choices = ', '.join(repr(backend.value) for backend in Backend)
-        raise ConfigError(f'rasterizer {value!r} is none of {choices}.') from None
+        choices = ', '.join(repr(member.value) for member in enum)
+        raise ConfigError(f'{name} {value!r} is none of {choices}.') from None
 
 
 def mapping_config(p: dict[str, Any]) -> MappingConfig:
     """The core's configuration from the node's parameter values."""
-    backend = _backend(p['rasterizer'])
+    backend = _choice(Backend, 'rasterizer', p['rasterizer'])
     surfels = MapConfig(train_width=p['train_width'], train_height=p['train_height'], iterations=p['iterations'],
                         history=p['history'], spawn_spacing=p['spawn_spacing'], depth_max=p['depth_max'],
                         backend=backend)
     scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'],
-                            exploration=_exploration_term(p['exploration_term']), backend=backend)
+                            exploration=_choice(ExplorationTerm, 'exploration_term', p['exploration_term']),
+                            backend=backend)
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
                           roi_max_views=p['roi_max_views'])
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],

@@ -6,6 +6,7 @@ import pytest
 
 from asr_common.errors import ConfigError
 from asr_mapping.params import PARAMS, mapping_config
+from asr_mapping.rasterizer import Backend
 from asr_mapping.scoring import ExplorationTerm
 
 
@@ -22,3 +23,11 @@ def test_the_exploration_term_comes_from_its_parameter() -> None:
 def test_an_unknown_exploration_term_is_one_sentence_naming_the_choices() -> None:
     with pytest.raises(ConfigError, match=r"exploration_term 'voxels' is none of 'rays', 'volume'\."):
         mapping_config({**defaults(), 'exploration_term': 'voxels'})
+
+
+def test_the_rasterizer_backend_comes_from_its_parameter_and_a_bad_one_names_the_choices() -> None:
+    assert mapping_config(defaults()).mapper.surfels.backend is Backend.AUTO
+    config = mapping_config({**defaults(), 'rasterizer': 'reference'})
+    assert config.mapper.surfels.backend is config.mapper.scoring.backend is Backend.REFERENCE
+    with pytest.raises(ConfigError, match=r"rasterizer 'cuda' is none of 'auto', 'native', 'reference'\."):
+        mapping_config({**defaults(), 'rasterizer': 'cuda'})
