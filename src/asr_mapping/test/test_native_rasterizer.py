@@ -127,3 +127,20 @@ def test_the_native_backend_refuses_a_device_other_than_the_cpu() -> None:
 
 def test_auto_picks_the_native_compositor_on_the_cpu_here() -> None:
     assert native.available()  # the set-up builds it; on a machine without a compiler AUTO falls back
+
+
+def test_without_a_compiler_auto_falls_back_to_the_reference_and_native_says_why(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv('TORCH_EXTENSIONS_DIR', str(tmp_path))  # nothing built here yet
+    monkeypatch.setenv('CXX', str(tmp_path / 'no-such-compiler'))
+    native._library.cache_clear()
+    try:
+        assert not native.available()
+        surfels, view = scene(50, seed=10), cameras(16, 16)[0]
+        with torch.no_grad():
+            auto = maps(rasterize(surfels, view))
+            reference = maps(rasterize(surfels, view, backend=REFERENCE))
+        assert torch.equal(auto, reference)
+        with pytest.raises(native.NativeUnavailable, match='the native rasteriser could not be built'):
+            rasterize(surfels, view, backend=NATIVE)
+    finally:
+        native._library.cache_clear()

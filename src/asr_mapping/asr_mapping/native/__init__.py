@@ -12,6 +12,7 @@ import functools
 import hashlib
 import logging
 import os
+import sys
 from pathlib import Path
 from types import ModuleType
 from typing import NamedTuple
@@ -34,13 +35,19 @@ def _library() -> ModuleType | str:
 
     # torch rebuilds when a source or a flag changes, not a header: the name carries them all.
     digest = hashlib.sha256(b''.join(SOURCE.with_name(f).read_bytes() for f in (SOURCE.name, *HEADERS)))
+    name = f'asr_rasterizer_{digest.hexdigest()[:12]}'
+    build = Path(cpp_extension._get_build_directory(name, verbose=False))
+    if not (build / f'{name}.so').exists():
+        print(f'asr_mapping: compiling the native rasteriser into {build} (once per machine and version, about a '
+              'minute)', file=sys.stderr, flush=True)
     try:
-        return cpp_extension.load(name=f'asr_rasterizer_{digest.hexdigest()[:12]}', sources=[str(SOURCE)],
+        return cpp_extension.load(name=name, sources=[str(SOURCE)],
                                   extra_cflags=['-O3', '-fopenmp'],
                                   extra_ldflags=['-fopenmp'],
                                   verbose=bool(os.environ.get('ASR_NATIVE_VERBOSE')))
-    except (RuntimeError, OSError, ImportError) as error:  # no compiler, no ninja, a failed build
-        reason = f'the native rasteriser could not be built ({str(error).splitlines()[0] if str(error) else error})'
+    except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: whatever stops it, fall back
+        first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
+        reason = f'the native rasteriser could not be built ({first_line}; ASR_NATIVE_VERBOSE=1 shows the compiler)'
         _LOG.warning('%s; rendering on the CPU falls back to the PyTorch rasteriser', reason)
         return reason
 
