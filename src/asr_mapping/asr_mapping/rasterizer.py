@@ -12,9 +12,10 @@ giving colour, depth, confidence and normal maps (sum of w_i f_i) and the opacit
 map (sum of w_i). As in 3DGS, a pixel's list stops before the surfel that would take
 its transmittance below T_MIN.
 
-Two compositors share the projection: on the CPU the compiled one (``native``: 16x16
-tiles, hand-written gradients), and the PyTorch reference, which CUDA uses and which the
-tests compare the native one with. The reference's work and memory grow with the
+Two implementations: on the CPU the compiled one (``native``: projection and 16x16-tile
+compositing in C++ with hand-written gradients to every surfel field, none to the
+camera), and the PyTorch reference, which CUDA uses and which the tests compare the
+native one with. The reference's work and memory grow with the
 (pixel, surfel) pairs where a surfel's alpha reaches 1/255, as in 3DGS's per-tile lists
 but with one-pixel tiles, which plain tensor operations handle without a Python loop
 over tiles; its gradients come from autograd.
