@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 from tqdm import tqdm
@@ -99,6 +100,8 @@ def run(args: argparse.Namespace) -> dict:
     print(f"Refining '{map_path}' ({len(original.means)} Gaussians) on {len(surfel_map.keyframes)} frames of "
           f'{args.bag} at {size[0]}x{size[1]}, {len(held_out)} held out, {len(recorded.dropped)} dropped; '
           f'{args.iterations} Adam steps on {surfel_map.device}')
+    for reason, count in Counter(recorded.dropped).most_common():
+        print(f'  dropped {count} frame{"s" if count > 1 else ""}: {reason}')
     before = score_frames(surfel_map, held_out)
     start = time.perf_counter()
     with tqdm(total=args.iterations, desc='refining', unit='step') as bar:

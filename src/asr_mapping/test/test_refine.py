@@ -99,9 +99,11 @@ def test_a_bag_without_depth_names_the_missing_topic(tmp_path: Path, capsys) -> 
     assert not (tmp_path / 'out').exists()  # nothing written
 
 
-def test_frames_whose_pose_is_too_far_from_their_images_are_dropped_with_the_reason(tmp_path: Path) -> None:
+def test_frames_whose_pose_is_too_far_from_their_images_are_dropped_with_the_reason(tmp_path: Path, capsys) -> None:
     topics = FrameTopics()
     bag = copy_bag(tmp_path / 'late_poses', topics=set(topics), shift_ns={topics.pose: 1_000_000_000_000})
     recorded = read_frames(bag)
     assert not recorded.frames and len(recorded.dropped) == 60
     assert 'camera pose' in recorded.dropped[0]
+    assert main([str(bag), '--map', str(SAMPLE_MAP), '--output', str(tmp_path / 'out')]) == 2
+    assert f"holds no complete frame ({recorded.dropped[0]})" in capsys.readouterr().err
