@@ -54,23 +54,36 @@ void quaternion_matrices(const T* q, int64_t count, T* out) {
   });
 }
 
+// A surfel's centre (p) and axes (rot) in the camera frame: p = R^T (m - position), rot = R^T Rq.
+template <typename T>
+void camera_point(const SurfelArrays<T>& s, int64_t i, const View<T>& v, T p[3]) {
+  const T* m = s.means + 3 * i;
+  const T* r = v.rotation;  // optical frame to world
+  const T d[3] = {m[0] - v.position[0], m[1] - v.position[1], m[2] - v.position[2]};
+  for (int a = 0; a < 3; ++a) p[a] = d[0] * r[0 * 3 + a] + d[1] * r[1 * 3 + a] + d[2] * r[2 * 3 + a];
+}
+
+template <typename T>
+void camera_axes(const SurfelArrays<T>& s, int64_t i, const View<T>& v, T rot[3][3]) {
+  const T* r = v.rotation;
+  const T* q = s.rotations + 9 * i;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      rot[a][b] = r[0 * 3 + a] * q[0 * 3 + b] + r[1 * 3 + a] * q[1 * 3 + b] + r[2 * 3 + a] * q[2 * 3 + b];
+}
+
 // Appends the splats of surfel i seen by view v (camera index k) when it is visible.
 template <typename T>
 void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t k, const Layout& l, T near,
                  T dilation, SplatList<T>& out) {
-  const T* m = s.means + 3 * i;
-  const T* r = v.rotation;  // optical frame to world: p = R^T (m - position)
-  const T d[3] = {m[0] - v.position[0], m[1] - v.position[1], m[2] - v.position[2]};
   T p[3];
-  for (int a = 0; a < 3; ++a) p[a] = d[0] * r[0 * 3 + a] + d[1] * r[1 * 3 + a] + d[2] * r[2 * 3 + a];
+  camera_point(s, i, v, p);
   if (!(p[2] > near) || !(s.opacities[i] >= T(kAlphaMin))) return;
   const T z = p[2];
   const T ux = p[0] / z, uy = p[1] / z;
   if (!(std::abs(ux) <= v.limit_x) || !(std::abs(uy) <= v.limit_y)) return;
-  const T* q = s.rotations + 9 * i;
-  T rot[3][3];  // the surfel's axes in the camera frame
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) rot[a][b] = r[0 * 3 + a] * q[0 * 3 + b] + r[1 * 3 + a] * q[1 * 3 + b] + r[2 * 3 + a] * q[2 * 3 + b];
+  T rot[3][3];
+  camera_axes(s, i, v, rot);
   const T* sc = s.scales + 2 * i;
   const T jx[3] = {v.fx / z, T(0), -v.fx * ux / z}, jy[3] = {T(0), v.fy / z, -v.fy * uy / z};
   T mx[2], my[2];
@@ -148,15 +161,9 @@ void project_backward(const SurfelArrays<T>& s, const T* quaternions, const View
     for (int64_t n = begin; n < end; ++n) {
       const int64_t i = ids[n];
       const T* r = v.rotation;
-      const T* m = s.means + 3 * i;
-      const T d[3] = {m[0] - v.position[0], m[1] - v.position[1], m[2] - v.position[2]};
-      T p[3];
-      for (int a = 0; a < 3; ++a) p[a] = d[0] * r[0 * 3 + a] + d[1] * r[1 * 3 + a] + d[2] * r[2 * 3 + a];
-      const T* q = s.rotations + 9 * i;
-      T rot[3][3];
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b)
-          rot[a][b] = r[0 * 3 + a] * q[0 * 3 + b] + r[1 * 3 + a] * q[1 * 3 + b] + r[2 * 3 + a] * q[2 * 3 + b];
+      T p[3], rot[3][3];
+      camera_point(s, i, v, p);
+      camera_axes(s, i, v, rot);
       const T* sc = s.scales + 2 * i;
       const T z = p[2], ux = p[0] / z, uy = p[1] / z;
       const T jac[2][3] = {{v.fx / z, T(0), -v.fx * ux / z}, {T(0), v.fy / z, -v.fy * uy / z}};
