@@ -10,7 +10,8 @@ The amount of work per frame is fixed, so a frame sequence maps deterministicall
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import cv2
@@ -164,34 +165,38 @@ class SurfelMap:
         workstation's time allows, where mapping on the robot could afford a few steps per
         frame. Returns the last step's loss; ``progress`` gets each step's.
         """
-        fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
         if not len(self) or not self.keyframes:
             return 0.0
-        for field in fields:
-            field.requires_grad_(True)
-        optimiser = self._optimiser()
         order: list[int] = []
         loss = torch.zeros(())
-        for _ in range(iterations):
-            if not order:
-                order = list(self._rng.permutation(len(self.keyframes)))
-            optimiser.zero_grad()
-            loss = self._frame_loss(self.keyframes[order.pop()])
-            loss.backward()
-            optimiser.step()
-            progress(float(loss.detach()))
-        for field in fields:
-            field.requires_grad_(False)
+        with self._training() as optimiser:
+            for _ in range(iterations):
+                if not order:
+                    order = list(self._rng.permutation(len(self.keyframes)))
+                optimiser.zero_grad()
+                loss = self._frame_loss(self.keyframes[order.pop()])
+                loss.backward()
+                optimiser.step()
+                progress(float(loss.detach()))
         return float(loss.detach())
 
-    def _optimiser(self) -> torch.optim.Adam:
+    @contextmanager
+    def _training(self) -> Iterator[torch.optim.Adam]:
+        """The trained fields require gradients while the block runs; it gets a fresh Adam over them."""
         # Fused Adam: on the CPU the per-tensor loop took 52 ms a step for 41 000 surfels (fused 7 ms).
         c = self.config
-        return torch.optim.Adam([
-            {'params': [self.means], 'lr': c.lr_means}, {'params': [self.quaternions], 'lr': c.lr_rotations},
-            {'params': [self.log_scales], 'lr': c.lr_scales}, {'params': [self.colours], 'lr': c.lr_colours},
-            {'params': [self.opacity_logits], 'lr': c.lr_opacities},
-        ], fused=True)
+        fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
+        for field in fields:
+            field.requires_grad_(True)
+        try:
+            yield torch.optim.Adam([
+                {'params': [self.means], 'lr': c.lr_means}, {'params': [self.quaternions], 'lr': c.lr_rotations},
+                {'params': [self.log_scales], 'lr': c.lr_scales}, {'params': [self.colours], 'lr': c.lr_colours},
+                {'params': [self.opacity_logits], 'lr': c.lr_opacities},
+            ], fused=True)
+        finally:
+            for field in fields:
+                field.requires_grad_(False)
 
     def surfels(self) -> Surfels:
         """The current surfels, differentiable in the trained fields."""
@@ -286,24 +291,19 @@ class SurfelMap:
         c = self.config
         if not len(self):
             return 0.0
-        fields = [self.means, self.quaternions, self.log_scales, self.colours, self.opacity_logits]
-        for field in fields:
-            field.requires_grad_(True)
-        optimiser = self._optimiser()
         total = 0.0
         newest = len(self.keyframes) - 1
-        for _ in range(c.iterations):
-            picks = [newest] + self._history(c.history)
-            optimiser.zero_grad()
-            losses = [self._frame_loss(self.keyframes[k]) for k in picks]
-            loss = torch.stack(losses).mean()
-            loss.backward()
-            optimiser.step()
-            for k, value in zip(picks, losses):
-                self._errors[k] = float(value.detach())
-            total = float(loss.detach())
-        for field in fields:
-            field.requires_grad_(False)
+        with self._training() as optimiser:
+            for _ in range(c.iterations):
+                picks = [newest] + self._history(c.history)
+                optimiser.zero_grad()
+                losses = [self._frame_loss(self.keyframes[k]) for k in picks]
+                loss = torch.stack(losses).mean()
+                loss.backward()
+                optimiser.step()
+                for k, value in zip(picks, losses):
+                    self._errors[k] = float(value.detach())
+                total = float(loss.detach())
         return total
 
     def _history(self, count: int) -> list[int]:
