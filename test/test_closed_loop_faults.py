@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, read_bag  # noqa: E402
-from processes import start, stop, wait_for_text  # noqa: E402
+from processes import start, stop, wait_for_written  # noqa: E402
 
 
 def launch_words(bag: Path, *extra: str) -> list[str]:
@@ -26,9 +26,9 @@ def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: P
     bag = tmp_path / 'episode'
     launch = start(launch_words(bag), log=tmp_path / 'launch.log')
     try:
-        # The policy chose on the fourth graph: the second one has been out for two whole steps, so the
-        # recorder holds it (a sample still in flight when its writer is killed can be lost).
-        wait_for_text(launch, 'Step 4: candidate', timeout=600)
+        # Two graphs and requests on disk before the kill: a sample still in flight to the recorder when
+        # its writer is killed can be lost, one it has received must not be.
+        wait_for_written(launch, bag, {'/graph': 2, '/decision_request': 2}, timeout=600)
         pid = int(re.search(r"started 'skeleton' \(pid (\d+)\)", launch.output()).group(1))
         os.kill(pid, signal.SIGKILL)
         assert launch.process.wait(timeout=120) != 0

@@ -7,13 +7,12 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from processes import SUPPORT, start, stop, wait_for_text  # noqa: E402
+from processes import SUPPORT, start, stop, wait_for_text, wait_for_written  # noqa: E402
 
 RECORDER = """
   - name: episode_recorder
@@ -63,7 +62,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path: Path) -> None:
 """)
     launcher = start(['asr_launch', str(launch)], log=tmp_path / 'launch.log')
     wait_for_text(launcher, "Recording '/rgb/image_raw'")
-    time.sleep(1.0)  # let frames flow
+    wait_for_written(launcher, bag, {'/rgb/image_raw': 1})  # frames flow
     pids = [int(p) for p in re.findall(r'\(pid (\d+)\)', launcher.output())]
     assert len(pids) == 2
     assert stop(launcher, signal.SIGINT) == 0, launcher.output()

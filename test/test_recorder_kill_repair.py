@@ -5,7 +5,6 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from rosbags.highlevel import AnyReader
@@ -13,12 +12,13 @@ from rosbags.highlevel import AnyReader
 from asr_sim_bridge.demo_publisher_node import PUBLISHED_TOPICS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from processes import recorder_argv, start, stop, wait_for_text  # noqa: E402
+from processes import recorder_argv, start, stop, wait_for_text, wait_for_written  # noqa: E402
 
 TOPICS = PUBLISHED_TOPICS
 
 
-def record_then_kill(tmp_path: Path, *, size: int, frames: int, rate: float, linger: float) -> Path:
+def record_then_kill(tmp_path: Path, *, size: int, frames: int, rate: float, flushed: bool) -> Path:
+    """Record ``frames`` frames, then kill the recorder: at once, or once its flush timer wrote them all out."""
     bag = tmp_path / 'killed'
     recorder = start(recorder_argv(output=bag, topics=TOPICS), log=tmp_path / 'recorder.log')
     wait_for_text(recorder, 'Recording')
@@ -29,10 +29,15 @@ def record_then_kill(tmp_path: Path, *, size: int, frames: int, rate: float, lin
     )
     assert publisher.process.wait(timeout=60) == 0, publisher.output()
     assert 'every subscriber acknowledged them' in publisher.output()
-    time.sleep(linger)  # lets the recorder's flush timer run (the property under test)
+    if flushed:  # the property under test: the flush timer writes out a chunk that no size limit closes
+        wait_for_written(recorder, bag, {topic_name(t): frames for t in TOPICS})
     assert stop(recorder, signal.SIGKILL) == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
     return bag
+
+
+def topic_name(entry: str) -> str:
+    return f'/{entry.split(maxsplit=1)[0].lstrip("/")}'
 
 
 def repair(bag: Path) -> subprocess.CompletedProcess:
@@ -53,7 +58,7 @@ def read_counts(bag: Path) -> tuple[dict[str, int], list[int]]:
 
 def test_kill_during_large_frames_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
     frames = 40
-    bag = record_then_kill(tmp_path, size=512, frames=frames, rate=30.0, linger=0.0)
+    bag = record_then_kill(tmp_path, size=512, frames=frames, rate=30.0, flushed=False)
     result = repair(bag)
     assert result.returncode == 0, result.stderr
     assert 'Recovered' in result.stdout
@@ -66,17 +71,17 @@ def test_kill_during_large_frames_loses_at_most_the_last_chunk(tmp_path: Path) -
     assert (bag / 'killed.mcap.damaged').exists()
 
 
-def test_kill_after_the_flush_interval_loses_nothing(tmp_path: Path) -> None:
+def test_kill_after_the_flush_timer_wrote_the_chunk_loses_nothing(tmp_path: Path) -> None:
     frames = 20
-    bag = record_then_kill(tmp_path, size=32, frames=frames, rate=20.0, linger=2.0)
+    bag = record_then_kill(tmp_path, size=32, frames=frames, rate=20.0, flushed=True)
     result = repair(bag)
     assert result.returncode == 0, result.stderr
     counts, _ = read_counts(bag)
-    assert counts == {f'/{t.split()[0].lstrip("/")}': frames for t in TOPICS}
+    assert counts == {topic_name(t): frames for t in TOPICS}
 
 
 def test_repair_refuses_an_intact_bag_and_a_non_bag(tmp_path: Path) -> None:
-    bag = record_then_kill(tmp_path, size=32, frames=5, rate=20.0, linger=1.5)
+    bag = record_then_kill(tmp_path, size=32, frames=5, rate=20.0, flushed=True)
     assert repair(bag).returncode == 0
     again = repair(bag)
     assert again.returncode == 1

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from processes import SUPPORT, recorder_argv, start, stop, wait_for_text  # noqa: E402
+from processes import SUPPORT, recorder_argv, start, stop, wait_for_text, wait_for_written  # noqa: E402
 from publish_all_types import ALL_TYPES, topic_for  # noqa: E402
 from random_messages import to_plain  # noqa: E402
 
@@ -78,7 +77,7 @@ def test_latched_map_published_before_the_recorder_started_is_recorded(tmp_path:
         recorder_argv(output=bag, topics=['occupancy sensor_msgs/msg/PointCloud2']), log=tmp_path / 'rec.log'
     )
     wait_for_text(recorder, "Recording '/occupancy' (sensor_msgs/msg/PointCloud2, reliable, transient_local)")
-    time.sleep(1.0)  # the latched sample arrives right after matching
+    wait_for_written(recorder, bag, {'/occupancy': 1})  # the latched sample arrives after matching
     assert stop(recorder) == 0
     stop(publisher)
     with AnyReader([bag]) as reader:

@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
+from asr_common.bag.repair import count_written
+
 ROOT = Path(__file__).resolve().parents[2]
 SUPPORT = Path(__file__).resolve().parent
 
@@ -45,6 +47,21 @@ def wait_for_text(running: Running, text: str, *, timeout: float = 30.0) -> None
                                  f'{running.output()}')
         time.sleep(0.05)
     raise AssertionError(f'{text!r} did not appear within {timeout} s:\n{running.output()}')
+
+
+def wait_for_written(running: Running, bag: Path, wanted: dict[str, int], *, timeout: float = 60.0) -> None:
+    """Wait until the bag a running recorder writes holds ``wanted`` messages per topic on disk."""
+    deadline = time.monotonic() + timeout
+    written: dict[str, int] = {}
+    while time.monotonic() < deadline:
+        if list(bag.glob('*.mcap')):
+            written = count_written(bag)
+            if all(written.get(topic, 0) >= count for topic, count in wanted.items()):
+                return
+        if running.process.poll() is not None:
+            raise AssertionError(f'process exited ({running.process.returncode}) with {written} written')
+        time.sleep(0.05)
+    raise AssertionError(f'{bag} held {written}, not {wanted}, after {timeout} s:\n{running.output()}')
 
 
 def stop(running: Running, sig: int = signal.SIGINT, *, timeout: float = 20.0) -> int:

@@ -9,8 +9,9 @@ beside it as ``<name>.mcap.damaged`` so that nothing is lost.
 from __future__ import annotations
 
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -79,23 +80,50 @@ def repair_bag(bag: Path | str) -> RepairReport:
     return report
 
 
+class _ReadableRecords:
+    """The schema, channel and message records of an .mcap, in file order, up to its first unreadable one."""
+
+    def __init__(self, stream: BinaryIO) -> None:
+        self._stream = stream
+        self.complete = False  # the file ended cleanly, with no damaged or half-written record
+
+    def __iter__(self) -> Iterator[Schema | Channel | Message]:
+        records = StreamReader(self._stream, record_size_limit=2**31).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                self.complete = True
+                return
+            except (McapError, EOFError, ValueError, OSError):
+                return  # the damaged (or still unwritten) tail starts here
+            if isinstance(record, (Schema, Channel, Message)):
+                yield record
+
+
+def count_written(bag: Path | str) -> dict[str, int]:
+    """Messages per topic that a bag's .mcap holds on disk now, closed or still being recorded."""
+    channels: dict[int, str] = {}
+    counts: dict[str, int] = {}
+    with _single_mcap(Path(bag)).open('rb') as stream:
+        for record in _ReadableRecords(stream):
+            if isinstance(record, Channel):
+                channels[record.id] = record.topic
+            elif isinstance(record, Message) and record.channel_id in channels:
+                topic = channels[record.channel_id]
+                counts[topic] = counts.get(topic, 0) + 1
+    return counts
+
+
 def _rewrite(source: Path, target: Path, damaged: Path) -> RepairReport:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     store = get_typestore(Stores.ROS2_JAZZY)
     writer = EpisodeBagWriter(target, typestore=store)
-    complete = True
     messages = 0
     with source.open('rb') as stream:
-        records = StreamReader(stream, record_size_limit=2**31).records
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except (McapError, EOFError, ValueError, OSError):
-                complete = False  # the damaged tail starts here
-                break
+        readable = _ReadableRecords(stream)
+        for record in readable:
             if isinstance(record, Schema):
                 schemas[record.id] = record
                 store.register(get_types_from_msg(record.data.decode(), record.name))
@@ -104,8 +132,8 @@ def _rewrite(source: Path, target: Path, damaged: Path) -> RepairReport:
                 qos = parse_qos(record.metadata.get('offered_qos_profiles', '[]'))
                 if record.topic not in writer.counts:
                     writer.add_topic(record.topic, schemas[record.schema_id].name, offered_qos=qos)
-            elif isinstance(record, Message) and record.channel_id in channels:
+            elif record.channel_id in channels:
                 writer.write(channels[record.channel_id].topic, record.log_time, record.data)
                 messages += 1
     writer.close()
-    return RepairReport(messages, dict(writer.counts), damaged, complete)
+    return RepairReport(messages, dict(writer.counts), damaged, readable.complete)
