@@ -10,7 +10,7 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from asr_common.bag.repair import is_intact, repair_bag
+from asr_common.bag.repair import count_written, is_intact, repair_bag
 from asr_common.bag.typestore import build_typestore
 from asr_common.bag.writer import EpisodeBagWriter, check_new_bag_folder
 from asr_common.errors import BagError
@@ -60,9 +60,13 @@ def test_stale_chunk_is_flushed(tmp_path: Path) -> None:
     writer.add_topic('/img', 'sensor_msgs/msg/Image')
     writer.write('/img', 1, image(0, 8))
     size_before = (tmp_path / 'f' / 'f.mcap').stat().st_size
+    assert count_written(tmp_path / 'f') == {}  # the open chunk is still in memory
     writer.flush_if_stale()
     assert (tmp_path / 'f' / 'f.mcap').stat().st_size > size_before
+    assert count_written(tmp_path / 'f') == {'/img': 1}
+    writer.write('/img', 2, image(1, 8))
     writer.close()
+    assert count_written(tmp_path / 'f') == {'/img': 2}
 
 
 def test_repair_keeps_complete_chunks_of_an_unclosed_bag(tmp_path: Path) -> None:
