@@ -9,6 +9,7 @@ the chain's length in metres. A closed loop with no junction gets a node of its 
 
 from __future__ import annotations
 
+from collections import deque
 from typing import NamedTuple
 
 import numpy as np
@@ -53,18 +54,28 @@ class _Voxels:
         return float(np.linalg.norm(self.cells[a] - self.cells[b]))
 
 
-def _key_nodes(v: _Voxels, shape: tuple[int, ...]) -> tuple[np.ndarray, list[int]]:
-    """Node id per voxel (-1 for chain voxels) and the voxel standing for each node."""
+def _key_nodes(v: _Voxels, shape: tuple[int, ...], *, cell: int) -> tuple[np.ndarray, list[int]]:
+    """Node id per voxel (-1 for chain voxels) and the voxel standing for each node.
+
+    Touching junction voxels form one node per ``cell``-voxel cube they reach into: in a
+    3D skeleton one such blob can run through a door into the next room, and straight
+    edges from a single node for all of it crossed the walls (on an apartment test scene
+    14 of 239 edges ran through occupied voxels, and the motions along them were blocked).
+    """
     node_of = -np.full(len(v.cells), 1, dtype=np.int64)
     anchors: list[int] = []
     junction = np.zeros(shape, dtype=bool)
     junction[tuple(v.cells[v.degree >= 3].T)] = True
-    clusters, count = ndimage.label(junction, structure=_CUBE)
-    for cluster in range(1, count + 1):
-        members = v.index[tuple(np.argwhere(clusters == cluster).T)]
-        centre = v.cells[members].mean(axis=0)
-        anchors.append(int(members[np.argmin(np.linalg.norm(v.cells[members] - centre, axis=1))]))
-        node_of[members] = len(anchors) - 1
+    clusters, _ = ndimage.label(junction, structure=_CUBE)
+    members = np.flatnonzero(v.degree >= 3)
+    if len(members):
+        label = clusters[tuple(v.cells[members].T)]
+        _, piece = np.unique(np.column_stack([label, v.cells[members] // max(cell, 1)]), axis=0, return_inverse=True)
+        for group in range(int(piece.max()) + 1):
+            mine = members[piece.reshape(-1) == group]
+            centre = v.cells[mine].mean(axis=0)
+            anchors.append(int(mine[np.argmin(np.linalg.norm(v.cells[mine] - centre, axis=1))]))
+            node_of[mine] = len(anchors) - 1
     for end in np.flatnonzero(v.degree <= 1):
         anchors.append(int(end))
         node_of[end] = len(anchors) - 1
@@ -88,11 +99,30 @@ def _walk(v: _Voxels, node_of: np.ndarray, start: int, first: int, used: set[tup
         previous, current = current, following[0]
 
 
-def line_is_free(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether the straight segment between two voxel centres stays in free voxels."""
+_LEVEL = NEIGHBOURS_26[(NEIGHBOURS_26[:, 2] == 0)]
+_DIRECTIONS = _LEVEL / np.linalg.norm(_LEVEL, axis=1, keepdims=True)  # the 8 level ones: the robot's footprint
+
+
+def line_is_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, *, clearance: float = 0.0) -> bool:
+    """Whether the straight segment between two voxel positions stays in free voxels.
+
+    With ``clearance`` (voxels), every point of it also keeps that far from any voxel that
+    is not free, probed in the 8 level directions, except within ``clearance`` of its ends (the
+    robot stands at one; candidates and skeleton nodes keep their own clearance). A thin
+    free line past a door jamb is not a way a robot's body fits through.
+    """
     count = max(2, int(np.ceil(np.abs(b - a).max() * 10)) + 1)
-    samples = np.round(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)).astype(np.int64)
-    return bool(free[tuple(samples.T)].all())
+    along = np.linspace(0.0, 1.0, count)[:, None]
+    points = a + along * (b - a)
+    if not free[tuple(np.round(points).astype(np.int64).T)].all():
+        return False
+    if clearance <= 0:
+        return True
+    length = float(np.linalg.norm(b - a))
+    inner = points[((along[:, 0] * length) > clearance) & ((1 - along[:, 0]) * length > clearance)]
+    probes = np.floor(inner[:, None, :] + clearance * _DIRECTIONS[None] + 0.5).astype(np.int64).reshape(-1, 3)
+    inside = np.all((probes >= 0) & (probes < np.array(free.shape)), axis=1)
+    return bool(inside.all() and free[tuple(probes.T)].all())
 
 
 def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spacing: float = 1.0,
@@ -105,7 +135,7 @@ def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spaci
     v = _Voxels(voxels)
     if not len(v.cells):
         return empty_graph()
-    node_of, anchors = _key_nodes(v, voxels.shape)
+    node_of, anchors = _key_nodes(v, voxels.shape, cell=1)
     edges: dict[tuple[int, int], float] = {}
     used: set[tuple[int, int]] = set()
 
@@ -147,5 +177,38 @@ def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spaci
                 if (cell, first) not in used:
                     add_chain(_walk(v, node_of, cell, first, used))
     cells = v.cells[anchors]
+    if free is not None:
+        _drop_edges_through_walls(edges, cells, free)
     pairs = np.array(sorted(edges), dtype=np.int64).reshape(-1, 2)
     return Graph(cells, origin + (cells + 0.5) * resolution, pairs, np.array([edges[tuple(p)] for p in pairs]))
+
+
+def _drop_edges_through_walls(edges: dict[tuple[int, int], float], cells: np.ndarray, free: np.ndarray) -> None:
+    """Remove the edges whose straight line leaves free space, longest first, where the graph stays connected."""
+    bad = sorted((key for key in edges if not line_is_free(free, cells[key[0]].astype(float),
+                                                             cells[key[1]].astype(float))),
+                 key=lambda key: -edges[key])
+    neighbours: list[set[int]] = [set() for _ in range(len(cells))]
+    for i, j in edges:
+        neighbours[i].add(j)
+        neighbours[j].add(i)
+    for i, j in bad:
+        neighbours[i].discard(j)
+        neighbours[j].discard(i)
+        if _reaches(neighbours, i, j):
+            del edges[(i, j)]
+        else:  # the only way between its ends: kept, and the bridge checks each step
+            neighbours[i].add(j)
+            neighbours[j].add(i)
+
+
+def _reaches(neighbours: list[set[int]], a: int, b: int) -> bool:
+    seen, queue = {a}, deque([a])
+    while queue:
+        for n in neighbours[queue.popleft()]:
+            if n == b:
+                return True
+            if n not in seen:
+                seen.add(n)
+                queue.append(n)
+    return False

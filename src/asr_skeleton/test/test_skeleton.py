@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from asr_skeleton.graph import contract
+from asr_skeleton.graph import contract, line_is_free
 from asr_skeleton.skeleton import skeletonize
 
 RESOLUTION = 0.3
@@ -133,3 +133,30 @@ def test_no_free_space_gives_an_empty_graph() -> None:
     skeleton = skeletonize(np.zeros((5, 5, 5), dtype=bool))
     graph = contract(skeleton.voxels, origin=np.zeros(3), resolution=RESOLUTION)
     assert len(graph.cells) == 0 and len(graph.edges) == 0
+
+
+def test_a_line_with_clearance_keeps_the_robots_radius_from_what_is_not_free() -> None:
+    free = np.ones((12, 7, 1), bool)
+    free[6, :2, 0] = free[6, 5:, 0] = False  # a wall across x with a door three voxels wide (y 2-4)
+    a, b = np.array([1.0, 3.0, 0.0]), np.array([11.0, 3.0, 0.0])
+    assert line_is_free(free, a, b) and line_is_free(free, a, b, clearance=0.5 - 1e-6)  # through the door's middle
+    assert not line_is_free(free, a, b, clearance=1.5)  # wider than the door
+    jamb = np.array([11.0, 1.5, 0.0])  # passes the door 0.3 voxels from its edge
+    assert line_is_free(free, np.array([1.0, 2.1, 0.0]), jamb)
+    assert not line_is_free(free, np.array([1.0, 2.1, 0.0]), jamb, clearance=0.5 - 1e-6)
+    assert line_is_free(free, np.array([5.0, 1.0, 0.0]), np.array([5.0, 6.0, 0.0]), clearance=0.5 - 1e-6)
+    near_end = free.copy()
+    near_end[0, 3, 0] = False  # beside where the line starts: within the clearance of its end, not checked
+    assert line_is_free(near_end, np.array([1.0, 3.0, 0.0]), np.array([4.0, 3.0, 0.0]), clearance=0.9)
+
+
+@pytest.mark.parametrize(('size', 'door'), [((10, 10, 6), 4), ((12, 9, 7), 5), ((6, 12, 6), 6)])
+def test_a_junction_blob_through_a_wide_door_gives_no_edge_through_the_wall(size: tuple[int, int, int],
+                                                                              door: int) -> None:
+    nx, ny, nz = size
+    free = np.zeros((2 * nx + 3, ny + 2, nz + 2), bool)
+    free[1:nx + 1, 1:ny + 1, 1:nz + 1] = free[nx + 2:2 * nx + 2, 1:ny + 1, 1:nz + 1] = True
+    low = (ny - door) // 2 + 1
+    free[nx + 1, low:low + door, 1:nz] = True  # one room beside the other, a door in the wall between
+    graph = check_graph(free)  # one connected graph, and every edge a straight line through free voxels
+    assert (graph.cells[:, 0] < nx + 1).any() and (graph.cells[:, 0] > nx + 1).any()
