@@ -10,10 +10,12 @@ as the real profile's 30 degrees, sets it so that what is scored is what is take
 Global sampling: the frontier ROIs of the whole map, grouped into clusters (26-connected
 pieces, split into ``cluster_size`` cells so that one long frontier through a house is
 several); for each cluster, largest first, up to ``per_cluster`` candidates looking at
-the frontier voxel nearest its centroid, sampled as the local ones are, at most
-``frontier_candidates`` in all. ActiveGS samples near the robot only; on a house that
-never offers the frontier in the next room, and the skeleton graph's path cost is
-there to weigh a far view against a near one.
+the frontier voxel nearest its centroid, at most ``frontier_candidates`` in all. They
+stand in front of it within ``frontier_view_distance`` and see it along free voxels.
+ActiveGS samples near the robot only; on a house that never offers the frontier in the
+next room, and the skeleton graph's path cost is there to weigh a far view against a
+near one. (Sampled as the local ones are, within 2 m in the frontier's normal cone, a
+frontier seen through a door had no clear free voxel there: the room stayed unvisited.)
 
 The rest of the ``count`` are free voxel centres within 0.5 m of the robot with a random
 heading and pitch (the robot's camera cannot roll, so "random rotation" is a random yaw
@@ -58,10 +60,12 @@ class CandidateConfig(NamedTuple):
     near_robot: float = 0.5
     frontier_candidates: int = 30  # global ones, at most, taken from the random ones' share
     per_cluster: int = 2
+    frontier_view_distance: float = 3.0  # metres from a global candidate to the frontier it looks at
     cluster_size: float = 2.0  # metres: side of the cells a frontier piece is split into
     robot_links: int = 3  # skeleton nodes the robot node joins (the nearest it sees)
     candidate_links: int = 3  # skeleton nodes each candidate joins (the nearest it sees)
     direct_links: bool = True  # the robot joins each candidate it sees straight
+    link_clearance: float = 0.15  # metres every link keeps from voxels that are not free (the robot's radius)
     min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
     max_pitch: float = 0.6  # the random candidates' pitch range
     roi_max_pitch: float = np.pi / 2  # views of an ROI: unclamped
@@ -125,13 +129,46 @@ def frontier_clusters(centres: np.ndarray, *, resolution: float, cell: float) ->
     return sorted(groups, key=lambda rows: (-len(rows), int(rows[0])))
 
 
+class FreeGrid(NamedTuple):
+    """The map's free voxels: where a view can see along."""
+
+    free: np.ndarray  # bool (nx, ny, nz)
+    origin: np.ndarray  # world position of voxel (0, 0, 0)'s corner
+    resolution: float
+
+    def cells(self, points: np.ndarray) -> np.ndarray:
+        """Voxel coordinates of world points, voxel centres at integers."""
+        return (np.asarray(points) - self.origin) / self.resolution - 0.5
+
+
+def _frontier_views(tree: cKDTree, free_centres: np.ndarray, target: np.ndarray, normal: np.ndarray,
+                    robot: np.ndarray, *, grid: FreeGrid, take: int, rng: np.random.Generator,
+                    config: CandidateConfig) -> list[Pose]:
+    """Up to ``take`` poses at free voxel centres in front of a frontier voxel that see it along free voxels."""
+    near = np.array(tree.query_ball_point(target, config.frontier_view_distance), dtype=np.int64)
+    if not len(near) or take <= 0:
+        return []
+    offsets = free_centres[near] - target
+    distance = np.linalg.norm(offsets, axis=1)
+    facing = offsets @ normal >= 0.0  # on its free side, not behind it
+    away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
+    picks: list[int] = []
+    end = grid.cells(target)
+    for i in rng.permutation(near[(distance >= config.min_distance) & facing & away]):
+        if line_is_free(grid.free, grid.cells(free_centres[i]), end):
+            picks.append(int(i))
+            if len(picks) == take:
+                break
+    return [looking_at(free_centres[i], target, max_pitch=config.roi_max_pitch) for i in picks]
+
+
 def _global_frontier_views(tree: cKDTree, free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
-                           frontier: np.ndarray, robot: np.ndarray, *, resolution: float, rng: np.random.Generator,
+                           frontier: np.ndarray, robot: np.ndarray, *, grid: FreeGrid, rng: np.random.Generator,
                            config: CandidateConfig) -> list[Pose]:
     """Candidates for the frontier clusters beyond the local candidates' reach, largest cluster first."""
     poses: list[Pose] = []
     rows = np.flatnonzero(frontier)
-    for members in frontier_clusters(roi_centres[rows], resolution=resolution, cell=config.cluster_size):
+    for members in frontier_clusters(roi_centres[rows], resolution=grid.resolution, cell=config.cluster_size):
         if len(poses) >= config.frontier_candidates:
             break
         points = roi_centres[rows[members]]
@@ -139,18 +176,19 @@ def _global_frontier_views(tree: cKDTree, free_centres: np.ndarray, roi_centres:
             continue  # the local candidates look at it
         nearest = rows[members[np.argmin(np.linalg.norm(points - points.mean(0), axis=1))]]
         take = min(config.per_cluster, config.frontier_candidates - len(poses))
-        poses += _views_of_roi(tree, free_centres, roi_centres[nearest], roi_normals[nearest], robot, take=take,
-                               rng=rng, config=config)
+        poses += _frontier_views(tree, free_centres, roi_centres[nearest], roi_normals[nearest], robot, grid=grid,
+                                 take=take, rng=rng, config=config)
     return poses
 
 
 def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray, robot: np.ndarray, *,
                       rng: np.random.Generator, config: CandidateConfig = CandidateConfig(),
-                      roi_kinds: np.ndarray | None = None, resolution: float = 0.3) -> list[Pose]:
+                      roi_kinds: np.ndarray | None = None, grid: FreeGrid | None = None) -> list[Pose]:
     """Candidate camera poses: local ROI-driven ones, then global frontier ones, then random ones near the robot.
 
     All come from ``free_centres``: the random ones within ``near_robot`` of the robot,
-    or, when none lies that near, within ``max_distance``. Global ones need ``roi_kinds``.
+    or, when none lies that near, within ``max_distance``. Global ones need ``roi_kinds``
+    and the ``grid`` they see along.
     """
     poses: list[Pose] = []
     if len(free_centres) and len(roi_centres):
@@ -161,9 +199,9 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
             poses += _views_of_roi(tree, free_centres, roi_centres[roi], roi_normals[roi], robot,
                                    take=min(config.per_roi, config.roi_candidates - len(poses)), rng=rng,
                                    config=config)
-        if roi_kinds is not None and config.frontier_candidates > 0:
+        if roi_kinds is not None and grid is not None and config.frontier_candidates > 0:
             poses += _global_frontier_views(tree, free_centres, roi_centres, roi_normals,
-                                            np.asarray(roi_kinds) == RoiKind.FRONTIER, robot, resolution=resolution,
+                                            np.asarray(roi_kinds) == RoiKind.FRONTIER, robot, grid=grid,
                                             rng=rng, config=config)
     pool = free_centres
     distance = np.linalg.norm(pool - robot, axis=1) if len(pool) else np.zeros(0)
@@ -204,15 +242,20 @@ class Link(NamedTuple):
     length: float
 
 
+def _voxels_clear(clearance: float, resolution: float) -> float:
+    """A clearance in metres as voxels, a hair under so that a voxel centre's own voxel holds a half-voxel one."""
+    return max(clearance / resolution - 1e-6, 0.0)
+
+
 def _links_in_sight(point: np.ndarray, tree: cKDTree, graph: Graph, free: np.ndarray, *, origin: np.ndarray,
-                    resolution: float, nearest: int):
+                    resolution: float, nearest: int, clearance: float):
     """Links from ``point`` to those of its ``nearest`` skeleton nodes it sees along free voxels, nearest first."""
     distances, nodes = tree.query(point, k=min(nearest, len(graph.cells)))
     cell = (point - origin) / resolution - 0.5
     if not np.all((np.round(cell) >= 0) & (np.round(cell) < np.array(free.shape))):
         return
     for distance, node in zip(np.atleast_1d(distances), np.atleast_1d(nodes)):
-        if line_is_free(free, cell, graph.cells[node].astype(float)):
+        if line_is_free(free, cell, graph.cells[node].astype(float), clearance=_voxels_clear(clearance, resolution)):
             yield Link(int(node), float(distance))
 
 
@@ -222,12 +265,12 @@ def link_to_skeleton(points: np.ndarray, graph: Graph, free: np.ndarray, *, orig
     if not len(graph.cells):
         return [[] for _ in points]
     tree = cKDTree(graph.positions)
-    grid = dict(origin=origin, resolution=resolution, nearest=config.links)
+    grid = dict(origin=origin, resolution=resolution, nearest=config.links, clearance=config.link_clearance)
     return [list(islice(_links_in_sight(point, tree, graph, free, **grid), config.candidate_links)) for point in points]
 
 
 def direct_links(robot: np.ndarray, points: np.ndarray, free: np.ndarray, *, origin: np.ndarray,
-                 resolution: float) -> list[int]:
+                 resolution: float, clearance: float = 0.0) -> list[int]:
     """The indices of the ``points`` the robot sees along free voxels: straight ways that need no skeleton node."""
     start = (robot - origin) / resolution - 0.5
     if not np.all((np.round(start) >= 0) & (np.round(start) < np.array(free.shape))):
@@ -235,7 +278,8 @@ def direct_links(robot: np.ndarray, points: np.ndarray, free: np.ndarray, *, ori
     passable = free.copy()
     passable[tuple(np.round(start).astype(int))] = True  # the robot stands there
     cells = (points - origin) / resolution - 0.5
-    return [i for i, cell in enumerate(cells) if line_is_free(passable, start, cell)]
+    clear = _voxels_clear(clearance, resolution)
+    return [i for i, cell in enumerate(cells) if line_is_free(passable, start, cell, clearance=clear)]
 
 
 def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
@@ -263,7 +307,7 @@ def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np
             passable = passable.copy()  # the robot stands there: its voxel is passable even if a surface lies in it
             passable[cell] = True
         links = _links_in_sight(point, tree, graph, passable, origin=origin, resolution=resolution,
-                                nearest=config.links)
+                                nearest=config.links, clearance=config.link_clearance)
         ways = list(islice(links, config.robot_links))
         if ways:
             return ways

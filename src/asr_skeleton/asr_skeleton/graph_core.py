@@ -23,8 +23,9 @@ from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, pose_msg, stamp_ns
 from asr_common.sync import Dropped, Matched, StampSync
 from asr_skeleton import messages
+from asr_skeleton.bev import GaussianColumns
 from asr_skeleton.params import SkeletonConfig
-from asr_skeleton.topology import MapView, Prepared, finish, prepare
+from asr_skeleton.topology import MapView, Prepared, finish, prepare, with_surfaces
 
 MAP_CLOUDS = names.CLOUDS[:-1]  # published with every map update, with its stamp; the Gaussians only every few
 
@@ -33,9 +34,12 @@ class Begun(NamedTuple):
     """A request whose graph is extracted and whose candidates wait for their scores."""
 
     request: DecisionRequest
-    view: MapView
+    view: MapView  # as the mapping node sent it (the BEV shows it)
     prepared: Prepared
     scoring: ScoreViewpoints.Request | None  # None: there is no candidate to score
+    planning: MapView  # the view with the Gaussians' surfaces as obstacles (``with_surfaces``), planned on
+    gaussians: GaussianColumns
+    problems: list[LogLine]  # about reading the Gaussians
 
 
 class GraphOutput(NamedTuple):
@@ -111,10 +115,17 @@ class SkeletonCore:
                 raise ValueError('the robot pose has NaN or infinite values')
         except (messages.CloudError, KeyError, ValueError) as exc:
             return self.partial(request, f'cannot read the map or the robot pose: {exc}', header=header)
-        prepared = prepare(view, robot, config=self.config.topology, rng=self.rng)
+        try:
+            gaussians, problems = messages.gaussian_columns(self.clouds.get('gaussians')), []
+        except messages.CloudError as exc:
+            gaussians = messages.gaussian_columns(None)
+            problems = [logs.error(f'The Gaussians cloud is unusable for planning and the BEV ({exc}); it is left out')]
+        planning = with_surfaces(view, gaussians.means, gaussians.opacities,
+                                 count=self.config.topology.surface_gaussians)
+        prepared = prepare(planning, robot, config=self.config.topology, rng=self.rng)
         scoring = ScoreViewpoints.Request(candidate_poses=[pose_msg(c) for c in prepared.candidates],
                                           frames_required=request.frames_required) if prepared.candidates else None
-        return Begun(request, view, prepared, scoring)
+        return Begun(request, view, prepared, scoring, planning, gaussians, problems)
 
     def finish(self, begun: Begun, answer: ScoreViewpoints.Response | None, *, header: Header, failure: str = '',
                scoring_time: float = 0.0) -> GraphOutput:
@@ -123,7 +134,7 @@ class SkeletonCore:
         ``failure`` says why there is no answer (a service that is down, a timeout).
         """
         request, view, prepared = begun.request, begun.view, begun.prepared
-        scored, log = None, []
+        scored, log = None, list(begun.problems)
         if begun.scoring is None:
             failure = 'nothing to score'
         elif answer is not None and answer.success:
@@ -137,14 +148,9 @@ class SkeletonCore:
             log.append(logs.error(f'Step {request.step_id}: scoring failed ({failure}); the graph has no candidates'))
         scores, roi_sets = scored if scored else (None, None)
         trajectory = np.array(self.trajectory).reshape(-1, 3)
-        topology = finish(prepared, view, scores, roi_sets, trajectory=trajectory, config=self.config.topology,
-                          failure=failure if scored is None else '')
-        try:
-            gaussians = messages.gaussian_columns(self.clouds.get('gaussians'))
-        except messages.CloudError as exc:
-            log.append(logs.error(f'The Gaussians cloud is unusable for the BEV ({exc}); it is left out'))
-            gaussians = messages.gaussian_columns(None)
-        bev = messages.graph_bev(view, gaussians, trajectory, size=self.config.bev_size)
+        topology = finish(prepared, begun.planning, scores, roi_sets, trajectory=trajectory,
+                          config=self.config.topology, failure=failure if scored is None else '')
+        bev = messages.graph_bev(view, begun.gaussians, trajectory, size=self.config.bev_size)
         text = (f'Step {request.step_id}: {len(topology.positions)} nodes, {len(topology.edges)} edges, '
                 f'{len(topology.candidate_nodes)} candidates in '
                 f'{topology.graph_seconds + topology.candidate_seconds:.2f} s')

@@ -16,6 +16,10 @@ PARAMS = {
     'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
     'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
     'spacing': Param(1.0, 'metres between nodes along a long branch'),
+    'surface_gaussians': Param(2, 'a free voxel holding this many opaque Gaussians is an obstacle for planning '
+                               '(0: plan on the voxel states alone)'),
+    'link_clearance': Param(0.15, "metres every straight link keeps from voxels that are not free (the robot's "
+                                  'radius)'),
     'candidates': Param(100, 'candidates sampled per step (ActiveGS: 100, of which 30 ROI-driven)'),
     'min_move': Param(0.2, 'metres a candidate keeps from the robot: a turn on the spot takes no frame unless the '
                            "bridge's turn_step is set (then 0 offers turns)"),
@@ -61,11 +65,12 @@ def topology_config(p: dict[str, Any]) -> TopologyConfig:
     """The graph extraction's configuration from the node's parameter values."""
     return TopologyConfig(
         kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
-        height_band=(p['height_min'], p['height_max']),
+        height_band=(p['height_min'], p['height_max']), surface_gaussians=p['surface_gaussians'],
         candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'], roi_max_pitch=p['roi_max_pitch'],
                                    frontier_candidates=p['frontier_candidates'], per_cluster=p['per_cluster'],
                                    cluster_size=p['cluster_size'], candidate_links=p['candidate_links'],
-                                   direct_links=p['direct_links'], jaccard=p['jaccard'],
+                                   direct_links=p['direct_links'], link_clearance=p['link_clearance'],
+                                   jaccard=p['jaccard'],
                                    min_for_merging=p['min_for_merging']))
 
 

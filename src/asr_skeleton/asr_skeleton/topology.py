@@ -20,6 +20,7 @@ from asr_common.graph_layout import NodeType
 from asr_mapping.voxels import VoxelState
 from asr_skeleton.candidates import (
     CandidateConfig,
+    FreeGrid,
     cluster,
     direct_links,
     link_to_skeleton,
@@ -47,6 +48,7 @@ class TopologyConfig(NamedTuple):
     spacing: float = 1.0  # metres between nodes along a long branch
     height_band: tuple[float, float] = (0.3, 1.8)  # ground profile: node heights above the floor
     clearance: float = 1.5  # voxels from the nearest non-free voxel a candidate must keep (the robot's body)
+    surface_gaussians: int = 2  # a free voxel holding this many opaque Gaussians is an obstacle (0: never)
     candidates: CandidateConfig = CandidateConfig()
 
 
@@ -60,6 +62,27 @@ class MapView(NamedTuple):
     roi_centres: np.ndarray  # (M, 3); row k is ROI id k
     roi_normals: np.ndarray  # (M, 3)
     roi_kinds: np.ndarray | None = None  # (M,) asr_mapping.rois.RoiKind
+
+
+def with_surfaces(view: MapView, means: np.ndarray, opacities: np.ndarray, *, count: int,
+                  opacity: float = 0.5) -> MapView:
+    """The view with every free voxel that holds ``count`` or more Gaussians of ``opacity`` or more as occupied.
+
+    At 0.3 m a voxel that holds a thin wall's surface is often carved free by the rays
+    that cross its empty part, and a path through it is blocked at the wall (on apartment
+    test scenes, 13 motions per 200-frame episode stopped short); the Gaussians there
+    are the wall. Planning (skeleton, candidates, links) then keeps out of such voxels.
+    """
+    if count <= 0 or not len(means) or not view.states.size:
+        return view
+    solid = np.asarray(means)[np.asarray(opacities) >= opacity]
+    index = np.floor((solid - view.origin) / view.resolution).astype(np.int64)
+    inside = np.all((index >= 0) & (index < np.array(view.states.shape)), axis=1)
+    held = np.zeros(view.states.shape, np.int64)
+    np.add.at(held, tuple(index[inside].T), 1)
+    states = view.states.copy()
+    states[(states == VoxelState.FREE) & (held >= count)] = VoxelState.OCCUPIED
+    return view._replace(states=states)
 
 
 class Prepared(NamedTuple):
@@ -135,7 +158,7 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
         centres = _centres(view, allowed)
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
                                    config=config.candidates, roi_kinds=view.roi_kinds,
-                                   resolution=view.resolution)
+                                   grid=FreeGrid(allowed, view.origin, view.resolution))
     if not candidates and allowed.any():
         problems.append('no candidate viewpoint could be placed in free space')
     return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
@@ -200,7 +223,7 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     pairs += [(link.node, robot_node, link.length) for link in robot_edges]
     if config.candidates.direct_links and robot_edges:
         seen = direct_links(prepared.robot.position, positions[count:-1], prepared.free, origin=view.origin,
-                            resolution=view.resolution)
+                            resolution=view.resolution, clearance=config.candidates.link_clearance)
         pairs += [(robot_node, count + i, float(np.linalg.norm(positions[count + i] - positions[-1]))) for i in seen]
     edges = np.vstack([graph.edges, np.array([p[:2] for p in pairs], np.int64).reshape(-1, 2)])
     lengths = np.concatenate([graph.lengths, np.array([p[2] for p in pairs], float)])

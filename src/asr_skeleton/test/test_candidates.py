@@ -10,6 +10,7 @@ from asr_mapping.voxels import VoxelState
 from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
 from asr_skeleton.candidates import (
     CandidateConfig,
+    FreeGrid,
     cluster,
     direct_links,
     frontier_clusters,
@@ -176,11 +177,33 @@ def test_a_far_frontier_cluster_gets_candidates_beside_the_local_ones() -> None:
     normals = np.tile([-1.0, 0.0, 0.0], (len(rois), 1))
     kinds = np.zeros(len(rois), np.uint8)
     robot = np.array([0.45, 1.35, 1.05])
+    grid = FreeGrid(np.ones((30, 10, 1), bool), np.array([0.0, 0.0, 0.9]), 0.3)
 
     def near_far(config: CandidateConfig) -> int:
         poses = sample_candidates(free, rois, normals, robot, rng=np.random.default_rng(0), config=config,
-                                  roi_kinds=kinds)
+                                  roi_kinds=kinds, grid=grid)
         assert len(poses) == config.count
         return sum(np.linalg.norm(p.position - far[1]) <= 2.0 for p in poses)
     assert near_far(CandidateConfig(roi_candidates=30, frontier_candidates=30, per_cluster=2)) == 2
     assert near_far(CandidateConfig(roi_candidates=30, frontier_candidates=0)) == 0  # ActiveGS's local sampling
+
+
+def test_a_far_frontier_is_looked_at_from_where_it_is_seen_not_through_a_wall() -> None:
+    free = np.ones((30, 10, 1), bool)
+    free[22, :, 0] = False  # a wall 6.6-6.9 m along x between the robot and most of the frontier's front
+    grid = FreeGrid(free, np.array([0.0, 0.0, 0.9]), 0.3)
+    centres = grid.origin + (np.argwhere(free) + 0.5) * grid.resolution
+    frontier = np.array([[7.65, y, 1.05] for y in (1.05, 1.35, 1.65)])  # facing back toward the robot
+    robot = np.array([0.45, 1.35, 1.05])
+    config = CandidateConfig(roi_candidates=0, frontier_candidates=20, per_cluster=20)
+
+    def views(grid: FreeGrid) -> np.ndarray:
+        poses = sample_candidates(centres, frontier, np.tile([-1.0, 0.0, 0.0], (3, 1)), robot, config=config,
+                                  rng=np.random.default_rng(0), roi_kinds=np.zeros(3, np.uint8), grid=grid)
+        return np.array([p.position for p in poses if np.linalg.norm(p.position - robot) > 1.0])
+    seen = views(grid)
+    assert len(seen) > 0 and np.all(seen[:, 0] > 6.9)  # only between the wall and the frontier
+    door = free.copy()
+    door[22, 3:6, 0] = True
+    through = views(FreeGrid(door, grid.origin, grid.resolution))
+    assert len(through) == 20 and np.any(through[:, 0] < 6.6)  # and through a door, from the other room

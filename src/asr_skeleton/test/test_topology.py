@@ -15,7 +15,7 @@ from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_skeleton.features import CandidateScores
-from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare
+from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare, with_surfaces
 
 
 @pytest.fixture(scope='module')
@@ -130,3 +130,17 @@ def test_roi_candidates_keep_clear_of_walls_floor_and_unknown_space(mapped) -> N
     roi_driven = prepared.candidates[:config.candidates.roi_candidates]
     cells = np.floor((np.array([c.position for c in roi_driven]) - view.origin) / view.resolution).astype(int)
     assert np.all(depth[tuple(cells.T)] >= config.clearance)  # not next to any voxel that is not free
+
+
+def test_free_voxels_that_hold_the_gaussians_surface_are_obstacles_for_planning() -> None:
+    states = np.full((4, 3, 1), VoxelState.FREE, np.uint8)
+    states[3, 0, 0] = VoxelState.UNKNOWN
+    view = MapView(states, np.zeros(states.shape, bool), np.zeros(3), 0.3, np.zeros((0, 3)), np.zeros((0, 3)))
+    wall = np.array([[0.4, 0.1, 0.1], [0.5, 0.2, 0.2], [0.4, 0.4, 0.1], [1.0, 0.1, 0.1], [1.0, 0.2, 0.1]])
+    opacity = np.array([0.9, 0.8, 0.9, 0.9, 0.9])
+    planning = with_surfaces(view, wall, opacity, count=2)
+    assert np.argwhere(planning.states != states).tolist() == [[1, 0, 0]]  # two opaque ones in voxel (1, 0, 0)
+    assert planning.states[1, 0, 0] == VoxelState.OCCUPIED and planning.states[3, 0, 0] == VoxelState.UNKNOWN
+    faint = with_surfaces(view, wall, np.array([0.9, 0.3, 0.9, 0.9, 0.9]), count=2)
+    assert np.array_equal(faint.states, states)  # one opaque Gaussian is not a surface; unknown stays unknown
+    assert with_surfaces(view, wall, opacity, count=0) is view
