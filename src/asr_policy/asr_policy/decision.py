@@ -18,6 +18,17 @@ from std_msgs.msg import Header
 
 from asr_common.geometry import Pose, camera_pose
 from asr_common.ros_convert import pose_from_msg, pose_msg
+from asr_policy.avoidance import (
+    Avoided,
+    Segment,
+    blocked_place,
+    blocked_segment,
+    first_step_segments,
+    without_goals,
+    without_headings,
+    without_places,
+    without_segments,
+)
 from asr_policy.observation import observation
 from asr_policy.paths import Reach, path_to, reach_from
 from asr_policy.policies import Choice, Observation, Policy
@@ -29,6 +40,16 @@ class Transit(Enum):
 
     TRAVEL = 'travel'  # along the path; the last stretch turns to the goal's view
     GOAL = 'goal'  # the goal's view the whole way
+    LOOKOUT = 'lookout'  # at each node, the view of the candidate near it that sees most unexplored space
+
+
+class Lookouts(NamedTuple):
+    """The graph's scored candidate views, for where the camera looks on the way (``Transit.LOOKOUT``)."""
+
+    views: list[Pose]
+    exploration: np.ndarray  # (K,) share of each view's rays ending in unexplored space
+    radius: float = 1.0  # metres from a path node to a candidate whose view it takes
+    least: float = 0.2  # a view that sees less unexplored space than this is not worth a turn
 
 
 class Decision(NamedTuple):
@@ -62,67 +83,6 @@ def graph_observation(graph: TopoGraph, bev: np.ndarray | None = None) -> Observ
     return seen._replace(bev=bev)
 
 
-Segment = tuple[np.ndarray, np.ndarray]
-
-
-class Avoided(NamedTuple):
-    """What the robot learnt to avoid for the rest of the episode, while another viewpoint is left."""
-
-    goals: list[np.ndarray] = []  # goals whose motion was blocked or refused
-    segments: list[Segment] = []  # path segments a motion was blocked on after it had set off
-
-
-def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: float = 1e-3) -> Observation:
-    """The observation without the edges the robot found blocked (their end points, in either order)."""
-    if not blocked or not len(seen.edges):
-        return seen
-    a, b = seen.positions[seen.edges[:, 0]], seen.positions[seen.edges[:, 1]]
-
-    def near(points: np.ndarray, point: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points - point, axis=1) <= tolerance
-    keep = np.ones(len(seen.edges), bool)
-    for start, end in blocked:
-        keep &= ~((near(a, start) & near(b, end)) | (near(a, end) & near(b, start)))
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
-
-
-def without_headings(seen: Observation, blocked: list[Segment], *, cone: float = np.radians(30.0),
-                     tolerance: float = 0.05) -> Observation:
-    """The observation without the robot's edges that set off within ``cone`` of a heading found blocked.
-
-    A first step that was blocked means an obstacle the map does not show lies ahead;
-    every way that sets off in about that direction meets it too. On an apartment test
-    scene the robot tried five candidates in a row within 3 degrees of one blocked
-    heading, each straight from where it stood, and the episode ended.
-    """
-    if not blocked or not len(seen.edges):
-        return seen
-    robot = seen.positions[seen.robot_node]
-    headings = [end - start for start, end in blocked if np.linalg.norm(start - robot) <= tolerance]
-    if not headings:
-        return seen
-    own = (seen.edges == seen.robot_node).any(1)
-    other = np.where(seen.edges[:, 0] == seen.robot_node, seen.edges[:, 1], seen.edges[:, 0])
-    near_blocked = (_units(seen.positions[other] - robot) @ _units(np.stack(headings)).T >= np.cos(cone)).any(1)
-    keep = ~(own & near_blocked)
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
-
-
-def _units(vectors: np.ndarray) -> np.ndarray:
-    return vectors / np.maximum(np.linalg.norm(vectors, axis=1, keepdims=True), 1e-9)
-
-
-def without_goals(seen: Observation, failed: list[np.ndarray], *, radius: float = 0.3) -> Observation:
-    """The observation without the edges of candidates within ``radius`` of a goal the robot failed to reach."""
-    if not failed or not len(seen.edges) or not len(seen.candidate_nodes):
-        return seen
-    points = seen.positions[seen.candidate_nodes]
-    near = (np.linalg.norm(points[:, None, :] - np.asarray(failed)[None], axis=2) <= radius).any(1)
-    dropped = np.asarray(seen.candidate_nodes)[near]
-    keep = ~np.isin(seen.edges, dropped).any(1)
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
-
-
 def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool:
     """Whether a candidate reachable from the robot still sees ``share`` or more unexplored space."""
     reach = reach or reach_from(seen.robot_node, len(seen.positions), seen.edges, seen.lengths)
@@ -133,7 +93,8 @@ def _has_viewpoint(seen: Observation, reach: Reach | None, share: float) -> bool
 def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.random.Generator,
            blocked: list[Segment] | None = None, completion_share: float = 0.01,
            bev: np.ndarray | None = None, transit: Transit = Transit.TRAVEL,
-           avoided: Avoided = Avoided(), blocked_cone: float = np.radians(30.0)) -> Decision:
+           avoided: Avoided = Avoided(), blocked_cone: float = np.radians(30.0),
+           blocked_radius: float = 0.25) -> Decision:
     """Choose a candidate of ``graph`` and the path to it along the graph, or say why the episode ends.
 
     A viewpoint is a reachable candidate that still sees unexplored space: at least
@@ -148,8 +109,9 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     ``transit``: where the camera looks on the way (the bridge turns between waypoints' headings).
     ``blocked_cone``: radians around a blocked first step's heading within which the robot's
     other ways out are closed too (``without_headings``; 0: only the blocked segments).
-    ``avoided``: goals whose motion was blocked or refused and segments a motion was blocked on;
-    candidates there and paths along them are not offered again while another viewpoint is left,
+    ``avoided``: goals whose motion was blocked or refused, segments a motion was blocked on and
+    places a step was blocked at; candidates there, paths along them and edges within
+    ``blocked_radius`` of the places are not offered again while another viewpoint is left,
     or the robot walks the same blocked way over and over.
     """
     full = graph_observation(graph, bev)
@@ -158,7 +120,8 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     seen = without_segments(full, blocked or [])
     if blocked_cone > 0:
         seen = without_headings(seen, blocked or [], cone=blocked_cone)
-    fresh = without_goals(without_segments(seen, avoided.segments), avoided.goals)
+    fresh = without_places(without_goals(without_segments(seen, avoided.segments), avoided.goals), avoided.places,
+                           radius=blocked_radius)
     reach = reach_from(fresh.robot_node, len(fresh.positions), fresh.edges, fresh.lengths)
     if _has_viewpoint(fresh, reach, completion_share):  # what it avoids only while something else is left
         seen = fresh
@@ -174,17 +137,20 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     choice = policy.choose(seen, rng=rng)
     goal = pose_from_msg(graph.candidate_poses[choice.candidate])
     nodes = path_to(reach, choice.node)
-    waypoints = [*transit_poses(seen.positions[nodes[1:-1]], goal, transit=transit), goal]
+    lookouts = Lookouts([pose_from_msg(p) for p in graph.candidate_poses], seen.exploration)
+    waypoints = [*transit_poses(seen.positions[nodes[1:-1]], goal, transit=transit, lookouts=lookouts), goal]
     return Decision(seen, choice, goal, waypoints, '', False)
 
 
-def transit_poses(points: np.ndarray, goal: Pose, *, transit: Transit) -> list[Pose]:
+def transit_poses(points: np.ndarray, goal: Pose, *, transit: Transit, lookouts: Lookouts | None = None) -> list[Pose]:
     """The camera poses at the path's graph nodes between the robot and the goal.
 
     TRAVEL: each faces level toward the next point, so that the frames on the way look
     ahead into where the robot goes (often a door into unseen space); the bridge turns
     from one heading to the next along each stretch, and to the goal's view on the last.
     GOAL: each holds the goal's view, so the frames in transit look where the goal will.
+    LOOKOUT: each takes the view of the candidate within ``lookouts.radius`` that sees the
+    most unexplored space, if it sees ``lookouts.least`` or more; else it travels.
     """
     if transit is Transit.GOAL:
         return [Pose(goal.rotation, p) for p in points]
@@ -194,7 +160,19 @@ def transit_poses(points: np.ndarray, goal: Pose, *, transit: Transit) -> list[P
         d = np.asarray(ahead) - point
         yaw = float(np.arctan2(d[1], d[0])) if np.linalg.norm(d[:2]) > 1e-6 else None
         poses.append(camera_pose(point, yaw=yaw, pitch=0.0) if yaw is not None else Pose(goal.rotation, point))
+    if transit is Transit.LOOKOUT and lookouts is not None and lookouts.views:
+        poses = [_lookout(pose, lookouts) for pose in poses]
     return poses
+
+
+def _lookout(pose: Pose, lookouts: Lookouts) -> Pose:
+    places = np.array([v.position for v in lookouts.views])
+    near = np.linalg.norm(places - pose.position, axis=1) <= lookouts.radius
+    worth = near & (np.asarray(lookouts.exploration) >= lookouts.least)
+    if not worth.any():
+        return pose
+    best = int(np.flatnonzero(worth)[np.argmax(np.asarray(lookouts.exploration)[worth])])
+    return Pose(lookouts.views[best].rotation, pose.position)
 
 
 def retreat(trail: list[Pose], *, distance: float) -> list[Pose]:
@@ -253,29 +231,6 @@ class AfterMotion(NamedTuple):
     ending: str  # why the episode ends ('' when it goes on)
 
 
-def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float) -> list[Segment]:
-    """The path's segments that its first step of ``step`` metres runs along."""
-    points = [np.asarray(start, float), *(w.position for w in waypoints)]
-    segments, travelled = [], 0.0
-    for a, b in zip(points[:-1], points[1:]):
-        segments.append((a, b))
-        travelled += float(np.linalg.norm(b - a))
-        if travelled >= step:
-            break
-    return segments
-
-
-def blocked_segment(start: np.ndarray, waypoints: list[Pose], here: np.ndarray) -> Segment:
-    """The segment of the path start -> waypoints nearest to ``here``, where a blocked motion stopped."""
-    points = [np.asarray(start, float), *(w.position for w in waypoints)]
-    gaps = []
-    for a, b in zip(points[:-1], points[1:]):
-        t = np.clip(np.dot(here - a, b - a) / max(float(np.dot(b - a, b - a)), 1e-12), 0.0, 1.0)
-        gaps.append(float(np.linalg.norm(a + t * (b - a) - here)))
-    k = int(np.argmin(gaps))
-    return points[k], points[k + 1]
-
-
 def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray, frames_at_goal: int, stalled: int,
                  blocked: list[Segment], max_stalled: int, step: float, here: np.ndarray | None = None,
                  avoided: Avoided = Avoided()) -> AfterMotion:
@@ -284,17 +239,21 @@ def after_motion(status: EpisodeStatus, decision: Decision, *, start: np.ndarray
     A path blocked at its first step (of ``step`` metres, the bridge's), or one into a goal
     the bridge refused, is remembered, so that the next decision from the same place takes
     another way; once the robot moves, the memory is cleared. For the rest of the episode the
-    goal of a blocked or refused motion is avoided, and so is the segment a motion was blocked
-    on after it had set off from ``here`` (where it stopped).
+    goal of a blocked or refused motion is avoided, and so are the segment a motion was blocked
+    on after it had set off from ``here`` (where it stopped) and the place its blocked step
+    would have reached.
     """
     moved = status.frames_used != frames_at_goal
-    goals, segments = list(avoided.goals), list(avoided.segments)
+    goals, segments, places = list(avoided.goals), list(avoided.segments), list(avoided.places)
     failed = status.last_outcome in (EpisodeStatus.OUTCOME_BLOCKED, EpisodeStatus.OUTCOME_REJECTED)
     if failed and decision.goal is not None:
         goals.append(decision.goal.position)
     if moved and status.last_outcome == EpisodeStatus.OUTCOME_BLOCKED and decision.waypoints and here is not None:
         segments.append(blocked_segment(start, decision.waypoints, np.asarray(here, float)))
-    avoided = Avoided(goals, segments)
+    if status.last_outcome == EpisodeStatus.OUTCOME_BLOCKED and decision.waypoints:
+        stopped_at = np.asarray(start if here is None or not moved else here, float)
+        places.append(blocked_place(start, decision.waypoints, stopped_at, step=step))
+    avoided = Avoided(goals, segments, places)
     stalled = 0 if moved else stalled + 1
     if moved:
         blocked = []

@@ -23,7 +23,7 @@ from asr_common import logs
 from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg
-from asr_policy import decision
+from asr_policy import avoidance, decision
 from asr_policy.params import LoopConfig
 from asr_policy.policies import Policy, check_graph_kind, make_policy
 
@@ -97,8 +97,8 @@ class PolicyLoop:
         self._path_at_goal = 0.0
         self._frames_at_goal = 0
         self._stalled = 0
-        self._blocked: list[decision.Segment] = []
-        self._avoided = decision.Avoided()
+        self._blocked: list[avoidance.Segment] = []
+        self._avoided = avoidance.Avoided()
         self._decision: decision.Decision | None = None
         self._start: np.ndarray | None = None
         self._open: DecisionRecord | None = None
@@ -159,7 +159,8 @@ class PolicyLoop:
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
                                  completion_share=self.config.completion_share, bev=bev,
                                  transit=decision.Transit(self.config.transit_heading),
-                                 avoided=self._avoided, blocked_cone=np.radians(self.config.blocked_cone))
+                                 avoided=self._avoided, blocked_cone=np.radians(self.config.blocked_cone),
+                                 blocked_radius=self.config.blocked_radius)
         if chosen.ending:
             way = decision.retreat(self._trail, distance=self.config.retreat_distance) if chosen.cornered else []
             if way and self._retreats < MAX_RETREATS:

@@ -28,6 +28,8 @@ PARAMS = {
                               'blocked (0: end the episode there)'),
     'blocked_cone': Param(30.0, "degrees around a first step found blocked within which every way from the same place "
                           'is closed too (0: only the blocked segment)'),
+    'blocked_radius': Param(0.25, 'metres around a place a step was blocked at within which no edge is taken again '
+                            'while another viewpoint is left (0: none)'),
     'step': Param(0.3, "metres per robot step (the bridge's): how much of a path blocked at once is avoided"),
     'threads': Param(1, 'torch, OpenMP and BLAS threads (the node idles while the others map and score)'),
     'map_frame': Param(names.MAP_FRAME, 'frame of the requests, plans and goals'),
@@ -56,6 +58,7 @@ class LoopConfig(NamedTuple):
     transit_heading: str = 'travel'
     retreat_distance: float = 1.0
     blocked_cone: float = 30.0  # degrees
+    blocked_radius: float = 0.25  # metres
     checkpoint: str = ''  # the learned policy's model file
     device: str = 'cpu'  # the learned policy's torch device: cpu, cuda or auto
     graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
@@ -66,5 +69,5 @@ def loop_config(p: dict[str, Any]) -> LoopConfig:
     return LoopConfig(policy=p['policy'], seed=p['seed'], epsilon=p['epsilon'], max_stalled=p['max_stalled'],
                       completion_share=p['completion_share'], step=p['step'],
                       transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'],
-                      blocked_cone=p['blocked_cone'],
+                      blocked_cone=p['blocked_cone'], blocked_radius=p['blocked_radius'],
                       checkpoint=p['checkpoint'], device=p['device'], graph_kind=p['graph_kind'])

@@ -19,6 +19,7 @@ policy:
     record_topic: "decision_record"
     max_stalled: 5              # end the episode after this many goals in a row that took no frame
     blocked_cone: 30.0          # degrees: a first step found blocked closes every way setting off within this of it
+    blocked_radius: 0.25        # metres: no edge passes this near a place a step was blocked at, while another viewpoint is left
     transit_heading: "travel"   # camera on the way: travel (along the path, turning to the goal's view on the last stretch) or goal
     retreat_distance: 1.0       # metres to back up along the trail when every viewpoint lies behind a way found blocked (0: end there)
     step: 0.3                   # metres per robot step, as the bridge's: a path blocked at its first step is avoided that far

@@ -9,7 +9,7 @@ from geometry_msgs.msg import Point
 
 from asr_common.geometry import camera_pose
 from asr_common.ros_convert import pose_msg
-from asr_policy import decision
+from asr_policy import avoidance, decision
 from asr_policy.policies import ActiveGsPolicy, RandomPolicy, WithExplorationNoise, make_policy
 
 RNG = np.random.default_rng(0)
@@ -63,7 +63,7 @@ def test_blocked_segments_are_avoided_and_are_not_completion() -> None:
     blocked = [(np.array([1.0, 0, 1]), np.array([2.0, 0, 1]))]  # given in the other direction than the edge
     chosen = decision.decide(graph(), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, blocked=blocked)
     assert chosen.ending and not chosen.terminal and 'blocked' in chosen.ending
-    seen = decision.without_segments(decision.graph_observation(graph()), [(start, np.array([1.0, 0, 1]))])
+    seen = avoidance.without_segments(decision.graph_observation(graph()), [(start, np.array([1.0, 0, 1]))])
     assert len(seen.edges) == 4 and not any(set(e) == {0, 5} for e in seen.edges.tolist())
 
 
@@ -72,11 +72,11 @@ def test_a_blocked_first_step_closes_every_way_that_sets_off_in_about_its_direct
     linked.edge_sources, linked.edge_targets = [*linked.edge_sources, 5, 5], [*linked.edge_targets, 3, 4]
     linked.edge_lengths = [*linked.edge_lengths, 2.2, 3.2]  # straight to candidate 3 (27 deg off +x) and 4 (18 deg)
     start = ROBOT.position
-    seen = decision.without_headings(decision.graph_observation(linked), [(start, start + [0.3, 0.0, 0.0])])
+    seen = avoidance.without_headings(decision.graph_observation(linked), [(start, start + [0.3, 0.0, 0.0])])
     assert not any(5 in e for e in seen.edges.tolist())  # all three ways set off within 30 degrees of +x
-    aside = decision.without_headings(decision.graph_observation(linked), [(start, start + [0.0, 0.3, 0.0])])
+    aside = avoidance.without_headings(decision.graph_observation(linked), [(start, start + [0.0, 0.3, 0.0])])
     assert len(aside.edges) == len(linked.edge_sources)  # blocked towards +y: nothing sets off that way
-    elsewhere = decision.without_headings(decision.graph_observation(linked), [(start + 1.0, start + [1.3, 1, 1])])
+    elsewhere = avoidance.without_headings(decision.graph_observation(linked), [(start + 1.0, start + [1.3, 1, 1])])
     assert len(elsewhere.edges) == len(linked.edge_sources)  # a step blocked from another place says nothing here
     chosen = decision.decide(linked, pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG,
                              blocked=[(start, start + [0.3, 0.0, 0.0])])
@@ -103,7 +103,7 @@ def test_after_a_motion_the_loop_remembers_blocked_ways_until_the_robot_moves() 
     assert '3 goals in a row took no frame (last: m)' == stuck.ending
     moved = decision.after_motion(status(frames=14, outcome=EpisodeStatus.OUTCOME_REACHED), chosen, stalled=2,
                                   blocked=rejected.blocked, **args)
-    assert moved == decision.AfterMotion(0, [], decision.Avoided(), '')
+    assert moved == decision.AfterMotion(0, [], avoidance.Avoided(), '')
     spent = decision.after_motion(status(frames=200, outcome=EpisodeStatus.OUTCOME_BUDGET), chosen, stalled=0,
                                   blocked=[], **args)
     assert 'budget of 200 frames' in spent.ending
@@ -121,10 +121,10 @@ def test_a_goal_or_segment_the_robot_was_blocked_at_is_not_offered_again() -> No
     stopped = decision.after_motion(status(frames=12, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen,
                                     here=np.array([2.5, 0.0, 1.0]), **args)
     assert [(a.tolist(), b.tolist()) for a, b in stopped.avoided.segments] == [([2, 0, 1], [3, 0, 1])]
-    edge_only = decision.Avoided(segments=stopped.avoided.segments)
+    edge_only = avoidance.Avoided(segments=stopped.avoided.segments)
     around = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=edge_only)
     assert around.choice.candidate == 0  # candidate 1 lies behind the segment it was blocked on
-    only_goals = decision.Avoided(goals=halfway.avoided.goals)
+    only_goals = avoidance.Avoided(goals=halfway.avoided.goals)
     again = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=only_goals)
     assert again.choice.candidate == 0
     only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=only_goals)
@@ -164,3 +164,44 @@ def test_on_the_way_the_camera_looks_along_the_path_or_holds_the_goals_view() ->
     assert all(np.allclose(p.rotation, goal.rotation) for p in held)
     chosen = decision.decide(graph(), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, transit=decision.Transit.GOAL)
     assert all(np.allclose(w.rotation, chosen.goal.rotation) for w in chosen.waypoints)
+
+
+def test_on_the_way_the_camera_can_take_the_view_of_a_candidate_that_sees_unexplored_space() -> None:
+    goal = camera_pose(np.array([3.0, 1.0, 1.0]), yaw=2.5)
+    points = np.array([[1.0, 0.0, 1.0], [2.0, 0.0, 1.0]])
+    views = [camera_pose(np.array([0.6, 0.5, 1.0]), yaw=-1.5), camera_pose(np.array([1.0, 0.3, 1.0]), yaw=2.0),
+             camera_pose(np.array([2.1, 0.2, 1.0]), yaw=3.0)]
+    lookouts = decision.Lookouts(views, np.array([0.6, 0.4, 0.1]))
+    poses = decision.transit_poses(points, goal, transit=decision.Transit.LOOKOUT, lookouts=lookouts)
+    assert np.allclose(poses[0].rotation, views[0].rotation)  # the nearby view that sees the most
+    assert np.allclose(poses[1].forward, [0.5**0.5, 0.5**0.5, 0])  # the view near it sees too little: travels on
+    assert [p.position.tolist() for p in poses] == points.tolist()
+
+
+def test_a_place_a_step_was_blocked_at_closes_every_edge_near_it_while_another_viewpoint_is_left() -> None:
+    waypoints = [camera_pose(np.array(p, float), yaw=0.0) for p in ((1, 0, 1), (1, 1, 1))]
+    place = avoidance.blocked_place(np.array([0.0, 0, 1]), waypoints, np.array([0.9, 0.02, 1]), step=0.3)
+    assert np.allclose(place, [1.0, 0.2, 1.0])  # around the corner, 0.3 m on along the path
+    assert np.allclose(avoidance.blocked_place(np.array([0.0, 0, 1]), waypoints, np.array([1.0, 0.9, 1]), step=0.3),
+                       [1.0, 1.0, 1.0])  # a step past the goal ends on it
+    near_edge = avoidance.Avoided(places=[np.array([2.5, 0.1, 1.0])])  # beside skeleton edge 1 - 2
+    around = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=near_edge)
+    assert around.choice.candidate == 0  # candidate 1 lies beyond the place
+    far = decision.decide(graph((0.3, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=near_edge,
+                          blocked_radius=0.05)
+    assert far.choice.candidate == 1
+    only = decision.decide(graph((0.0, 0.5)), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG, avoided=near_edge)
+    assert only.choice.candidate == 1  # no other viewpoint: the place is tried again
+
+
+def test_a_blocked_motion_leaves_the_place_its_step_would_have_reached() -> None:
+    chosen = decision.decide(graph(), pose_msg(ROBOT), policy=ActiveGsPolicy(), rng=RNG)
+    args = dict(start=ROBOT.position, frames_at_goal=10, max_stalled=3, step=0.3, blocked=[], stalled=0)
+    at_once = decision.after_motion(status(frames=10, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen, **args)
+    assert [p.tolist() for p in at_once.avoided.places] == [[0.3, 0.0, 1.0]]
+    later = decision.after_motion(status(frames=18, outcome=EpisodeStatus.OUTCOME_BLOCKED), chosen,
+                                  here=np.array([1.6, 0.0, 1.0]), avoided=at_once.avoided, **args)
+    assert np.allclose(later.avoided.places[-1], [1.9, 0.0, 1.0]) and len(later.avoided.places) == 2
+    reached = decision.after_motion(status(frames=18, outcome=EpisodeStatus.OUTCOME_REACHED), chosen,
+                                    here=np.array([1.6, 0.0, 1.0]), avoided=later.avoided, **args)
+    assert len(reached.avoided.places) == 2  # kept for the whole episode
