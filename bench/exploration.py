@@ -8,6 +8,7 @@ family and prints, per episode and on average:
 - the share of frames that added new surface (at least 0.1 % of it);
 - candidate locality: the mean share of each graph's candidates lying more than 3 m
   from the robot, and the mean distance of the farthest one;
+- blocked motions: the motions the bridge stopped short (an obstacle the map did not show);
 - revisits: the share of decisions whose goal looks at a point that at least 3 earlier
   frames already saw (the point the goal's optical axis hits, checked against each
   earlier frame's depth), and the share of decisions whose utility came mostly from
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import open3d as o3d
+from asr_msgs.msg import EpisodeStatus
 from tqdm import tqdm
 
 from asr_common.ros_convert import pose_from_msg
@@ -45,13 +47,15 @@ class Capture:
     """A sink that keeps the graphs and decision records an episode publishes."""
 
     def __init__(self) -> None:
-        self.graphs, self.records = {}, []
+        self.graphs, self.records, self.blocked = {}, [], set()
 
     def write(self, topic: str, stamp_ns: int, msg: object) -> None:
         if topic == '/graph':
             self.graphs[msg.step_id] = msg
         elif topic == '/decision_record':
             self.records.append(msg)
+        elif topic == '/episode_status' and msg.last_outcome == EpisodeStatus.OUTCOME_BLOCKED:
+            self.blocked.add(msg.motions)  # the motions the bridge stopped short
 
     def close(self) -> None:
         pass
@@ -128,7 +132,8 @@ def episode(args, policy: str, scene_seed: int) -> dict:
     return dict(policy=policy, seed=scene_seed, frames=summary.frames, decisions=summary.steps,
                 path=summary.path_length, complete=summary.terminal, coverage=coverage.final,
                 completeness=completeness, adding=coverage.adding_share(), far=far, farthest=farthest,
-                revisited=revisited, exploiting=exploiting, at=at, wall=summary.wall_seconds, ending=summary.ending)
+                revisited=revisited, exploiting=exploiting, at=at, wall=summary.wall_seconds, ending=summary.ending,
+                blocked=len(capture.blocked))
 
 
 def main() -> None:
@@ -159,17 +164,18 @@ def main() -> None:
                    f"{row['path']:.1f} m, coverage {row['coverage']:.3f} ({at}), completeness "
                    f"{row['completeness']:.3f}, frames adding {row['adding']:.2f}, candidates >3 m "
                    f"{row['far']:.2f} (farthest {row['farthest']:.1f} m), revisits {row['revisited']:.2f}, "
+                   f"blocked motions {row['blocked']}, "
                    f"exploiting {row['exploiting']:.2f}, {row['wall']:.0f} s; {row['ending']}")
     for policy in args.policies:
         mine = [r for r in rows if r['policy'] == policy]
         mean = {k: np.mean([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness', 'adding',
-                                                           'far', 'revisited', 'exploiting')}
+                                                           'far', 'revisited', 'exploiting', 'blocked')}
         at = ' '.join(f"@{n}: {np.mean([r['at'][n] for r in mine]):.3f}" for n in args.at)
         print(f"{policy:>16} mean of {len(mine)}: frames {mean['frames']:.0f}, path {mean['path']:.1f} m, "
               f"coverage {mean['coverage']:.3f} ({at}), completeness {mean['completeness']:.3f}, "
               f"frames adding {mean['adding']:.2f}, candidates >3 m {mean['far']:.2f}, revisits "
-              f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, completed "
-              f"{sum(r['complete'] for r in mine)}")
+              f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, blocked motions {mean['blocked']:.1f}, "
+              f"completed {sum(r['complete'] for r in mine)}")
 
 
 if __name__ == '__main__':
