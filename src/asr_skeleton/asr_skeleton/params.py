@@ -16,7 +16,7 @@ PARAMS = {
     'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
     'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
     'spacing': Param(1.0, 'metres between nodes along a long branch'),
-    'surface_gaussians': Param(2, 'a free voxel holding this many opaque Gaussians is an obstacle for planning '
+    'surface_gaussians': Param(0, 'a free voxel holding this many opaque Gaussians is an obstacle for planning '
                                '(0: plan on the voxel states alone)'),
     'link_clearance': Param(0.15, "metres every straight link keeps from voxels that are not free (the robot's "
                                   'radius)'),

@@ -48,7 +48,7 @@ class TopologyConfig(NamedTuple):
     spacing: float = 1.0  # metres between nodes along a long branch
     height_band: tuple[float, float] = (0.3, 1.8)  # ground profile: node heights above the floor
     clearance: float = 1.5  # voxels from the nearest non-free voxel a candidate must keep (the robot's body)
-    surface_gaussians: int = 2  # a free voxel holding this many opaque Gaussians is an obstacle (0: never)
+    surface_gaussians: int = 0  # a free voxel holding this many opaque Gaussians is an obstacle (0: never)
     candidates: CandidateConfig = CandidateConfig()
 
 

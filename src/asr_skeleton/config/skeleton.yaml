@@ -7,7 +7,7 @@ skeleton:
     height_min: 0.3
     height_max: 1.8
     spacing: 1.0                # metres between nodes along a long branch
-    surface_gaussians: 2        # a free voxel holding this many opaque Gaussians is an obstacle for planning (0: voxels alone)
+    surface_gaussians: 0        # a free voxel holding this many opaque Gaussians is an obstacle for planning (0: voxels alone; 2 measured, not better)
     link_clearance: 0.15        # metres every straight link keeps from voxels that are not free (the robot's radius)
     candidates: 100             # sampled per step (ActiveGS: 100, of which up to 30 ROI-driven near the robot)
     min_move: 0.2               # metres a candidate keeps from the robot (0 with the bridge's turn_step: turns on the spot)
