@@ -137,7 +137,8 @@ def decide(graph: TopoGraph, robot_pose: PoseMsg, *, policy: Policy, rng: np.ran
     choice = policy.choose(seen, rng=rng)
     goal = pose_from_msg(graph.candidate_poses[choice.candidate])
     nodes = path_to(reach, choice.node)
-    lookouts = Lookouts([pose_from_msg(p) for p in graph.candidate_poses], seen.exploration)
+    lookouts = (Lookouts([pose_from_msg(p) for p in graph.candidate_poses], seen.exploration)
+                if transit is Transit.LOOKOUT else None)
     waypoints = [*transit_poses(seen.positions[nodes[1:-1]], goal, transit=transit, lookouts=lookouts), goal]
     return Decision(seen, choice, goal, waypoints, '', False)
 
