@@ -98,17 +98,28 @@ def roi_order(roi_centres: np.ndarray, robot: np.ndarray, kinds: np.ndarray | No
     return np.lexsort((kinds, rank))
 
 
-def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, normal: np.ndarray, robot: np.ndarray,
-                  *, take: int, rng: np.random.Generator, config: CandidateConfig) -> list[Pose]:
-    """Up to ``take`` poses at free voxel centres in the ROI's cone, away from the robot, looking at the ROI."""
-    near = np.array(tree.query_ball_point(roi, config.max_distance), dtype=np.int64)
-    if not len(near) or take <= 0:
-        return []
-    offsets = free_centres[near] - roi
+def _placements(tree: cKDTree, free_centres: np.ndarray, target: np.ndarray, normal: np.ndarray, robot: np.ndarray,
+                *, radius: float, cone_cos: float, config: CandidateConfig) -> np.ndarray:
+    """Rows of the free voxel centres within ``radius`` of ``target``, in its normal's cone, away from the robot."""
+    near = np.array(tree.query_ball_point(target, radius), dtype=np.int64)
+    if not len(near):
+        return near
+    offsets = free_centres[near] - target
     distance = np.linalg.norm(offsets, axis=1)
     cosine = offsets @ normal / np.maximum(distance, 1e-9)
     away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
-    ok = near[(distance >= config.min_distance) & (cosine >= config.cone_cos) & away]
+    return near[(distance >= config.min_distance) & (cosine >= cone_cos) & away]
+
+
+def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, normal: np.ndarray, robot: np.ndarray,
+                  *, take: int, rng: np.random.Generator, config: CandidateConfig) -> list[Pose]:
+    """Up to ``take`` poses at free voxel centres in the ROI's cone, away from the robot, looking at the ROI."""
+    if take <= 0:
+        return []
+    ok = _placements(tree, free_centres, roi, normal, robot, radius=config.max_distance, cone_cos=config.cone_cos,
+                     config=config)
+    if not len(ok):
+        return []
     picks = rng.choice(ok, size=min(take, len(ok)), replace=False)
     return [looking_at(free_centres[i], roi, max_pitch=config.roi_max_pitch) for i in picks]
 
@@ -145,16 +156,15 @@ def _frontier_views(tree: cKDTree, free_centres: np.ndarray, target: np.ndarray,
                     robot: np.ndarray, *, grid: FreeGrid, take: int, rng: np.random.Generator,
                     config: CandidateConfig) -> list[Pose]:
     """Up to ``take`` poses at free voxel centres in front of a frontier voxel that see it along free voxels."""
-    near = np.array(tree.query_ball_point(target, config.frontier_view_distance), dtype=np.int64)
-    if not len(near) or take <= 0:
+    if take <= 0:
         return []
-    offsets = free_centres[near] - target
-    distance = np.linalg.norm(offsets, axis=1)
-    facing = offsets @ normal >= 0.0  # on its free side, not behind it
-    away = np.linalg.norm(free_centres[near] - robot, axis=1) >= config.min_move
+    ok = _placements(tree, free_centres, target, normal, robot, radius=config.frontier_view_distance, cone_cos=0.0,
+                     config=config)  # anywhere on its free side, not behind it
+    if not len(ok):
+        return []
     picks: list[int] = []
     end = grid.cells(target)
-    for i in rng.permutation(near[(distance >= config.min_distance) & facing & away]):
+    for i in rng.permutation(ok):
         if line_is_free(grid.free, grid.cells(free_centres[i]), end):
             picks.append(int(i))
             if len(picks) == take:

@@ -54,28 +54,24 @@ class _Voxels:
         return float(np.linalg.norm(self.cells[a] - self.cells[b]))
 
 
-def _key_nodes(v: _Voxels, shape: tuple[int, ...], *, cell: int) -> tuple[np.ndarray, list[int]]:
+def _key_nodes(v: _Voxels, shape: tuple[int, ...]) -> tuple[np.ndarray, list[int]]:
     """Node id per voxel (-1 for chain voxels) and the voxel standing for each node.
 
-    Touching junction voxels form one node per ``cell``-voxel cube they reach into: in a
-    3D skeleton one such blob can run through a door into the next room, and straight
-    edges from a single node for all of it crossed the walls (on an apartment test scene
-    14 of 239 edges ran through occupied voxels, and the motions along them were blocked).
+    Every junction voxel is a node of its own, numbered blob by blob. One node for a whole
+    blob of touching junction voxels crossed walls: in a 3D skeleton such a blob can run
+    through a door into the next room, and its node's straight edges went through the
+    wall (on an apartment test scene 14 of 239 edges ran through occupied voxels, and the
+    motions along them were blocked).
     """
     node_of = -np.full(len(v.cells), 1, dtype=np.int64)
     anchors: list[int] = []
     junction = np.zeros(shape, dtype=bool)
     junction[tuple(v.cells[v.degree >= 3].T)] = True
-    clusters, _ = ndimage.label(junction, structure=_CUBE)
+    blobs, _ = ndimage.label(junction, structure=_CUBE)
     members = np.flatnonzero(v.degree >= 3)
-    if len(members):
-        label = clusters[tuple(v.cells[members].T)]
-        _, piece = np.unique(np.column_stack([label, v.cells[members] // max(cell, 1)]), axis=0, return_inverse=True)
-        for group in range(int(piece.max()) + 1):
-            mine = members[piece.reshape(-1) == group]
-            centre = v.cells[mine].mean(axis=0)
-            anchors.append(int(mine[np.argmin(np.linalg.norm(v.cells[mine] - centre, axis=1))]))
-            node_of[mine] = len(anchors) - 1
+    for voxel in members[np.argsort(blobs[tuple(v.cells[members].T)], kind='stable')]:
+        anchors.append(int(voxel))
+        node_of[voxel] = len(anchors) - 1
     for end in np.flatnonzero(v.degree <= 1):
         anchors.append(int(end))
         node_of[end] = len(anchors) - 1
@@ -135,7 +131,7 @@ def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spaci
     v = _Voxels(voxels)
     if not len(v.cells):
         return empty_graph()
-    node_of, anchors = _key_nodes(v, voxels.shape, cell=1)
+    node_of, anchors = _key_nodes(v, voxels.shape)
     edges: dict[tuple[int, int], float] = {}
     used: set[tuple[int, int]] = set()
 
