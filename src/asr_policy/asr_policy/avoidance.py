@@ -82,18 +82,23 @@ def without_places(seen: Observation, places: list[np.ndarray], *, radius: float
 
     A blocked step means an obstacle the map does not show lies about there; every way
     past it meets the obstacle too, whichever nodes it joins. On an apartment test scene
-    22 motions were blocked at one wall whose voxels rays had carved free, each along
-    another edge, while the avoided goals and segments grew.
+    22 motions were blocked at one wall, each along another edge, while the avoided goals
+    and segments grew.
     """
     if not places or not len(seen.edges) or radius <= 0:
         return seen
     a, b = seen.positions[seen.edges[:, 0]], seen.positions[seen.edges[:, 1]]
-    ab = b - a
     keep = np.ones(len(seen.edges), bool)
     for place in places:
-        t = np.clip(np.einsum('ij,ij->i', place - a, ab) / np.maximum(np.einsum('ij,ij->i', ab, ab), 1e-12), 0, 1)
-        keep &= np.linalg.norm(a + t[:, None] * ab - place, axis=1) > radius
+        keep &= np.linalg.norm(_closest_points(a, b, place) - place, axis=1) > radius
     return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+
+
+def _closest_points(a: np.ndarray, b: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """The point of each segment a[i] -> b[i] (rows) nearest to ``point``."""
+    ab = b - a
+    t = np.clip(np.einsum('ij,ij->i', point - a, ab) / np.maximum(np.einsum('ij,ij->i', ab, ab), 1e-12), 0.0, 1.0)
+    return a + t[:, None] * ab
 
 
 def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float) -> list[Segment]:
@@ -110,11 +115,8 @@ def first_step_segments(start: np.ndarray, waypoints: list[Pose], *, step: float
 
 def _nearest_foot(points: list[np.ndarray], here: np.ndarray) -> tuple[int, np.ndarray]:
     """The segment of the polyline ``points`` nearest to ``here``, and the point of it nearest to ``here``."""
-    feet = []
-    for a, b in zip(points[:-1], points[1:]):
-        t = np.clip(np.dot(here - a, b - a) / max(float(np.dot(b - a, b - a)), 1e-12), 0.0, 1.0)
-        feet.append(a + t * (b - a))
-    k = int(np.argmin([np.linalg.norm(foot - here) for foot in feet]))
+    feet = _closest_points(np.array(points[:-1]), np.array(points[1:]), here)
+    k = int(np.argmin(np.linalg.norm(feet - here, axis=1)))
     return k, feet[k]
 
 
