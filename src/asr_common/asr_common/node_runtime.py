@@ -10,6 +10,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from typing import TYPE_CHECKING
 
 import rclpy
@@ -96,9 +97,16 @@ def to_rclpy_qos(qos: Qos) -> QoSProfile:
     )
 
 
-def flush(publishers: Iterable[Publisher], *, timeout_s: float = 10.0) -> bool:
-    """Wait until every reliable subscriber has acknowledged what was published."""
-    return all(p.wait_for_all_acked(Duration(seconds=timeout_s)) for p in publishers)
+# A stopping node gives up on the acknowledgements before asr_launch escalates (SIGTERM after
+# its --stop-timeout of 10 s): a subscriber stopped beside it may never acknowledge, and a
+# node that waited 30 s for one was killed and the launch failed.
+FLUSH_TIMEOUT_S = 8.0
+
+
+def flush(publishers: Iterable[Publisher], *, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
+    """Wait, ``timeout_s`` in all, until every reliable subscriber has acknowledged what was published."""
+    deadline = time.monotonic() + timeout_s
+    return all(p.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0))) for p in publishers)
 
 
 def run_node(args: list[str] | None, *, executable: str, summary: str, params: dict,

@@ -52,7 +52,7 @@ class MappingNode(Node):
 
     def on_stop(self, _executor) -> None:
         """The last maps still in flight to a slower subscriber (the recorder) are delivered before exit."""
-        if not node_runtime.flush([*self._clouds.values(), self._updated], timeout_s=30.0):
+        if not node_runtime.flush([*self._clouds.values(), self._updated]):
             self.get_logger().warning('Not every subscriber acknowledged the last maps before shutdown')
 
     def _on_part(self, kind: str, msg) -> None:

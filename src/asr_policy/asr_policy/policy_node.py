@@ -77,7 +77,7 @@ class PolicyNode(Node):
         return self.result or 0
 
     def on_stop(self, _executor) -> None:
-        node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub], timeout_s=30.0)
+        node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub])
 
     def _on_graph(self, graph: TopoGraph) -> None:
         if graph.partial:  # a partial graph comes without a BEV

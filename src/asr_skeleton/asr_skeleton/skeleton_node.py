@@ -59,7 +59,7 @@ class SkeletonNode(Node):
 
     def on_stop(self, _executor) -> None:
         """The last graph, BEV and markers still in flight to a slower subscriber are delivered before exit."""
-        if not node_runtime.flush([self._graph_pub, self._bev_pub, self._marker_pub], timeout_s=30.0):
+        if not node_runtime.flush([self._graph_pub, self._bev_pub, self._marker_pub]):
             self.get_logger().warning('Not every subscriber acknowledged the last graph before shutdown')
 
     def _on_cloud(self, name: str, msg: PointCloud2) -> None:
