@@ -41,16 +41,30 @@ fix_wheel_cmake_paths() {
   done
 }
 
+# The venv takes about 9 GB (torch's CUDA libraries alone 4.3 GB); pip keeps no cache of
+# its own so that the downloads are not stored a second time.
+VENV_NEEDS_GB=11
+
+check_free_disk() {
+  local dir=$1 need_gb=$2 free_kb
+  free_kb=$(df -Pk "$dir" | awk 'NR==2 {print $4}')
+  if [ "$free_kb" -lt $((need_gb * 1024 * 1024)) ]; then
+    echo "[setup] error: the virtual environment needs about ${need_gb} GB free in $dir, and only $((free_kb / 1024)) MB are free." >&2
+    exit 1
+  fi
+}
+
 make_venv() {
   local stamp
   stamp="$(stamp_of "$ROOT/requirements.txt" "$ROOT/scripts/setup.sh")-$("$PYTHON" -c 'import sys; print(sys.version.split()[0])')"
   if [ -f "$VENV/.asr-stamp" ] && [ "$(cat "$VENV/.asr-stamp")" = "$stamp" ]; then
     return
   fi
-  say "creating the virtual environment in $VENV (several GB, a few minutes)"
+  [ -x "$VENV/bin/python" ] || check_free_disk "$ROOT" "$VENV_NEEDS_GB"
+  say "creating the virtual environment in $VENV (about 9 GB, a few minutes)"
   [ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV"
-  "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements.txt"
+  "$VENV/bin/python" -m pip install -q --no-cache-dir --upgrade pip
+  "$VENV/bin/python" -m pip install -q --no-cache-dir -r "$ROOT/requirements.txt"
   fix_wheel_cmake_paths
   echo "$stamp" > "$VENV/.asr-stamp"
 }
