@@ -106,6 +106,12 @@ def revisits(scene, poses, records, graphs, *, size: int = 64, seen_by: int = 3)
     return (float(np.mean(revisited)) if revisited else 0.0, float(np.mean(exploiting)) if exploiting else 0.0)
 
 
+def long_legs(records, *, longer_than: float = 5.0) -> float:
+    """Share of the planned path on legs over ``longer_than`` metres: trips across the map rather than steps."""
+    travel = np.array([r.travel_cost for r in records if np.isfinite(r.travel_cost)])
+    return float(travel[travel > longer_than].sum() / travel.sum()) if travel.sum() > 0 else 0.0
+
+
 def _frame_index(positions: np.ndarray, goal: np.ndarray) -> int:
     """The frames before the robot reached ``goal`` (the first frame within 1 cm of it; all when none)."""
     at = np.flatnonzero(np.linalg.norm(positions - goal, axis=1) < 0.01)
@@ -133,7 +139,7 @@ def episode(args, policy: str, scene_seed: int) -> dict:
                 path=summary.path_length, complete=summary.terminal, coverage=coverage.final,
                 completeness=completeness, adding=coverage.adding_share(), far=far, farthest=farthest,
                 revisited=revisited, exploiting=exploiting, at=at, wall=summary.wall_seconds, ending=summary.ending,
-                blocked=len(capture.blocked))
+                blocked=len(capture.blocked), long=long_legs(capture.records))
 
 
 def main() -> None:
@@ -164,17 +170,18 @@ def main() -> None:
                    f"{row['path']:.1f} m, coverage {row['coverage']:.3f} ({at}), completeness "
                    f"{row['completeness']:.3f}, frames adding {row['adding']:.2f}, candidates >3 m "
                    f"{row['far']:.2f} (farthest {row['farthest']:.1f} m), revisits {row['revisited']:.2f}, "
-                   f"blocked motions {row['blocked']}, "
+                   f"blocked motions {row['blocked']}, legs >5 m {row['long']:.2f} of the path, "
                    f"exploiting {row['exploiting']:.2f}, {row['wall']:.0f} s; {row['ending']}")
     for policy in args.policies:
         mine = [r for r in rows if r['policy'] == policy]
         mean = {k: np.mean([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness', 'adding',
-                                                           'far', 'revisited', 'exploiting', 'blocked')}
+                                                           'far', 'revisited', 'exploiting', 'blocked', 'long')}
         at = ' '.join(f"@{n}: {np.mean([r['at'][n] for r in mine]):.3f}" for n in args.at)
         print(f"{policy:>16} mean of {len(mine)}: frames {mean['frames']:.0f}, path {mean['path']:.1f} m, "
               f"coverage {mean['coverage']:.3f} ({at}), completeness {mean['completeness']:.3f}, "
               f"frames adding {mean['adding']:.2f}, candidates >3 m {mean['far']:.2f}, revisits "
               f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, blocked motions {mean['blocked']:.1f}, "
+              f"legs >5 m {mean['long']:.2f} of the path, "
               f"completed {sum(r['complete'] for r in mine)}")
 
 

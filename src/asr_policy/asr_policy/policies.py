@@ -5,6 +5,8 @@
   / d_max; score = U / sum(U) - 0.5 x L / sum(L) over the reachable candidates, L the
   path length on the graph; the argmax, or a random reachable candidate when every
   utility is 0. No ground truth enters: the terms come from the mapping node's scoring.
+  With ``path_scale`` s > 0 metres the path term is 0.5 x L / (K s) instead (K reachable
+  candidates): a metre then costs the same whatever lengths the other candidates' paths have.
 - ``nearest_frontier``: the reachable candidate that sees frontier voxels and is
   nearest along the graph (any nearest one when none sees a frontier).
 - ``random``: a reachable candidate, uniformly.
@@ -71,9 +73,19 @@ def _pick(observation: Observation, scores: np.ndarray, lengths: np.ndarray) -> 
 
 
 class ActiveGsPolicy:
-    """ActiveGS's next-best-view utility with its path-length trade-off."""
+    """ActiveGS's next-best-view utility with its path-length trade-off.
+
+    ``path_scale``: 0 for ActiveGS's normalisation by the sum of the candidates' path lengths;
+    metres for K x that instead. sum(L) grows with every far candidate, so with candidates
+    across a large map a metre weighs less than among ActiveGS's local ones.
+    """
 
     name = 'activegs'
+
+    def __init__(self, *, path_scale: float = 0.0) -> None:
+        if path_scale < 0:
+            raise ValueError(f'The path scale must be 0 (the sum of path lengths) or metres, not {path_scale}.')
+        self.path_scale = path_scale
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
         _, lengths = _reach(observation)
@@ -86,7 +98,8 @@ class ActiveGsPolicy:
             scores[reachable] = 0.0
             scores[rng.choice(np.flatnonzero(reachable))] = 1.0
             return _pick(observation, scores, lengths)
-        total_u, total_l = utility[reachable].sum(), lengths[reachable].sum()
+        total_u = utility[reachable].sum()
+        total_l = reachable.sum() * self.path_scale if self.path_scale > 0 else lengths[reachable].sum()
         scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
         return _pick(observation, scores, lengths)
 
@@ -148,9 +161,11 @@ class GraphKindError(ConfigError):
     """A learned policy was given graphs of another kind than those it was trained on."""
 
 
-def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device: str = 'cpu') -> Policy:
+def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device: str = 'cpu',
+                path_scale: float = 0.0) -> Policy:
     """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices.
 
+    ``path_scale``: the expert's (``ActiveGsPolicy``); the others have no path term to scale.
     ``learned`` loads its network from the model file ``checkpoint`` onto ``device`` (cpu, cuda or auto) now,
     so that a missing or unusable file is refused where the policy is made (ConfigError, CheckpointError).
     """
@@ -162,9 +177,11 @@ def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device
         from asr_policy.learned.inference import LearnedPolicy  # noqa: PLC0415 - torch only for this policy
 
         policy: Policy = LearnedPolicy.load(checkpoint, device=device)
+    elif name == PolicyName.ACTIVEGS.value:
+        policy = ActiveGsPolicy(path_scale=path_scale)
     else:
-        policy = {PolicyName.ACTIVEGS: ActiveGsPolicy, PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy,
-                  PolicyName.RANDOM: RandomPolicy}[PolicyName(name)]()
+        others = {PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy, PolicyName.RANDOM: RandomPolicy}
+        policy = others[PolicyName(name)]()
     return WithExplorationNoise(policy, epsilon) if epsilon > 0 else policy
 
 

@@ -83,3 +83,16 @@ def test_the_normalised_utility_weighs_the_path_less_as_far_candidates_join() ->
     assert ActiveGsPolicy().choose(alone, rng=rng).candidate == 0
     joined = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0])
     assert ActiveGsPolicy().choose(joined, rng=rng).candidate == 1
+
+
+def test_a_fixed_path_scale_keeps_the_choice_when_far_candidates_join() -> None:
+    """With ``path_scale`` the path term is 0.5 L / (K s), whatever the other paths' lengths: the
+    far candidate that sees nothing no longer turns the choice to the farther one (the case above)."""
+    rng = np.random.default_rng(0)
+    policy = ActiveGsPolicy(path_scale=1.0)
+    alone = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0], cut=True)
+    joined = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0])
+    assert policy.choose(alone, rng=rng).candidate == 0
+    assert policy.choose(joined, rng=rng).candidate == 0
+    with pytest.raises(ValueError, match='path scale'):
+        ActiveGsPolicy(path_scale=-1.0)
