@@ -72,7 +72,7 @@ Action = Ask | Move | Record | End | LogLine
 def policy_of(config: LoopConfig) -> Policy:
     """The policy ``config`` names, made now: a bad name, model file or graph kind is refused before the loop runs."""
     policy = make_policy(config.policy, epsilon=config.epsilon, checkpoint=config.checkpoint, device=config.device,
-                         path_scale=config.path_scale)
+                         path_term=config.path_term, step=config.step)
     check_graph_kind(policy, config.graph_kind)
     return policy
 

@@ -19,9 +19,9 @@ PARAMS = {
     'map_directory': Param('', 'when set, have the mapping node save the map there once the episode is over'),
     'save_service': Param(names.SAVE_MAP, "the mapping node's save_map service"),
     'updated_topic': Param(names.MAP_UPDATED, "the mapping node's map_updated (saving waits for every frame)"),
-    'path_scale': Param(0.5, "activegs: metres that scale the path term, 0.5 x L / (K x path_scale) (0: ActiveGS's "
-                        "sum of the candidates' path lengths, which weighs each metre less the more far candidates "
-                        'there are)'),
+    'path_term': Param('rate', "activegs: 'rate' (utility per frame the trip spends, U / (1 + L / step)) or 'sum' "
+                       "(ActiveGS's U / sum U - 0.5 L / sum L, where each metre weighs less the more far candidates "
+                       'there are)'),
     'max_stalled': Param(5, 'end the episode after this many motions in a row that took no frame (refused, blocked)'),
     'completion_share': Param(0.01, 'a candidate is a viewpoint while this share of its rays ends in unknown space; '
                               'none reachable: the reconstruction is complete'),
@@ -65,7 +65,7 @@ class LoopConfig(NamedTuple):
     checkpoint: str = ''  # the learned policy's model file
     device: str = 'cpu'  # the learned policy's torch device: cpu, cuda or auto
     graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
-    path_scale: float = 0.5  # activegs: metres of the path term's scale (0: the sum of the path lengths)
+    path_term: str = 'rate'  # activegs: rate (utility per frame spent) or sum (ActiveGS's normalisation)
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
@@ -75,4 +75,4 @@ def loop_config(p: dict[str, Any]) -> LoopConfig:
                       transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'],
                       blocked_cone=p['blocked_cone'], blocked_radius=p['blocked_radius'],
                       checkpoint=p['checkpoint'], device=p['device'], graph_kind=p['graph_kind'],
-                      path_scale=p['path_scale'])
+                      path_term=p['path_term'])

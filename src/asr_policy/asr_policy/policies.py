@@ -5,8 +5,8 @@
   / d_max; score = U / sum(U) - 0.5 x L / sum(L) over the reachable candidates, L the
   path length on the graph; the argmax, or a random reachable candidate when every
   utility is 0. No ground truth enters: the terms come from the mapping node's scoring.
-  With ``path_scale`` s > 0 metres the path term is 0.5 x L / (K s) instead (K reachable
-  candidates): a metre then costs the same whatever lengths the other candidates' paths have.
+  With ``path_term`` RATE the score is the utility per frame the trip spends instead,
+  U / (1 + L / step): the robot takes a frame every ``step`` metres and one at the goal.
 - ``nearest_frontier``: the reachable candidate that sees frontier voxels and is
   nearest along the graph (any nearest one when none sees a frontier).
 - ``random``: a reachable candidate, uniformly.
@@ -27,6 +27,13 @@ from asr_policy.paths import Reach, reach_from
 
 EXPLORATION_WEIGHT = 1000.0
 PATH_WEIGHT = 0.5
+
+
+class PathTerm(Enum):
+    """How the expert weighs a candidate's path length L against its utility U."""
+
+    SUM = 'sum'  # ActiveGS: U / sum(U) - 0.5 x L / sum(L)
+    RATE = 'rate'  # utility per frame spent: U / (1 + L / step)
 
 
 class Observation(NamedTuple):
@@ -73,19 +80,19 @@ def _pick(observation: Observation, scores: np.ndarray, lengths: np.ndarray) -> 
 
 
 class ActiveGsPolicy:
-    """ActiveGS's next-best-view utility with its path-length trade-off.
+    """ActiveGS's next-best-view utility with its path-length trade-off (``path_term``).
 
-    ``path_scale``: 0 for ActiveGS's normalisation by the sum of the candidates' path lengths;
-    metres for K x that instead. sum(L) grows with every far candidate, so with candidates
-    across a large map a metre weighs less than among ActiveGS's local ones.
+    SUM is ActiveGS's. Its sum(L) grows with every far candidate, so with candidates across
+    a large map a metre weighs less than among ActiveGS's local ones. RATE divides by the
+    frames a trip takes (one every ``step`` metres, one at the goal), whatever the others'.
     """
 
     name = 'activegs'
 
-    def __init__(self, *, path_scale: float = 0.0) -> None:
-        if path_scale < 0:
-            raise ValueError(f'The path scale must be 0 (the sum of path lengths) or metres, not {path_scale}.')
-        self.path_scale = path_scale
+    def __init__(self, *, path_term: PathTerm = PathTerm.SUM, step: float = 0.3) -> None:
+        if step <= 0:
+            raise ValueError(f'The step must be positive metres, not {step}.')
+        self.path_term, self.step = path_term, step
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
         _, lengths = _reach(observation)
@@ -98,9 +105,12 @@ class ActiveGsPolicy:
             scores[reachable] = 0.0
             scores[rng.choice(np.flatnonzero(reachable))] = 1.0
             return _pick(observation, scores, lengths)
-        total_u = utility[reachable].sum()
-        total_l = reachable.sum() * self.path_scale if self.path_scale > 0 else lengths[reachable].sum()
-        scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
+        if self.path_term is PathTerm.RATE:
+            per_frame = utility[reachable] / (1.0 + lengths[reachable] / self.step)
+            scores[reachable] = per_frame / per_frame.sum()
+        else:
+            total_u, total_l = utility[reachable].sum(), lengths[reachable].sum()
+            scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
         return _pick(observation, scores, lengths)
 
 
@@ -162,10 +172,10 @@ class GraphKindError(ConfigError):
 
 
 def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device: str = 'cpu',
-                path_scale: float = 0.0) -> Policy:
+                path_term: str = PathTerm.SUM.value, step: float = 0.3) -> Policy:
     """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices.
 
-    ``path_scale``: the expert's (``ActiveGsPolicy``); the others have no path term to scale.
+    ``path_term`` (sum or rate) and ``step`` (metres per frame on the way): the expert's.
     ``learned`` loads its network from the model file ``checkpoint`` onto ``device`` (cpu, cuda or auto) now,
     so that a missing or unusable file is refused where the policy is made (ConfigError, CheckpointError).
     """
@@ -178,7 +188,9 @@ def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device
 
         policy: Policy = LearnedPolicy.load(checkpoint, device=device)
     elif name == PolicyName.ACTIVEGS.value:
-        policy = ActiveGsPolicy(path_scale=path_scale)
+        if path_term not in {t.value for t in PathTerm}:
+            raise ValueError(f"Unknown path term '{path_term}'; choose one of {', '.join(t.value for t in PathTerm)}.")
+        policy = ActiveGsPolicy(path_term=PathTerm(path_term), step=step)
     else:
         others = {PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy, PolicyName.RANDOM: RandomPolicy}
         policy = others[PolicyName(name)]()

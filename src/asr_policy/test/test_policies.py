@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from asr_policy.paths import path_to, reach_from
-from asr_policy.policies import ActiveGsPolicy, NearestFrontierPolicy, Observation, RandomPolicy, make_policy
+from asr_policy.policies import (
+    ActiveGsPolicy,
+    NearestFrontierPolicy,
+    Observation,
+    PathTerm,
+    RandomPolicy,
+    make_policy,
+)
 from asr_policy.rewards import reward
 
 
@@ -85,14 +92,19 @@ def test_the_normalised_utility_weighs_the_path_less_as_far_candidates_join() ->
     assert ActiveGsPolicy().choose(joined, rng=rng).candidate == 1
 
 
-def test_a_fixed_path_scale_keeps_the_choice_when_far_candidates_join() -> None:
-    """With ``path_scale`` the path term is 0.5 L / (K s), whatever the other paths' lengths: the
-    far candidate that sees nothing no longer turns the choice to the farther one (the case above)."""
+def test_the_rate_term_weighs_a_trip_by_the_frames_it_takes_whatever_the_other_candidates() -> None:
+    """``path_term`` RATE scores U / (1 + L / step): the far candidate that sees nothing no longer
+    turns the choice (the case above), and one that sees much is worth its frames."""
     rng = np.random.default_rng(0)
-    policy = ActiveGsPolicy(path_scale=1.0)
+    policy = ActiveGsPolicy(path_term=PathTerm.RATE, step=0.3)
     alone = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0], cut=True)
     joined = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0])
     assert policy.choose(alone, rng=rng).candidate == 0
-    assert policy.choose(joined, rng=rng).candidate == 0
-    with pytest.raises(ValueError, match='path scale'):
-        ActiveGsPolicy(path_scale=-1.0)
+    choice = policy.choose(joined, rng=rng)
+    per_frame = np.array([10.0 / (1 + 2 / 0.3), 12.0 / (1 + 3 / 0.3), 0.0])
+    assert choice.candidate == 0 and choice.scores == pytest.approx(per_frame / per_frame.sum())
+    worth_it = line_graph([0.0005, 0.0, 0.3], [0.0, 0.0, 0.0], [1, 0, 1])  # little near, much 4 m away
+    assert policy.choose(worth_it, rng=rng).candidate == 2
+    assert ActiveGsPolicy().choose(worth_it, rng=rng).candidate == 2
+    with pytest.raises(ValueError, match="Unknown path term 'metres'"):
+        make_policy('activegs', path_term='metres')
