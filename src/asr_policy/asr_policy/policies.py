@@ -91,7 +91,7 @@ class ActiveGsPolicy:
 
     def __init__(self, *, path_term: PathTerm = PathTerm.SUM, step: float = 0.3) -> None:
         if step <= 0:
-            raise ValueError(f'The step must be positive metres, not {step}.')
+            raise ConfigError(f'The step must be positive metres, not {step}.')
         self.path_term, self.step = path_term, step
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
@@ -173,23 +173,23 @@ class GraphKindError(ConfigError):
 
 def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device: str = 'cpu',
                 path_term: str = PathTerm.SUM.value, step: float = 0.3) -> Policy:
-    """The policy of that name, with exploration noise ``epsilon`` if positive; ValueError names the choices.
+    """The policy of that name, with exploration noise ``epsilon`` if positive; ConfigError names the choices.
 
     ``path_term`` (sum or rate) and ``step`` (metres per frame on the way): the expert's.
     ``learned`` loads its network from the model file ``checkpoint`` onto ``device`` (cpu, cuda or auto) now,
     so that a missing or unusable file is refused where the policy is made (ConfigError, CheckpointError).
     """
     if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f'The exploration noise must lie in [0, 1], not {epsilon}.')
+        raise ConfigError(f'The exploration noise must lie in [0, 1], not {epsilon}.')
     if name not in POLICY_NAMES:
-        raise ValueError(f"Unknown policy '{name}'; choose one of {', '.join(POLICY_NAMES)}.")
+        raise ConfigError(f"Unknown policy '{name}'; choose one of {', '.join(POLICY_NAMES)}.")
     if name == LEARNED:
         from asr_policy.learned.inference import LearnedPolicy  # noqa: PLC0415 - torch only for this policy
 
         policy: Policy = LearnedPolicy.load(checkpoint, device=device)
     elif name == PolicyName.ACTIVEGS.value:
         if path_term not in {t.value for t in PathTerm}:
-            raise ValueError(f"Unknown path term '{path_term}'; choose one of {', '.join(t.value for t in PathTerm)}.")
+            raise ConfigError(f"Unknown path term '{path_term}'; choose one of {', '.join(t.value for t in PathTerm)}.")
         policy = ActiveGsPolicy(path_term=PathTerm(path_term), step=step)
     else:
         others = {PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy, PolicyName.RANDOM: RandomPolicy}
