@@ -26,9 +26,11 @@ def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: P
     bag = tmp_path / 'episode'
     launch = start(launch_words(bag), log=tmp_path / 'launch.log')
     try:
-        # Two graphs and requests on disk before the kill: a sample still in flight to the recorder when
-        # its writer is killed can be lost, one it has received must not be.
-        wait_for_written(launch, bag, {'/graph': 2, '/decision_request': 2}, timeout=600)
+        # Two graphs and requests and a record on disk before the kill: a sample still in flight to the
+        # recorder when its writer is killed can be lost, one it has received must not be. The first record
+        # follows the second graph (it waits to learn whether the step completed the reconstruction), so it
+        # is waited for, not assumed.
+        wait_for_written(launch, bag, {'/graph': 2, '/decision_request': 2, '/decision_record': 1}, timeout=600)
         pid = int(re.search(r"started 'skeleton' \(pid (\d+)\)", launch.output()).group(1))
         os.kill(pid, signal.SIGKILL)
         assert launch.process.wait(timeout=120) != 0
