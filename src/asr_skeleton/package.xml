@@ -18,6 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-skimage</exec_depend>
+  <exec_depend>python3-networkx</exec_depend>
   <test_depend>asr_sim_bridge</test_depend>  <!-- mapped scenes for the tests -->
   <test_depend>python3-pytest</test_depend>
 

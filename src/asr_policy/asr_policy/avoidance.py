@@ -37,7 +37,7 @@ def without_segments(seen: Observation, blocked: list[Segment], *, tolerance: fl
     keep = np.ones(len(seen.edges), bool)
     for start, end in blocked:
         keep &= ~((near(a, start) & near(b, end)) | (near(a, end) & near(b, start)))
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+    return _keep_edges(seen, keep)
 
 
 def without_headings(seen: Observation, blocked: list[Segment], *, cone: float = np.radians(30.0),
@@ -59,7 +59,7 @@ def without_headings(seen: Observation, blocked: list[Segment], *, cone: float =
     other = np.where(seen.edges[:, 0] == seen.robot_node, seen.edges[:, 1], seen.edges[:, 0])
     near_blocked = (_units(seen.positions[other] - robot) @ _units(np.stack(headings)).T >= np.cos(cone)).any(1)
     keep = ~(own & near_blocked)
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+    return _keep_edges(seen, keep)
 
 
 def _units(vectors: np.ndarray) -> np.ndarray:
@@ -74,7 +74,7 @@ def without_goals(seen: Observation, failed: list[np.ndarray], *, radius: float 
     near = (np.linalg.norm(points[:, None, :] - np.asarray(failed)[None], axis=2) <= radius).any(1)
     dropped = np.asarray(seen.candidate_nodes)[near]
     keep = ~np.isin(seen.edges, dropped).any(1)
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+    return _keep_edges(seen, keep)
 
 
 def without_places(seen: Observation, places: list[np.ndarray], *, radius: float) -> Observation:
@@ -91,7 +91,7 @@ def without_places(seen: Observation, places: list[np.ndarray], *, radius: float
     keep = np.ones(len(seen.edges), bool)
     for place in places:
         keep &= np.linalg.norm(_closest_points(a, b, place) - place, axis=1) > radius
-    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])
+    return _keep_edges(seen, keep)
 
 
 def _closest_points(a: np.ndarray, b: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -143,3 +143,8 @@ def blocked_place(start: np.ndarray, waypoints: list[Pose], here: np.ndarray, *,
         left -= remaining
         position = end
     return position
+
+
+def _keep_edges(seen: Observation, keep: np.ndarray) -> Observation:
+    """The observation with only the edges (and their lengths) that ``keep`` marks."""
+    return seen._replace(edges=seen.edges[keep], lengths=seen.lengths[keep])

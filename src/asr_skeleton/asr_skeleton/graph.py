@@ -9,9 +9,9 @@ the chain's length in metres. A closed loop with no junction gets a node of its 
 
 from __future__ import annotations
 
-from collections import deque
 from typing import NamedTuple
 
+import networkx as nx
 import numpy as np
 from scipy import ndimage
 
@@ -184,27 +184,10 @@ def _drop_edges_through_walls(edges: dict[tuple[int, int], float], cells: np.nda
     bad = sorted((key for key in edges if not line_is_free(free, cells[key[0]].astype(float),
                                                              cells[key[1]].astype(float))),
                  key=lambda key: -edges[key])
-    neighbours: list[set[int]] = [set() for _ in range(len(cells))]
-    for i, j in edges:
-        neighbours[i].add(j)
-        neighbours[j].add(i)
+    connected = nx.Graph(list(edges))
     for i, j in bad:
-        neighbours[i].discard(j)
-        neighbours[j].discard(i)
-        if _reaches(neighbours, i, j):
+        connected.remove_edge(i, j)
+        if nx.has_path(connected, i, j):
             del edges[(i, j)]
         else:  # the only way between its ends: kept, and the bridge checks each step
-            neighbours[i].add(j)
-            neighbours[j].add(i)
-
-
-def _reaches(neighbours: list[set[int]], a: int, b: int) -> bool:
-    seen, queue = {a}, deque([a])
-    while queue:
-        for n in neighbours[queue.popleft()]:
-            if n == b:
-                return True
-            if n not in seen:
-                seen.add(n)
-                queue.append(n)
-    return False
+            connected.add_edge(i, j)
