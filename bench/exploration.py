@@ -13,10 +13,15 @@ family and prints, per episode and on average:
   frames already saw (the point the goal's optical axis hits, checked against each
   earlier frame's depth), and the share of decisions whose utility came mostly from
   the low-confidence (exploitation) term;
-- frames and coverage at given checkpoints (``--at``), e.g. 96 for the scripted tour.
+- frames and coverage at given checkpoints (``--at``), e.g. 96 for the scripted tour;
+- with ``--tour``, the scripted tour of the same scene (``asr_sim_bridge.sim.tour``: every
+  room, nearest first, a ring of outward views in each) as a yardstick: its frames and
+  coverage, the policy's coverage after as many frames and the ratio of the two, and the
+  tour's coverage at each checkpoint (a tour that has ended keeps its last figure).
 
     source scripts/env.sh && python bench/exploration.py --scene apartment --scenes 2 --budget 200
     python bench/exploration.py --scene two_room --budget 120 --reduced --policies activegs
+    python bench/exploration.py --scene apartment --scenes 5 --reduced --policies activegs --tour --at 96
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from asr_policy.headless import load_settings, run_episode
 from asr_policy.policies import EXPLORATION_WEIGHT
 from asr_sim_bridge.sim.builtin_scenes import SeedFamily, seed_for
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.tour import tour_frames
 
 REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
            'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
@@ -106,6 +112,14 @@ def revisits(scene, poses, records, graphs, *, size: int = 64, seen_by: int = 3)
     return (float(np.mean(revisited)) if revisited else 0.0, float(np.mean(exploiting)) if exploiting else 0.0)
 
 
+def tour_yardstick(scene, curve: np.ndarray, *, budget: int, at: list[int]) -> dict:
+    """The scripted tour's frames and coverage beside a policy's coverage ``curve`` on the same scene."""
+    tour = frames_coverage(scene, tour_frames(scene, limit=budget)).curve
+    frames = len(tour)
+    return dict(frames=frames, coverage=float(tour[-1]), policy=float(curve[min(frames, len(curve)) - 1]),
+                at={n: float(tour[min(n, frames) - 1]) for n in at})
+
+
 def long_legs(records, *, longer_than: float = 5.0) -> float:
     """Share of the planned path on legs over ``longer_than`` metres: trips across the map rather than steps."""
     travel = np.array([r.travel_cost for r in records if np.isfinite(r.travel_cost)])
@@ -131,6 +145,7 @@ def episode(args, policy: str, scene_seed: int) -> dict:
     far, farthest = locality(capture.graphs)
     revisited, exploiting = revisits(summary.world, summary.poses, capture.records, capture.graphs)
     at = {n: float(coverage.curve[min(n, len(coverage.curve)) - 1]) for n in args.at}
+    tour = tour_yardstick(summary.world, coverage.curve, budget=args.budget, at=args.at) if args.tour else None
     if args.save:
         args.save.mkdir(parents=True, exist_ok=True)
         np.savez(args.save / f'{policy}_{scene_seed}.npz', positions=np.array([p.position for p in summary.poses]),
@@ -139,7 +154,8 @@ def episode(args, policy: str, scene_seed: int) -> dict:
                 path=summary.path_length, complete=summary.terminal, coverage=coverage.final,
                 completeness=completeness, adding=coverage.adding_share(), far=far, farthest=farthest,
                 revisited=revisited, exploiting=exploiting, at=at, wall=summary.wall_seconds, ending=summary.ending,
-                blocked=len(capture.blocked), long=long_legs(capture.records))
+                blocked=len(capture.blocked), long=long_legs(capture.records),
+                tour=tour)
 
 
 def main() -> None:
@@ -154,6 +170,7 @@ def main() -> None:
     parser.add_argument('--at', type=int, nargs='*', default=[96, 120], help='frames to report the coverage at')
     parser.add_argument('--param', action='append', default=[])
     parser.add_argument('--threads', type=int, default=2)
+    parser.add_argument('--tour', action='store_true', help="beside each episode, the scripted tour of its scene")
     parser.add_argument('--save', type=Path, help="folder for each episode's camera poses and coverage curve (.npz)")
     args = parser.parse_args()
     limit_threads(args.threads)
@@ -172,6 +189,8 @@ def main() -> None:
                    f"{row['far']:.2f} (farthest {row['farthest']:.1f} m), revisits {row['revisited']:.2f}, "
                    f"blocked motions {row['blocked']}, legs >5 m {row['long']:.2f} of the path, "
                    f"exploiting {row['exploiting']:.2f}, {row['wall']:.0f} s; {row['ending']}")
+        if row['tour']:
+            tqdm.write(f"{'':>16} {tour_line([row])}")
     for policy in args.policies:
         mine = [r for r in rows if r['policy'] == policy]
         mean = {k: np.mean([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness', 'adding',
@@ -183,6 +202,19 @@ def main() -> None:
               f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, blocked motions {mean['blocked']:.1f}, "
               f"legs >5 m {mean['long']:.2f} of the path, "
               f"completed {sum(r['complete'] for r in mine)}")
+        if args.tour:
+            print(f"{'':>16} {tour_line(mine)}")
+
+
+def tour_line(rows: list[dict]) -> str:
+    """The tour beside the policy, averaged over ``rows``: coverage after the tour's frames and at each checkpoint."""
+    tour = [r['tour'] for r in rows]
+    mean = {k: np.mean([t[k] for t in tour]) for k in ('frames', 'coverage', 'policy')}
+    at = ' '.join(f"@{n}: {np.mean([t['at'][n] for t in tour]):.3f} (policy/tour "
+                  f"{np.mean([r['at'][n] for r in rows]) / max(np.mean([t['at'][n] for t in tour]), 1e-9):.2f})"
+                  for n in tour[0]['at'])
+    return (f"scripted tour: {mean['frames']:.0f} frames, coverage {mean['coverage']:.3f}; the policy after as many "
+            f"{mean['policy']:.3f} (policy/tour {mean['policy'] / max(mean['coverage'], 1e-9):.2f}); tour {at}")
 
 
 if __name__ == '__main__':

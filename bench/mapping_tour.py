@@ -26,9 +26,7 @@ from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_sim_bridge.sim.tour import tour_frames
 
 
 def map_config(settings: list[str]) -> MapConfig:
@@ -59,8 +57,7 @@ def main() -> int:
     except ValueError as error:
         parser.error(str(error))
     scene = builtin_scene(args.scene, 0)
-    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000)
-    poses = ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[: args.frames]
+    poses = tour_frames(scene, limit=args.frames)
     model = sim_camera()
     k = model.intrinsics
     camera = RgbdCamera(scene, model)

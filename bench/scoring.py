@@ -27,9 +27,7 @@ from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_sim_bridge.sim.tour import tour_frames
 
 
 def timed(function, repeats: int) -> tuple[float, object]:
@@ -50,8 +48,7 @@ def main() -> int:
     parser.add_argument('--device', default='cuda' if torch.cuda.is_available() else 'cpu')
     args = parser.parse_args()
     scene = builtin_scene('apartment', 0)
-    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000)
-    poses = ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[: args.frames]
+    poses = tour_frames(scene, limit=args.frames)
     model = sim_camera()
     k = model.intrinsics
     intrinsics = k

@@ -16,9 +16,7 @@ import numpy as np
 from asr_mapping.voxels import VoxelMap, VoxelState
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_sim_bridge.sim.tour import tour_frames
 
 AIM_MS = 20.0
 
@@ -30,8 +28,7 @@ def main() -> int:
     parser.add_argument('--ray-stride', type=int, default=8)
     args = parser.parse_args()
     scene = builtin_scene(args.scene, 0)
-    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1000)
-    poses = [scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps]
+    poses = tour_frames(scene)
     model = sim_camera()
     camera = RgbdCamera(scene, model)
     frames = [camera.render(p).depth for p in poses]

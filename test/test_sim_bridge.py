@@ -19,9 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
-from asr_sim_bridge.sim.tour import scripted_tour
+from asr_sim_bridge.sim.tour import tour_frames
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
@@ -40,8 +38,7 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     )
     assert result.returncode == 0, result.stdout[-3000:]
     scene = builtin_scene('two_room', 0)
-    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
-    expected = [scene.start_pose.position] + [s.pose.position for s in robot.follow(scripted_tour(scene)).steps]
+    expected = [pose.position for pose in tour_frames(scene)]
     frames = len(expected)
 
     topics: dict[str, list] = {}

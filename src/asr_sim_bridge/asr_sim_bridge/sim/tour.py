@@ -16,6 +16,8 @@ from scipy.sparse.csgraph import dijkstra
 from asr_common.errors import SceneError
 from asr_common.geometry import Pose, camera_pose
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT
+from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode
 from asr_sim_bridge.sim.scene import FreeSpace, Scene
 
 _OFFSETS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
@@ -151,3 +153,9 @@ def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | No
         poses += ring
         position = ring[-1].position
     return poses
+
+
+def tour_frames(scene: Scene, *, limit: int | None = None) -> list[Pose]:
+    """The camera poses of the tour's frames: the start pose, then one per 0.3 m step (the first ``limit``)."""
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1_000_000)
+    return ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[:limit]
