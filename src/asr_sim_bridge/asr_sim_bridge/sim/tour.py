@@ -156,6 +156,6 @@ def scripted_tour(scene: Scene, *, clearance: float = 0.3, style: TourStyle | No
 
 
 def tour_frames(scene: Scene, *, limit: int | None = None) -> list[Pose]:
-    """The camera poses of the tour's frames: the start pose, then one per 0.3 m step (the first ``limit``)."""
+    """The camera poses of the tour's frames: the start pose, then one per step of the robot (the first ``limit``)."""
     robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING, frame_budget=1_000_000)
     return ([scene.start_pose] + [s.pose for s in robot.follow(scripted_tour(scene)).steps])[:limit]
