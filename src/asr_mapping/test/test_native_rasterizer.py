@@ -47,6 +47,27 @@ def test_the_native_render_matches_the_reference_to_1e_5(seed: int, count: int, 
     assert (reference - ours).abs().max() < 1e-5
 
 
+def many_cameras(width: int, height: int) -> list[Camera]:
+    """More cameras than the native render's camera-by-camera threshold (4 per thread) on this machine."""
+    count = 4 * torch.get_num_threads() + 1
+    views = cameras(width, height)
+    return [views[k % 3]._replace(position=views[k % 3].position + torch.tensor([0.03 * k, -0.02 * k, 0.01 * k]))
+            for k in range(count)]
+
+
+# (Seed 4 has pixels whose transmittance crosses the 1e-4 stop within float rounding: there the
+# backends differ by one splat's weight, below 2e-4, in the one-camera path as well.)
+@pytest.mark.parametrize('seed', [3, 5])
+def test_a_render_of_many_cameras_at_once_matches_the_reference_and_each_camera_alone(seed: int) -> None:
+    surfels, views = scene(4000, seed), many_cameras(36, 28)
+    reference, ours = both(surfels, views)
+    with torch.no_grad():
+        alone = torch.cat([maps(rasterize_many(surfels, [view], backend=NATIVE)) for view in views])
+    assert reference[..., 4].mean() > 0.3
+    assert (reference - ours).abs().max() < 1e-5
+    assert torch.equal(ours, alone)  # the same splats, lists and sums, camera by camera
+
+
 def test_the_native_gradients_match_the_reference_autograd() -> None:
     surfels = scene(400, seed=3, dtype=torch.float64)
     views = cameras(33, 27, dtype=torch.float64)
@@ -96,8 +117,9 @@ def test_a_stack_of_opaque_surfels_stops_before_the_transmittance_falls_below_1e
 def test_an_empty_map_renders_empty_on_both() -> None:
     empty = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
                     torch.zeros(0))
-    reference, ours = both(empty, cameras(20, 20))
-    assert torch.equal(reference, ours) and not ours.any()
+    for views in (cameras(20, 20), many_cameras(20, 20)):
+        reference, ours = both(empty, views)
+        assert torch.equal(reference, ours) and not ours.any()
 
 
 def test_a_camera_that_sees_no_surfel_renders_empty_on_both() -> None:
@@ -112,9 +134,10 @@ def test_nan_means_and_zero_scales_give_the_same_result_on_both() -> None:
     means, scales = surfels.means.clone(), surfels.scales.clone()
     means[::7] = float('nan')
     scales[::5] = 0.0
-    reference, ours = both(surfels._replace(means=means, scales=scales), cameras(30, 30))
-    assert torch.isfinite(ours).all()
-    assert (reference - ours).abs().max() < 1e-5
+    for views in (cameras(30, 30), many_cameras(30, 30)):
+        reference, ours = both(surfels._replace(means=means, scales=scales), views)
+        assert torch.isfinite(ours).all()
+        assert (reference - ours).abs().max() < 1e-5
 
 
 def test_the_native_backend_refuses_a_device_other_than_the_cpu() -> None:

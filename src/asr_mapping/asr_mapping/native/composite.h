@@ -45,34 +45,40 @@ bool pixel_box(const T* centre, int64_t half, const Layout& l, int64_t box[4]) {
   return box[0] <= box[1] && box[2] <= box[3];
 }
 
-// Per tile, the splats whose box touches it, in the order given (front to back).
-template <typename T>
-std::pair<torch::Tensor, torch::Tensor> bin(const torch::Tensor& centres, const torch::Tensor& half,
-                                            const torch::Tensor& camera, const torch::Tensor& order,
-                                            const Layout& l) {
-  const T* c = centres.data_ptr<T>();
-  const int64_t* h = half.data_ptr<int64_t>();
-  const int64_t* cam = camera.data_ptr<int64_t>();
-  const int64_t* ord = order.data_ptr<int64_t>();
-  const int64_t count = order.numel();
-  auto offsets = torch::zeros({l.tiles() + 1}, torch::kInt64);
-  int64_t* off = offsets.data_ptr<int64_t>();
+// Per tile, the splats whose box touches it, in the order given (front to back): counts
+// into ``off`` (tiles + 1 entries, zero), then the list from ``allocate(length)``.
+// ``cam`` may be null: every splat is then camera 0's.
+template <typename T, typename Allocate>
+void bin_into(const T* c, const int64_t* h, const int64_t* cam, const int64_t* ord, int64_t count, const Layout& l,
+              int64_t* off, Allocate&& allocate) {
   auto visit = [&](auto&& use) {
     int64_t box[4];
     for (int64_t k = 0; k < count; ++k) {
       const int64_t s = ord[k];
       if (!pixel_box(c + 2 * s, h[s], l, box)) continue;
-      const int64_t first = cam[s] * l.tiles_x * l.tiles_y;
+      const int64_t first = (cam ? cam[s] : 0) * l.tiles_x * l.tiles_y;
       for (int64_t ty = box[2] / kTile; ty <= box[3] / kTile; ++ty)
         for (int64_t tx = box[0] / kTile; tx <= box[1] / kTile; ++tx) use(first + ty * l.tiles_x + tx, s);
     }
   };
   visit([&](int64_t tile, int64_t) { ++off[tile + 1]; });
   for (int64_t t = 0; t < l.tiles(); ++t) off[t + 1] += off[t];
-  auto ids = torch::empty({off[l.tiles()]}, torch::kInt64);
-  int64_t* list = ids.data_ptr<int64_t>();
+  int64_t* list = allocate(off[l.tiles()]);
   std::vector<int64_t> fill(off, off + l.tiles());
   visit([&](int64_t tile, int64_t s) { list[fill[tile]++] = s; });
+}
+
+template <typename T>
+std::pair<torch::Tensor, torch::Tensor> bin(const torch::Tensor& centres, const torch::Tensor& half,
+                                            const torch::Tensor& camera, const torch::Tensor& order,
+                                            const Layout& l) {
+  auto offsets = torch::zeros({l.tiles() + 1}, torch::kInt64);
+  torch::Tensor ids;
+  bin_into(centres.data_ptr<T>(), half.data_ptr<int64_t>(), camera.data_ptr<int64_t>(), order.data_ptr<int64_t>(),
+           order.numel(), l, offsets.data_ptr<int64_t>(), [&](int64_t length) {
+             ids = torch::empty({length}, torch::kInt64);
+             return ids.data_ptr<int64_t>();
+           });
   return {offsets, ids};
 }
 
@@ -90,11 +96,13 @@ struct Pair {
   bool clamped, curved;
 };
 
+// ``cut``: a power below it gives alpha 0 without the exponential (see alpha_cut).
 template <typename T>
-Pair pair_at(const Splats<T>& s, int64_t i, int64_t px, int64_t py) {
+inline __attribute__((always_inline)) Pair pair_at(const Splats<T>& s, int64_t i, int64_t px, int64_t py, T cut) {
   const T dx = static_cast<T>(px) - s.centres[2 * i], dy = static_cast<T>(py) - s.centres[2 * i + 1];
   const T* q = s.conics + 3 * i;
   const T power = T(-0.5) * (q[0] * dx * dx + T(2) * q[1] * dx * dy + q[2] * dy * dy);
+  if (power < cut) return {0.0, 0.0, 0.0, 0.0, false, true};
   const bool curved = power <= T(0);
   const T gauss = std::exp(curved ? power : T(0));
   const T raw = s.opacities[i] * gauss;
@@ -102,6 +110,13 @@ Pair pair_at(const Splats<T>& s, int64_t i, int64_t px, int64_t py) {
   const double alpha = clamped ? kAlphaMax : static_cast<double>(raw);
   return {raw < T(kAlphaMin) ? 0.0 : alpha, static_cast<double>(gauss), static_cast<double>(dx),
           static_cast<double>(dy), clamped, curved};
+}
+
+// The power below which opacity x exp(power) is surely under kAlphaMin, with a margin
+// of 1e-3 for rounding, so that skipping the exponential there changes no alpha.
+template <typename T>
+T alpha_cut(T opacity) {
+  return std::log(T(kAlphaMin) / opacity) - T(1e-3);
 }
 
 // A splat's pixels within one tile, as tile-local rows and columns [x0, x1) x [y0, y1).
@@ -132,49 +147,63 @@ int64_t pixel_of(const Layout& l, const Tile& t, int64_t x, int64_t y) {
   return (t.camera * l.height + t.y + y) * l.width + t.x + x;
 }
 
-// Each tile's splats in depth order, each over the pixels of its box in the tile, so that
+// A tile's accumulators, reused from tile to tile.
+struct TileScratch {
+  std::vector<double> sum, transmittance;
+  std::vector<int64_t> last_entry;
+  std::vector<char> done;
+  explicit TileScratch(int64_t channels)
+      : sum(kTile * kTile * channels), transmittance(kTile * kTile), last_entry(kTile * kTile), done(kTile * kTile) {}
+};
+
+// One tile's splats in depth order, each over the pixels of its box in the tile, so that
 // the work grows with the (pixel, splat) pairs in the boxes, not with list length x tile area.
+template <typename T>
+void composite_tile(const Splats<T>& s, const Layout& l, int64_t tile, const int64_t* off, const int64_t* list,
+                    T* out, double* final_transmittance, int64_t* last, TileScratch& scratch) {
+  auto& [sum, transmittance, last_entry, done] = scratch;
+  const Tile t = tile_at(l, tile);
+  const int64_t w = std::min(kTile, l.width - t.x), h = std::min(kTile, l.height - t.y);
+  std::fill(sum.begin(), sum.end(), 0.0), std::fill(transmittance.begin(), transmittance.end(), 1.0);
+  std::fill(last_entry.begin(), last_entry.end(), -1), std::fill(done.begin(), done.end(), 0);
+  int64_t open = w * h;
+  for (int64_t k = off[tile]; k < off[tile + 1] && open > 0; ++k) {
+    const int64_t i = list[k];
+    const Span b = span_in(s, i, t, l);
+    const T* f = s.features + i * s.channels;
+    const T cut = alpha_cut(s.opacities[i]);
+    for (int64_t y = b.y0; y < b.y1; ++y)
+      for (int64_t x = b.x0; x < b.x1; ++x) {
+        const int64_t p = y * kTile + x;
+        if (done[p]) continue;
+        const Pair pair = pair_at(s, i, t.x + x, t.y + y, cut);
+        if (pair.alpha == 0.0) continue;
+        const double next = transmittance[p] * (1.0 - pair.alpha);
+        if (next < kTransmittanceMin) {
+          done[p] = 1, --open;
+          continue;
+        }
+        const double weight = pair.alpha * transmittance[p];
+        for (int64_t c = 0; c < s.channels; ++c) sum[p * s.channels + c] += weight * f[c];
+        transmittance[p] = next, last_entry[p] = k;
+      }
+  }
+  for (int64_t y = 0; y < h; ++y)
+    for (int64_t x = 0; x < w; ++x) {
+      const int64_t p = y * kTile + x, pixel = pixel_of(l, t, x, y);
+      for (int64_t c = 0; c < s.channels; ++c) out[pixel * s.channels + c] = static_cast<T>(sum[p * s.channels + c]);
+      final_transmittance[pixel] = transmittance[p], last[pixel] = last_entry[p];
+    }
+}
+
+// Every tile of the layout, in parallel.
 template <typename T>
 void composite(const Splats<T>& s, const Layout& l, const int64_t* off, const int64_t* list, T* out,
                double* final_transmittance, int64_t* last) {
   at::parallel_for(0, l.tiles(), 1, [&](int64_t begin, int64_t end) {
-    constexpr int64_t kPixels = kTile * kTile;
-    std::vector<double> sum(kPixels * s.channels), transmittance(kPixels);
-    std::vector<int64_t> last_entry(kPixels);
-    std::vector<char> done(kPixels);
-    for (int64_t tile = begin; tile < end; ++tile) {
-      const Tile t = tile_at(l, tile);
-      const int64_t w = std::min(kTile, l.width - t.x), h = std::min(kTile, l.height - t.y);
-      std::fill(sum.begin(), sum.end(), 0.0), std::fill(transmittance.begin(), transmittance.end(), 1.0);
-      std::fill(last_entry.begin(), last_entry.end(), -1), std::fill(done.begin(), done.end(), 0);
-      int64_t open = w * h;
-      for (int64_t k = off[tile]; k < off[tile + 1] && open > 0; ++k) {
-        const int64_t i = list[k];
-        const Span b = span_in(s, i, t, l);
-        const T* f = s.features + i * s.channels;
-        for (int64_t y = b.y0; y < b.y1; ++y)
-          for (int64_t x = b.x0; x < b.x1; ++x) {
-            const int64_t p = y * kTile + x;
-            if (done[p]) continue;
-            const Pair pair = pair_at(s, i, t.x + x, t.y + y);
-            if (pair.alpha == 0.0) continue;
-            const double next = transmittance[p] * (1.0 - pair.alpha);
-            if (next < kTransmittanceMin) {
-              done[p] = 1, --open;
-              continue;
-            }
-            const double weight = pair.alpha * transmittance[p];
-            for (int64_t c = 0; c < s.channels; ++c) sum[p * s.channels + c] += weight * f[c];
-            transmittance[p] = next, last_entry[p] = k;
-          }
-      }
-      for (int64_t y = 0; y < h; ++y)
-        for (int64_t x = 0; x < w; ++x) {
-          const int64_t p = y * kTile + x, pixel = pixel_of(l, t, x, y);
-          for (int64_t c = 0; c < s.channels; ++c) out[pixel * s.channels + c] = static_cast<T>(sum[p * s.channels + c]);
-          final_transmittance[pixel] = transmittance[p], last[pixel] = last_entry[p];
-        }
-    }
+    TileScratch scratch(s.channels);
+    for (int64_t tile = begin; tile < end; ++tile)
+      composite_tile(s, l, tile, off, list, out, final_transmittance, last, scratch);
   });
 }
 
@@ -205,12 +234,13 @@ void composite_backward(const Splats<T>& s, const Layout& l, const int64_t* off,
         const T* f = s.features + i * s.channels;
         const T* q = s.conics + 3 * i;
         const double opacity = static_cast<double>(s.opacities[i]);
+        const T cut = alpha_cut(s.opacities[i]);
         std::fill(acc.begin(), acc.end(), 0.0);
         for (int64_t y = b.y0; y < b.y1; ++y)
           for (int64_t x = b.x0; x < b.x1; ++x) {
             const int64_t p = y * kTile + x;
             if (k > last_entry[p]) continue;
-            const Pair pair = pair_at(s, i, t.x + x, t.y + y);
+            const Pair pair = pair_at(s, i, t.x + x, t.y + y, cut);
             if (pair.alpha == 0.0) continue;
             const double before = transmittance[p] / (1.0 - pair.alpha), weight = pair.alpha * before;
             const T* g = grad_out + pixels[p] * s.channels;

@@ -117,20 +117,26 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
   out.ids.push_back(i);
 }
 
+// One camera's splats (camera index k), in surfel order, and their front-to-back order.
+template <typename T>
+SplatList<T> project_camera(const SurfelArrays<T>& s, const View<T>& v, int64_t k, const Layout& l, T near,
+                            T dilation) {
+  SplatList<T> part;
+  for (int64_t i = 0; i < s.count; ++i) project_one(s, i, v, k, l, near, dilation, part);
+  part.order.resize(part.depths.size());
+  std::iota(part.order.begin(), part.order.end(), 0);
+  std::stable_sort(part.order.begin(), part.order.end(),
+                   [&](int64_t a, int64_t b) { return part.depths[a] < part.depths[b]; });
+  return part;
+}
+
 // Every camera's splats, camera after camera, each camera's in surfel order.
 template <typename T>
 SplatList<T> project_views(const SurfelArrays<T>& s, const std::vector<View<T>>& views, const Layout& l, T near,
                            T dilation) {
   std::vector<SplatList<T>> per_view(views.size());
   at::parallel_for(0, static_cast<int64_t>(views.size()), 1, [&](int64_t begin, int64_t end) {
-    for (int64_t k = begin; k < end; ++k) {
-      SplatList<T>& part = per_view[k];
-      for (int64_t i = 0; i < s.count; ++i) project_one(s, i, views[k], k, l, near, dilation, part);
-      part.order.resize(part.depths.size());
-      std::iota(part.order.begin(), part.order.end(), 0);
-      std::stable_sort(part.order.begin(), part.order.end(),
-                       [&](int64_t a, int64_t b) { return part.depths[a] < part.depths[b]; });
-    }
+    for (int64_t k = begin; k < end; ++k) per_view[k] = project_camera(s, views[k], k, l, near, dilation);
   });
   SplatList<T> all;
   for (auto& part : per_view) {
@@ -143,6 +149,35 @@ SplatList<T> project_views(const SurfelArrays<T>& s, const std::vector<View<T>>&
     append(all.camera, part.camera), append(all.ids, part.ids);
   }
   return all;
+}
+
+// The whole render of many cameras, one camera per task: each projects, sorts, bins and
+// composites its own splats, so that nothing is gathered across cameras. The same splats,
+// lists and sums as project_views then bin and composite over all cameras; out (C*H*W, F).
+template <typename T>
+void render_views(const SurfelArrays<T>& s, const std::vector<View<T>>& views, int64_t width, int64_t height,
+                  T near, T dilation, T* out) {
+  const Layout one = layout_of(1, width, height);
+  const int64_t pixels = width * height;
+  at::parallel_for(0, static_cast<int64_t>(views.size()), 1, [&](int64_t begin, int64_t end) {
+    TileScratch scratch(kFeatures);
+    std::vector<double> transmittance(pixels);
+    std::vector<int64_t> last(pixels), list;
+    for (int64_t k = begin; k < end; ++k) {
+      const SplatList<T> part = project_camera(s, views[k], 0, one, near, dilation);
+      std::vector<int64_t> off(one.tiles() + 1, 0);
+      bin_into(part.centres.data(), part.half.data(), static_cast<const int64_t*>(nullptr), part.order.data(),
+               static_cast<int64_t>(part.order.size()), one, off.data(), [&](int64_t length) {
+                 list.resize(length);
+                 return list.data();
+               });
+      const Splats<T> splats{part.centres.data(), part.conics.data(), part.opacities.data(), part.features.data(),
+                             part.half.data(), kFeatures};
+      for (int64_t tile = 0; tile < one.tiles(); ++tile)
+        composite_tile(splats, one, tile, off.data(), list.data(), out + k * pixels * kFeatures,
+                       transmittance.data(), last.data(), scratch);
+    }
+  });
 }
 
 // Gradients of one camera's splats (centre 2, conic 3, opacity 1, features 9 per row)

@@ -135,6 +135,10 @@ std::vector<View<T>> views_of(torch::Tensor rotations, torch::Tensor positions, 
   return views;
 }
 
+// Cameras per thread from which a render goes camera by camera (render_views); with
+// fewer, one camera's tiles share the threads (project_views, then bin and composite).
+constexpr int64_t kCamerasPerThread = 4;
+
 // The composited maps (C*H*W, 9) of surfels seen from C cameras, without gradients.
 torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales, torch::Tensor colours,
                      torch::Tensor opacities, torch::Tensor confidences, torch::Tensor rotations,
@@ -147,6 +151,11 @@ torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tens
   AT_DISPATCH_FLOATING_TYPES(surfels.means.scalar_type(), "asr_render", [&] {
     using T = scalar_t;
     const auto views = views_of<T>(rotations, positions, intrinsics, width, height);
+    out = torch::zeros({cameras * width * height, kFeatures}, surfels.means.options());
+    if (cameras >= kCamerasPerThread * at::get_num_threads()) {
+      render_views(arrays_of<T>(surfels), views, width, height, T(near), T(dilation), out.data_ptr<T>());
+      return;
+    }
     const SplatList<T> splats = project_views(arrays_of<T>(surfels), views, l, T(near), T(dilation));
     const int64_t m = static_cast<int64_t>(splats.depths.size());
     auto centres = from_vector(splats.centres, {m, 2}, surfels.means.scalar_type());
@@ -155,7 +164,6 @@ torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tens
     auto [offsets, list] = bin<T>(centres, half, camera, from_vector(splats.order, {m}, torch::kInt64), l);
     const Splats<T> view{centres.data_ptr<T>(), splats.conics.data(), splats.opacities.data(),
                          splats.features.data(), half.data_ptr<int64_t>(), kFeatures};
-    out = torch::zeros({cameras * width * height, kFeatures}, surfels.means.options());
     auto transmittance = torch::empty({cameras * width * height}, torch::kFloat64);
     auto last = torch::empty({cameras * width * height}, torch::kInt64);
     composite(view, l, offsets.data_ptr<int64_t>(), list.data_ptr<int64_t>(), out.data_ptr<T>(),
