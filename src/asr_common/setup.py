@@ -26,6 +26,7 @@ setup(
             f'asr_launch = {PACKAGE}.launch_cli:main',
             f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
             f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
+            f'asr_bag_play = {PACKAGE}.bag_player_node:main',
         ],
     },
 )

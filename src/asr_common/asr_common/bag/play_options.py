@@ -1,0 +1,97 @@
+"""``asr_bag_play``'s command line, modelled on ``ros2 bag play``'s."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+from asr_common.bag.playback import TopicFilter, parse_remaps
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+DEFAULT_CLOCK_HZ = 40.0  # ros2 bag play's --clock default
+
+
+class PlayOptions(NamedTuple):
+    """Everything one playback is asked to do."""
+
+    bag: Path
+    rate: float
+    loop: bool
+    start_offset_s: float
+    duration_s: float | None
+    selection: TopicFilter
+    remaps: dict[str, str]
+    clock_hz: float
+    start_paused: bool
+    delay_s: float
+    wait_for: tuple[str, ...]
+    qos_depth: int
+    progress: bool
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f'{text} is not above 0')
+    return value
+
+
+def _not_negative(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f'{text} is below 0')
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='asr_bag_play',
+        description="Play a rosbag2 bag (MCAP or SQLite 3 folder) back over DDS as 'ros2 bag play' does: raw CDR, "
+                    'recorded QoS, latched messages first. Services ~/pause, ~/resume, ~/toggle_paused, '
+                    '~/play_next, ~/is_paused (std_srvs/srv/Trigger). ROS arguments follow --ros-args.',
+    )
+    parser.add_argument('bag', type=Path, help='bag folder')
+    parser.add_argument('-r', '--rate', type=_positive, default=1.0, help='playback speed factor (default 1.0)')
+    parser.add_argument('-l', '--loop', action='store_true', help='play again from the start offset when done')
+    parser.add_argument('--start-offset', type=_not_negative, default=0.0, metavar='S',
+                        help='start S seconds into the bag')
+    parser.add_argument('--duration', type=_positive, default=None, metavar='S', help='play S seconds of the bag')
+    parser.add_argument('--topics', nargs='+', default=[], metavar='TOPIC', help='play only these topics')
+    parser.add_argument('-e', '--regex', default='', help='play topics matching this regular expression too')
+    parser.add_argument('-x', '--exclude-regex', default='', help='leave out topics matching this expression')
+    parser.add_argument('--exclude-topics', nargs='+', default=[], metavar='TOPIC', help='leave out these topics')
+    parser.add_argument('--remap', nargs='+', default=[], metavar='OLD:=NEW', help='publish OLD under NEW')
+    parser.add_argument('--clock', nargs='?', type=_positive, const=DEFAULT_CLOCK_HZ, default=0.0, metavar='HZ',
+                        help=f"publish /clock from the bag's time at HZ (default {DEFAULT_CLOCK_HZ:g}); "
+                             'run the nodes with use_sim_time')
+    parser.add_argument('-p', '--start-paused', action='store_true', help='start paused (~/resume, ~/play_next)')
+    parser.add_argument('-d', '--delay', type=_not_negative, default=0.0, metavar='S',
+                        help='wait S seconds before playing')
+    parser.add_argument('--wait-for', nargs='+', default=[], metavar='TOPIC',
+                        help='start playing once each of these topics has a subscriber')
+    parser.add_argument('--qos-depth', type=int, default=100,
+                        help='history depth of every publisher (default 100, as the simulated bridge offers)')
+    parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
+                        help='show a progress bar (default: when stderr is a terminal)')
+    return parser
+
+
+def parse_play_options(argv: Sequence[str]) -> PlayOptions:
+    """Parse the command line; argparse exits 2 with its message on a bad one."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.qos_depth < 1:
+        parser.error('--qos-depth must be at least 1')
+    try:
+        remaps = parse_remaps(args.remap)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return PlayOptions(
+        bag=args.bag, rate=args.rate, loop=args.loop, start_offset_s=args.start_offset, duration_s=args.duration,
+        selection=TopicFilter(tuple(args.topics), args.regex, tuple(args.exclude_topics), args.exclude_regex),
+        remaps=remaps, clock_hz=args.clock, start_paused=args.start_paused, delay_s=args.delay,
+        wait_for=tuple(args.wait_for), qos_depth=args.qos_depth, progress=args.progress,
+    )

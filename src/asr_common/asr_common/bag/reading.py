@@ -1,0 +1,38 @@
+"""Open a recorded bag for reading, with one clear sentence when it cannot be read."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rosbags.highlevel import AnyReader
+from rosbags.highlevel.anyreader import AnyReaderError
+
+from asr_common.errors import BagError
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+
+@contextmanager
+def open_bag(path: Path | str) -> Iterator[AnyReader]:
+    """An open AnyReader on a rosbag2 folder (MCAP or SQLite 3); BagError when it is not one."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"Bag '{path}' does not exist.")
+    if path.is_dir() and not (path / 'metadata.yaml').is_file():
+        raise BagError(f"'{path}' holds no metadata.yaml, so it is no rosbag2 bag (asr_bag_repair mends one left by a "
+                       'killed recorder).')
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except (AnyReaderError, OSError) as exc:
+        raise BagError(f"'{path}' is not a readable rosbag2 bag: {exc}") from None
+    if not reader.is2:
+        reader.close()
+        raise BagError(f"'{path}' is a ROS 1 bag; only rosbag2 bags (MCAP or SQLite 3 folders) are read.")
+    try:
+        yield reader
+    finally:
+        reader.close()
