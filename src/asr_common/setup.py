@@ -27,6 +27,7 @@ setup(
             f'asr_bag_repair = {PACKAGE}.bag.repair_cli:main',
             f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
             f'asr_bag_play = {PACKAGE}.bag_player_node:main',
+            f'asr_bag_export = {PACKAGE}.bag.export_cli:main',
         ],
     },
 )

@@ -12,6 +12,7 @@ from asr_mapping.rois import Rois, regions_of_interest
 from asr_mapping.voxels import VoxelMap, VoxelState
 
 FLOAT32 = 7  # sensor_msgs/PointField datatype
+GAUSSIAN_ORIENTATION = ('qw', 'qx', 'qy', 'qz')  # the unit quaternion of each surfel, so that a bag's clouds are maps
 
 
 class Cloud(NamedTuple):
@@ -61,6 +62,7 @@ def map_clouds(voxels: VoxelMap, surfels: Surfels, *, roi_max_views: int = 5) ->
         means, opacities = surfels.means.cpu().numpy(), surfels.opacities.cpu().numpy()
         confidences, colours = surfels.confidences.cpu().numpy(), surfels.colours.cpu().numpy()
         scales = surfels.scales.cpu().numpy()
+        quaternions = torch.nn.functional.normalize(surfels.quaternions, dim=1).cpu().numpy().reshape(-1, 4)
         normals = quaternion_matrices(surfels.quaternions).cpu().numpy()[:, :, 2] if len(means) else np.zeros((0, 3))
     rois = regions_of_interest(voxels, means=means, normals=normals, opacities=opacities, confidences=confidences,
                                max_views=roi_max_views)
@@ -72,7 +74,8 @@ def map_clouds(voxels: VoxelMap, surfels: Surfels, *, roi_max_views: int = 5) ->
         'rois': pack({**dict(zip('xyz', roi_centres.T)), **dict(zip(('nx', 'ny', 'nz'), rois.normals.T)),
                       'kind': rois.kinds, 'id': np.arange(len(rois.kinds))}),
         'gaussians': pack({**dict(zip('xyz', means.T)), 'opacity': opacities, 'confidence': confidences,
-                           **dict(zip('rgb', colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1]}),
+                           **dict(zip('rgb', colours.T)), 'scale_u': scales[:, 0], 'scale_v': scales[:, 1],
+                           **dict(zip(GAUSSIAN_ORIENTATION, quaternions.T))}),
     }
     return MapClouds(clouds, len(free), len(occupied), len(frontiers), len(rois.kinds),
                      len(means), rois)

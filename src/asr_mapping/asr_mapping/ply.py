@@ -1,9 +1,5 @@
-"""Surfels as a standard 3DGS PLY (what common splat viewers open) and back.
-
-Per vertex: x y z, nx ny nz, f_dc_0..2 (degree-0 spherical harmonics), opacity
-(logit), scale_0..2 (log; the surfel's third axis gets a tiny scale), rot_0..3
-(w x y z). Binary little-endian.
-"""
+"""Surfels as a standard 3DGS PLY (what common splat viewers open) and back; the layout is
+``asr_common.splat_ply``'s."""
 
 from __future__ import annotations
 
@@ -13,33 +9,18 @@ import numpy as np
 import torch
 
 from asr_common.errors import DataFileError
-from asr_mapping.rasterizer import Surfels, quaternion_matrices
-
-SH_C0 = 0.28209479177387814
-FLAT_SCALE = 1e-4  # metres: the thickness written for a surfel's normal axis
-FIELDS = ['x', 'y', 'z', 'nx', 'ny', 'nz', 'f_dc_0', 'f_dc_1', 'f_dc_2', 'opacity',
-          'scale_0', 'scale_1', 'scale_2', 'rot_0', 'rot_1', 'rot_2', 'rot_3']
+from asr_common.splat_ply import FIELDS, SH_C0, write_splat_ply
+from asr_mapping.rasterizer import Surfels
 
 
 def write_ply(surfels: Surfels, path: Path | str) -> Path:
     """Write ``surfels`` to ``path`` as a 3DGS PLY."""
-    path = Path(path)
     with torch.no_grad():
-        q = torch.nn.functional.normalize(surfels.quaternions, dim=1)
-        normals = quaternion_matrices(q)[:, :, 2]
-        opacity = surfels.opacities.clamp(1e-6, 1 - 1e-6)
-        columns = [
-            surfels.means, normals, (surfels.colours - 0.5) / SH_C0, torch.log(opacity / (1 - opacity))[:, None],
-            torch.log(surfels.scales), torch.full_like(surfels.scales[:, :1], np.log(FLAT_SCALE)), q,
-        ]
-        widths = (3, 3, 3, 1, 2, 1, 4)  # an empty map still has the 17 columns (reshape cannot infer them from 0 rows)
-        data = torch.cat([c.reshape(len(q), w).float() for c, w in zip(columns, widths)], 1).cpu().numpy().astype('<f4')
-    header = 'ply\nformat binary_little_endian 1.0\n' + f'element vertex {len(data)}\n'
-    header += ''.join(f'property float {name}\n' for name in FIELDS) + 'end_header\n'
-    with path.open('wb') as out:
-        out.write(header.encode('ascii'))
-        out.write(data.tobytes())
-    return path
+        return write_splat_ply(
+            path, means=surfels.means.cpu().numpy(), quaternions=surfels.quaternions.cpu().numpy(),
+            scales=surfels.scales.cpu().numpy(), colours=surfels.colours.cpu().numpy(),
+            opacities=surfels.opacities.cpu().numpy(),
+        )
 
 
 def read_ply(path: Path | str) -> Surfels:

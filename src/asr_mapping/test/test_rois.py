@@ -63,7 +63,8 @@ def test_map_clouds_carry_named_fields_and_counts() -> None:
     maps = map_clouds(grid, surfels)
     assert maps.num_gaussians == 3 and maps.num_frontiers == len(grid.frontiers())
     gaussians = unpack(maps.clouds['gaussians'])
-    assert list(gaussians) == ['x', 'y', 'z', 'opacity', 'confidence', 'r', 'g', 'b', 'scale_u', 'scale_v']
+    assert list(gaussians) == ['x', 'y', 'z', 'opacity', 'confidence', 'r', 'g', 'b', 'scale_u', 'scale_v',
+                              'qw', 'qx', 'qy', 'qz']
     assert np.allclose(gaussians['opacity'], 0.9)
     rois = unpack(maps.clouds['rois'])
     assert len(rois['id']) == maps.num_rois and np.array_equal(rois['id'], np.arange(maps.num_rois))

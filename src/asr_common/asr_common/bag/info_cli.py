@@ -11,7 +11,9 @@ from asr_common.errors import BagError
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog='asr_bag_info', description='Print the size, duration and per-topic message counts of a rosbag2 bag.'
+        prog='asr_bag_info',
+        description="Print a rosbag2 bag's size, start, end and duration, and per topic its type, message count, "
+                    'mean rate and first and last message time (ros2 bag info with rates).',
     )
     parser.add_argument('bag', nargs='+', help='bag folder(s)')
     args = parser.parse_args(argv)
@@ -21,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
             print(format_summary(summarize_bag(bag)))
         except BagError as exc:
             print(f'asr_bag_info: {exc}', file=sys.stderr)
-            status = 1
+            status = 2
     return status
 
 
