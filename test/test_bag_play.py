@@ -21,6 +21,7 @@ from ros_watch import Watcher  # noqa: E402
 from asr_common.bag.topics import import_message_class  # noqa: E402
 
 SAMPLE = ROOT / 'bags' / 'sample_episode'
+RATE = 10.0
 VOLATILE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
@@ -66,12 +67,13 @@ def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) ->
     recorder = start(recorder_argv(output=copy, topics=[f'{t} {m}' for t, m in types.items()]),
                      log=tmp_path / 'recorder.log')
     wait_for_text(recorder, 'Recording')
-    player = subprocess.run(['asr_bag_play', str(SAMPLE), '--rate', '50', '--wait-for', *types],
+    player = subprocess.run(['asr_bag_play', str(SAMPLE), '--rate', str(RATE), '--wait-for', *types],
                             capture_output=True, text=True, timeout=300)
     assert player.returncode == 0, player.stderr
-    assert 'Played 918 messages' in player.stderr
+    original = recorded(SAMPLE)
+    assert f'Played {sum(len(m) for m in original.values())} messages' in player.stderr
     assert stop(recorder) == 0, recorder.output()
-    original, replayed = recorded(SAMPLE), recorded(copy)
+    replayed = recorded(copy)
     assert {t: [raw for _, raw in m] for t, m in replayed.items()} == {t: [raw for _, raw in m]
                                                                      for t, m in original.items()}
     with AnyReader([SAMPLE]) as before, AnyReader([copy]) as after:
@@ -79,19 +81,19 @@ def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) ->
             return {c.topic: {(q.reliability, q.durability) for q in c.ext.offered_qos_profiles}
                     for c in reader.connections}
         assert qos(after) == qos(before)
-    # the pace: at rate 50 the copy spans the original's span / 50 (latency and discovery aside)
+    # the pace: the copy spans the original's span / RATE (latency aside)
     span = (max(s for m in original.values() for s, _ in m) - min(s for m in original.values() for s, _ in m)) / 1e9
     copy_span = (max(s for m in replayed.values() for s, _ in m) - min(s for m in replayed.values() for s, _ in m))
-    assert span / 50 * 0.8 < copy_span / 1e9 < span / 50 * 1.5 + 1.0
+    assert span / RATE * 0.8 < copy_span / 1e9 < span / RATE * 1.5 + 1.0
 
 
 def test_a_start_offset_sends_the_latched_topics_last_messages_first(tmp_path: Path, ros: RawWatcher) -> None:
     original = recorded(SAMPLE)
-    offset_s = 150.0
+    offset_s = 12.0
     start_ns = min(s for m in original.values() for s, _ in m) + int(offset_s * 1e9)
     ros.subscribe('/graph', 'asr_msgs/msg/TopoGraph')  # volatile: it sees only what is sent after it joined
     ros.subscribe('/replayed_goal', 'geometry_msgs/msg/PoseStamped')
-    player = start(['asr_bag_play', str(SAMPLE), '--rate', '20', '--start-offset', str(offset_s),
+    player = start(['asr_bag_play', str(SAMPLE), '--rate', '5', '--start-offset', str(offset_s),
                     '--topics', '/graph', '/goal', '--remap', '/goal:=/replayed_goal',
                     '--wait-for', '/graph', '/replayed_goal'], log=tmp_path / 'player.log')
     ros.spin_until(lambda: player.process.poll() is not None, timeout=120)
@@ -108,7 +110,7 @@ def test_a_start_offset_sends_the_latched_topics_last_messages_first(tmp_path: P
 def test_pause_play_next_and_resume_steer_the_playback(tmp_path: Path, ros: RawWatcher) -> None:
     original = recorded(SAMPLE)['/goal']
     ros.subscribe('/goal', 'geometry_msgs/msg/PoseStamped')
-    player = start(['asr_bag_play', str(SAMPLE), '--rate', '20', '--topics', '/goal', '--start-paused',
+    player = start(['asr_bag_play', str(SAMPLE), '--rate', '5', '--topics', '/goal', '--start-paused',
                     '--wait-for', '/goal'], log=tmp_path / 'player.log')
     clients = {name: ros.node.create_client(Trigger, f'/asr_bag_play/{name}')
                for name in ('is_paused', 'play_next', 'resume', 'pause', 'toggle_paused')}
@@ -131,7 +133,7 @@ def test_clock_loop_and_sigint(tmp_path: Path, ros: RawWatcher) -> None:
     subscription = ros.node.create_subscription(
         Clock, '/clock', lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 10)
     ros.subscribe('/goal', 'geometry_msgs/msg/PoseStamped')
-    player = start(['asr_bag_play', str(SAMPLE), '--rate', '50', '--topics', '/goal', '/clock', '--clock', '100',
+    player = start(['asr_bag_play', str(SAMPLE), '--rate', '10', '--topics', '/goal', '/clock', '--clock', '100',
                     '--loop', '--wait-for', '/goal'], log=tmp_path / 'player.log')
     goals = len(recorded(SAMPLE)['/goal'])
     ros.spin_until(lambda: len(ros.received['/goal']) > 2 * goals, timeout=120)  # it loops
@@ -149,6 +151,7 @@ def test_clock_loop_and_sigint(tmp_path: Path, ros: RawWatcher) -> None:
     ([str(SAMPLE), '--topics', '/tf'], "Topic '/tf' is not in the bag"),
     ([str(SAMPLE), '--regex', '(('], 'is not a regular expression'),
     ([str(SAMPLE), '--start-offset', '1000'], "lies after the bag's end"),
+    ([str(SAMPLE), '--wait-for', '/a@0'], 'is not TOPIC or TOPIC@N'),
 ])
 def test_a_bad_bag_or_topic_is_one_sentence_and_exit_2(argv: list[str], sentence: str) -> None:
     result = subprocess.run(['asr_bag_play', *argv], capture_output=True, text=True, timeout=60)

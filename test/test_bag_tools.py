@@ -49,7 +49,9 @@ def test_info_prints_each_topics_count_rate_and_span() -> None:
         assert float(first) == pytest.approx((min(times) - start) / 1e9, abs=0.006)
         assert float(last) == pytest.approx((max(times) - start) / 1e9, abs=0.006)
         assert '/msg/' in msgtype
-    assert 'Duration:  204.75 s' in result.stdout and 'Messages:  918' in result.stdout
+    end = max(max(s) for s in stamps.values())
+    assert f'Duration:  {(end - start) / 1e9:.2f} s' in result.stdout
+    assert f'Messages:  {sum(len(s) for s in stamps.values())}' in result.stdout
 
 
 def test_export_writes_images_clouds_graphs_and_tables(tmp_path: Path) -> None:
@@ -67,10 +69,11 @@ def test_export_writes_images_clouds_graphs_and_tables(tmp_path: Path) -> None:
     assert len(np.unique(depth.reshape(-1, 3), axis=0)) > 1
     with (out / 'episode_status.csv').open() as stream:
         rows = list(csv.DictReader(stream))
-    assert len(rows) == 30 and int(rows[-1]['frames_used']) > int(rows[0]['frames_used'])
+    assert len(rows) == (len(stamps['/episode_status']) + 1) // 2
+    assert int(rows[-1]['frames_used']) > int(rows[0]['frames_used'])
     assert 'REASON_BUDGET' not in rows[0] and rows[0]['log_time_ns'] == str(stamps['/episode_status'][0])
     with (out / 'decision_record.csv').open() as stream:
-        assert len(list(csv.DictReader(stream))) == 5
+        assert len(list(csv.DictReader(stream))) == (len(stamps['/decision_record']) + 1) // 2
     graph = json.loads(sorted((out / 'graph').glob('*.json'))[0].read_text())
     assert graph['graph_kind'] and len(graph['node_positions']) > 0
     occupancy = sorted((out / 'occupancy').glob('*.ply'))[0].read_bytes()

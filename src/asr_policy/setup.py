@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.yaml')),
         (f'share/{PACKAGE}/checkpoints', glob('checkpoints/*.pt')),  # the shipped models of the learned policy
     ],
     install_requires=['setuptools'],

@@ -11,8 +11,10 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from contextlib import ExitStack
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -20,7 +22,7 @@ from std_srvs.srv import Trigger
 from tqdm import tqdm
 
 from asr_common import node_runtime
-from asr_common.bag.play_options import PlayOptions, parse_play_options
+from asr_common.bag.play_options import PARAMETER_OPTIONS, PlayOptions, parse_play_options
 from asr_common.bag.playback import (
     PlaybackClock,
     PlayedTopic,
@@ -42,10 +44,11 @@ _NS = 1_000_000_000
 class BagPlayer(Node):
     """Publishers for a bag's selected topics, the steering services and the optional /clock."""
 
-    def __init__(self, reader, options: PlayOptions) -> None:
+    def __init__(self, argv: list[str]) -> None:
         super().__init__('asr_bag_play')
-        self._reader = reader
-        self._options = options
+        self.options = options = parse_play_options(argv, self._given_parameters())
+        self._bag = ExitStack()
+        self._reader = reader = self._bag.enter_context(open_bag(options.bag))
         self._window = play_window(bag_start_ns=reader.start_time, bag_end_ns=reader.end_time,
                                    start_offset_s=options.start_offset_s, duration_s=options.duration_s)
         self._played = self._choose_topics()
@@ -55,7 +58,9 @@ class BagPlayer(Node):
                                                node_runtime.to_rclpy_qos(t.qos))
             for t in self._played.values()
         }
-        self.clock = PlaybackClock(start_ns=self._window.start_ns, rate=options.rate, paused=options.start_paused)
+        # held until playing starts (after --delay and --wait-for); ~/resume or the start lets it run
+        self.clock = PlaybackClock(start_ns=self._window.start_ns, rate=options.rate, paused=True,
+                                   limit_ns=self._window.stop_ns)
         self._steering = [
             self.create_service(Trigger, f'~/{name}', callback)
             for name, callback in (('pause', self._on_pause), ('resume', self._on_resume),
@@ -73,18 +78,27 @@ class BagPlayer(Node):
                 + f' ({t.msgtype}, {t.qos.reliability.name.lower()}, {t.qos.durability.name.lower()})'
             )
 
+    def _given_parameters(self) -> dict[str, object]:
+        """The options given as ROS parameters (a launch file's or -p NAME:=VALUE), by name."""
+        any_type = ParameterDescriptor(dynamic_typing=True)
+        given = {name: self.declare_parameter(name, None, any_type).value for name in PARAMETER_OPTIONS}
+        return {name: value for name, value in given.items() if value is not None}
+
+    def close(self) -> None:
+        self._bag.close()
+
     def _choose_topics(self) -> dict[str, PlayedTopic]:
         by_topic = {c.topic: c for c in self._reader.connections}
-        chosen = select_topics(sorted(by_topic), self._options.selection)
-        if self._options.clock_hz and '/clock' in chosen:
+        chosen = select_topics(sorted(by_topic), self.options.selection)
+        if self.options.clock_hz and '/clock' in chosen:
             chosen.remove('/clock')
             self.get_logger().info("Not playing the bag's own '/clock': --clock publishes it from the bag's time.")
         chosen = [t for t in chosen if self._installed(t, by_topic[t].msgtype)]
         if not chosen:
             raise BagError('No topic of the bag is left to play: none of their message types is installed.')
         return {
-            topic: PlayedTopic(topic, self._options.remaps.get(topic, topic), by_topic[topic].msgtype,
-                               playback_qos(by_topic[topic].ext.offered_qos_profiles, depth=self._options.qos_depth))
+            topic: PlayedTopic(topic, self.options.remaps.get(topic, topic), by_topic[topic].msgtype,
+                               playback_qos(by_topic[topic].ext.offered_qos_profiles, depth=self.options.qos_depth))
             for topic in chosen
         }
 
@@ -92,7 +106,7 @@ class BagPlayer(Node):
         try:
             import_message_class(msgtype)
         except ConfigError as exc:
-            if topic in {f"/{t.lstrip('/')}" for t in self._options.selection.topics}:
+            if topic in {f"/{t.lstrip('/')}" for t in self.options.selection.topics}:
                 raise
             self.get_logger().warning(f"Not playing '{topic}': {exc}")
             return False
@@ -129,25 +143,29 @@ class BagPlayer(Node):
         return self._answer(response, success=self.clock.paused, message='paused' if self.clock.paused else 'playing')
 
     def wait_for_subscribers(self, stop: threading.Event) -> bool:
-        """Block until every ``--wait-for`` topic has a subscriber; False when stopped first."""
-        for topic in self._options.wait_for:
-            while not stop.is_set() and self.count_subscribers(topic) == 0:
+        """Block until every ``--wait-for`` topic has its subscribers; False when stopped first."""
+        for topic, count in self.options.wait_for:
+            if self.count_subscribers(topic) < count:
+                self.get_logger().info(f"Waiting for {count} subscriber(s) of '{topic}'")
+            while not stop.is_set() and self.count_subscribers(topic) < count:
                 stop.wait(0.05)
         return not stop.is_set()
 
     def play(self) -> bool:
         """Play the window once (or until stopped, with --loop); False when stopped early."""
+        if not self.options.start_paused:
+            self.clock.resume()
         while True:
             if not self._play_pass():
                 return False
-            if not self._options.loop:
+            if not self.options.loop:
                 return True
 
     def _play_pass(self) -> bool:
         self.clock.jump(self._window.start_ns)
         self._send_latched_preamble()
         span_s = (self._window.stop_ns - self._window.start_ns) / _NS
-        hide = None if self._options.progress is None else not self._options.progress  # None: when not a terminal
+        hide = None if self.options.progress is None else not self.options.progress  # None: when not a terminal
         with tqdm(total=round(span_s, 2), unit='s', desc='bag time', disable=hide, leave=False) as bar:
             shown = self._window.start_ns
             for connection, stamp, raw in self._reader.messages(connections=self._connections,
@@ -170,7 +188,7 @@ class BagPlayer(Node):
             return
         before = ((c.topic, stamp, raw) for c, stamp, raw in
                   self._reader.messages(connections=latched, stop=self._window.start_ns))
-        preamble = latched_preamble(before, depth=self._options.qos_depth)
+        preamble = latched_preamble(before, depth=self.options.qos_depth)
         for topic, _, raw in preamble:
             self._topic_publishers[topic].publish(raw)
         self.sent += len(preamble)
@@ -181,23 +199,25 @@ class BagPlayer(Node):
         return node_runtime.flush(self._topic_publishers.values())
 
 
-def _play(options: PlayOptions, ros_args: list[str]) -> None:
+def _play(argv: list[str], ros_args: list[str]) -> None:
     stop = node_runtime.init(['asr_bag_play', *ros_args])
+    player = None
     try:
-        with open_bag(options.bag) as reader:
-            player = BagPlayer(reader, options)
-            executor = SingleThreadedExecutor()
-            executor.add_node(player)
-            spinner = threading.Thread(target=executor.spin, daemon=True)
-            spinner.start()
-            threading.Thread(target=lambda: (stop.wait(), player.clock.stop()), daemon=True).start()
-            try:
-                _play_and_report(player, options, stop)
-            finally:
-                executor.shutdown()
-                spinner.join()
-                player.destroy_node()
+        player = BagPlayer(argv)
+        executor = SingleThreadedExecutor()
+        executor.add_node(player)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        threading.Thread(target=lambda: (stop.wait(), player.clock.stop()), daemon=True).start()
+        try:
+            _play_and_report(player, player.options, stop)
+        finally:
+            executor.shutdown()
+            spinner.join()
     finally:
+        if player is not None:
+            player.close()
+            player.destroy_node()
         rclpy.try_shutdown()
 
 
@@ -221,8 +241,8 @@ def _play_and_report(player: BagPlayer, options: PlayOptions, stop: threading.Ev
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
-    options = parse_play_options(argv[: len(argv) - len(ros_args)])
-    return run_command('asr_bag_play', lambda: _play(options, ros_args))
+    own = argv[: len(argv) - len(ros_args)]  # parsed with the node's parameters: argparse exits 2 on a bad one
+    return run_command('asr_bag_play', lambda: _play(own, ros_args))
 
 
 if __name__ == '__main__':

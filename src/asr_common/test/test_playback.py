@@ -104,6 +104,9 @@ def test_the_clock_runs_at_the_rate_and_stands_still_while_paused() -> None:
     assert clock.bag_ns() == 1_000 + 4_000_000_000
     clock.jump(42)
     assert clock.bag_ns() == 42
+    limited = PlaybackClock(start_ns=0, rate=1.0, limit_ns=5_000_000_000, now=now)
+    now.t += 60.0
+    assert limited.bag_ns() == 5_000_000_000  # it stops at the end of what is played
     assert clock.wait_until(42) is Wake.REACHED
     with pytest.raises(ConfigError):
         PlaybackClock(start_ns=0, rate=0.0)
@@ -148,9 +151,22 @@ def test_the_command_line_takes_ros2_bag_play_options() -> None:
 
 
 @pytest.mark.parametrize('argv', [['bags/x', '-r', '0'], ['bags/x', '--start-offset', '-1'],
-                                  ['bags/x', '--remap', 'nothing'], ['bags/x', '--qos-depth', '0'], []])
+                                  ['bags/x', '--remap', 'nothing'], ['bags/x', '--qos-depth', '0'], [],
+                                  ['bags/x', '--wait-for', '/a@0'], ['bags/x', '--wait-for', '/a@x']])
 def test_bad_options_exit_with_status_2(argv: list[str], capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(SystemExit) as exit_info:
         parse_play_options(argv)
     assert exit_info.value.code == 2
     assert 'error:' in capsys.readouterr().err
+
+
+def test_ros_parameters_set_what_the_options_set_and_win_over_them() -> None:
+    options = parse_play_options(['bags/x', '--rate', '2'], {
+        'rate': 5.0, 'loop': True, 'topics': ['/a', ''], 'clock': 20.0, 'wait_for': ['/a'], 'start_offset': 1.5})
+    assert (options.rate, options.loop, options.clock_hz, options.start_offset_s) == (5.0, True, 20.0, 1.5)
+    assert options.selection.topics == ('/a',) and options.wait_for == (('/a', 1),)
+    assert parse_play_options(['bags/x', '--wait-for', 'b@3', '/c']).wait_for == (('/b', 3), ('/c', 1))
+    assert str(parse_play_options([], {'bag': 'bags/y'}).bag) == 'bags/y'
+    assert str(parse_play_options(['bags/x'], {'bag': 'bags/y', 'loop': False}).bag) == 'bags/y'
+    with pytest.raises(SystemExit):
+        parse_play_options(['bags/x'], {'rate': -1.0})

@@ -124,6 +124,10 @@ class PolicyLoop:
         status = self.status
         if self.waiting is Waiting.START:
             return self._ask()
+        if status.motion == EpisodeStatus.MOTION_IDLE and status.frames_used >= status.frame_budget > 0:
+            # Live, this is the end of the last motion; in a replay the recorded budget may run out
+            # while a graph or a motion of ours is still awaited, and no later status will come.
+            return self._end(terminal=False, why=f'the frame budget of {status.frame_budget} frames is spent')
         if self.waiting is not Waiting.MOTION or not self._motion_over(status):
             return []
         actions: list[Action] = []

@@ -150,13 +150,14 @@ def test_sample_scales_rewards_and_marks_terminal_transitions(sample_set) -> Non
     assert batch.actions.shape == batch.rewards.shape == batch.dones.shape == (16,)
     assert batch.states.features.shape[0] == batch.next_states.features.shape[0] == 16
     assert batch.states.bev.shape == (16, 10, BEV_SIZE, BEV_SIZE) and batch.dones.sum() == 0
-    by_outcome = {(t.action, round(t.reward, 4)): t for t in sample_set}
-    assert len(by_outcome) == len(sample_set)  # each transition told apart by its action and reward
+    by_outcome: dict[tuple[int, float], list] = {}
+    for t in sample_set:  # the transitions a drawn action and scaled reward can be
+        by_outcome.setdefault((t.action, round(t.reward, 4)), []).append(t)
     for b, (action, scaled) in enumerate(zip(batch.actions.tolist(), batch.rewards.tolist())):
-        drawn = by_outcome[(action, round(scaled * 50.0, 4))]
-        nodes = len(drawn.next_state.positions)
-        assert int(batch.next_states.node_mask[b].sum()) == nodes
-        np.testing.assert_allclose(batch.next_states.features[b, :nodes].numpy(), drawn.next_state.features, atol=1e-6)
+        nodes = int(batch.next_states.node_mask[b].sum())
+        assert any(len(t.next_state.positions) == nodes and np.allclose(
+            batch.next_states.features[b, :nodes].numpy(), t.next_state.features, atol=1e-6)
+            for t in by_outcome[(action, round(scaled * 50.0, 4))])
     assert batch.states.candidate_mask[np.arange(16), batch.actions].all()  # the expert chose reachable candidates
     first = sample_set[0]
     terminal = first._replace(terminal=True, next_state=None, reward=100.0 - first.travel_cost)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from asr_common.bag.playback import TopicFilter, parse_remaps
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Mapping, Sequence
 
 DEFAULT_CLOCK_HZ = 40.0  # ros2 bag play's --clock default
 
@@ -27,9 +27,43 @@ class PlayOptions(NamedTuple):
     clock_hz: float
     start_paused: bool
     delay_s: float
-    wait_for: tuple[str, ...]
+    wait_for: tuple[tuple[str, int], ...]  # (topic, subscribers to wait for)
     qos_depth: int
     progress: bool
+
+
+# ROS parameters of the player node and the options they stand for, so that a launch file or a
+# parameter file sets what the command line sets (a parameter given wins over the option).
+PARAMETER_OPTIONS = {
+    'bag': '', 'rate': '--rate', 'loop': '--loop', 'start_offset': '--start-offset', 'duration': '--duration',
+    'topics': '--topics', 'regex': '--regex', 'exclude_topics': '--exclude-topics',
+    'exclude_regex': '--exclude-regex', 'remap': '--remap', 'clock': '--clock', 'start_paused': '--start-paused',
+    'delay': '--delay', 'wait_for': '--wait-for', 'qos_depth': '--qos-depth',
+}
+
+
+def parameter_argv(values: Mapping[str, object]) -> list[str]:
+    """Command-line words for the parameters that were given (``PARAMETER_OPTIONS``' names), the bag aside."""
+    words: list[str] = []
+    for name, value in values.items():
+        option = PARAMETER_OPTIONS[name]
+        if name == 'bag':
+            continue
+        if isinstance(value, bool):
+            words += [option] if value else []
+        elif isinstance(value, (list, tuple)):
+            items = [str(v) for v in value if str(v)]
+            words += [option, *items] if items else []
+        else:
+            words += [option, str(value)]
+    return words
+
+
+def _wait_for(text: str) -> tuple[str, int]:
+    topic, sep, count = text.partition('@')
+    if not topic or (sep and not count.isdigit()) or (sep and int(count) < 1):
+        raise argparse.ArgumentTypeError(f"'{text}' is not TOPIC or TOPIC@N with N at least 1")
+    return (topic if topic.startswith('/') else f'/{topic}', int(count) if sep else 1)
 
 
 def _positive(text: str) -> float:
@@ -53,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'recorded QoS, latched messages first. Services ~/pause, ~/resume, ~/toggle_paused, '
                     '~/play_next, ~/is_paused (std_srvs/srv/Trigger). ROS arguments follow --ros-args.',
     )
-    parser.add_argument('bag', type=Path, help='bag folder')
+    parser.add_argument('bag', type=Path, nargs='?', default=None, help='bag folder (or -p bag:=PATH after --ros-args)')
     parser.add_argument('-r', '--rate', type=_positive, default=1.0, help='playback speed factor (default 1.0)')
     parser.add_argument('-l', '--loop', action='store_true', help='play again from the start offset when done')
     parser.add_argument('--start-offset', type=_not_negative, default=0.0, metavar='S',
@@ -70,8 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('-p', '--start-paused', action='store_true', help='start paused (~/resume, ~/play_next)')
     parser.add_argument('-d', '--delay', type=_not_negative, default=0.0, metavar='S',
                         help='wait S seconds before playing')
-    parser.add_argument('--wait-for', nargs='+', default=[], metavar='TOPIC',
-                        help='start playing once each of these topics has a subscriber')
+    parser.add_argument('--wait-for', nargs='+', type=_wait_for, default=[], metavar='TOPIC[@N]',
+                        help='start playing once each of these topics has a subscriber (N subscribers)')
     parser.add_argument('--qos-depth', type=int, default=100,
                         help='history depth of every publisher (default 100, as the simulated bridge offers)')
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
@@ -79,10 +113,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def parse_play_options(argv: Sequence[str]) -> PlayOptions:
-    """Parse the command line; argparse exits 2 with its message on a bad one."""
+def parse_play_options(argv: Sequence[str], parameters: Mapping[str, object] | None = None) -> PlayOptions:
+    """Parse the command line, then the ROS parameters given over it; argparse exits 2 with its message on a bad one."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if parameters:
+        bag = parameters.get('bag') or args.bag
+        args = parser.parse_args([*([str(bag)] if bag else []), *parameter_argv(parameters)], namespace=args)
+    if args.bag is None:
+        parser.error('no bag given: name it first, or as the parameter bag (--ros-args -p bag:=PATH)')
     if args.qos_depth < 1:
         parser.error('--qos-depth must be at least 1')
     try:

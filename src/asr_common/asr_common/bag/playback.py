@@ -129,13 +129,15 @@ class PlaybackClock:
     Waiters (``wait_until``) wake on every change, so a pause or stop takes effect at once.
     """
 
-    def __init__(self, *, start_ns: int, rate: float, paused: bool = False,
+    def __init__(self, *, start_ns: int, rate: float, paused: bool = False, limit_ns: int | None = None,
                  now: Callable[[], float] = time.monotonic) -> None:
+        """``limit_ns``: the bag time stops there (the end of what is played), so /clock never runs past it."""
         if not rate > 0:
             raise ConfigError(f'The rate must be above 0, not {rate}.')
         self._now = now
         self._rate = rate
         self._anchor_ns = start_ns
+        self._limit_ns = limit_ns
         self._anchor_wall = now()
         self._paused = paused
         self._stopped = False
@@ -154,7 +156,8 @@ class PlaybackClock:
     def _bag_ns_locked(self) -> int:
         if self._paused:
             return self._anchor_ns
-        return self._anchor_ns + int((self._now() - self._anchor_wall) * self._rate * _NS)
+        running = self._anchor_ns + int((self._now() - self._anchor_wall) * self._rate * _NS)
+        return running if self._limit_ns is None else min(running, max(self._limit_ns, self._anchor_ns))
 
     def _reanchor(self, bag_ns: int, *, paused: bool) -> None:
         self._anchor_ns = bag_ns

@@ -1,0 +1,28 @@
+# The recorder of replay.yaml: the recorder's list, with the policy's advice in place of plan and goal.
+episode_recorder:
+  ros__parameters:
+    output: "bags/replay_%Y%m%d_%H%M%S"
+    topics:
+      - "rgb/image_raw sensor_msgs/msg/Image"
+      - "rgb/camera_info sensor_msgs/msg/CameraInfo"
+      - "depth_to_rgb/image_raw sensor_msgs/msg/Image"
+      - "depth_to_rgb/camera_info sensor_msgs/msg/CameraInfo"
+      - "points2 sensor_msgs/msg/PointCloud2"
+      - "camera_pose geometry_msgs/msg/PoseStamped"
+      - "odom nav_msgs/msg/Odometry"
+      - "/clock rosgraph_msgs/msg/Clock"
+      - "episode_status asr_msgs/msg/EpisodeStatus"
+      - "map_updated asr_msgs/msg/MapUpdated"
+      - "occupancy sensor_msgs/msg/PointCloud2"
+      - "free_space sensor_msgs/msg/PointCloud2"
+      - "frontiers sensor_msgs/msg/PointCloud2"
+      - "rois sensor_msgs/msg/PointCloud2"
+      - "gaussians sensor_msgs/msg/PointCloud2"
+      - "decision_request asr_msgs/msg/DecisionRequest"
+      - "graph asr_msgs/msg/TopoGraph"
+      - "bev asr_msgs/msg/BevImage"
+      - "graph_markers visualization_msgs/msg/MarkerArray"
+      - "goal_pose geometry_msgs/msg/PoseStamped"
+      - "decision_record asr_msgs/msg/DecisionRecord"
+      - "advice/plan nav_msgs/msg/Path"
+      - "advice/goal geometry_msgs/msg/PoseStamped"
