@@ -24,7 +24,7 @@ from processes import SUPPORT, start, stop, wait_for_text  # noqa: E402
 
 BLOCKED = SUPPORT / 'robot_side' / 'blocked'
 ROBOT_EXECUTABLES = ['mapping', 'skeleton', 'policy', 'episode_recorder', 'asr_launch', 'asr_bag_info',
-                     'asr_bag_repair', 'asr_bag_play', 'asr_bag_export']
+                     'asr_bag_repair', 'asr_bag_play', 'asr_bag_export', 'camera_pose', 'nav_monitor']
 
 
 def robot_environment() -> dict[str, str]:

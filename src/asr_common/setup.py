@@ -28,6 +28,7 @@ setup(
             f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
             f'asr_bag_play = {PACKAGE}.bag_player_node:main',
             f'asr_bag_export = {PACKAGE}.bag.export_cli:main',
+            f'camera_pose = {PACKAGE}.camera_pose_node:main',
         ],
     },
 )

@@ -13,6 +13,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>asr_mapping</exec_depend>  <!-- the headless runner and evaluation only; the policy node does not import it -->
   <exec_depend>asr_skeleton</exec_depend>  <!-- the headless runner only -->

@@ -23,6 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         f'policy = {PACKAGE}.policy_node:main',
+        f'nav_monitor = {PACKAGE}.nav_monitor_node:main',
         f'asr_headless = {PACKAGE}.headless_cli:main',
         f'asr_evaluate = {PACKAGE}.evaluate_cli:main',
         f'asr_collect = {PACKAGE}.collect_cli:main',

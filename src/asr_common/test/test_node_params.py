@@ -9,7 +9,7 @@ import pytest
 from asr_common.node_params import Param, declare, help_text, wants_help
 
 EXECUTABLES = ['episode_recorder', 'demo_publisher', 'asr_launch', 'asr_bag_repair', 'asr_bag_info', 'asr_bag_play',
-               'asr_bag_export']
+               'asr_bag_export', 'camera_pose']
 
 
 def test_wants_help_only_before_ros_args() -> None:

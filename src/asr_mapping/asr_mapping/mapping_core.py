@@ -49,6 +49,16 @@ def part_value(kind: str, msg) -> object:
     raise KeyError(f'{kind!r} is not one of {", ".join(PART_KINDS)}')
 
 
+def is_keyframe(frame: Frame, last: Frame | None, *, step: float) -> bool:
+    """Whether ``frame`` is taken: always with ``step`` 0, else once the camera moved ``step`` metres or turned
+    ``step`` radians since the ``last`` frame taken."""
+    if step <= 0 or last is None:
+        return True
+    turned = np.arccos(np.clip((np.trace(last.rotation.T @ frame.rotation) - 1.0) / 2.0, -1.0, 1.0))
+    step -= 1e-6  # a simulated robot's 0.3 m step must count as 0.3 m
+    return bool(np.linalg.norm(frame.position - last.position) >= step or turned >= step)
+
+
 class MappingCore:
     """Holds the mapper, the frames waiting for their parts or for integration, and the drop count."""
 
@@ -59,6 +69,8 @@ class MappingCore:
                                          slop_ns=int(config.sync_slop * 1e9), hold_ns=int(config.sync_timeout * 1e9))
         self._queue: deque[Frame] = deque()
         self.dropped = 0
+        self.skipped = 0  # complete frames too near the last one taken (keyframe_step)
+        self._last_taken: Frame | None = None
         self._stamp: int | None = None
         self._updated: MapUpdated | None = None
 
@@ -94,8 +106,11 @@ class MappingCore:
             if isinstance(result, FrameError):
                 self.dropped += 1
                 reasons.append(str(result))
-            else:
+            elif is_keyframe(result, self._last_taken, step=self.config.keyframe_step):
+                self._last_taken = result
                 self._queue.append(result)
+            else:
+                self.skipped += 1
         return reasons
 
     def drop_update(self) -> MapUpdated:

@@ -19,13 +19,25 @@ from asr_msgs.msg import MapUpdated
 from asr_msgs.srv import SaveMap, ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
 from asr_common import names, node_runtime
+from asr_common.errors import ConfigError
 from asr_common.node_params import declare
 from asr_common.threads import limit_threads, resolve
 from asr_mapping.mapping_core import MapOutput, MappingCore
 from asr_mapping.params import PARAMS, mapping_config
+
+
+def sensor_qos(kind: str) -> QoSProfile:
+    """The camera subscriptions' QoS: latched for the simulator and bags, reliable or best effort for a driver."""
+    if kind == 'latched':
+        return node_runtime.reliable_latched(200)
+    if kind in ('reliable', 'best_effort'):
+        policy = ReliabilityPolicy.RELIABLE if kind == 'reliable' else ReliabilityPolicy.BEST_EFFORT
+        return QoSProfile(depth=30, reliability=policy)
+    raise ConfigError(f"sensor_qos '{kind}' is not latched, reliable or best_effort.")
 
 
 class MappingNode(Node):
@@ -36,7 +48,7 @@ class MappingNode(Node):
         self.p = p = declare(self, PARAMS)
         threads = limit_threads(resolve(p['threads'], spare=1))
         self.core = MappingCore(mapping_config(p))
-        sensors = node_runtime.reliable_latched(200)
+        sensors = sensor_qos(p['sensor_qos'])
         for kind, topic, kind_type in (('colour', 'colour_topic', Image), ('depth', 'depth_topic', Image),
                                        ('info', 'info_topic', CameraInfo), ('pose', 'pose_topic', PoseStamped)):
             self.create_subscription(kind_type, p[topic], lambda m, k=kind: self._on_part(k, m), sensors)

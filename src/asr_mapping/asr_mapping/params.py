@@ -30,6 +30,13 @@ PARAMS = {
     'device': Param('auto', 'torch device: auto (CUDA when present), cpu or cuda[:N]'),
     'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
     'sync_slop': Param(0.01, 'seconds depth and camera info may be away from the colour image they pair with'),
+    'sensor_qos': Param('latched', "subscriptions of the camera topics: 'latched' (reliable, transient local, 200 "
+                        "deep: no frame of the simulator or a bag is lost), 'reliable' (volatile: a driver's default "
+                        "publishers, the Azure Kinect's) or 'best_effort' (matches any publisher, but large images "
+                        'lose fragments on the way)'),
+    'keyframe_step': Param(0.0, 'above 0: integrate a frame only once the camera moved this many metres or turned this '
+                           'many radians since the last one taken (a real camera at 30 Hz); 0: every frame (the '
+                           "simulator's, one per robot step)"),
     'sync_timeout': Param(30.0, 'seconds a frame waits for its missing parts (a reliable stream that lost a sample on '
                           'the wire stalls until it is repaired) before it is dropped'),
     'threads': Param(0, 'torch, OpenMP and BLAS threads (0: every core but one, which the bridge renders on)'),
@@ -64,6 +71,7 @@ class MappingConfig(NamedTuple):
     sync_timeout: float
     gaussians_every: int
     map_frame: str
+    keyframe_step: float = 0.0
 
 
 def _choice(enum: type[E], name: str, value: str) -> E:
@@ -87,4 +95,5 @@ def mapping_config(p: dict[str, Any]) -> MappingConfig:
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
                           roi_max_views=p['roi_max_views'])
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],
-                         sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'])
+                         sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'],
+                         keyframe_step=p['keyframe_step'])

@@ -13,9 +13,10 @@ from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo, PointCloud2, PointField
 from std_msgs.msg import Header
 
+from asr_common.camera_mount import Mount, base_in_map
 from asr_common.geometry import Pose
 from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg
 from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
@@ -30,6 +31,9 @@ class Frames(NamedTuple):
     camera_frame: str = 'rgb_camera_link'
     depth_encoding: str = '16UC1'
     points: bool = True
+    depth_delay_ns: int = 0  # the driver stamps depth apart from colour: depth and its info this much later
+    odom_mount: Mount | None = None  # odometry of the base that carries the camera on this mount (else the camera's)
+    distortion_model: str = 'plumb_bob'  # the driver's camera_info says rational_polynomial (8 coefficients)
 
 
 def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
@@ -41,10 +45,24 @@ def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
                        data=cloud.tobytes(), is_dense=False)
 
 
+def _later(stamp, delay_ns: int):
+    if not delay_ns:
+        return stamp
+    sec, nanosec = divmod(stamp.sec * 1_000_000_000 + stamp.nanosec + delay_ns, 1_000_000_000)
+    return type(stamp)(sec=sec, nanosec=nanosec)
+
+
+def _with_model(info: CameraInfo, model: str) -> CameraInfo:
+    if model == 'rational_polynomial':
+        info.distortion_model, info.d = model, [0.0] * 8
+    return info
+
+
 def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp, model: CameraModel,
                    frames: Frames = Frames()) -> dict[str, object]:
     """Messages of one frame by output name: colour, colour_info, depth, depth_info, points, pose, odom, clock."""
     camera = Header(stamp=stamp, frame_id=frames.camera_frame)
+    depth_camera = Header(stamp=_later(stamp, frames.depth_delay_ns), frame_id=frames.camera_frame)
     world = Header(stamp=stamp, frame_id=frames.map_frame)
     k = model.intrinsics
     if model.colour_encoding == 'bgra8':
@@ -54,15 +72,19 @@ def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp,
     out: dict[str, object] = {
         'clock': Clock(clock=stamp),
         'colour': image_msg(colour, model.colour_encoding, camera),
-        'colour_info': camera_info_msg(k, camera),
-        'depth': image_msg(depth_image(frame.depth, frames.depth_encoding), frames.depth_encoding, camera),
-        'depth_info': camera_info_msg(k, camera),
+        'colour_info': _with_model(camera_info_msg(k, camera), frames.distortion_model),
+        'depth': image_msg(depth_image(frame.depth, frames.depth_encoding), frames.depth_encoding, depth_camera),
+        'depth_info': _with_model(camera_info_msg(k, depth_camera), frames.distortion_model),
     }
     if frames.points:
         out['points'] = cloud_msg(organised_cloud(frame.depth, frame.rgb, k), camera)
     out['pose'] = PoseStamped(header=world, pose=pose_msg(pose))
-    odom = Odometry(header=world, child_frame_id=frames.camera_frame)
-    odom.pose.pose = out['pose'].pose
+    if frames.odom_mount is None:
+        odom = Odometry(header=world, child_frame_id=frames.camera_frame)
+        odom.pose.pose = out['pose'].pose
+    else:
+        odom = Odometry(header=Header(stamp=stamp, frame_id='odom'), child_frame_id='base_link')
+        odom.pose.pose = pose_msg(base_in_map(pose, frames.odom_mount))
     odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = (float(v) for v in velocity)
     out['odom'] = odom
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from asr_common import names
+from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, mount_from
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param
 from asr_sim_bridge.frame_messages import Frames
@@ -41,7 +42,15 @@ PARAMS = {
     'depth_info_topic': Param(names.DEPTH_INFO, 'camera info of the depth image'),
     'points_topic': Param('points2', 'organised point cloud (Azure Kinect layout)'),
     'pose_topic': Param(names.CAMERA_POSE, 'camera (optical frame) pose in the map frame'),
-    'odom_topic': Param('odom', 'odometry of the camera'),
+    'odom_topic': Param('odom', 'odometry of the camera (or of the base, odom_child base_link)'),
+    'odom_child': Param('camera', "odometry of the camera (its optical frame's pose) or of base_link (a base that "
+                        'carries the camera on mount_xyz and mount_quaternion, as a real robot reports it)'),
+    'mount_xyz': Param([0.0, 0.0, 1.2], 'base_link -> camera optical frame translation, metres (odom_child base_link)'),
+    'mount_quaternion': Param(list(FORWARD_OPTICAL_XYZW), 'base_link -> camera optical frame rotation [x, y, z, w]'),
+    'depth_delay': Param(0.0, 'seconds depth (and its camera_info) is stamped after colour, as the Azure Kinect '
+                         'driver stamps them apart; 0: the same stamp'),
+    'distortion_model': Param('plumb_bob', "camera_info's model: plumb_bob or rational_polynomial (the Azure Kinect "
+                              "driver's; the coefficients are 0, the images are not distorted)"),
     'status_topic': Param(names.EPISODE_STATUS, 'episode status out'),
     'goal_topic': Param(names.GOAL_POSE, 'a goal to move to (PoseStamped)'),
     'path_topic': Param(names.PLAN, 'a path to follow (nav_msgs/Path)'),
@@ -62,5 +71,12 @@ def frames_config(p: dict[str, Any]) -> Frames:
     """Frame ids, depth encoding and whether points2 goes out; ConfigError for an unknown depth encoding."""
     if p['depth_encoding'] not in DEPTH_ENCODINGS:
         raise ConfigError(f"depth_encoding '{p['depth_encoding']}' is not {' or '.join(DEPTH_ENCODINGS)}.")
+    if p['odom_child'] not in ('camera', 'base_link'):
+        raise ConfigError(f"odom_child '{p['odom_child']}' is not camera or base_link.")
+    if p['distortion_model'] not in ('plumb_bob', 'rational_polynomial'):
+        raise ConfigError(f"distortion_model '{p['distortion_model']}' is not plumb_bob or rational_polynomial.")
+    mount = (mount_from(xyz=p['mount_xyz'], quaternion_xyzw=p['mount_quaternion'])
+             if p['odom_child'] == 'base_link' else None)
     return Frames(map_frame=p['map_frame'], camera_frame=p['camera_frame'], depth_encoding=p['depth_encoding'],
-                  points=p['publish_points'])
+                  points=p['publish_points'], depth_delay_ns=int(p['depth_delay'] * 1e9), odom_mount=mount,
+                  distortion_model=p['distortion_model'])

@@ -20,6 +20,11 @@ sim_bridge:
     frame_budget: 200
     real_time_factor: 0.0       # 0: as fast as rendering allows
     publish_points: true
+    # the Azure Kinect driver's layout, to test robot.yaml: depth stamped apart, its camera_info
+    # model, and the odometry of a base carrying the camera on the mount (camera_pose's defaults)
+    depth_delay: 0.0            # seconds depth is stamped after colour (the driver's: a few ms)
+    distortion_model: "plumb_bob"   # or rational_polynomial (the driver's; coefficients 0)
+    odom_child: "camera"        # or base_link, with mount_xyz and mount_quaternion
     wait_for_subscribers: 1     # hold the first frame until the recorder listens
     qos_depth: 100
     threads: 1                  # OpenMP/BLAS threads of the renderer; the mapping node takes the other cores

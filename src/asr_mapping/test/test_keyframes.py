@@ -1,0 +1,51 @@
+"""keyframe_step: a real camera's 30 Hz frames are taken once the camera has moved or turned far enough."""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import Header
+
+from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg, stamp_at
+from asr_mapping.frames import Frame
+from asr_mapping.mapping_core import MappingCore, is_keyframe
+from asr_mapping.params import PARAMS, mapping_config
+
+INTRINSICS = Intrinsics(width=16, height=16, fx=8.0, fy=8.0, cx=7.5, cy=7.5)
+
+
+def frame(x: float, yaw: float = 0.0) -> Frame:
+    pose = camera_pose(np.array([x, 0.0, 1.0]), yaw=yaw)
+    return Frame(0, np.zeros((16, 16, 3), np.uint8), np.ones((16, 16), np.float32), INTRINSICS, pose.rotation,
+                 pose.position)
+
+
+def test_a_frame_is_taken_after_step_metres_or_step_radians() -> None:
+    last = frame(0.0)
+    assert is_keyframe(frame(0.1), last, step=0.0) and is_keyframe(frame(0.1), None, step=0.3)
+    assert not is_keyframe(frame(0.2), last, step=0.3)
+    assert is_keyframe(frame(0.31), last, step=0.3)
+    assert not is_keyframe(frame(0.0, yaw=0.2), last, step=0.3)
+    assert is_keyframe(frame(0.0, yaw=0.35), last, step=0.3)
+
+
+def send(core: MappingCore, seconds: float, x: float) -> None:
+    header = Header(stamp=stamp_at(seconds), frame_id='rgb_camera_link')
+    core.add('colour', image_msg(np.full((16, 16, 3), 128, np.uint8), 'rgb8', header), now_ns=0)
+    core.add('depth', image_msg(np.full((16, 16), 2000, np.uint16), '16UC1', header), now_ns=0)
+    core.add('info', camera_info_msg(INTRINSICS, header), now_ns=0)
+    core.add('pose', PoseStamped(header=Header(stamp=header.stamp, frame_id='map'),
+                                 pose=pose_msg(camera_pose(np.array([x, 0.0, 1.0]), yaw=0.0))), now_ns=0)
+
+
+def test_the_mapping_core_queues_keyframes_only_and_counts_the_rest_as_skipped_not_dropped() -> None:
+    params = {name: p.default for name, p in PARAMS.items()}
+    core = MappingCore(mapping_config({**params, 'keyframe_step': 0.3, 'device': 'cpu'}))
+    for i in range(10):  # 30 Hz frames while the camera moves at 1.5 m/s: 0.05 m apart
+        send(core, 1.0 + i / 30, 0.05 * i)
+    assert core.ready == 2 and core.skipped == 8 and core.dropped == 0  # at 0 and 0.3 m of 0 to 0.45 m
+    every = MappingCore(mapping_config({**params, 'device': 'cpu'}))
+    for i in range(10):
+        send(every, 1.0 + i / 30, 0.05 * i)
+    assert every.ready == 10 and every.skipped == 0

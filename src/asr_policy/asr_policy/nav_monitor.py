@@ -1,0 +1,117 @@
+"""A real robot's episode status: the motions Nav2 makes toward the policy's goals, and the frames the map took.
+
+The policy node waits on an EpisodeStatus as the simulated bridge publishes it. On a robot the
+goal goes to Nav2 (``goal_pose``), and this core turns what Nav2 and the robot report into the
+same status: a motion starts when a goal is sent, and is over when Nav2's action status says
+the goal succeeded (reached) or was aborted or canceled, or when the odometry shows the robot
+stuck for a timeout. The frame budget counts the keyframes the mapping node integrated.
+No rclpy: plain values in, a status message out.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from asr_msgs.msg import EpisodeStatus
+from std_msgs.msg import Header
+
+# action_msgs/msg/GoalStatus
+GOAL_SUCCEEDED, GOAL_CANCELED, GOAL_ABORTED = 4, 5, 6
+_ENDED = {GOAL_SUCCEEDED: (EpisodeStatus.OUTCOME_REACHED, 'reached'),
+          GOAL_ABORTED: (EpisodeStatus.OUTCOME_BLOCKED, 'aborted by Nav2'),
+          GOAL_CANCELED: (EpisodeStatus.OUTCOME_BLOCKED, 'canceled')}
+
+
+class MonitorConfig(NamedTuple):
+    """The episode a robot runs and when a motion counts as stuck."""
+
+    episode_id: str = 'robot'
+    scene: str = 'real'
+    frame_budget: int = 200
+    stuck_timeout_s: float = 20.0
+    stuck_distance: float = 0.1
+
+
+class NavMonitor:
+    """The status fields and what moves them; each ``on_*`` returns a line to log when the status changed."""
+
+    def __init__(self, config: MonitorConfig) -> None:
+        self.config = config
+        self.frames_used = 0
+        self.path_length = 0.0
+        self.motion = EpisodeStatus.MOTION_IDLE
+        self.last_outcome = EpisodeStatus.OUTCOME_NONE
+        self.motions = 0
+        self.done = False
+        self.message = 'waiting for a goal'
+        self._position: np.ndarray | None = None
+        self._progress: tuple[np.ndarray | None, float] | None = None  # where and when the robot last made progress
+        self._finished_goals: set[bytes] = set()  # Nav2 goals already over before the current motion
+
+    def on_goal(self, *, now_s: float) -> str:
+        """The policy sent a goal to Nav2: a motion starts."""
+        self.motions += 1
+        self.motion = EpisodeStatus.MOTION_MOVING
+        self._progress = (self._position, now_s)
+        self.message = f'goal {self.motions} sent to Nav2'
+        return self.message
+
+    def on_nav_status(self, goals: list[tuple[bytes, int]], *, now_s: float) -> str | None:
+        """Nav2's (goal id, status) list: the first goal that ends during a motion ends it."""
+        ended = [(goal, _ENDED[code]) for goal, code in goals if code in _ENDED and goal not in self._finished_goals]
+        self._finished_goals.update(goal for goal, _ in ended)
+        if self.motion != EpisodeStatus.MOTION_MOVING or not ended:
+            return None
+        outcome, how = ended[-1][1]
+        return self._end_motion(outcome, f'the goal was {how}')
+
+    def on_odom(self, position: np.ndarray, *, now_s: float) -> str | None:
+        """The base moved: path length, progress of the motion, and the stuck test."""
+        position = np.asarray(position, dtype=float)
+        if not np.all(np.isfinite(position)):
+            return None
+        if self._position is not None:
+            self.path_length += float(np.linalg.norm(position - self._position))
+        self._position = position
+        if self.motion == EpisodeStatus.MOTION_MOVING:
+            start = self._progress[0] if self._progress is not None else None
+            if start is None or np.linalg.norm(position - start) >= self.config.stuck_distance:
+                self._progress = (position, now_s)
+        return self.tick(now_s=now_s)
+
+    def tick(self, *, now_s: float) -> str | None:
+        """A motion without progress for the stuck timeout is over (blocked)."""
+        if self.motion != EpisodeStatus.MOTION_MOVING or self._progress is None:
+            return None
+        if now_s - self._progress[1] < self.config.stuck_timeout_s:
+            return None
+        return self._end_motion(EpisodeStatus.OUTCOME_BLOCKED,
+                                f'stuck: moved less than {self.config.stuck_distance} m in '
+                                f'{self.config.stuck_timeout_s:g} s')
+
+    def on_frames(self, frames_integrated: int) -> str | None:
+        """The mapping node's keyframe count; the budget ends the episode when it is spent."""
+        if frames_integrated == self.frames_used:
+            return None
+        self.frames_used = frames_integrated
+        if self.frames_used >= self.config.frame_budget and not self.done:
+            self.done = True
+            return self._end_motion(EpisodeStatus.OUTCOME_BUDGET,
+                                    f'the frame budget of {self.config.frame_budget} frames is spent')
+        return f'{self.frames_used} keyframes of {self.config.frame_budget}'
+
+    def _end_motion(self, outcome: int, why: str) -> str:
+        self.motion = EpisodeStatus.MOTION_IDLE
+        self.last_outcome = outcome
+        self._progress = None
+        self.message = why
+        return f'Motion {self.motions} over: {why}'
+
+    def status(self, header: Header) -> EpisodeStatus:
+        """The status message, as the simulated bridge fills it."""
+        return EpisodeStatus(
+            header=header, episode_id=self.config.episode_id, scene=self.config.scene, frames_used=self.frames_used,
+            frame_budget=self.config.frame_budget, path_length=self.path_length, done=self.done,
+            done_reason=EpisodeStatus.REASON_BUDGET if self.done else EpisodeStatus.REASON_RUNNING,
+            motion=self.motion, last_outcome=self.last_outcome, motions=self.motions, message=self.message)

@@ -1,0 +1,74 @@
+"""robot.yaml over DDS, closed loop through the real robot's interface: driver-layout frames, odometry plus
+mount instead of camera_pose, goals to a Nav2 stand-in, the episode status from Nav2's action status."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from processes import ROOT, SUPPORT, start, stop, wait_for_text  # noqa: E402
+
+BUDGET = 6
+DEPTH_DELAY_NS = 4_000_000
+# The simulator in the Azure Kinect driver's layout; its own status, pose, goal and path topics moved
+# aside, so that only the stand-in's forwarded goals move it and the policy hears only nav_monitor.
+SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=base_link',
+              f'depth_delay:={DEPTH_DELAY_NS / 1e9}', 'distortion_model:=rational_polynomial',
+              'status_topic:=sim/episode_status', 'pose_topic:=sim/camera_pose', 'goal_topic:=sim/goal_pose',
+              'path_topic:=sim/plan', 'frame_budget:=100', 'publish_points:=false', 'wait_for_subscribers:=2']
+# node-scoped, so that they beat the parameter file's entries
+BRIDGE = ['sim_bridge', '--ros-args', '--params-file', str(ROOT / 'src/asr_sim_bridge/config/sim_bridge.yaml'),
+          *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
+
+
+def messages(bag: Path) -> dict[str, list]:
+    with AnyReader([bag]) as reader:
+        out: dict[str, list] = {}
+        for connection, _, raw in reader.messages():
+            out.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+        return out
+
+
+def stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@pytest.mark.slow
+def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path) -> None:
+    bridge = start(BRIDGE, log=tmp_path / 'bridge.log')
+    standin = start([sys.executable, str(SUPPORT / 'nav2_standin.py')], log=tmp_path / 'nav2.log')
+    wait_for_text(standin, 'nav2 stand-in ready')
+    bag = tmp_path / 'robot'
+    try:
+        launch = subprocess.run(
+            ['asr_launch', 'asr_policy', 'robot.yaml', '--param', f'nav_monitor:frame_budget:={BUDGET}',
+             '--param', f'episode_recorder:output:={bag}', '--param', 'mapping:iterations:=1',
+             '--param', 'mapping:scoring_width:=16', '--param', 'mapping:scoring_height:=16',
+             '--param', 'mapping:gaussians_every:=10'], capture_output=True, text=True, timeout=900)
+    finally:
+        stop(standin)
+        stop(bridge)
+    assert launch.returncode == 0, launch.stdout[-5000:] + launch.stderr[-3000:]
+    got = messages(bag)
+    # the driver's layout: depth stamped apart from colour, rational_polynomial, odometry of base_link
+    colour, depth = got['/rgb/image_raw'], got['/depth_to_rgb/image_raw']
+    assert (colour[0].width, colour[0].height, colour[0].encoding) == (1280, 720, 'bgra8')
+    assert [stamp(d) - stamp(c) for c, d in zip(colour, depth)] == [DEPTH_DELAY_NS] * len(colour)
+    assert got['/rgb/camera_info'][0].distortion_model == 'rational_polynomial'
+    assert got['/odom'][0].child_frame_id == 'base_link'
+    # the mapping took keyframes of the pose node's camera poses, all paired despite the stamps
+    updates = got['/map_updated']
+    # (at least the budget: the base finishes its last motion while the launch stops, and its keyframes count)
+    assert updates[-1].frames_integrated >= BUDGET and updates[-1].frames_dropped == 0
+    assert len(got['/camera_pose']) >= len(colour)
+    # goals went to Nav2, and nav_monitor's status ended the episode at the keyframe budget
+    status = got['/episode_status']
+    done = next(s for s in status if s.done)
+    assert done.frames_used == BUDGET and done.motions >= 1
+    assert len(got['/goal_pose']) == done.motions and got['/decision_record']
+    assert 'frame budget of 6 frames is spent' in launch.stdout
