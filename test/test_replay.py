@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from bag_messages import decoded  # noqa: E402
 from processes import ROOT  # noqa: E402
 
 SAMPLE = ROOT / 'bags' / 'sample_episode'
@@ -20,14 +20,6 @@ SAMPLE_SETTINGS = ['--param', 'mapping:iterations:=1', '--param', 'mapping:scori
                    '--param', 'mapping:scoring_height:=16', '--param', 'mapping:gaussians_every:=10']
 # How far the rebuilt map may lie from the recorded one (measured: see the README's "Replay").
 TOLERANCE = {'completeness': 0.03, 'psnr': 1.0, 'depth_mae': 0.05}
-
-
-def messages(bag: Path) -> dict[str, list]:
-    with AnyReader([bag]) as reader:
-        out: dict[str, list] = {}
-        for connection, _, raw in reader.messages():
-            out.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
-        return out
 
 
 def metrics(map_file: Path, tmp_path: Path) -> dict:
@@ -46,7 +38,7 @@ def test_a_replayed_episode_rebuilds_its_map_and_graphs_and_nothing_moves(tmp_pa
          '--param', f'episode_recorder:output:={bag}', '--param', f'policy:map_directory:={map_dir}',
          *SAMPLE_SETTINGS], capture_output=True, text=True, timeout=900)
     assert launch.returncode == 0, launch.stdout[-4000:] + launch.stderr[-4000:]
-    recorded, replayed = messages(SAMPLE), messages(bag)
+    recorded, replayed = decoded(SAMPLE), decoded(bag)
     updates = replayed['/map_updated']
     assert updates[-1].frames_integrated == len(recorded['/rgb/image_raw']) and updates[-1].frames_dropped == 0
     assert updates[-1].num_gaussians == pytest.approx(recorded['/map_updated'][-1].num_gaussians, rel=0.05)

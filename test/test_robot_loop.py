@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from bag_messages import decoded  # noqa: E402
 from processes import ROOT, SUPPORT, start, stop, wait_for_text  # noqa: E402
 
 BUDGET = 6
@@ -24,14 +24,6 @@ SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=ba
 # node-scoped, so that they beat the parameter file's entries
 BRIDGE = ['sim_bridge', '--ros-args', '--params-file', str(ROOT / 'src/asr_sim_bridge/config/sim_bridge.yaml'),
           *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
-
-
-def messages(bag: Path) -> dict[str, list]:
-    with AnyReader([bag]) as reader:
-        out: dict[str, list] = {}
-        for connection, _, raw in reader.messages():
-            out.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
-        return out
 
 
 def stamp(msg) -> int:
@@ -54,7 +46,7 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
         stop(standin)
         stop(bridge)
     assert launch.returncode == 0, launch.stdout[-5000:] + launch.stderr[-3000:]
-    got = messages(bag)
+    got = decoded(bag)
     # the driver's layout: depth stamped apart from colour, rational_polynomial, odometry of base_link
     colour, depth = got['/rgb/image_raw'], got['/depth_to_rgb/image_raw']
     assert (colour[0].width, colour[0].height, colour[0].encoding) == (1280, 720, 'bgra8')
