@@ -21,7 +21,7 @@ from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image, PointCloud2
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Header
 
 from asr_common.ros_convert import pose_msg
@@ -49,6 +49,8 @@ def run(scene_name: str, *, points: bool, size: int) -> dict:
 
     for topic in arrivals:
         node.create_subscription(TOPICS[topic], topic, lambda m, t=topic: on_message(t, m), qos)
+    infos: list[CameraInfo] = []  # not measured: the bridge's first frame waits for a consumer of its camera info
+    node.create_subscription(CameraInfo, 'rgb/camera_info', infos.append, qos)
     statuses: list[EpisodeStatus] = []
     node.create_subscription(EpisodeStatus, 'episode_status', statuses.append, qos)
     path_pub = node.create_publisher(Path, 'plan', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -31,7 +31,7 @@ from asr_mapping.params import PARAMS, mapping_config
 
 
 def sensor_qos(kind: str) -> QoSProfile:
-    """The camera subscriptions' QoS: latched for the simulator and bags, reliable or best effort for a driver."""
+    """A subscription's QoS: latched for the simulator, bags and our pose node, reliable or best effort for a driver."""
     if kind == 'latched':
         return node_runtime.reliable_latched(200)
     if kind in ('reliable', 'best_effort'):
@@ -48,10 +48,11 @@ class MappingNode(Node):
         self.p = p = declare(self, PARAMS)
         threads = limit_threads(resolve(p['threads'], spare=1))
         self.core = MappingCore(mapping_config(p))
-        sensors = sensor_qos(p['sensor_qos'])
+        sensors, poses = sensor_qos(p['sensor_qos']), sensor_qos(p['pose_qos'])
         for kind, topic, kind_type in (('colour', 'colour_topic', Image), ('depth', 'depth_topic', Image),
                                        ('info', 'info_topic', CameraInfo), ('pose', 'pose_topic', PoseStamped)):
-            self.create_subscription(kind_type, p[topic], lambda m, k=kind: self._on_part(k, m), sensors)
+            qos = poses if kind == 'pose' else sensors
+            self.create_subscription(kind_type, p[topic], lambda m, k=kind: self._on_part(k, m), qos)
         latched = node_runtime.reliable_latched(1)
         self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched) for k in names.CLOUDS}
         self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)

@@ -34,6 +34,9 @@ PARAMS = {
                         "deep: no frame of the simulator or a bag is lost), 'reliable' (volatile: a driver's default "
                         "publishers, the Azure Kinect's) or 'best_effort' (matches any publisher, but large images "
                         'lose fragments on the way)'),
+    'pose_qos': Param('latched', "subscription of the camera pose: 'latched' (our camera_pose node and the simulator "
+                      'publish it transient local, so that a pose sent before this node matched still arrives), '
+                      "'reliable' or 'best_effort' (a pose publisher of your own that is volatile)"),
     'keyframe_step': Param(0.0, 'above 0: integrate a frame only once the camera moved this many metres or turned this '
                            'many radians since the last one taken (a real camera at 30 Hz); 0: every frame (the '
                            "simulator's, one per robot step)"),

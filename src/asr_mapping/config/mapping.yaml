@@ -15,6 +15,7 @@ mapping:
     depth_max: 4.0              # camera depth range, metres (confidence and scoring)
     max_pose_age: 0.05          # seconds a pose may be from its frame's stamp
     sync_slop: 0.01             # seconds depth and camera info may be from the colour image's stamp
+    pose_qos: "latched"         # the camera pose's subscription: latched (camera_pose and the simulator publish it so), reliable or best_effort
     keyframe_step: 0.0          # > 0: a frame only once the camera moved this many m or turned this many rad (robot.yaml: 0.3)
     sync_timeout: 30.0          # seconds a frame waits for its missing parts (any arrival order) before it is dropped
     threads: 0                  # torch/OpenMP/BLAS threads; 0: every core but one (the bridge renders on that one)
