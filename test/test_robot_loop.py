@@ -17,12 +17,15 @@ BUDGET = 6
 DEPTH_DELAY_NS = 4_000_000
 # The simulator in the Azure Kinect driver's layout; its own status, pose, goal and path topics moved
 # aside, so that only the stand-in's forwarded goals move it and the policy hears only nav_monitor.
-SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=base_link',
+SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=base_link', 'mode:=ground',
+              'pitch_min:=0.0', 'pitch_max:=0.0',  # a wheeled base with robot.yaml's level mount
               f'depth_delay:={DEPTH_DELAY_NS / 1e9}', 'distortion_model:=rational_polynomial',
               'status_topic:=sim/episode_status', 'pose_topic:=sim/camera_pose', 'goal_topic:=sim/goal_pose',
-              'path_topic:=sim/plan', 'frame_budget:=100', 'publish_points:=false', 'wait_for_subscribers:=2']
+              'path_topic:=sim/plan', 'frame_budget:=100', 'publish_points:=false', 'wait_for_subscribers:=2',
+              'wait_for_odom_subscribers:=3']  # camera_pose, nav_monitor and the recorder
 # node-scoped, so that they beat the parameter file's entries
-BRIDGE = ['sim_bridge', '--ros-args', '--params-file', str(ROOT / 'src/asr_sim_bridge/config/sim_bridge.yaml'),
+BRIDGE = ['sim_bridge', '--ros-args', '--params-file', str(ROOT / 'src/asr_common/config/ground_robot.yaml'),
+          '--params-file', str(ROOT / 'src/asr_sim_bridge/config/sim_bridge.yaml'),
           *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
 
 
@@ -45,7 +48,9 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     finally:
         stop(standin)
         stop(bridge)
+    (tmp_path / 'launch.log').write_text(launch.stdout + launch.stderr)
     assert launch.returncode == 0, launch.stdout[-5000:] + launch.stderr[-3000:]
+    drops = [line for line in (launch.stdout + launch.stderr).splitlines() if 'Dropped a' in line]
     got = decoded(bag)
     # the driver's layout: depth stamped apart from colour, rational_polynomial, odometry of base_link
     colour, depth = got['/rgb/image_raw'], got['/depth_to_rgb/image_raw']
@@ -56,8 +61,12 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     # the mapping took keyframes of the pose node's camera poses, all paired despite the stamps
     updates = got['/map_updated']
     # (at least the budget: the base finishes its last motion while the launch stops, and its keyframes count)
-    assert updates[-1].frames_integrated >= BUDGET and updates[-1].frames_dropped == 0
+    assert updates[-1].frames_integrated >= BUDGET
+    assert updates[-1].frames_dropped == 0 and not drops, drops
     assert len(got['/camera_pose']) >= len(colour)
+    # robot.yaml's ground profile offered only poses a level camera on a base takes, 1.2 m up
+    heights = {round(p.pose.position.z, 6) for p in got['/camera_pose']}
+    assert heights == {1.2}
     # goals went to Nav2, and nav_monitor's status ended the episode at the keyframe budget
     status = got['/episode_status']
     done = next(s for s in status if s.done)

@@ -49,9 +49,13 @@ class BagPlayer(Node):
         self.options = options = parse_play_options(argv, self._given_parameters())
         self._bag = ExitStack()
         self._reader = reader = self._bag.enter_context(open_bag(options.bag))
-        self._window = play_window(bag_start_ns=reader.start_time, bag_end_ns=reader.end_time,
-                                   start_offset_s=options.start_offset_s, duration_s=options.duration_s)
-        self._played = self._choose_topics()
+        try:  # an offset past the end or a topic the bag lacks: the bag is closed before the error goes up
+            self._window = play_window(bag_start_ns=reader.start_time, bag_end_ns=reader.end_time,
+                                       start_offset_s=options.start_offset_s, duration_s=options.duration_s)
+            self._played = self._choose_topics()
+        except Exception:
+            self._bag.close()
+            raise
         self._connections = [c for c in reader.connections if c.topic in self._played]
         self._topic_publishers = {
             t.bag_topic: self.create_publisher(import_message_class(t.msgtype), t.topic,

@@ -13,6 +13,12 @@ mapping:
     keyframe_step: 0.3             # one keyframe per 0.3 m or 0.3 rad of camera motion (the paper's step)
     sync_slop: 0.01                # the driver stamps colour and depth apart (rtabmap's 10 ms for it)
     max_pose_age: 0.05
+skeleton:
+  ros__parameters:
+    profile: "ground"              # a wheeled base: candidates at the camera's height and pitch, ways it can drive
+    camera_height: 1.2             # the mount's z above the floor (mount_xyz)
+    pitch_min: 0.0                 # a fixed mount pitches as it is mounted (here level): both its pitch
+    pitch_max: 0.0
 nav_monitor:
   ros__parameters:
     frame_budget: 200              # keyframes

@@ -18,7 +18,7 @@ nodes:
   - name: skeleton
     package: asr_skeleton
     executable: skeleton
-    parameters: [package://asr_skeleton/config/skeleton.yaml]
+    parameters: [package://asr_common/config/ground_robot.yaml, package://asr_skeleton/config/skeleton.yaml]
   - name: episode_recorder
     package: asr_common
     executable: episode_recorder

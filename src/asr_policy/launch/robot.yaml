@@ -18,7 +18,8 @@ nodes:
   - name: skeleton
     package: asr_skeleton
     executable: skeleton
-    parameters: [package://asr_skeleton/config/skeleton.yaml]
+    parameters: [package://asr_common/config/ground_robot.yaml, package://asr_skeleton/config/skeleton.yaml,
+                 package://asr_policy/config/robot.yaml]
   - name: nav_monitor
     package: asr_policy
     executable: nav_monitor

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from asr_common import names
+from asr_common import ground_reach, names
 from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, mount_from
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param
@@ -23,14 +23,20 @@ PARAMS = {
     'depth_encoding': Param('16UC1', '16UC1 (millimetres, 0 invalid) or 32FC1 (metres, NaN invalid)'),
     'depth_noise': Param(False, 'add axial depth noise and dropouts'),
     'motion_profile': Param('sim', 'sim (1 m/s) or real (0.5 m/s, 0.2 m/s^2, limited height and pitch)'),
-    'mode': Param('free_flying', 'free_flying or ground'),
+    'mode': Param('free_flying', 'free_flying or ground (the camera poses of camera_height, pitch_min/max and '
+                                 'max_climb: config/ground_robot.yaml of asr_common)'),
+    **ground_reach.PARAMS,
     'step': Param(0.3, 'metres per step; one frame per step'),
     'turn_step': Param(0.0, 'radians per frame when a goal asks only for a turn on the spot '
                             '(0: the paper, no frame and the goal is refused)'),
     'frame_budget': Param(200, 'frames per episode, the first one included'),
     'real_time_factor': Param(0.0, 'sim seconds per wall second; 0: as fast as rendering allows'),
     'publish_points': Param(True, 'publish the organised points2 cloud'),
-    'wait_for_subscribers': Param(0, 'hold the first frame until the colour topic has this many subscribers'),
+    'wait_for_subscribers': Param(0, 'hold the first frame until colour, its camera info and depth each have this '
+                                     'many subscribers'),
+    'wait_for_odom_subscribers': Param(0, 'and until the odometry has this many (odom_child base_link: the odometry '
+                                          "is the frames' pose source, and its subscribers are volatile, as for a "
+                                          'real base)'),
     'qos_depth': Param(100, 'history of the reliable, transient local sensor publishers'),
     'threads': Param(1, 'OpenMP and BLAS threads of the renderer (0: every core)'),
     'episode_id': Param('episode_0', 'id of the first episode'),
@@ -64,7 +70,8 @@ def bridge_config(p: dict[str, Any]) -> BridgeConfig:
     return BridgeConfig(scene=p['scene'], seed=p['seed'], up_axis=p['up_axis'], camera_profile=p['camera_profile'],
                         width=p['width'], height=p['height'], depth_noise=p['depth_noise'],
                         motion_profile=p['motion_profile'], mode=p['mode'], step=p['step'],
-                        frame_budget=p['frame_budget'], turn_step=p['turn_step'])
+                        frame_budget=p['frame_budget'], turn_step=p['turn_step'],
+                        reach=ground_reach.ground_reach(p))
 
 
 def frames_config(p: dict[str, Any]) -> Frames:

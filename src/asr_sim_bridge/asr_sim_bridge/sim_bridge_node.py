@@ -26,6 +26,9 @@ from asr_common.threads import limit_threads, resolve
 from asr_sim_bridge.bridge_core import BridgeCore, Output
 from asr_sim_bridge.params import PARAMS, bridge_config, frames_config
 
+# What a mapping node needs of a frame: the first waits until each has its subscribers (a volatile
+# subscription matched after it would never see it).
+FRAME_TOPICS = ('colour', 'colour_info', 'depth')
 OUTPUTS = (('colour', Image), ('colour_info', CameraInfo), ('depth', Image), ('depth_info', CameraInfo),
            ('points', PointCloud2), ('pose', PoseStamped), ('odom', Odometry), ('status', EpisodeStatus))
 
@@ -52,7 +55,8 @@ class SimBridge(Node):
         self.create_timer(0.002, self._on_tick)
         core = self.core
         self.get_logger().info(f"Scene '{core.scene.name}' (seed {p['seed']}), camera {core.camera.model.name}, "
-                               f'{core.robot.mode.value} robot, {core.robot.frame_budget}-frame budget')
+                               f'{core.robot.mode.value} robot, {core.robot.frame_budget}-frame budget'
+                               + (f' ({core.robot.reach.describe()})' if p['mode'] == 'ground' else ''))
 
     def on_stop(self, _executor) -> None:
         """Frames still in flight to a slower subscriber (the recorder) are delivered before exit."""
@@ -80,7 +84,7 @@ class SimBridge(Node):
         if time.monotonic() < self._next_due:
             return
         if self._first_frame_due:
-            if self.outputs['colour'].get_subscription_count() >= self.p['wait_for_subscribers']:
+            if self._subscribers_ready():
                 self._first_frame_due = False
                 self._publish(self.core.frame())
             return
@@ -90,6 +94,11 @@ class SimBridge(Node):
         if self.p['real_time_factor'] > 0 and output.duration:
             self._next_due = time.monotonic() + output.duration / self.p['real_time_factor']
         self._publish(output)
+
+    def _subscribers_ready(self) -> bool:
+        wanted = {name: self.p['wait_for_subscribers'] for name in FRAME_TOPICS}
+        wanted['odom'] = self.p['wait_for_odom_subscribers']
+        return all(self.outputs[name].get_subscription_count() >= count for name, count in wanted.items())
 
     def _publish(self, output: Output) -> None:
         node_runtime.write_log(self, output.log)  # first: whoever reacts to the status finds the reason logged

@@ -6,7 +6,7 @@ nodes:
   - name: sim_bridge
     package: asr_sim_bridge
     executable: sim_bridge
-    parameters: [package://asr_sim_bridge/config/sim_bridge.yaml]
+    parameters: [package://asr_common/config/ground_robot.yaml, package://asr_sim_bridge/config/sim_bridge.yaml]
     arguments: ["-p", "sim_bridge:wait_for_subscribers:=2"]  # the recorder and the mapping node
   - name: mapping
     package: asr_mapping
@@ -15,7 +15,7 @@ nodes:
   - name: skeleton
     package: asr_skeleton
     executable: skeleton
-    parameters: [package://asr_skeleton/config/skeleton.yaml]
+    parameters: [package://asr_common/config/ground_robot.yaml, package://asr_skeleton/config/skeleton.yaml]
   - name: episode_recorder
     package: asr_common
     executable: episode_recorder

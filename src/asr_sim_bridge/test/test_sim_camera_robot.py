@@ -125,21 +125,6 @@ def test_nan_and_out_of_scene_goals_are_refused(bad: np.ndarray) -> None:
     assert not robot.follow([camera_pose(bad, yaw=0.0)]).steps
 
 
-def test_ground_robot_climbs_the_stairs() -> None:
-    scene = builtin_scene('two_storey', 0)
-    hole = scene.doors[0]  # the stairwell opening comes first
-    y = (hole.low[1] + hole.high[1]) / 2
-    foot = np.array([hole.low[0] - 0.05, y, 1.2])  # the flight starts 0.36 m from the wall
-    top = np.array([hole.high[0] + 0.5, y, hole.high[2] + 1.2])
-    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.GROUND, frame_budget=1000)
-    robot.reset(camera_pose(foot, yaw=0.0))
-    outcome = robot.follow([camera_pose(top, yaw=0.0)])
-    assert outcome.reached, outcome.reason
-    heights = np.array([s.pose.position[2] for s in outcome.steps])
-    assert heights[-1] == pytest.approx(top[2], abs=0.01)
-    assert np.all(np.diff(heights) <= robot.max_climb + 1e-9)  # climbs step by step, never jumps
-
-
 def test_each_waypoint_of_a_path_sets_the_heading_of_its_segment() -> None:
     scene = builtin_scene('two_room', 0)
     robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)

@@ -21,6 +21,11 @@ The rest of the ``count`` are free voxel centres within 0.5 m of the robot with 
 heading and pitch (the robot's camera cannot roll, so "random rotation" is a random yaw
 and a pitch within the tour's +-0.6 rad).
 
+A ground robot (``pitch_range`` set, the skeleton's ground profile) has every candidate's
+pitch in its camera's range, and the places it is offered are its camera layer
+(asr_skeleton.ground); the links below then also keep its footing (no step up onto a
+table, none down a stairwell's edge).
+
 Clustering: candidates by ROI coverage, largest first; one joins the first kept
 candidate whose visible ROI set it resembles (Jaccard >= threshold) and is dropped,
 else it is kept. Below ``min_for_merging`` candidates nothing is merged. Candidates
@@ -37,7 +42,7 @@ two_room test scene, 11 m walked for a goal 3.9 m away).
 from __future__ import annotations
 
 from itertools import islice
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from scipy import ndimage
@@ -46,6 +51,9 @@ from scipy.spatial import cKDTree
 from asr_common.geometry import Pose, camera_pose
 from asr_mapping.rois import RoiKind
 from asr_skeleton.graph import Graph, line_is_free
+
+if TYPE_CHECKING:
+    from asr_skeleton.ground import Floors
 
 
 class CandidateConfig(NamedTuple):
@@ -69,17 +77,27 @@ class CandidateConfig(NamedTuple):
     min_move: float = 0.2  # a candidate this close to the robot is a turn on the spot, which takes no frame
     max_pitch: float = 0.6  # the random candidates' pitch range
     roi_max_pitch: float = np.pi / 2  # views of an ROI: unclamped
+    pitch_range: tuple[float, float] | None = None  # a ground robot's camera (its reach): every candidate's pitch
     jaccard: float = 0.5
     min_for_merging: int = 10
     links: int = 8  # nearest skeleton nodes tried when connecting a point
 
 
-def looking_at(position: np.ndarray, target: np.ndarray, *, max_pitch: float = np.pi / 2) -> Pose:
-    """The camera pose at ``position`` looking at ``target`` (no roll), pitched by at most ``max_pitch``."""
+def looking_at(position: np.ndarray, target: np.ndarray, *,
+               pitch_range: tuple[float, float] = (-np.pi / 2, np.pi / 2)) -> Pose:
+    """The camera pose at ``position`` looking at ``target`` (no roll), its pitch (positive down) within the range."""
     d = target - position
     yaw = float(np.arctan2(d[1], d[0]))
-    pitch = float(np.clip(-np.arctan2(d[2], np.linalg.norm(d[:2])), -max_pitch, max_pitch))
+    pitch = float(np.clip(-np.arctan2(d[2], np.linalg.norm(d[:2])), *pitch_range))
     return camera_pose(position, yaw=yaw, pitch=pitch)
+
+
+def _within(limit: float, config: CandidateConfig) -> tuple[float, float]:
+    """The pitches from -``limit`` to ``limit`` the robot's camera can take (all of them for a free camera)."""
+    if config.pitch_range is None:
+        return -limit, limit
+    low, high = config.pitch_range
+    return float(np.clip(-limit, low, high)), float(np.clip(limit, low, high))
 
 
 def roi_order(roi_centres: np.ndarray, robot: np.ndarray, kinds: np.ndarray | None) -> np.ndarray:
@@ -121,7 +139,7 @@ def _views_of_roi(tree: cKDTree, free_centres: np.ndarray, roi: np.ndarray, norm
     if not len(ok):
         return []
     picks = rng.choice(ok, size=min(take, len(ok)), replace=False)
-    return [looking_at(free_centres[i], roi, max_pitch=config.roi_max_pitch) for i in picks]
+    return [looking_at(free_centres[i], roi, pitch_range=_within(config.roi_max_pitch, config)) for i in picks]
 
 
 def frontier_clusters(centres: np.ndarray, *, resolution: float, cell: float) -> list[np.ndarray]:
@@ -169,7 +187,7 @@ def _frontier_views(tree: cKDTree, free_centres: np.ndarray, target: np.ndarray,
             picks.append(int(i))
             if len(picks) == take:
                 break
-    return [looking_at(free_centres[i], target, max_pitch=config.roi_max_pitch) for i in picks]
+    return [looking_at(free_centres[i], target, pitch_range=_within(config.roi_max_pitch, config)) for i in picks]
 
 
 def _global_frontier_views(tree: cKDTree, free_centres: np.ndarray, roi_centres: np.ndarray, roi_normals: np.ndarray,
@@ -219,10 +237,10 @@ def sample_candidates(free_centres: np.ndarray, roi_centres: np.ndarray, roi_nor
     around = pool[(distance <= config.near_robot) & away]
     if not len(around):  # nothing clear right around the robot: clear places as far as ROI candidates go
         around = pool[(distance <= config.max_distance) & away]
+    pitches = _within(config.max_pitch, config)
     while len(around) and len(poses) < config.count:
         position = around[rng.integers(len(around))]
-        poses.append(camera_pose(position, yaw=float(rng.uniform(-np.pi, np.pi)),
-                                 pitch=float(rng.uniform(-config.max_pitch, config.max_pitch))))
+        poses.append(camera_pose(position, yaw=float(rng.uniform(-np.pi, np.pi)), pitch=float(rng.uniform(*pitches))))
     return poses
 
 
@@ -258,29 +276,32 @@ def _voxels_clear(clearance: float, resolution: float) -> float:
 
 
 def _links_in_sight(point: np.ndarray, tree: cKDTree, graph: Graph, free: np.ndarray, *, origin: np.ndarray,
-                    resolution: float, nearest: int, clearance: float):
+                    resolution: float, nearest: int, clearance: float, floors: Floors | None = None):
     """Links from ``point`` to those of its ``nearest`` skeleton nodes it sees along free voxels, nearest first."""
     distances, nodes = tree.query(point, k=min(nearest, len(graph.cells)))
     cell = (point - origin) / resolution - 0.5
     if not np.all((np.round(cell) >= 0) & (np.round(cell) < np.array(free.shape))):
         return
     for distance, node in zip(np.atleast_1d(distances), np.atleast_1d(nodes)):
-        if line_is_free(free, cell, graph.cells[node].astype(float), clearance=_voxels_clear(clearance, resolution)):
+        if line_is_free(free, cell, graph.cells[node].astype(float), clearance=_voxels_clear(clearance, resolution),
+                        floors=floors):
             yield Link(int(node), float(distance))
 
 
 def link_to_skeleton(points: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
-                     config: CandidateConfig = CandidateConfig()) -> list[list[Link]]:
-    """For each point, its ``candidate_links`` nearest skeleton nodes it sees along free voxels (none: unreachable)."""
+                     config: CandidateConfig = CandidateConfig(), floors: Floors | None = None) -> list[list[Link]]:
+    """For each point, its ``candidate_links`` nearest skeleton nodes it sees along free voxels (none: unreachable);
+    with ``floors``, ones a ground robot also keeps its footing to."""
     if not len(graph.cells):
         return [[] for _ in points]
     tree = cKDTree(graph.positions)
-    grid = dict(origin=origin, resolution=resolution, nearest=config.links, clearance=config.link_clearance)
+    grid = dict(origin=origin, resolution=resolution, nearest=config.links, clearance=config.link_clearance,
+                floors=floors)
     return [list(islice(_links_in_sight(point, tree, graph, free, **grid), config.candidate_links)) for point in points]
 
 
 def direct_links(robot: np.ndarray, points: np.ndarray, free: np.ndarray, *, origin: np.ndarray,
-                 resolution: float, clearance: float = 0.0) -> list[int]:
+                 resolution: float, clearance: float = 0.0, floors: Floors | None = None) -> list[int]:
     """The indices of the ``points`` the robot sees along free voxels: straight ways that need no skeleton node."""
     start = (robot - origin) / resolution - 0.5
     if not np.all((np.round(start) >= 0) & (np.round(start) < np.array(free.shape))):
@@ -289,11 +310,12 @@ def direct_links(robot: np.ndarray, points: np.ndarray, free: np.ndarray, *, ori
     passable[tuple(np.round(start).astype(int))] = True  # the robot stands there
     cells = (points - origin) / resolution - 0.5
     clear = _voxels_clear(clearance, resolution)
-    return [i for i, cell in enumerate(cells) if line_is_free(passable, start, cell, clearance=clear)]
+    return [i for i, cell in enumerate(cells) if line_is_free(passable, start, cell, clearance=clear, floors=floors)]
 
 
 def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np.ndarray, resolution: float,
-                config: CandidateConfig = CandidateConfig(), open_space: np.ndarray | None = None) -> list[Link]:
+                config: CandidateConfig = CandidateConfig(), open_space: np.ndarray | None = None,
+                floors: Floors | None = None) -> list[Link]:
     """Up to ``robot_links`` skeleton nodes the robot sees, nearest first: the ways it can set off.
 
     More than one, because the voxel map cannot tell whether the robot's body fits
@@ -317,7 +339,7 @@ def robot_links(point: np.ndarray, graph: Graph, free: np.ndarray, *, origin: np
             passable = passable.copy()  # the robot stands there: its voxel is passable even if a surface lies in it
             passable[cell] = True
         links = _links_in_sight(point, tree, graph, passable, origin=origin, resolution=resolution,
-                                nearest=config.links, clearance=config.link_clearance)
+                                nearest=config.links, clearance=config.link_clearance, floors=floors)
         ways = list(islice(links, config.robot_links))
         if ways:
             return ways

@@ -9,13 +9,16 @@ the chain's length in metres. A closed loop with no junction gets a node of its 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import networkx as nx
 import numpy as np
 from scipy import ndimage
 
 from asr_skeleton.skeleton import NEIGHBOURS_26
+
+if TYPE_CHECKING:
+    from asr_skeleton.ground import Floors
 
 _CUBE = np.ones((3, 3, 3), dtype=bool)
 
@@ -99,22 +102,35 @@ _LEVEL = NEIGHBOURS_26[(NEIGHBOURS_26[:, 2] == 0)]
 _DIRECTIONS = _LEVEL / np.linalg.norm(_LEVEL, axis=1, keepdims=True)  # the 8 level ones: the robot's footprint
 
 
-def line_is_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, *, clearance: float = 0.0) -> bool:
+def _samples(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points every tenth of a voxel from ``a`` to ``b`` (voxel positions) and their fractions along it."""
+    count = max(2, int(np.ceil(np.abs(b - a).max() * 10)) + 1)
+    along = np.linspace(0.0, 1.0, count)[:, None]
+    return a + along * (b - a), along
+
+
+def line_is_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, *, clearance: float = 0.0,
+                 floors: Floors | None = None) -> bool:
     """Whether the straight segment between two voxel positions stays in free voxels.
 
     With ``clearance`` (voxels), every point of it also keeps that far from any voxel that
     is not free, probed in the 8 level directions, except within ``clearance`` of its ends (the
     robot stands at one; candidates and skeleton nodes keep their own clearance). A thin
-    free line past a door jamb is not a way a robot's body fits through.
+    free line past a door jamb is not a way a robot's body fits through. With ``floors`` (a
+    ground robot's), the floor under it also never rises or falls by more than a step, and its
+    base's sides keep the base's radius a step's height over the floor.
     """
-    count = max(2, int(np.ceil(np.abs(b - a).max() * 10)) + 1)
-    along = np.linspace(0.0, 1.0, count)[:, None]
-    points = a + along * (b - a)
-    if not free[tuple(np.round(points).astype(np.int64).T)].all():
+    points, along = _samples(a, b)
+    cells = np.round(points).astype(np.int64)
+    if not free[tuple(cells.T)].all():
         return False
+    length = float(np.linalg.norm(b - a))
+    if floors is not None:
+        base = points[((along[:, 0] * length) > floors.radius) & ((1 - along[:, 0]) * length > floors.radius)]
+        if not (floors.keeps_footing(cells) and floors.sides_clear(base, b - a)):
+            return False
     if clearance <= 0:
         return True
-    length = float(np.linalg.norm(b - a))
     inner = points[((along[:, 0] * length) > clearance) & ((1 - along[:, 0]) * length > clearance)]
     probes = np.floor(inner[:, None, :] + clearance * _DIRECTIONS[None] + 0.5).astype(np.int64).reshape(-1, 3)
     inside = np.all((probes >= 0) & (probes < np.array(free.shape)), axis=1)
@@ -122,11 +138,13 @@ def line_is_free(free: np.ndarray, a: np.ndarray, b: np.ndarray, *, clearance: f
 
 
 def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spacing: float = 1.0,
-             free: np.ndarray | None = None) -> Graph:
+             free: np.ndarray | None = None, floors: Floors | None = None) -> Graph:
     """The compact graph of a one-voxel skeleton (bool grid with ``origin`` and ``resolution``).
 
     With ``free`` (the free-space grid), a node is also placed wherever the straight edge
     from the previous node would leave free space, so every edge is a free straight line.
+    With ``floors``, so is one wherever it would leave a ground robot's footing, and such an
+    edge is dropped as one through a wall is.
     """
     v = _Voxels(voxels)
     if not len(v.cells):
@@ -150,7 +168,8 @@ def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spaci
         last = int(node_of[chain[0]])
         run = v.step(anchors[last], chain[0]) * resolution  # from the junction's anchor to the member it leaves by
         for a, b in zip(chain[:-1], chain[1:]):
-            if free is not None and node_of[a] < 0 and not line_is_free(free, v.cells[anchors[last]], v.cells[b]):
+            if free is not None and node_of[a] < 0 and not line_is_free(free, v.cells[anchors[last]], v.cells[b],
+                                                                          floors=floors):
                 target = node_at(a)  # the straight edge would leave free space: a node where it still does not
                 link(last, target, run)
                 run, last = 0.0, target
@@ -174,15 +193,17 @@ def contract(voxels: np.ndarray, *, origin: np.ndarray, resolution: float, spaci
                     add_chain(_walk(v, node_of, cell, first, used))
     cells = v.cells[anchors]
     if free is not None:
-        _drop_edges_through_walls(edges, cells, free)
+        _drop_edges_through_walls(edges, cells, free, floors)
     pairs = np.array(sorted(edges), dtype=np.int64).reshape(-1, 2)
     return Graph(cells, origin + (cells + 0.5) * resolution, pairs, np.array([edges[tuple(p)] for p in pairs]))
 
 
-def _drop_edges_through_walls(edges: dict[tuple[int, int], float], cells: np.ndarray, free: np.ndarray) -> None:
-    """Remove the edges whose straight line leaves free space, longest first, where the graph stays connected."""
+def _drop_edges_through_walls(edges: dict[tuple[int, int], float], cells: np.ndarray, free: np.ndarray,
+                              floors: Floors | None = None) -> None:
+    """Remove the edges whose straight line leaves free space (or the footing), longest first, where the graph
+    stays connected."""
     bad = sorted((key for key in edges if not line_is_free(free, cells[key[0]].astype(float),
-                                                             cells[key[1]].astype(float))),
+                                                             cells[key[1]].astype(float), floors=floors)),
                  key=lambda key: -edges[key])
     connected = nx.Graph(list(edges))
     for i, j in bad:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from asr_common import names
+from asr_common import ground_reach, names
 from asr_common.node_params import Param
 from asr_skeleton.candidates import CandidateConfig
 from asr_skeleton.topology import GraphKind, Profile, TopologyConfig
@@ -12,9 +12,13 @@ from asr_skeleton.topology import GraphKind, Profile, TopologyConfig
 PARAMS = {
     'resolution': Param(0.3, "voxel size of the mapping node's grid, metres"),
     'graph_kind': Param('skeleton3d', 'skeleton3d (the paper) or voronoi2d (the ablation)'),
-    'profile': Param('free_flying', 'free_flying keeps every node; ground keeps those in the height band'),
+    'profile': Param('free_flying', 'free_flying: the whole free space; ground: a wheeled robot, its camera poses '
+                                    'those of camera_height, pitch_min/max and max_climb (asr_common '
+                                    'config/ground_robot.yaml)'),
     'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
-    'height_max': Param(1.8, 'ground profile: highest node above the floor, metres'),
+    'height_max': Param(1.8, 'ground profile: the top of the space the robot moves in, and of its nodes, metres above '
+                             'the floor (above camera_height)'),
+    **ground_reach.PARAMS,
     'spacing': Param(1.0, 'metres between nodes along a long branch'),
     'surface_gaussians': Param(0, 'a free voxel holding this many opaque Gaussians is an obstacle for planning '
                                '(0: plan on the voxel states alone)'),
@@ -63,10 +67,13 @@ class SkeletonConfig(NamedTuple):
 
 def topology_config(p: dict[str, Any]) -> TopologyConfig:
     """The graph extraction's configuration from the node's parameter values."""
+    profile, reach = Profile(p['profile']), ground_reach.ground_reach(p)
+    pitches = (reach.pitch_min, reach.pitch_max) if profile is Profile.GROUND else None
     return TopologyConfig(
-        kind=GraphKind(p['graph_kind']), profile=Profile(p['profile']), spacing=p['spacing'],
+        kind=GraphKind(p['graph_kind']), profile=profile, spacing=p['spacing'], reach=reach,
         height_band=(p['height_min'], p['height_max']), surface_gaussians=p['surface_gaussians'],
         candidates=CandidateConfig(count=p['candidates'], min_move=p['min_move'], roi_max_pitch=p['roi_max_pitch'],
+                                   pitch_range=pitches,
                                    frontier_candidates=p['frontier_candidates'], per_cluster=p['per_cluster'],
                                    cluster_size=p['cluster_size'], candidate_links=p['candidate_links'],
                                    direct_links=p['direct_links'], link_clearance=p['link_clearance'],

@@ -55,7 +55,10 @@ class SkeletonNode(Node):
         self._bev_pub = self.create_publisher(BevImage, p['bev_topic'], deep)
         self._marker_pub = self.create_publisher(MarkerArray, p['markers_topic'], latched)
         self.create_timer(0.5, self._check_timeouts)
-        self.get_logger().info(f"Skeleton graphs ({p['graph_kind']}, {p['profile']}) at {p['resolution']} m voxels")
+        reach = self.core.config.topology.reach
+        ground = f' for a ground robot: {reach.describe()}' if p['profile'] == 'ground' else ''
+        self.get_logger().info(f"Skeleton graphs ({p['graph_kind']}, {p['profile']}) at {p['resolution']} m voxels"
+                               f'{ground}')
 
     def on_stop(self, _executor) -> None:
         """The last graph, BEV and markers still in flight to a slower subscriber are delivered before exit."""

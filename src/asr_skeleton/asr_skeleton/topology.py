@@ -1,5 +1,9 @@
 """One decision step's graph: skeleton (or 2D Voronoi) graph, candidate viewpoints, features.
 
+The ground profile plans in a wheeled robot's space instead of all free space: free voxels
+up to ``height_band``'s top over a seen floor, candidates at its camera's height, ways that
+keep its footing (asr_skeleton.ground).
+
 In two halves, because the candidates' scores come from the mapping node's service in
 between: ``prepare`` extracts the graph of free space and samples candidates;
 ``finish`` takes the scores (or None when the service failed), clusters, links the
@@ -17,6 +21,7 @@ from scipy import ndimage
 
 from asr_common.geometry import Pose
 from asr_common.graph_layout import NodeType
+from asr_common.ground_reach import GroundReach
 from asr_mapping.voxels import VoxelState
 from asr_skeleton.candidates import (
     CandidateConfig,
@@ -29,6 +34,7 @@ from asr_skeleton.candidates import (
 )
 from asr_skeleton.features import CandidateScores, node_features
 from asr_skeleton.graph import Graph, contract, empty_graph
+from asr_skeleton.ground import Floors, GroundSpace, at_camera_height, ground_space
 from asr_skeleton.skeleton import skeletonize, voronoi_layer
 
 
@@ -47,6 +53,7 @@ class TopologyConfig(NamedTuple):
     profile: Profile = Profile.FREE_FLYING
     spacing: float = 1.0  # metres between nodes along a long branch
     height_band: tuple[float, float] = (0.3, 1.8)  # ground profile: node heights above the floor
+    reach: GroundReach = GroundReach()  # ground profile: the camera poses the robot can take
     clearance: float = 1.5  # voxels from the nearest non-free voxel a candidate must keep (the robot's body)
     surface_gaussians: int = 0  # a free voxel holding this many opaque Gaussians is an obstacle (0: never)
     candidates: CandidateConfig = CandidateConfig()
@@ -93,6 +100,7 @@ class Prepared(NamedTuple):
     problems: list[str]
     graph_seconds: float  # skeleton and graph
     sampling_seconds: float  # candidate sampling
+    floors: Floors | None = None  # a ground robot's: links keep its footing
 
 
 class Topology(NamedTuple):
@@ -115,16 +123,6 @@ class Topology(NamedTuple):
     candidate_seconds: float  # sampling, clustering, linking and features (scoring not included)
 
 
-def height_above_floor(states: np.ndarray, resolution: float) -> np.ndarray:
-    """Per voxel, metres from its centre down to the top of the nearest occupied voxel below (inf: none)."""
-    height = np.full(states.shape, np.inf)
-    floor = np.full(states.shape[:2], -np.inf)
-    for z in range(states.shape[2]):
-        height[:, :, z] = (z + 0.5 - floor) * resolution
-        floor = np.where(states[:, :, z] == VoxelState.OCCUPIED, z + 1.0, floor)
-    return height
-
-
 def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.random.Generator) -> Prepared:
     """The graph of free space and the candidates to score."""
     start = time.perf_counter()
@@ -133,6 +131,12 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     if not free.any():
         problems.append('the map has no free space yet' if view.states.size else 'the map is empty')
         return Prepared(empty_graph(), free, [], robot, problems, time.perf_counter() - start, 0.0)
+    ground = None
+    if config.profile is Profile.GROUND:  # the free space within reach of a floor, floors it can step between
+        ground = ground_space(view.states, origin=view.origin, resolution=view.resolution, robot=robot.position,
+                              reach=config.reach, top=config.height_band[1],
+                              radius=config.candidates.link_clearance)
+        free = ground.space
     robot_cell = np.floor((robot.position - view.origin) / view.resolution).astype(int)
     if config.kind is GraphKind.VORONOI_2D:  # the ablation: the robot's horizontal layer only
         layer = int(np.clip(robot_cell[2], 0, free.shape[2] - 1))
@@ -143,25 +147,42 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     else:
         skeleton = skeletonize(free)
         voxels, allowed, depth = skeleton.voxels, free, skeleton.distance
-    if config.profile is Profile.GROUND:
-        height = height_above_floor(view.states, view.resolution)
-        voxels &= (height >= config.height_band[0]) & (height <= config.height_band[1])
-    graph = contract(voxels, origin=view.origin, resolution=view.resolution, spacing=config.spacing, free=allowed)
+    if ground is not None:
+        z = np.arange(voxels.shape[2])[None, None, :]
+        voxels &= (z - ground.floors.levels) * view.resolution >= config.height_band[0]
+    floors = ground.floors if ground is not None else None
+    graph = contract(voxels, origin=view.origin, resolution=view.resolution, spacing=config.spacing, free=allowed,
+                     floors=floors)
     if not len(graph.cells):
         problems.append('free space has no skeleton in the allowed band')
     sampling = time.perf_counter()
-    # A free voxel next to a wall or the floor may hold the surface at its edge: candidates
-    # keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m).
-    # A young map (a few view cones) may have no voxel that clear: then any free voxel will do.
-    centres = _centres(view, allowed & (depth >= config.clearance))
-    if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
-        centres = _centres(view, allowed)
+    centres = _candidate_places(view, robot, allowed & (depth >= config.clearance), allowed, ground, config)
+    sight = view.states == VoxelState.FREE if ground is not None else allowed  # a ground robot's camera sees up too
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
                                    config=config.candidates, roi_kinds=view.roi_kinds,
-                                   grid=FreeGrid(allowed, view.origin, view.resolution))
+                                   grid=FreeGrid(sight, view.origin, view.resolution))
     if not candidates and allowed.any():
         problems.append('no candidate viewpoint could be placed in free space')
-    return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling)
+    return Prepared(graph, allowed, candidates, robot, problems, sampling - start, time.perf_counter() - sampling,
+                    floors)
+
+
+def _candidate_places(view: MapView, robot: Pose, clear: np.ndarray, allowed: np.ndarray,
+                      ground: GroundSpace | None, config: TopologyConfig) -> np.ndarray:
+    """Where candidates may stand: voxel centres clear of anything not free, a ground robot's at camera height.
+
+    A free voxel next to a wall or the floor may hold the surface at its edge: candidates
+    keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m). A young map
+    (a few view cones) may have no voxel that clear: then any allowed voxel will do.
+    """
+    if ground is not None:
+        clear, allowed = clear & ground.layer, ground.layer
+    centres = _centres(view, clear)
+    if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
+        centres = _centres(view, allowed)
+    if ground is None:
+        return centres
+    return at_camera_height(centres, ground, origin=view.origin, resolution=view.resolution, reach=config.reach)
 
 
 def _centres(view: MapView, mask: np.ndarray) -> np.ndarray:
@@ -200,7 +221,7 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
         kept: list[int] = []
     else:
         kept = cluster(roi_sets, config=config.candidates)
-    link_args = dict(origin=view.origin, resolution=view.resolution, config=config.candidates)
+    link_args = dict(origin=view.origin, resolution=view.resolution, config=config.candidates, floors=prepared.floors)
     links = link_to_skeleton(np.array([prepared.candidates[k].position for k in kept]).reshape(-1, 3), graph,
                              prepared.free, **link_args)
     reachable = [k for k, link in zip(kept, links) if link]
@@ -223,7 +244,8 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
     pairs += [(link.node, robot_node, link.length) for link in robot_edges]
     if config.candidates.direct_links and robot_edges:
         seen = direct_links(prepared.robot.position, positions[count:-1], prepared.free, origin=view.origin,
-                            resolution=view.resolution, clearance=config.candidates.link_clearance)
+                            resolution=view.resolution, clearance=config.candidates.link_clearance,
+                            floors=prepared.floors)
         pairs += [(robot_node, count + i, float(np.linalg.norm(positions[count + i] - positions[-1]))) for i in seen]
     edges = np.vstack([graph.edges, np.array([p[:2] for p in pairs], np.int64).reshape(-1, 2)])
     lengths = np.concatenate([graph.lengths, np.array([p[2] for p in pairs], float)])

@@ -8,41 +8,8 @@ from scipy import ndimage
 
 from asr_common.geometry import camera_pose
 from asr_common.graph_layout import NodeType
-from asr_mapping.clouds import map_clouds
-from asr_mapping.scoring import ScoringConfig, score_viewpoints
-from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import VoxelMap, VoxelState
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
-from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
-from asr_skeleton.features import CandidateScores
+from asr_mapping.voxels import VoxelState
 from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare, with_surfaces
-
-
-@pytest.fixture(scope='module')
-def mapped():
-    scene = builtin_scene('two_room', 0)
-    model = sim_camera(width=64, height=64)
-    k = model.intrinsics
-    intrinsics = k
-    camera, voxels, surfels = RgbdCamera(scene, model), VoxelMap(), SurfelMap(MapConfig(iterations=1))
-    start = scene.start_pose.position
-    for yaw in np.arange(0, 2 * np.pi, np.pi / 3):  # look around from the start
-        pose = camera_pose(start, yaw=float(yaw))
-        frame = camera.render(pose)
-        voxels.integrate(frame.depth, intrinsics, pose.rotation, pose.position)
-        surfels.add_frame(frame.rgb, frame.depth, intrinsics, pose.rotation, pose.position)
-    rois = map_clouds(voxels, surfels.surfels()).rois
-    frontier = np.zeros(voxels.shape, dtype=bool)
-    frontier[tuple(voxels.frontiers().T)] = True
-    view = MapView(voxels.states(), frontier, voxels.origin, voxels.resolution, voxels.centres(rois.indices),
-                   rois.normals)
-
-    def scorer(poses):
-        s = score_viewpoints(voxels, surfels.surfels(), rois, poses, intrinsics=intrinsics,
-                             config=ScoringConfig(width=16, height=16))
-        return CandidateScores(s.visible_frontiers, s.confidence_sum, s.opacity_sum, 16 * 16, s.unexplored_share,
-                               s.exploitation), s.roi_ids
-    return scene, view, scorer
 
 
 @pytest.mark.parametrize('kind', list(GraphKind))

@@ -23,6 +23,9 @@ BUILTIN_SCENES = ('two_room', 'apartment', 'two_storey')
 TEST_SEED_BASE = 1_000_000
 FREE_SPACE_RESOLUTION = 0.1
 CAMERA_HEIGHT = 1.2
+# metres of floor between the wall and the flight's first step: where a ground robot turns onto it
+# (with 0.3 m it had to thread a 0.2 m gap, which a planner on 0.3 m voxels never found)
+LANDING = 0.75
 PALETTE = 4  # materials per kind of surface
 _KIND_PATTERNS = {'floor': Pattern.NOISE, 'ceiling': Pattern.NOISE, 'stairs': Pattern.STRIPES}
 
@@ -54,7 +57,7 @@ def make_layout(name: str, seed: int) -> lay.Layout:
     rng = np.random.default_rng([BUILTIN_SCENES.index(name), seed])
     storeys = 2 if name == 'two_storey' else 1
     cols, rows = {'two_room': (2, 1), 'apartment': (int(rng.integers(2, 4)), 2), 'two_storey': (2, 2)}[name]
-    xs = _grid(rng, cols, 5.0 if storeys == 2 else 3.0, 5.5 if storeys == 2 else 5.0)  # the flight needs 3.6 m
+    xs = _grid(rng, cols, 5.0 if storeys == 2 else 3.0, 5.5 if storeys == 2 else 5.0)  # landing and flight: 4.8 m
     ys = _grid(rng, rows, 3.0, 4.5)
     pitch = lay.HEIGHT + lay.SLAB
     low = np.array([xs[0] - lay.WALL, ys[0] - lay.WALL])
@@ -63,7 +66,8 @@ def make_layout(name: str, seed: int) -> lay.Layout:
     rooms, openings, per_storey = [], [], []
     stair_solids, hole = [], None
     if storeys == 2:
-        stair_solids, hole = lay.stairs(xs[0] + lay.WALL + 0.3, ys[0] + lay.WALL / 2 + 0.02, 0.0, rise_total=pitch)
+        stair_solids, hole = lay.stairs(xs[0] + lay.WALL + LANDING, ys[0] + lay.WALL / 2 + 0.02, 0.0,
+                                        rise_total=pitch)
         openings.append(hole)
     for level in range(storeys):
         z0 = level * pitch

@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from asr_common.geometry import Pose, camera_pose, yaw_pitch
+from asr_common.ground_reach import GroundReach
 from asr_sim_bridge.sim.robot import (
     CollisionChecker,
     Mode,
@@ -43,16 +44,14 @@ class SimRobot:
 
     def __init__(
         self, checker: CollisionChecker, *, profile: MotionProfile, mode: Mode, step: float = STEP,
-        frame_budget: int = FRAME_BUDGET, camera_height: float = 1.2, max_climb: float = 0.35,
-        turn_step: float = 0.0,
+        frame_budget: int = FRAME_BUDGET, reach: GroundReach = GroundReach(), turn_step: float = 0.0,
     ) -> None:
         self.checker = checker
         self.profile = profile
         self.mode = mode
         self.step = step
         self.frame_budget = frame_budget
-        self.camera_height = camera_height
-        self.max_climb = max_climb
+        self.reach = reach  # ground mode: camera height, pitch range, step height
         self.turn_step = turn_step  # radians per frame turning on the spot; 0: no frame on the spot (the paper)
         self.reset(checker.scene.start_pose)
 
@@ -75,9 +74,15 @@ class SimRobot:
         low, high = self.checker.scene.bounds
         if np.any(pose.position < low) or np.any(pose.position > high):
             return f'the goal {np.round(pose.position, 2).tolist()} lies outside the scene bounds'
-        target = pose.position if self.mode is Mode.FREE_FLYING else self._on_floor(pose.position)
-        if target is None or not self.checker.free(target)[0]:
-            return f'the goal {np.round(pose.position, 2).tolist()} lies inside an obstacle or outside free space'
+        where = np.round(pose.position, 2).tolist()
+        target = pose.position
+        if self.mode is Mode.GROUND:
+            target = self._on_floor(pose.position, from_height=pose.position[2])
+            if target is None:
+                return (f'the goal {where} is not {self.reach.camera_height} m above a floor (within '
+                        f'{self.reach.max_climb} m), where a ground robot carries its camera')
+        if not self.checker.free(target)[0]:
+            return f'the goal {where} lies inside an obstacle or outside free space'
         return ''
 
     def plan(self, waypoints: list[Pose]) -> Plan:
@@ -102,7 +107,8 @@ class SimRobot:
             turn = slerp_yaw_pitch(headings[mark.segment], headings[mark.segment + 1], mark.fraction)
             pose = self._constrained(mark.position, *turn, from_height=height)
             if pose is None:
-                problem = f'there is no floor under {np.round(mark.position, 2).tolist()} for a ground robot'
+                problem = (f'there is no floor under {np.round(mark.position, 2).tolist()} within a step '
+                           f'({self.reach.max_climb} m) of the last for a ground robot')
                 break
             # The robot follows the path itself, not the chord between two steps: a step that
             # passes a waypoint goes through it (at the step's height for a ground robot).
@@ -113,9 +119,19 @@ class SimRobot:
             corners.append(passed)
             poses.append(pose)
             segment = mark.segment
+        if poses and not problem and self.mode is Mode.GROUND:
+            problem = self._off_the_goals_floor(poses[-1], waypoints[-1])
         distances = [_chain_length([a.position, *via, b.position])
                      for a, b, via in zip([self.pose, *poses[:-1]], poses, corners)]
         return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem, corners)
+
+    def _off_the_goals_floor(self, last: Pose, goal: Pose) -> str:
+        """Why a ground path's last step is not the goal's place (it stayed on another floor), or ''."""
+        target = self._on_floor(goal.position, from_height=goal.position[2])
+        if target is None or abs(last.position[2] - target[2]) < 1e-6:
+            return ''
+        return (f'the path reaches {np.round(last.position, 2).tolist()}, on another floor than the goal '
+                f'{np.round(target, 2).tolist()}')
 
     def _turn(self, goal: Pose) -> Plan:
         """A turn on the spot to the goal's heading and pitch, one frame every ``turn_step`` radians."""
@@ -154,13 +170,18 @@ class SimRobot:
         return Outcome(steps, not plan.problem, plan.problem)
 
     def _on_floor(self, position: np.ndarray, *, from_height: float | None = None) -> np.ndarray | None:
-        """The camera position above the floor under ``position``, reached from a camera at ``from_height``."""
-        reference = self.pose.position[2] if from_height is None else from_height
-        probe = np.array([position[0], position[1], reference + self.max_climb])
-        floor = self.checker.floor_below(probe, reach=self.camera_height + 2 * self.max_climb)
+        """The camera position above the floor under ``position`` that a camera at ``from_height`` steps onto.
+
+        The floor must lie within ``max_climb`` of the one under the camera: None where there is
+        none, or a rise or drop no step takes (a table's top is not a floor to step onto).
+        """
+        reach = self.reach
+        reference = (self.pose.position[2] if from_height is None else from_height) - reach.camera_height
+        probe = np.array([position[0], position[1], reference + reach.max_climb])
+        floor = self.checker.floor_below(probe, reach=2 * reach.max_climb)
         if floor is None:
             return None
-        return np.array([position[0], position[1], floor + self.camera_height])
+        return np.array([position[0], position[1], floor + reach.camera_height])
 
     def _constrained(self, position: np.ndarray, yaw: float, pitch: float, *,
                      from_height: float | None = None) -> Pose | None:
@@ -173,6 +194,8 @@ class SimRobot:
             position = np.array([*position[:2], np.clip(position[2], *self.profile.height_range)])
         if self.profile.pitch_limit is not None:
             pitch = float(np.clip(pitch, -self.profile.pitch_limit, self.profile.pitch_limit))
+        if self.mode is Mode.GROUND:
+            pitch = self.reach.clamp_pitch(pitch)
         return camera_pose(position, yaw=yaw, pitch=pitch)
 
 

@@ -1,8 +1,9 @@
 """The simulated robot: follows goals and paths in fixed steps, one frame per step, checked against the scene.
 
-Free-flying mode moves the camera anywhere in free space; ground mode keeps it at a
-fixed height above the floor under it (climbing at most ``max_climb`` per step, so
-stairs work). Motion profiles give speed, acceleration and camera limits.
+Free-flying mode moves the camera anywhere in free space; ground mode keeps it at the
+reach's height above the floor under it, within its pitch range, the floor rising or
+falling by at most ``max_climb`` per step (stairs work, a table is an obstacle: asr_common.
+ground_reach). Motion profiles give speed, acceleration and camera limits.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import open3d as o3d
 from asr_common.geometry import Pose, yaw_pitch
 
 if TYPE_CHECKING:
+    from asr_common.ground_reach import GroundReach
     from asr_sim_bridge.sim.scene import Scene
 
 
@@ -122,11 +124,18 @@ def step_durations(distances: list[float], profile: MotionProfile) -> list[float
 
 
 class CollisionChecker:
-    """Clearance of camera positions and of the straight moves between them."""
+    """Clearance of camera positions and of the straight moves between them.
 
-    def __init__(self, scene: Scene, *, radius: float = 0.15, sample: float = 0.05) -> None:
+    With a ``body`` (a ground robot's), the column from the camera down to ``body`` metres
+    below it must be clear too: the camera above a table is free, the base under it is not.
+    """
+
+    BODY_SAMPLE = 0.2  # metres between the column's points: with the 0.15 m radius, no slab slips between
+
+    def __init__(self, scene: Scene, *, radius: float = 0.15, sample: float = 0.05, body: float = 0.0) -> None:
         self.scene = scene
         self.radius = radius
+        self.body = body
         self._sample = sample
         self._raycaster = scene.raycasting_scene()
 
@@ -136,9 +145,12 @@ class CollisionChecker:
         return self._raycaster.compute_distance(query).numpy()
 
     def free(self, points: np.ndarray) -> np.ndarray:
-        """Points that are in the scene's free space and at least ``radius`` from any surface."""
+        """Camera positions in the scene's free space, ``radius`` from any surface (their body's column too)."""
         points = np.atleast_2d(points)
-        return self.scene.free_space.contains(points) & (self.clearance(points) >= self.radius)
+        drops = np.append(np.arange(0.0, self.body, self.BODY_SAMPLE), self.body) if self.body > 0 else np.zeros(1)
+        column = (points[:, None, :] - drops[None, :, None] * np.array([0.0, 0.0, 1.0])).reshape(-1, 3)
+        clear = self.scene.free_space.contains(column) & (self.clearance(column) >= self.radius)
+        return clear.reshape(len(points), len(drops)).all(axis=1)
 
     def move_is_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the straight move a -> b keeps its clearance all the way."""
@@ -151,3 +163,10 @@ class CollisionChecker:
         ray = np.array([[*point, 0.0, 0.0, -1.0]], dtype=np.float32)
         t = float(self._raycaster.cast_rays(o3d.core.Tensor(ray))['t_hit'].numpy()[0])
         return float(point[2] - t) if t <= reach else None
+
+
+def ground_checker(scene: Scene, reach: GroundReach) -> CollisionChecker:
+    """A ground robot's checker: its base clear from a step's height over the floor (radius included) to the camera."""
+    checker = CollisionChecker(scene)
+    checker.body = reach.camera_height - reach.max_climb - checker.radius
+    return checker

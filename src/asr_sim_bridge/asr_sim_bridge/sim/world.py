@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from asr_common.errors import ConfigError, SceneError
+from asr_common.ground_reach import GroundReach
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, builtin_scene
 from asr_sim_bridge.sim.camera import (
     CAMERA_PROFILES,
@@ -16,7 +17,7 @@ from asr_sim_bridge.sim.camera import (
 )
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.mesh_files import load_mesh_scene
-from asr_sim_bridge.sim.robot import MOTION_PROFILES, CollisionChecker, Mode
+from asr_sim_bridge.sim.robot import MOTION_PROFILES, CollisionChecker, Mode, ground_checker
 from asr_sim_bridge.sim.scene import Scene
 
 
@@ -35,6 +36,7 @@ class BridgeConfig(NamedTuple):
     step: float
     frame_budget: int
     turn_step: float = 0.0  # radians per frame when turning on the spot; 0: no frame (the paper)
+    reach: GroundReach = GroundReach()  # ground mode's camera height, pitch range and step height
 
 
 def load_scene(name: str, *, seed: int, up_axis: str = 'z') -> Scene:
@@ -66,6 +68,8 @@ def make_world(config: BridgeConfig, scene: Scene) -> tuple[RgbdCamera, SimRobot
         raise ConfigError('step must be positive, frame_budget at least 1 and turn_step 0 or more.')
     camera = RgbdCamera(scene, camera_model(config), noise=DepthNoise() if config.depth_noise else None,
                         seed=config.seed)
-    robot = SimRobot(CollisionChecker(scene), profile=MOTION_PROFILES[config.motion_profile], mode=mode,
-                     step=config.step, frame_budget=config.frame_budget, turn_step=config.turn_step)
+    checker = ground_checker(scene, config.reach) if mode is Mode.GROUND else CollisionChecker(scene)
+    robot = SimRobot(checker, profile=MOTION_PROFILES[config.motion_profile], mode=mode,
+                     step=config.step, frame_budget=config.frame_budget, turn_step=config.turn_step,
+                     reach=config.reach)
     return camera, robot

@@ -1,0 +1,81 @@
+"""Ground-mode closed-loop episodes on two_storey: every pose the robot took is one its reach allows.
+
+The bridge in ground mode and the skeleton's ground profile read the same reach
+(asr_common/config/ground_robot.yaml). Two episodes run side by side through the headless
+runner, as a user runs them; the bags are checked against the scene itself: each camera
+1.2 m above the floor under it, pitched within the range, its base clear, and the budget
+spent without the refused goals that ended issue 16's example after 44 of 60 frames.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from asr_msgs.msg import EpisodeStatus
+
+from asr_common.geometry import Pose, yaw_pitch
+from asr_common.ground_reach import GroundReach
+from asr_common.ros_convert import pose_from_msg
+from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.robot import ground_checker
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from bag_messages import decoded  # noqa: E402
+
+BUDGET = 100
+SEEDS = (0, 1000620)  # a training scene and the held-out one of issue 16's report
+REACH = GroundReach()
+REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
+           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
+GROUND = ['sim_bridge:mode:=ground', 'skeleton:profile:=ground']
+
+
+@pytest.fixture(scope='module')
+def episodes(tmp_path_factory) -> dict[int, tuple[dict, dict]]:
+    folder = tmp_path_factory.mktemp('ground')
+    runs = {}
+    for seed in SEEDS:
+        command = ['asr_headless', '--scene', 'two_storey', '--seed', str(seed), '--budget', str(BUDGET),
+                   '--threads', '1', '--output', str(folder / f'seed{seed}'), '--json', str(folder / f'{seed}.json')]
+        command += [word for p in (*REDUCED, *GROUND) for word in ('--param', p)]
+        runs[seed] = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    result = {}
+    for seed, process in runs.items():
+        output, _ = process.communicate(timeout=1200)
+        assert process.returncode == 0, output[-3000:]
+        summary = json.loads((folder / f'{seed}.json').read_text())
+        result[seed] = (summary, decoded(folder / f'seed{seed}'))
+    return result
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', SEEDS)
+def test_a_ground_episode_spends_its_budget_without_refused_goals(episodes, seed: int) -> None:
+    summary, got = episodes[seed]
+    assert summary['frames'] == BUDGET and 'frame budget' in summary['ending'], summary['ending']
+    refused = {s.motions: s.message for s in got['/episode_status'] if s.last_outcome == EpisodeStatus.OUTCOME_REJECTED}
+    # (at most one: a candidate right at a stair's riser may take the floor a voxel too low; the loop goes on)
+    assert len(refused) <= 1, refused
+    assert summary['path_length'] > 0.3 * (BUDGET - 1) * 0.5  # it moved: most frames are steps, not turns
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', SEEDS)
+def test_every_camera_pose_of_a_ground_episode_is_one_the_robot_can_take(episodes, seed: int) -> None:
+    _, got = episodes[seed]
+    scene = builtin_scene('two_storey', seed)
+    checker = ground_checker(scene, REACH)
+    poses: list[Pose] = [pose_from_msg(m.pose) for m in got['/camera_pose']]
+    assert len(poses) == BUDGET
+    for pose in poses:
+        floor = checker.floor_below(pose.position, reach=REACH.camera_height + 0.01)
+        assert floor == pytest.approx(pose.position[2] - REACH.camera_height, abs=1e-3)
+        pitch = yaw_pitch(pose)[1]
+        assert REACH.pitch_min - 1e-6 <= pitch <= REACH.pitch_max + 1e-6
+        assert abs(pose.rotation[2, 0]) < 1e-6  # the optical x axis stays level: no roll
+    assert checker.free(np.array([p.position for p in poses])).all()  # camera and base clear of everything
