@@ -59,8 +59,10 @@ class SimBridge(Node):
                                + (f' ({core.robot.reach.describe()})' if p['mode'] == 'ground' else ''))
 
     def on_stop(self, _executor) -> None:
-        """Frames still in flight to a slower subscriber (the recorder) are delivered before exit."""
-        if not node_runtime.flush(self.outputs.values(), timeout_s=30.0):
+        """Frames still in flight to a slower subscriber (the recorder) are delivered before exit, within the
+        flush's 8 s: a subscriber stopped beside it may never acknowledge, and waiting on (30 s, as it did) got
+        the bridge killed and the launch failed."""
+        if not node_runtime.flush(self.outputs.values()):
             self.get_logger().warning('Not every subscriber acknowledged the last frames before shutdown')
 
     def _on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
