@@ -100,8 +100,12 @@ class StampSync:
         if topic in self.states:
             before = [s for s in stamps if s <= stamp_ns + tolerance]
             return _Part(max(before) if before else None, bool(before) or min(stamps) > stamp_ns + tolerance, nearest)
-        within = nearest if abs(nearest - stamp_ns) <= tolerance else None
-        return _Part(within, max(stamps) >= stamp_ns, nearest)
+        # A frame part belongs to one set: two pivots closer than the tolerance (a simulated robot's
+        # last step of a few millimetres) took the same depth image, and the other was left over.
+        offered = [s for s in stamps if topic not in self.unmatched or s not in self._taken[topic]]
+        closest = min(offered, key=lambda s: (abs(s - stamp_ns), s)) if offered else None
+        within = closest if closest is not None and abs(closest - stamp_ns) <= tolerance else None
+        return _Part(within, bool(offered) and max(offered) >= stamp_ns, nearest)
 
     def _decide(self, now_ns: int) -> list[Matched | Dropped]:
         results: list[Matched | Dropped] = []

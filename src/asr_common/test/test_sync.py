@@ -92,6 +92,29 @@ def test_a_depth_image_that_no_colour_image_came_for_is_reported_once_passed() -
     assert sum(isinstance(r, Matched) for r in results) == 1
 
 
+IN_ORDER = [o for o in itertools.permutations(['colour1', 'depth1', 'colour2', 'depth2'])
+            if o.index('colour1') < o.index('colour2') and o.index('depth1') < o.index('depth2')]  # as DDS delivers
+
+
+@pytest.mark.parametrize('order', IN_ORDER)
+def test_two_frames_closer_than_the_slop_each_take_their_own_depth_image(order: tuple[str, ...]) -> None:
+    """Colour 4 ms apart, each depth stamped 4 ms after its colour: the second colour shares its stamp with the
+    first depth (a simulated robot's last step of a few millimetres, with the driver's depth delay). Each
+    topic's messages arrive in order, as one reliable publisher's do; the topics interleave in any way."""
+    stamps = {'colour1': 100 * MS, 'depth1': 104 * MS, 'colour2': 104 * MS, 'depth2': 108 * MS}
+    sync = frame_sync()
+    results = []
+    for name in ('info', 'pose'):
+        results += sync.add(name, 100 * MS, name, now_ns=0)
+        results += sync.add(name, 104 * MS, name, now_ns=0)
+    for part in order:
+        results += sync.add(part[:-1], stamps[part], part, now_ns=0)
+    results += sync.add('colour', 400 * MS, 'later', now_ns=0)  # settles and prunes what came before it
+    assert not [r for r in results if isinstance(r, Dropped)]
+    pairs = sorted((r.parts['colour'], r.parts['depth']) for r in results if isinstance(r, Matched))
+    assert pairs == [('colour1', 'depth1'), ('colour2', 'depth2')]
+
+
 def test_latest_only_keeps_the_newest_complete_set_and_rematches_a_repeated_stamp() -> None:
     maps = StampSync(pivot='updated', tolerances={'occupancy': 0, 'rois': 0}, hold_ns=HOLD, latest_only=True)
     maps.add('updated', 1, 'u1', now_ns=0)
