@@ -1,4 +1,4 @@
-"""The skeleton tests' shared map: a two_room scene looked at around its start, through the real cores."""
+"""The skeleton tests' shared maps, through the real cores: two_room around its start, two_storey's stairwell."""
 
 from __future__ import annotations
 
