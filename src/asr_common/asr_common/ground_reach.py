@@ -34,13 +34,15 @@ class GroundReach(NamedTuple):
         return min(max(pitch, self.pitch_min), self.pitch_max)
 
 
+_DEFAULT = GroundReach()
 PARAMS = {
-    'camera_height': Param(1.2, "ground robot: the camera's height above the floor under the robot, metres (a real "
-                                "robot: its mount's z)"),
-    'pitch_min': Param(-0.6, 'ground robot: the highest the camera looks, radians below the horizon (negative: '
-                             'up; a fixed mount: its own pitch, as pitch_max)'),
-    'pitch_max': Param(0.6, 'ground robot: the lowest the camera looks, radians below the horizon'),
-    'max_climb': Param(0.35, 'ground robot: the most the floor may rise or fall between two steps, metres (stairs)'),
+    'camera_height': Param(_DEFAULT.camera_height, "ground robot: the camera's height above the floor under the "
+                                                   "robot, metres (a real robot: its mount's z)"),
+    'pitch_min': Param(_DEFAULT.pitch_min, 'ground robot: the highest the camera looks, radians below the horizon '
+                                           '(negative: up; a fixed mount: its own pitch, as pitch_max)'),
+    'pitch_max': Param(_DEFAULT.pitch_max, 'ground robot: the lowest the camera looks, radians below the horizon'),
+    'max_climb': Param(_DEFAULT.max_climb, 'ground robot: the most the floor may rise or fall between two steps, '
+                                           'metres (stairs)'),
 }
 
 

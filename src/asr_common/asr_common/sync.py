@@ -52,8 +52,8 @@ class StampSync:
 
     ``tolerances`` gives each other topic's largest stamp distance from the pivot's, in
     nanoseconds; ``states`` names the state topics among them. ``labels`` names topics in
-    reasons. ``unmatched`` lists topics whose messages are frame parts: one that no pivot
-    message ever took is reported as dropped when it is discarded. With ``latest_only``
+    reasons. ``unmatched`` lists topics whose messages are frame parts: each goes to one set
+    only, and one that no pivot message ever took is reported as dropped when it is discarded. With ``latest_only``
     only the newest complete set matters (maps published with a history of one): a newer
     complete set, or newer messages of its parts, silently supersede an older one.
     """
