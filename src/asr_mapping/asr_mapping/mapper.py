@@ -48,7 +48,8 @@ class Mapper:
         self.rois = Rois(np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.uint8))
 
     def integrate(self, frame: Frame) -> None:
-        self.voxels.integrate(frame.depth, frame.intrinsics, frame.rotation, frame.position)
+        self.voxels.integrate(frame.depth, frame.intrinsics, frame.rotation, frame.position,
+                              no_return_range=self.config.scoring.depth_max)
         self.surfels.add_frame(frame.rgb, frame.depth, frame.intrinsics, frame.rotation, frame.position)
         self.frames += 1
         self.camera = frame.intrinsics

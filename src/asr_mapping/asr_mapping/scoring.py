@@ -9,7 +9,9 @@ Per candidate, on a small pinhole image of the robot's camera:
   surface stops them because a 0.3 m voxel that holds a wall can count as free (more
   rays passed its free part than hit the wall), and a ray marched through it then
   "sees" the unknown behind the wall: space no camera can ever see, which kept
-  candidates looking at walls already mapped;
+  candidates looking at walls already mapped. Unknown voxels that a frame's ray with no
+  return looked through (``VoxelMap.looked_through``) count as free here: the camera saw
+  no surface there within its range, and would see none again from the same place;
 - a render of the surfel map gives the confidence and opacity sums over the pixels and
   ActiveGS's exploitation term, the mean of (1 - confidence) x depth / d_max over
   pixels (pixels with no surface within d_max count as confidence 1);
@@ -73,7 +75,9 @@ class _Grid(NamedTuple):
 
 
 def _grid(voxels: VoxelMap, rois: Rois) -> _Grid:
+    """The voxel states a view is scored against: space looked through without a return counts as free."""
     states = voxels.states()
+    states[voxels.looked_through & (states == VoxelState.UNKNOWN)] = VoxelState.FREE
     frontier = np.zeros(states.shape, dtype=bool)
     frontier[tuple(voxels.frontiers().T)] = True
     roi_id = np.full(states.shape, -1, dtype=np.int64)

@@ -8,6 +8,13 @@ The strides follow the focal length, so a small image carves free space as dense
 a large one (a fixed stride of 8 left a 64-pixel image 64 rays, and free space full of
 unknown holes that looked like frontiers). Each voxel counts the frames that observed it.
 The grid grows when a frame sees beyond it; nothing about the scene is known in advance.
+
+A pixel with no return (0) tells where no surface lies within the sensor's range: with
+``no_return_range`` the unknown voxels its ray passes before that range (up to the first
+occupied voxel) are marked ``looked_through``. They stay unknown, so nothing plans through
+them, but a view scored against the map takes them as seen empty: a door onto a room
+beyond the range otherwise kept "unknown space" in view, and the robot went back to look
+at it again and again (100 frames on two_storey without new surface).
 """
 
 from __future__ import annotations
@@ -78,6 +85,7 @@ class VoxelMap:
         self.log_odds = np.zeros((0, 0, 0), dtype=np.float32)
         self.observed = np.zeros((0, 0, 0), dtype=bool)
         self.views = np.zeros((0, 0, 0), dtype=np.uint16)  # frames that observed each voxel
+        self.looked_through = np.zeros((0, 0, 0), dtype=bool)  # unknown, but a ray with no return passed it
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -107,11 +115,12 @@ class VoxelMap:
 
     def integrate(
         self, depth: np.ndarray, intrinsics: Intrinsics, rotation: np.ndarray, position: np.ndarray, *,
-        ray_stride: int | None = None, hit_stride: int | None = None,
+        ray_stride: int | None = None, hit_stride: int | None = None, no_return_range: float | None = None,
     ) -> IntegrationStats:
         """Fuse one depth frame (metres along the optical axis, 0 = no return) taken from a camera pose.
 
-        The strides default to ``RAY_SPACING`` and ``HIT_SPACING`` at the camera's focal length.
+        The strides default to ``RAY_SPACING`` and ``HIT_SPACING`` at the camera's focal length;
+        ``no_return_range`` is the sensor's depth range (None: pixels with no return teach nothing).
         """
         ray_stride = ray_stride or stride(intrinsics.fx, RAY_SPACING)
         hit_stride = hit_stride or stride(intrinsics.fx, HIT_SPACING)
@@ -120,7 +129,12 @@ class VoxelMap:
         ends = pixel_points(depth, intrinsics, rotation, position, rows, cols)
         ray_rows, ray_cols = np.nonzero(depth[::ray_stride, ::ray_stride] > 0)
         ray_ends = pixel_points(depth, intrinsics, rotation, position, ray_rows * ray_stride, ray_cols * ray_stride)
-        grew = self._cover(np.vstack([ends, position[None]]))
+        blind = np.zeros((0, 3))  # where the rays of pixels with no return reach the sensor's range
+        if no_return_range is not None:
+            blind_rows, blind_cols = np.nonzero(depth[::ray_stride, ::ray_stride] <= 0)
+            blind = pixel_points(np.full(depth.shape, no_return_range), intrinsics, rotation, position,
+                                 blind_rows * ray_stride, blind_cols * ray_stride)
+        grew = self._cover(np.vstack([ends, blind, position[None]]))
         hit = np.zeros(self.shape, dtype=bool)
         hit[tuple(self.index_of(ends).T)] = True
         missed = np.zeros(self.shape, dtype=bool)
@@ -133,7 +147,22 @@ class VoxelMap:
         self.observed |= hit | missed
         seen = hit | missed
         self.views[seen] = np.minimum(self.views[seen].astype(np.int64) + 1, np.iinfo(np.uint16).max)
+        if len(blind):
+            self._look_through(position, blind)
         return IntegrationStats(int(hit.sum()), int(missed.sum()), grew)
+
+    def _look_through(self, origin: np.ndarray, ends: np.ndarray) -> None:
+        """Mark the unknown voxels that rays from ``origin`` to ``ends`` pass, each up to its first occupied voxel."""
+        steps = int(np.ceil(np.linalg.norm(ends - origin, axis=1).max() / (self.resolution / 2)))
+        t = np.arange(steps) / steps
+        samples = origin + (ends - origin)[:, None, :] * t[None, :, None]  # (rays, steps, 3)
+        index = self.index_of(samples.reshape(-1, 3)).reshape(samples.shape)
+        states = self.states()[tuple(np.moveaxis(index, -1, 0))]
+        occupied = states == VoxelState.OCCUPIED
+        stop = np.where(occupied.any(-1), occupied.argmax(-1), len(t))
+        before = np.arange(len(t))[None, :] < stop[:, None]
+        marked = index[before & (states == VoxelState.UNKNOWN)]
+        self.looked_through[tuple(marked.T)] = True
 
     def _ray_samples(self, origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """Points every half voxel from ``origin`` to just before each end voxel (float32)."""
@@ -160,10 +189,12 @@ class VoxelMap:
         log_odds = np.zeros(shape, dtype=np.float32)
         observed = np.zeros(shape, dtype=bool)
         views = np.zeros(shape, dtype=np.uint16)
+        looked_through = np.zeros(shape, dtype=bool)
         if self.log_odds.size:
             at = (old_low - low).astype(int)
             region = tuple(slice(a, a + s) for a, s in zip(at, self.shape))
             log_odds[region], observed[region], views[region] = self.log_odds, self.observed, self.views
+            looked_through[region] = self.looked_through
         self.origin = low * self.resolution
-        self.log_odds, self.observed, self.views = log_odds, observed, views
+        self.log_odds, self.observed, self.views, self.looked_through = log_odds, observed, views, looked_through
         return True

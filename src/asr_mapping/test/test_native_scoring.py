@@ -17,13 +17,17 @@ K = Intrinsics(width=128, height=96, fx=90.0, fy=90.0, cx=63.5, cy=47.5)
 
 
 def random_map(seed: int) -> tuple[VoxelMap, Rois]:
-    """A 20 x 16 x 8 grid of random unknown, free and occupied voxels (mostly free), and random ROIs."""
+    """A 20 x 16 x 8 grid of random unknown, free and occupied voxels (mostly free), and random ROIs.
+
+    Half the unknown voxels were looked through by rays with no return.
+    """
     rng = np.random.default_rng(seed)
     voxels = VoxelMap(resolution=0.3)
     voxels.origin = np.array([-0.45, -0.3, -0.15])
     voxels.observed = rng.random((20, 16, 8)) < 0.8
     voxels.log_odds = np.where(rng.random((20, 16, 8)) < 0.15, 3.0, -2.0).astype(np.float32)
     voxels.views = np.zeros((20, 16, 8), np.uint16)
+    voxels.looked_through = ~voxels.observed & (rng.random((20, 16, 8)) < 0.5)
     indices = np.unique(rng.integers(0, (20, 16, 8), (60, 3)), axis=0)
     normals = rng.normal(size=(len(indices), 3))
     rois = Rois(indices, normals / np.linalg.norm(normals, axis=1, keepdims=True), np.zeros(len(indices), np.uint8))

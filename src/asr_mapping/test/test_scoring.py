@@ -134,3 +134,17 @@ def test_the_volume_term_tells_a_small_pocket_from_open_unknown_space() -> None:
     # ... by the unknown length along the rays it is one voxel deep, the space behind the robot 4 m.
     assert volume.unexplored_share[0] < 0.15 and volume.unexplored_share[1] > 0.85
     assert np.all(volume.unexplored_share <= rays.unexplored_share)
+
+
+def test_space_looked_through_without_a_return_is_not_unexplored_for_the_same_view_again() -> None:
+    """A view onto open space beyond the range returns nothing; scored again it must not promise that space."""
+    grid = VoxelMap(resolution=0.3)
+    open_view = np.zeros((128, 128), np.float32)
+    grid.integrate(np.full((128, 128), 2.1, np.float32), K, FORWARD.rotation, FORWARD.position)
+    config = ScoringConfig(width=16, height=16)
+    empty = Surfels(*(torch.zeros(0, k) for k in (3, 4, 2, 3)), torch.zeros(0), torch.zeros(0))
+    before = score_viewpoints(grid, empty, no_rois(), [BACKWARD], intrinsics=K, config=config)
+    grid.integrate(open_view, K, BACKWARD.rotation, BACKWARD.position, no_return_range=config.depth_max)
+    after = score_viewpoints(grid, empty, no_rois(), [BACKWARD], intrinsics=K, config=config)
+    assert before.unexplored_share[0] > 0.9
+    assert after.unexplored_share[0] < 0.1

@@ -92,3 +92,36 @@ def test_a_small_image_carves_free_space_as_a_large_one_does() -> None:
         free.append(int((grid.states() == VoxelState.FREE).sum()))
         assert grid.views.max() == 1 and (grid.views > 0).sum() == grid.observed.sum()
     assert free[1] >= 0.9 * free[0]
+
+
+def half_open_depth(distance: float, size: int = 128) -> np.ndarray:
+    """A wall ``distance`` away in the image's left half; no return in its right half (open beyond the range)."""
+    depth = plane_depth(distance, size)
+    depth[:, size // 2:] = 0.0
+    return depth
+
+
+def test_pixels_with_no_return_mark_the_unknown_voxels_they_look_through_up_to_the_range() -> None:
+    grid = VoxelMap(resolution=0.3)
+    position = np.array([0.15, 0.15, 0.15])
+    grid.integrate(half_open_depth(2.1), K, LOOK_X, position, no_return_range=4.0)
+    states = grid.states()
+    # The right half of the image looks along -y (optical x right = world -y).
+    open_side = [tuple(grid.index_of(np.array([[x, -0.6 * x, 0.15]]))[0]) for x in (1.0, 2.5, 3.3)]
+    assert all(states[i] == VoxelState.UNKNOWN and grid.looked_through[i] for i in open_side)
+    beyond = tuple(grid.index_of(np.array([[4.5, -2.7, 0.15]]))[0])  # past the sensor's range
+    assert all(0 <= a < s for a, s in zip(beyond, grid.shape)) and not grid.looked_through[beyond]
+    behind_wall = tuple(grid.index_of(np.array([[3.0, 0.6, 0.15]]))[0])  # the left half stopped at the wall
+    assert not grid.looked_through[behind_wall]
+    assert not grid.looked_through[states != VoxelState.UNKNOWN].any()
+
+
+def test_a_no_return_ray_stops_at_a_mapped_surface_and_without_a_range_marks_nothing() -> None:
+    grid = VoxelMap(resolution=0.3)
+    position = np.array([0.15, 0.15, 0.15])
+    grid.integrate(plane_depth(2.1), K, LOOK_X, position)  # the wall, mapped
+    grid.integrate(np.zeros((128, 128), np.float32), K, LOOK_X, position)  # dropped out: no range given
+    assert not grid.looked_through.any()
+    grid.integrate(np.zeros((128, 128), np.float32), K, LOOK_X, position, no_return_range=4.0)
+    behind_wall = tuple(grid.index_of(np.array([[3.0, 0.15, 0.15]]))[0])
+    assert grid.states()[behind_wall] == VoxelState.UNKNOWN and not grid.looked_through[behind_wall]
