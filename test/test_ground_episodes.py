@@ -3,8 +3,9 @@
 The bridge in ground mode and the skeleton's ground profile read the same reach
 (asr_common/config/ground_robot.yaml). Two episodes run side by side through the headless
 runner, as a user runs them; the bags are checked against the scene itself: each camera
-1.2 m above the floor under it, pitched within the range, its base clear, and the budget
-spent without the refused goals that ended issue 16's example after 44 of 60 frames.
+1.2 m above the floor under it, pitched within the range, its base clear, the budget
+spent without the refused goals that ended issue 16's example after 44 of 60 frames, and
+the robot up the stairs on the upper floor before the budget is spent.
 """
 
 from __future__ import annotations
@@ -21,13 +22,13 @@ from asr_msgs.msg import EpisodeStatus
 from asr_common.geometry import Pose, yaw_pitch
 from asr_common.ground_reach import GroundReach
 from asr_common.ros_convert import pose_from_msg
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.builtin_scenes import STOREY, builtin_scene
 from asr_sim_bridge.sim.robot import ground_checker
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from bag_messages import decoded  # noqa: E402
 
-BUDGET = 100
+BUDGET = 250  # the expert climbs after about 160 frames (frames 157 and 159 here, on the README's VM)
 SEEDS = (0, 1000620)  # a training scene and the held-out one of issue 16's report
 REACH = GroundReach()
 REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
@@ -62,6 +63,14 @@ def test_a_ground_episode_spends_its_budget_without_refused_goals(episodes, seed
     # (at most one: a candidate right at a stair's riser may take the floor a voxel too low; the loop goes on)
     assert len(refused) <= 1, refused
     assert summary['path_length'] > 0.3 * (BUDGET - 1) * 0.5  # it moved: most frames are steps, not turns
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', SEEDS)
+def test_a_ground_episode_reaches_the_upper_floor(episodes, seed: int) -> None:
+    _, got = episodes[seed]
+    heights = np.array([m.pose.position.z for m in got['/camera_pose']])
+    assert heights.max() == pytest.approx(STOREY + REACH.camera_height, abs=1e-3), heights.max()
 
 
 @pytest.mark.slow

@@ -156,7 +156,7 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
     if not len(graph.cells):
         problems.append('free space has no skeleton in the allowed band')
     sampling = time.perf_counter()
-    centres = _candidate_places(view, robot, allowed & (depth >= config.clearance), allowed, ground, config)
+    centres = _candidate_places(view, robot, depth, allowed, ground, config)
     sight = view.states == VoxelState.FREE if ground is not None else allowed  # a ground robot's camera sees up too
     candidates = sample_candidates(centres, view.roi_centres, view.roi_normals, robot.position, rng=rng,
                                    config=config.candidates, roi_kinds=view.roi_kinds,
@@ -167,16 +167,22 @@ def prepare(view: MapView, robot: Pose, *, config: TopologyConfig, rng: np.rando
                     floors)
 
 
-def _candidate_places(view: MapView, robot: Pose, clear: np.ndarray, allowed: np.ndarray,
+def _candidate_places(view: MapView, robot: Pose, depth: np.ndarray, allowed: np.ndarray,
                       ground: GroundSpace | None, config: TopologyConfig) -> np.ndarray:
-    """Where candidates may stand: voxel centres clear of anything not free, a ground robot's at camera height.
+    """Where candidates may stand: voxel centres ``clearance`` voxels clear, a ground robot's at camera height.
 
     A free voxel next to a wall or the floor may hold the surface at its edge: candidates
     keep a clearance, or the robot cannot reach them (the bridge checks 0.15 m). A young map
-    (a few view cones) may have no voxel that clear: then any allowed voxel will do.
+    (a few view cones) may have no voxel that clear: then any allowed voxel will do. ``depth``
+    is the distance to the nearest voxel that is not allowed; a ground robot's places keep
+    theirs from occupied voxels instead: its band ends 1.8 m over the floor and steps up with a
+    flight's treads, a voxel a column, so on a 1 m flight only the top kept 1.5 voxels from
+    the band's edge, and a robot at its foot was offered no tread to climb to.
     """
     if ground is not None:
-        clear, allowed = clear & ground.layer, ground.layer
+        depth = ndimage.distance_transform_edt(view.states != VoxelState.OCCUPIED)
+        allowed = ground.layer
+    clear = allowed & (depth >= config.clearance)
     centres = _centres(view, clear)
     if not (np.linalg.norm(centres - robot.position, axis=1) >= config.candidates.min_move).any():
         centres = _centres(view, allowed)

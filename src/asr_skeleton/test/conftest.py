@@ -11,7 +11,7 @@ from asr_mapping.clouds import map_clouds
 from asr_mapping.scoring import ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.builtin_scenes import STOREY, builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.robot import SIM_MOTION, Mode, ground_checker
@@ -19,7 +19,6 @@ from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import MapView
 
 GROUND_REACH = GroundReach()
-UPPER_FLOOR = 2.75  # two_storey's upper floor: a 2.6 m storey and a 0.15 m slab
 
 
 def map_of(scene, poses, *, with_kinds: bool = False):
@@ -68,7 +67,7 @@ def stairwell():
     hole = scene.doors[0]  # the stairwell's opening
     y = (hole.low[1] + hole.high[1]) / 2
     foot = camera_pose(np.array([hole.low[0] - 0.3, y, GROUND_REACH.camera_height]), yaw=0.0)
-    top = np.array([hole.high[0] - 0.13, y, UPPER_FLOOR + GROUND_REACH.camera_height])
+    top = np.array([hole.high[0] - 0.13, y, STOREY + GROUND_REACH.camera_height])
     robot = ground_robot(scene)
     robot.reset(foot)
     climb = robot.follow([camera_pose(top, yaw=0.0, pitch=-0.3)])
@@ -77,3 +76,4 @@ def stairwell():
     poses += [camera_pose(top, yaw=float(yaw), pitch=0.4) for yaw in np.arange(0, 2 * np.pi, np.pi / 4)]
     view, scorer = map_of(scene, poses, with_kinds=True)
     return scene, foot, view, scorer, ground_robot
+

@@ -26,6 +26,7 @@ CAMERA_HEIGHT = 1.2
 # metres of floor between the wall and the flight's first step: where a ground robot turns onto it
 # (with 0.3 m it had to thread a 0.2 m gap, which a planner on 0.3 m voxels never found)
 LANDING = 0.75
+STOREY = lay.HEIGHT + lay.SLAB  # floor to floor: the height of two_storey's upper floor
 PALETTE = 4  # materials per kind of surface
 _KIND_PATTERNS = {'floor': Pattern.NOISE, 'ceiling': Pattern.NOISE, 'stairs': Pattern.STRIPES}
 
@@ -59,7 +60,7 @@ def make_layout(name: str, seed: int) -> lay.Layout:
     cols, rows = {'two_room': (2, 1), 'apartment': (int(rng.integers(2, 4)), 2), 'two_storey': (2, 2)}[name]
     xs = _grid(rng, cols, 5.0 if storeys == 2 else 3.0, 5.5 if storeys == 2 else 5.0)  # landing and flight: 4.8 m
     ys = _grid(rng, rows, 3.0, 4.5)
-    pitch = lay.HEIGHT + lay.SLAB
+    pitch = STOREY
     low = np.array([xs[0] - lay.WALL, ys[0] - lay.WALL])
     high = np.array([xs[-1] + lay.WALL, ys[-1] + lay.WALL])
     solids = [lay.Solid(lay._box([*low, -lay.SLAB], [*high, 0.0]), 'floor')]
