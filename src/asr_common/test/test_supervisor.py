@@ -1,4 +1,8 @@
-"""The supervisor on plain processes: crashes are named, stops escalate, nothing is left behind."""
+"""The supervisor on plain processes: crashes are named, stops escalate, nothing is left behind.
+
+Every stop is sent once the children say they are ready (a loaded machine may take seconds to
+start Python), and no test asserts a wall time.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +21,28 @@ PY = sys.executable
 
 def python_node(name: str, code: str, *, required: bool = False) -> NodeSpec:
     return NodeSpec(name, (PY, '-c', code), required)
+
+
+class Output(io.StringIO):
+    """The supervisor's output, with an event set once ``marker`` has been written."""
+
+    def __init__(self, marker: str) -> None:
+        super().__init__()
+        self.marker, self.seen = marker, threading.Event()
+
+    def write(self, text: str) -> int:
+        written = super().write(text)
+        if self.marker in self.getvalue():
+            self.seen.set()
+        return written
+
+
+def stop_once(out: Output, supervisor: Supervisor) -> None:
+    """Ask ``supervisor`` to stop (SIGINT) when ``out`` has seen its marker."""
+    def stop() -> None:
+        assert out.seen.wait(timeout=300), f'no child wrote {out.marker!r}'
+        supervisor.request_stop(signal.SIGINT)
+    threading.Thread(target=stop, daemon=True).start()
 
 
 def alive(pid: int) -> bool:
@@ -53,14 +79,12 @@ def test_required_child_ends_the_launch_cleanly() -> None:
 
 
 def test_child_ignoring_sigint_is_escalated_and_reported() -> None:
-    out = io.StringIO()
+    out = Output('[stubborn] ready')
     code = ('import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); '
-            'print("ready", flush=True); time.sleep(60)')
+            'print("ready", flush=True); time.sleep(600)')
     supervisor = Supervisor([python_node('stubborn', code)], stop_timeout=0.5, out=out)
-    threading.Timer(1.0, supervisor.request_stop, args=(signal.SIGINT,)).start()
-    start = time.monotonic()
-    result = supervisor.run()
-    assert time.monotonic() - start < 10
+    stop_once(out, supervisor)
+    result = supervisor.run()  # SIGTERM after 0.5 s, long before the child's 600 s are up
     assert result.outcome is Outcome.STOPPED
     assert result.returncode == 1 and result.failed == ('stubborn',)
     assert "node 'stubborn' did not stop cleanly (signal SIGTERM)" in out.getvalue()
@@ -82,7 +106,7 @@ def test_grandchildren_are_not_left_behind(tmp_path) -> None:
     threading.Thread(target=stop_when_started, daemon=True).start()
     supervisor.run()
     grandchild = int(pid_file.read_text())
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 60  # a wait for init to reap it, not a limit on how fast
     while alive(grandchild) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(grandchild)
@@ -103,11 +127,16 @@ def test_a_stop_last_node_keeps_running_until_the_others_have_stopped(tmp_path) 
                 '    open({log!r}, "a").write("{name} stopped at %f\\n" % time.monotonic())\n'
                 '    sys.exit(0)\n'
                 'signal.signal(signal.SIGINT, stop)\n'
-                'time.sleep(60)\n')
+                'open({log!r}, "a").write("{name} ready at 0\\n")\n'
+                'time.sleep(600)\n')
+    # The tour ends (and the launch with it) once both have their handler in place.
+    tour = (f'import os, time\nlog = {str(log)!r}\n'
+            'while not os.path.exists(log) or open(log).read().count("ready") < 2:\n'
+            '    time.sleep(0.01)\n')
     nodes = [
         NodeSpec('recorder', (PY, '-c', template.format(log=str(log), name='recorder', delay=0.0)), False, True),
         NodeSpec('producer', (PY, '-c', template.format(log=str(log), name='producer', delay=0.5)), False),
-        python_node('tour', 'import time; time.sleep(0.5)', required=True),
+        python_node('tour', tour, required=True),
     ]
     result = Supervisor(nodes, stop_timeout=5.0, out=io.StringIO()).run()
     assert result.outcome is Outcome.REQUIRED_EXITED
