@@ -86,3 +86,21 @@ def test_the_table_has_one_row_per_method_with_the_means(tmp_path: Path) -> None
     assert '| Method |' in text and '| activegs | 2 | 2 |' in text and '—' in text  # LPIPS not computed
     first = next(csv.DictReader(table_csv.open()))
     assert first['completeness'] == '0.7' and float(first['coverage']) == pytest.approx(0.8)
+
+
+def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_tables(tmp_path: Path) -> None:
+    """asr_evaluate end to end: every episode is run, scored against the scene, and lands in the tables."""
+    result = run('asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1',
+                 '--seeds', '2', '--budget', '6', '--views', '2', '--jobs', '2', '--threads', '1', *TINY,
+                 '--output', str(tmp_path / 'eval'))
+    assert result.returncode == 0, result.stderr[-2000:]
+    episodes = list(csv.DictReader((tmp_path / 'eval' / 'episodes.csv').open()))
+    assert sorted((e['method'], e['run_seed']) for e in episodes) == [
+        ('activegs', '0'), ('activegs', '1'), ('random', '0'), ('random', '1')]
+    for episode in episodes:
+        assert episode['scene'] == 'two_room' and int(episode['scene_seed']) >= 1_000_000
+        assert 0 < int(episode['frames']) <= 6
+        assert 0.0 < float(episode['completeness']) <= 1.0 and float(episode['psnr']) > 0
+    summary = list(csv.DictReader((tmp_path / 'eval' / 'table.csv').open()))
+    assert [(s['method'], s['episodes']) for s in summary] == [('activegs', '2'), ('random', '2')]
+    assert '| activegs |' in (tmp_path / 'eval' / 'table.md').read_text()
