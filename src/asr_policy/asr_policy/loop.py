@@ -3,8 +3,9 @@
 Fed the bridge's episode status, the camera poses and the skeleton's graphs (with
 their BEVs), it says what to do, as a list of actions: ask for a graph, move along a
 plan, publish a decision record, end the episode, or log a line. It is synchronised
-by step ids and frame counts, never by time: a request goes out once the bridge is
-idle after a motion and the pose of its latest frame has come.
+by step ids and frame counts: a request goes out once the bridge is idle after a motion
+and the pose of its latest frame has come. Time enters once: a request whose graph has
+not come within ``graph_timeout`` (lost, or dropped as malformed) is sent again on a tick.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg
 from asr_policy import avoidance, decision
+from asr_policy.graph_check import GraphError, check_graph
 from asr_policy.params import LoopConfig
 from asr_policy.policies import Policy, check_graph_kind, make_policy
 
@@ -94,7 +96,7 @@ class PolicyLoop:
         self.records: list[DecisionRecord] = []
         self._poses_seen = 0
         self._motions_sent = 0
-        self._requested_at = 0.0
+        self._requested_at = self._asked_at = 0.0
         self._path_at_goal = 0.0
         self._frames_at_goal = 0
         self._stalled = 0
@@ -107,9 +109,15 @@ class PolicyLoop:
         self._retreats = 0
 
     def on_pose(self, msg: PoseStamped) -> list[Action]:
+        try:
+            pose = pose_from_msg(msg.pose)
+            if not np.all(np.isfinite(pose.position)):
+                raise ValueError('its position is NaN or infinite')
+        except ValueError as exc:
+            return [logs.error(f'Dropped a camera pose: {exc}')]
         self.pose = msg.pose
         self._poses_seen += 1
-        self._trail.append(pose_from_msg(msg.pose))
+        self._trail.append(pose)
         return self._advance()
 
     def on_status(self, msg: EpisodeStatus) -> list[Action]:
@@ -147,9 +155,20 @@ class PolicyLoop:
     def _ask(self) -> list[Action]:
         self.step += 1
         self.waiting = Waiting.GRAPH
-        self._requested_at = self._clock()
-        return [Ask(DecisionRequest(header=self._header(), episode_id=self.status.episode_id, step_id=self.step,
-                                    frames_required=self.status.frames_used, robot_pose=self.pose))]
+        self._requested_at = self._asked_at = self._clock()
+        return [self._request()]
+
+    def _request(self) -> Ask:
+        return Ask(DecisionRequest(header=self._header(), episode_id=self.status.episode_id, step_id=self.step,
+                                   frames_required=self.status.frames_used, robot_pose=self.pose))
+
+    def on_tick(self) -> list[Action]:
+        """The pending request once more when its graph has not come within ``graph_timeout`` seconds."""
+        timeout = self.config.graph_timeout
+        if self.waiting is not Waiting.GRAPH or timeout <= 0 or self._clock() - self._asked_at < timeout:
+            return []
+        self._asked_at = self._clock()
+        return [logs.warning(f'Step {self.step}: no usable graph within {timeout:g} s; asking again'), self._request()]
 
     def on_graph(self, graph: TopoGraph, bev: np.ndarray | None) -> list[Action]:
         """Decide on the graph of the pending request (others are stale and ignored); ``bev`` as decision.bev_array.
@@ -159,6 +178,13 @@ class PolicyLoop:
         """
         if self.waiting is not Waiting.GRAPH or graph.step_id != self.step:
             return []
+        if graph.episode_id and graph.episode_id != self.status.episode_id:
+            return [logs.warning(f"Step {self.step}: dropped a graph of episode '{graph.episode_id}', "
+                                 f"not '{self.status.episode_id}'")]
+        try:
+            check_graph(graph)
+        except GraphError as exc:
+            return [logs.error(f'Step {self.step}: dropped a malformed graph: {exc}')]
         check_graph_kind(self.policy, graph.graph_kind)  # a skeleton whose graph_kind differs from the policy's
         started = self._clock()
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,

@@ -42,6 +42,8 @@ PARAMS = {
     'bev_topic': Param(names.BEV, "the skeleton's BEV, paired with the graph by step id"),
     'bev_timeout': Param(10.0, 'seconds a complete graph waits for its BEV (either may arrive first) before the policy '
                          'decides on the graph alone'),
+    'graph_timeout': Param(120.0, 'seconds to wait for the graph of a request before asking for it again (0: wait '
+                           'for ever): an answer lost on the way or dropped as malformed is asked for once more'),
     'request_topic': Param(names.DECISION_REQUEST, 'decision requests out'),
     'plan_topic': Param(names.PLAN, 'the path along the graph, ending on the goal: what the bridge follows'),
     'goal_topic': Param('goal', 'the chosen camera pose alone (remap to goal_pose for a base that plans its own path)'),
@@ -66,6 +68,7 @@ class LoopConfig(NamedTuple):
     device: str = 'cpu'  # the learned policy's torch device: cpu, cuda or auto
     graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
     path_term: str = 'rate'  # activegs: rate (utility per frame spent) or sum (ActiveGS's normalisation)
+    graph_timeout: float = 120.0  # seconds before a request whose graph has not come is sent again (0: never)
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
@@ -75,4 +78,4 @@ def loop_config(p: dict[str, Any]) -> LoopConfig:
                       transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'],
                       blocked_cone=p['blocked_cone'], blocked_radius=p['blocked_radius'],
                       checkpoint=p['checkpoint'], device=p['device'], graph_kind=p['graph_kind'],
-                      path_term=p['path_term'])
+                      path_term=p['path_term'], graph_timeout=p['graph_timeout'])

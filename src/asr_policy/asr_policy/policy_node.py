@@ -59,6 +59,7 @@ class PolicyNode(Node):
         self._views = StampSync(pivot='graph', tolerances={'bev': 0}, hold_ns=int(p['bev_timeout'] * 1e9),
                                 labels={'bev': 'BEV'})
         self.create_timer(0.1, lambda: self._on_views(self._views.expire(now_ns=time.monotonic_ns())))
+        self.create_timer(1.0, lambda: self._act(self.loop.on_tick()))  # asks again for a graph that never came
         self._request_pub = self.create_publisher(DecisionRequest, p['request_topic'], deep)
         self._goal_pub = self.create_publisher(PoseStamped, p['goal_topic'], deep)
         self._plan_pub = self.create_publisher(Path, p['plan_topic'], deep)

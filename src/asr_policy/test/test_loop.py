@@ -71,3 +71,41 @@ def test_the_retreat_goes_back_the_given_distance_and_skips_standing_still() -> 
     poses = [camera_pose(np.array([x, 0.0, 1.0]), yaw=0.0) for x in (0.0, 0.5, 1.0, 1.0, 1.5)]
     assert [p.position[0] for p in decision.retreat(poses, distance=0.9)] == [1.0, 0.5]
     assert decision.retreat(poses[:1], distance=1.0) == [] and decision.retreat(poses, distance=0.0) == []
+
+
+class Clock:
+    """A clock the test sets (the loop's ``clock``)."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_a_malformed_graph_is_dropped_with_its_reason_and_asked_for_again_after_the_timeout() -> None:
+    clock = Clock()
+    loop = PolicyLoop(config(1.0)._replace(graph_timeout=30.0), header=Header, clock=clock)
+    loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(TRAIL[-1], yaw=0.0))))
+    asked = loop.on_status(status(frames=1, motions=0, outcome=EpisodeStatus.OUTCOME_NONE))
+    assert asked[0].request.step_id == 1
+    broken = graph(1)
+    broken.edge_targets = [1, 7]  # past the graph's three nodes
+    dropped = loop.on_graph(broken, None)
+    assert len(dropped) == 1 and 'dropped a malformed graph: its edges point past its 3 nodes' in dropped[0].text
+    clock.now = 29.0
+    assert loop.on_tick() == []
+    clock.now = 31.0
+    again = loop.on_tick()
+    assert [a.request.step_id for a in again if hasattr(a, 'request')] == [1]  # the same step, once more
+    assert loop.on_tick() == []  # not again before another timeout
+    assert any(isinstance(a, Move) for a in loop.on_graph(graph(1), None))
+    assert loop.on_tick() == []  # nothing is awaited
+
+
+def test_a_camera_pose_that_is_not_finite_is_dropped() -> None:
+    loop = PolicyLoop(config(1.0), header=Header)
+    bad = pose_msg(camera_pose(TRAIL[-1], yaw=0.0))
+    bad.position.x = float('nan')
+    assert 'Dropped a camera pose' in loop.on_pose(PoseStamped(pose=bad))[0].text
+    assert loop.pose is None
