@@ -19,6 +19,7 @@ from asr_skeleton.topology import MapView, Topology
 
 FLOAT32 = 7
 ROI_FIELDS = ('x', 'y', 'z', 'nx', 'ny', 'nz', 'kind', 'id')
+MAX_CELLS = 100_000_000  # voxels of a map view (100 MB of states): 300 m x 300 m x 30 m at 0.3 m
 
 
 class CloudError(ValueError):
@@ -45,13 +46,27 @@ def xyz(msg: PointCloud2) -> np.ndarray:
 
 def map_view(*, occupied: np.ndarray, free: np.ndarray, frontiers: np.ndarray, rois: dict[str, np.ndarray],
              resolution: float) -> MapView:
-    """The voxel grid rebuilt from voxel centres (occupied, free, frontier) and the ROI columns."""
+    """The voxel grid rebuilt from voxel centres (occupied, free, frontier) and the ROI columns.
+
+    CloudError for points that are not finite, a grid of more than ``MAX_CELLS`` voxels (a point
+    kilometres away) and ROIs outside the grid: each would otherwise fail deep inside the graph's
+    extraction, or allocate without bound.
+    """
+    roi_xyz = np.stack([rois[k] for k in 'xyz'], 1).astype(float) if len(rois['id']) else np.zeros((0, 3))
+    for name, points in (('occupancy', occupied), ('free_space', free), ('frontiers', frontiers), ('rois', roi_xyz)):
+        if not np.all(np.isfinite(points)):
+            raise CloudError(f'the {name} cloud holds NaN or infinite points')
     everything = np.vstack([occupied, free]) if len(occupied) + len(free) else np.zeros((0, 3))
     if not len(everything):
         empty = np.zeros((0, 0, 0), dtype=np.uint8)
         return MapView(empty, np.zeros((0, 0, 0), bool), np.zeros(3), resolution, np.zeros((0, 3)), np.zeros((0, 3)))
     origin = everything.min(axis=0) - resolution / 2  # the centres sit half a voxel in
-    shape = np.round((everything.max(axis=0) - origin) / resolution + 0.5).astype(int)
+    extent = np.round((everything.max(axis=0) - origin) / resolution + 0.5)
+    if np.prod(extent) > MAX_CELLS:
+        raise CloudError(f'the map spans {" x ".join(f"{e:.0f}" for e in extent)} voxels, more than {MAX_CELLS}')
+    shape = extent.astype(int)
+    if len(roi_xyz) and not np.all((roi_xyz >= origin) & (roi_xyz <= origin + shape * resolution)):
+        raise CloudError('the rois cloud holds ROIs outside the map')
     states = np.full(shape, VoxelState.UNKNOWN, dtype=np.uint8)
 
     def cells(points: np.ndarray) -> tuple[np.ndarray, ...]:

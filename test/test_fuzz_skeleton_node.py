@@ -1,0 +1,173 @@
+"""The skeleton node under fuzzed map clouds and decision requests over real DDS: every request is answered (a
+partial graph with the reason when the map or the pose is unusable), the node keeps running, and a good map
+afterwards gives a graph again.
+
+Each example is one map update whose clouds are those of a small mapped wall with one
+cloud corrupted (hypothesis, derandomized): its data cut short, its point step or a field
+wrong, points NaN or kilometres away, dimensions far beyond its data; or a request whose
+robot pose is not finite. No scoring service runs, so a usable map gives a graph without
+candidates ("the score_viewpoints service is not up").
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+import torch
+from asr_msgs.msg import DecisionRequest, MapUpdated, TopoGraph
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
+
+from asr_common import names
+from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.node_runtime import reliable_latched
+from asr_common.ros_convert import pose_msg
+from asr_mapping.clouds import map_clouds
+from asr_mapping.map_messages import cloud_msg
+from asr_mapping.rasterizer import Surfels
+from asr_mapping.voxels import VoxelMap
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from graph_fuzz import FUZZ  # noqa: E402
+from processes import start, stop, wait_for_text  # noqa: E402
+from ros_watch import Watcher  # noqa: E402
+
+ROBOT = camera_pose(np.array([0.45, 0.15, 1.05]), yaw=0.0)
+MAP_CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois')
+CORRUPTIONS = ('truncated', 'point_step', 'no_x', 'float64_x', 'offset', 'huge_width', 'nan_point', 'far_point',
+               'big_endian')
+tried = {'maps': 0, 'requests': 0}
+
+
+def wall_clouds() -> dict[str, PointCloud2]:
+    """The clouds of a wall 2.1 m in front of one frame, as the mapping node publishes them (no Gaussians)."""
+    voxels = VoxelMap()
+    look_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    voxels.integrate(np.full((64, 64), 2.1, np.float32),
+                     Intrinsics(width=64, height=64, fx=50.0, fy=50.0, cx=31.5, cy=31.5), look_x,
+                     np.array([0.15, 0.15, 1.05]))
+    no_surfels = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
+                         torch.zeros(0))
+    clouds = map_clouds(voxels, no_surfels).clouds
+    return {name: cloud_msg(clouds[name], Header(frame_id='map')) for name in MAP_CLOUDS}
+
+
+def corrupt(cloud: PointCloud2, how: str, data) -> None:
+    x = next(f for f in cloud.fields if f.name == 'x')
+    raw = bytearray(cloud.data)
+    if how == 'truncated':
+        cloud.data = bytes(raw[:data.draw(st.integers(0, max(len(raw) - 1, 0)))])
+    elif how == 'point_step':
+        cloud.point_step = data.draw(st.sampled_from([0, 1, 3, cloud.point_step + 4, 2**31]))
+    elif how == 'no_x':
+        cloud.fields = [f for f in cloud.fields if f.name != 'x']
+    elif how == 'float64_x':
+        x.datatype = 8
+    elif how == 'offset':
+        x.offset = data.draw(st.sampled_from([cloud.point_step - 2, cloud.point_step, 2**31]))
+    elif how == 'huge_width':
+        cloud.width = data.draw(st.sampled_from([cloud.width + 1, 2**31, 2**32 - 1]))
+    elif how in ('nan_point', 'far_point') and cloud.width:
+        value = data.draw(st.sampled_from([math.nan, math.inf]) if how == 'nan_point'
+                          else st.sampled_from([1e4, -1e6, 3e38]))
+        row = data.draw(st.integers(0, cloud.width - 1))
+        raw[row * cloud.point_step + x.offset: row * cloud.point_step + x.offset + 4] = np.float32(value).tobytes()
+        cloud.data = bytes(raw)
+    elif how == 'big_endian':
+        cloud.is_bigendian = True
+
+
+class SkeletonDriver(Watcher):
+    """Plays the mapping node's clouds and the policy's requests to a running skeleton node."""
+
+    def __init__(self) -> None:
+        super().__init__('skeleton_fuzz')
+        latched = reliable_latched(1)
+        self.graphs: dict[int, TopoGraph] = {}
+        self.node.create_subscription(TopoGraph, names.GRAPH, lambda g: self.graphs.__setitem__(g.step_id, g),
+                                      reliable_latched(100))
+        self.clouds = {n: self.node.create_publisher(PointCloud2, n, latched) for n in MAP_CLOUDS}
+        self.updated = self.node.create_publisher(MapUpdated, names.MAP_UPDATED, latched)
+        self.requests = self.node.create_publisher(DecisionRequest, names.DECISION_REQUEST, reliable_latched(100))
+        self.step = 0
+        self.stamp = 0
+
+    def publish_map(self, clouds: dict[str, PointCloud2]) -> None:
+        self.stamp += 1
+        header = Header(frame_id='map')
+        header.stamp.sec = self.stamp
+        for name, cloud in clouds.items():
+            cloud.header = header
+            self.clouds[name].publish(cloud)
+        self.updated.publish(MapUpdated(header=header, frames_integrated=self.stamp))
+
+    def ask(self, node, robot_pose) -> TopoGraph:
+        """A request for the latest map; the graph that answers it (fails if the node dies first)."""
+        self.step += 1
+        self.requests.publish(DecisionRequest(episode_id='fuzz', step_id=self.step, frames_required=self.stamp,
+                                              robot_pose=robot_pose))
+
+        def answered() -> bool:
+            assert node.process.poll() is None, f'the skeleton node died:\n{node.output()[-3000:]}'
+            return self.step in self.graphs
+        self.spin_until(answered, timeout=120)
+        return self.graphs[self.step]
+
+
+@pytest.fixture(scope='module')
+def skeleton(tmp_path_factory):
+    log = tmp_path_factory.mktemp('fuzz') / 'skeleton.log'
+    node = start(['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0'], log=log)
+    rclpy.init()
+    driver = SkeletonDriver()
+    try:
+        wait_for_text(node, 'Skeleton graphs', timeout=120)
+        driver.spin_until(lambda: driver.requests.get_subscription_count() > 0 and
+                          all(p.get_subscription_count() for p in driver.clouds.values()))
+        yield node, driver
+    finally:
+        driver.node.destroy_node()
+        rclpy.try_shutdown()
+        stop(node)
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=60)
+@given(cloud=st.sampled_from(MAP_CLOUDS), how=st.sampled_from(CORRUPTIONS), data=st.data())
+def test_a_corrupted_map_cloud_gets_a_partial_graph_and_the_node_keeps_running(skeleton, cloud: str, how: str,
+                                                                              data) -> None:
+    node, driver = skeleton
+    clouds = wall_clouds()
+    corrupt(clouds[cloud], how, data)
+    driver.publish_map(clouds)
+    tried['maps'] += 1
+    graph = driver.ask(node, pose_msg(ROBOT))
+    assert graph.status  # partial, with its reason: the map is unusable, or (usable) nothing scored it
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=12)
+@given(value=st.sampled_from([math.nan, math.inf, -math.inf]), field=st.sampled_from(['x', 'y', 'z', 'w']))
+def test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph(skeleton, value: float, field: str) -> None:
+    node, driver = skeleton
+    pose = pose_msg(ROBOT)
+    setattr(pose.orientation if field == 'w' else pose.position, field, value)
+    tried['requests'] += 1
+    graph = driver.ask(node, pose)
+    assert graph.partial and 'robot pose' in graph.status, graph.status
+
+
+@pytest.mark.fuzz
+def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
+    node, driver = skeleton
+    assert tried['maps'] >= 60 and tried['requests'] > 0, tried  # the fuzz ran first, in this module
+    driver.publish_map(wall_clouds())
+    graph = driver.ask(node, pose_msg(ROBOT))
+    assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
