@@ -130,3 +130,4 @@ def test_after_the_fuzz_a_good_graph_is_still_decided_on(policy) -> None:
     goal = driver.goals[-1].pose.position
     assert np.all(np.isfinite([goal.x, goal.y, goal.z]))
     assert node.process.poll() is None
+    print(f"policy node: {tried['graphs']} malformed graphs, {tried['poses']} malformed poses, each dropped")

@@ -171,3 +171,5 @@ def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
     driver.publish_map(wall_clouds())
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
+    refused = node.output().count('cannot read the map or the robot pose')
+    print(f"skeleton node: {tried['maps']} corrupted maps, {tried['requests']} bad poses, {refused} refused")

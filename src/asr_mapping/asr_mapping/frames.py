@@ -40,6 +40,8 @@ def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tup
     fx, fy, cx, cy = k[0], k[4], k[2], k[5]
     if not (fx > 0 and fy > 0 and all(np.isfinite([fx, fy, cx, cy]))):
         raise FrameError('camera info has no valid intrinsics')
+    if min(info_size) <= 0:
+        raise FrameError(f'camera info is for a {info_size[0]}x{info_size[1]} image')
     camera = Intrinsics(width=info_size[0], height=info_size[1], fx=fx, fy=fy, cx=cx, cy=cy)
     intrinsics = camera.scaled(depth.width, depth.height)
     if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(position))):

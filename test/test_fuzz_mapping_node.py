@@ -1,0 +1,117 @@
+"""The mapping node under fuzzed frames over real DDS: every frame with a malformed part is accounted for
+(dropped, and counted in map_updated, or integrated where the part is still usable), the node keeps running,
+and a good frame afterwards is integrated.
+
+Each example is one 16x16 frame (test/support/frame_publisher.py) with one part corrupted
+by hypothesis (derandomized): image data cut short, a step too small, zero or huge
+dimensions, an unknown encoding, a camera matrix of zeros or NaN, a pose that is NaN or
+has no orientation, a depth of NaN or infinity.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from frame_publisher import FramePublisher, frame_parts  # noqa: E402
+from graph_fuzz import FUZZ  # noqa: E402
+from processes import start, stop, wait_for_text  # noqa: E402
+
+IMAGE = ('truncated', 'short_step', 'zero_width', 'huge_height', 'unknown_encoding')
+CORRUPTIONS = {'colour': IMAGE, 'depth': (*IMAGE, 'nan_depth'), 'info': ('zero_k', 'nan_k', 'zero_size'),
+               'pose': ('nan_position', 'zero_quaternion', 'inf_orientation')}
+sent = {'frames': 0}
+
+
+def corrupt(part: str, msg, how: str, data) -> None:
+    if how == 'truncated':
+        msg.data = bytes(msg.data)[:data.draw(st.integers(0, len(msg.data) - 1))]
+    elif how == 'short_step':
+        msg.step = data.draw(st.integers(0, msg.step - 1))
+    elif how == 'zero_width':
+        msg.width = 0
+    elif how == 'huge_height':
+        msg.height = data.draw(st.sampled_from([17, 2**16, 2**31, 2**32 - 1]))
+    elif how == 'unknown_encoding':
+        msg.encoding = data.draw(st.sampled_from(['', 'bayer_rggb8', 'yuv422', '8UC3', 'no such encoding']))
+    elif how == 'nan_depth':
+        msg.encoding, msg.step = '32FC1', msg.width * 4
+        value = data.draw(st.sampled_from([math.nan, math.inf, -1.0]))
+        msg.data = np.full(msg.width * msg.height, value, '<f4').tobytes()
+    elif how == 'zero_k':
+        msg.k = [0.0] * 9
+    elif how == 'nan_k':
+        msg.k = [math.nan] * 9
+    elif how == 'zero_size':
+        msg.width = msg.height = 0
+    elif how == 'nan_position':
+        msg.pose.position.x = math.nan
+    elif how == 'zero_quaternion':
+        msg.pose.orientation.w = 0.0
+    elif how == 'inf_orientation':
+        msg.pose.orientation.z = math.inf
+
+
+@st.composite
+def corruptions(draw) -> tuple[str, str]:
+    part = draw(st.sampled_from(sorted(CORRUPTIONS)))
+    return part, draw(st.sampled_from(CORRUPTIONS[part]))
+
+
+@pytest.fixture(scope='module')
+def mapping(tmp_path_factory):
+    log = tmp_path_factory.mktemp('fuzz') / 'mapping.log'
+    node = start(['mapping', '--ros-args', '-p', 'sync_timeout:=0.5', '-p', 'iterations:=1'], log=log)
+    rclpy.init()
+    frames = FramePublisher()
+    try:
+        wait_for_text(node, 'Mapping at', timeout=120)
+        frames.wait_for_mapping()
+        yield node, frames
+    finally:
+        frames.node.destroy_node()
+        rclpy.try_shutdown()
+        stop(node)
+
+
+def _accounted(node, frames: FramePublisher) -> int:
+    assert node.process.poll() is None, f'the mapping node died:\n{node.output()[-3000:]}'
+    update = frames.updates[-1] if frames.updates else None
+    return update.frames_integrated + update.frames_dropped if update else 0
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=60)
+@given(which=corruptions(), data=st.data())
+def test_a_frame_with_a_malformed_part_is_accounted_for_and_the_node_keeps_running(mapping, which, data) -> None:
+    node, frames = mapping
+    part, how = which
+    sent['frames'] += 1
+    parts = frame_parts(sent['frames'])
+    corrupt(part, parts[part], how, data)
+    for name, msg in parts.items():
+        frames.publishers[name].publish(msg)
+    frames.spin_until(lambda: _accounted(node, frames) >= sent['frames'], timeout=60)
+
+
+@pytest.mark.fuzz
+def test_after_the_fuzz_a_good_frame_is_integrated(mapping) -> None:
+    node, frames = mapping
+    assert sent['frames'] >= 60, sent  # the fuzz ran first, in this module
+    before = frames.frames()
+    sent['frames'] += 1
+    for name, msg in frame_parts(sent['frames']).items():
+        frames.publishers[name].publish(msg)
+    frames.spin_until(lambda: _accounted(node, frames) >= sent['frames'] and frames.frames() == before + 1,
+                      timeout=60)
+    dropped = frames.updates[-1].frames_dropped
+    assert dropped >= 50  # nearly every corrupted frame was dropped, each counted
+    print(f"mapping node: {sent['frames'] - 1} corrupted frames, {dropped} dropped, {before} integrated")
