@@ -1,0 +1,146 @@
+"""The robot and the workstation on two hosts: the bridge and the recorder in one network namespace, mapping,
+skeleton and policy in another, joined by a veth pair, as explore_robot.yaml and explore_workstation.yaml run
+them on two machines.
+
+The link has link-local addresses (169.254.77.1 and .2) that exist only in these two
+namespaces, with no route out of them, so nothing leaves this machine. DDS discovers across
+it with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and one domain id; Fast DDS's shared-memory
+transport is switched off (FASTDDS_BUILTIN_TRANSPORTS=UDPv4) so that every sample between the
+halves crosses the link, and netem's loss and delay act on it. The episode must be the one
+the headless runner takes, which test_closed_loop.py shows is the one-host episode.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
+from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
+from processes import start, stop  # noqa: E402
+
+BUDGET = 12
+EPISODE = [*SMALL, f'sim_bridge:frame_budget:={BUDGET}']
+ROBOT_ADDRESS, WORKSTATION_ADDRESS = '169.254.77.1', '169.254.77.2'
+ROBOT_NODES, WORKSTATION_NODES = ('sim_bridge', 'episode_recorder'), ('mapping', 'skeleton', 'policy')
+
+
+class Link(NamedTuple):
+    robot: str  # namespace names; each holds one end of the veth pair, named as its namespace
+    workstation: str
+
+
+def _ip(*words: str) -> None:
+    subprocess.run(['ip', *words], check=True, capture_output=True, text=True, timeout=30)
+
+
+@pytest.fixture
+def link():
+    """Two network namespaces joined by a veth pair; skipped with the reason where namespaces are not permitted."""
+    names = Link(f'asr{os.getpid() % 100000}r', f'asr{os.getpid() % 100000}w')
+    try:
+        _ip('netns', 'add', names.robot)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        pytest.skip(f'network namespaces are not permitted here ({getattr(exc, "stderr", exc)!s})')
+    try:
+        _ip('netns', 'add', names.workstation)
+        _ip('link', 'add', names.robot, 'netns', names.robot, 'type', 'veth', 'peer', 'name', names.workstation,
+            'netns', names.workstation)
+        for name, address in ((names.robot, ROBOT_ADDRESS), (names.workstation, WORKSTATION_ADDRESS)):
+            inside = ('-n', name)
+            _ip(*inside, 'link', 'set', 'lo', 'up')
+            _ip(*inside, 'addr', 'add', f'{address}/24', 'dev', name)
+            _ip(*inside, 'link', 'set', name, 'up', 'multicast', 'on')
+            _ip(*inside, 'route', 'add', '224.0.0.0/4', 'dev', name)  # DDS discovery's multicast, on the link only
+        yield names
+    finally:
+        for name in names:
+            subprocess.run(['ip', 'netns', 'del', name], capture_output=True, timeout=30, check=False)
+
+
+def _words(*overrides: str, nodes: tuple[str, ...] = ()) -> list[str]:
+    """``--param`` words for the overrides of ``nodes`` (all of them when none are named)."""
+    return [word for override in overrides if not nodes or override.split(':')[0] in nodes
+            for word in ('--param', override)]
+
+
+def sent_bytes(namespace: str) -> int:
+    """Bytes the namespace's end of the link has sent."""
+    out = subprocess.run(['ip', '-n', namespace, '-j', '-s', 'link', 'show', 'dev', namespace], check=True,
+                         capture_output=True, text=True, timeout=30).stdout
+    return int(json.loads(out)[0]['stats64']['tx']['bytes'])
+
+
+def two_host_episode(link: Link, tmp_path: Path) -> tuple[subprocess.CompletedProcess, dict]:
+    """The episode with the robot's half in one namespace and the workstation's in the other; its bag."""
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+    bag = tmp_path / 'episode'
+    robot = start(['ip', 'netns', 'exec', link.robot, 'asr_launch', 'asr_sim_bridge', 'explore_robot.yaml',
+                   *_words(*EPISODE, f'episode_recorder:output:={bag}', nodes=ROBOT_NODES)],
+                  log=tmp_path / 'robot.log', env=env)
+    try:
+        workstation = subprocess.run(
+            ['ip', 'netns', 'exec', link.workstation, 'asr_launch', 'asr_sim_bridge', 'explore_workstation.yaml',
+             *_words(*EPISODE, *PATIENT, nodes=WORKSTATION_NODES)],
+            env=env, capture_output=True, text=True, timeout=1200, check=False)
+    finally:
+        robot_exit = stop(robot, timeout=60)
+    assert robot_exit == 0, robot.output()[-3000:]
+    return workstation, read_bag(bag)
+
+
+def headless_positions(tmp_path: Path) -> np.ndarray:
+    bag = tmp_path / 'headless'
+    result = subprocess.run(['asr_headless', *_words(*EPISODE), '--budget', str(BUDGET), '--output', str(bag)],
+                            capture_output=True, text=True, timeout=1200, check=False)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return positions(read_bag(bag))
+
+
+def assert_complete(topics: dict) -> None:
+    """Every frame of the budget and every decision is in the bag."""
+    status = topics['/episode_status'][-1]
+    assert status.frames_used == BUDGET and len(topics['/camera_pose']) == BUDGET
+    steps = [r.step_id for r in topics['/decision_record']]
+    assert steps == list(range(1, len(steps) + 1)) and len(topics['/graph']) >= len(steps) > 0
+
+
+@pytest.mark.netns
+@pytest.mark.slow
+def test_an_episode_split_across_two_hosts_is_the_one_host_episode(link: Link, tmp_path: Path) -> None:
+    workstation, topics = two_host_episode(link, tmp_path)
+    assert workstation.returncode == 0, workstation.stdout[-3000:]
+    assert 'frame budget' in workstation.stdout
+    assert_complete(topics)
+    frames = sum(len(m.data) for topic in ('/rgb/image_raw', '/depth_to_rgb/image_raw') for m in topics[topic])
+    assert sent_bytes(link.robot) > frames  # the frames crossed the link, not shared memory
+    alone = headless_positions(tmp_path)
+    difference = np.abs(positions(topics) - alone).max()
+    print(f'two hosts: {BUDGET} frames, largest position difference to the one-host episode {difference:.3g} m')
+    assert difference < 1e-9
+
+
+@pytest.mark.netns
+@pytest.mark.slow
+def test_with_loss_and_delay_on_the_link_the_episode_finishes_with_its_bag_complete(link: Link,
+                                                                                   tmp_path: Path) -> None:
+    if shutil.which('tc') is None:
+        pytest.skip('tc (iproute2) is not installed')
+    for name in link:
+        netem = subprocess.run(['tc', '-n', name, 'qdisc', 'add', 'dev', name, 'root', 'netem', 'loss', '2%', 'delay',
+                                '20ms'], capture_output=True, text=True, timeout=30, check=False)
+        if netem.returncode != 0:
+            pytest.skip(f'tc cannot add netem on the link ({netem.stderr.strip()}): the kernel lacks sch_netem')
+    workstation, topics = two_host_episode(link, tmp_path)
+    assert workstation.returncode == 0, workstation.stdout[-3000:]
+    assert_complete(topics)
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in topics['/camera_pose']]
+    print(f'2 % loss, 20 ms: {len(stamps)} frames, the episode over {stamps[-1] - stamps[0]:.1f} s of sim time')
