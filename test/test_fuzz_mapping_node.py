@@ -94,9 +94,9 @@ def _accounted(node, frames: FramePublisher) -> int:
 def test_a_frame_with_a_malformed_part_is_accounted_for_and_the_node_keeps_running(mapping, which, data) -> None:
     node, frames = mapping
     part, how = which
+    parts = frame_parts(sent['frames'] + 1)
+    corrupt(part, parts[part], how, data)  # first: a draw may end the example before anything is sent
     sent['frames'] += 1
-    parts = frame_parts(sent['frames'])
-    corrupt(part, parts[part], how, data)
     for name, msg in parts.items():
         frames.publishers[name].publish(msg)
     frames.spin_until(lambda: _accounted(node, frames) >= sent['frames'], timeout=60)

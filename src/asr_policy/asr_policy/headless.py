@@ -158,7 +158,8 @@ class _Episode:
         elif isinstance(action, Move):
             self._write('policy', 'plan_topic', action.plan)
             self._write('policy', 'goal_topic', action.goal)
-            self._bridge_output(self.bridge.start([s.pose for s in action.plan.poses], 'path'))
+            self._bridge_output(self.bridge.start([s.pose for s in action.plan.poses], 'path',
+                                                    frame_id=action.plan.header.frame_id))
         elif isinstance(action, Record):
             self._write('policy', 'record_topic', action.record)
         elif not isinstance(action, LogLine):

@@ -65,10 +65,13 @@ class BridgeCore:
                                   model=self.camera.model, stamp=self.stamp(), frames=self.frames)
         return Output({**messages, 'status': self.status()}, duration, [])
 
-    def start(self, poses: list, kind: str) -> Output:
-        """Follow pose messages (a goal's one, a path's several); the status alone when the motion is refused."""
+    def start(self, poses: list, kind: str, *, frame_id: str = '') -> Output:
+        """Follow pose messages (a goal's one, a path's several) given in ``frame_id`` (empty: the map frame);
+        the status alone when the motion is refused."""
         self.motions += 1
         try:
+            if frame_id not in ('', self.frames.map_frame):
+                raise ValueError(f"it is in frame '{frame_id}', not the map frame '{self.frames.map_frame}'")
             rejected = self.motion.start([pose_from_msg(pose) for pose in poses])
         except ValueError as exc:
             rejected = str(exc)

@@ -44,10 +44,10 @@ class SimBridge(Node):
         sensor = node_runtime.reliable_latched(p['qos_depth'])
         self.outputs = {name: self.create_publisher(kind, p[f'{name}_topic'], sensor) for name, kind in OUTPUTS}
         self.outputs['clock'] = self.create_publisher(Clock, '/clock', sensor)
-        self.create_subscription(PoseStamped, p['goal_topic'],
-                                 lambda m: self._publish(self.core.start([m.pose], 'goal')), 10)
-        self.create_subscription(Path, p['path_topic'],
-                                 lambda m: self._publish(self.core.start([s.pose for s in m.poses], 'path')), 10)
+        self.create_subscription(PoseStamped, p['goal_topic'], lambda m: self._publish(
+            self.core.start([m.pose], 'goal', frame_id=m.header.frame_id)), 10)
+        self.create_subscription(Path, p['path_topic'], lambda m: self._publish(
+            self.core.start([s.pose for s in m.poses], 'path', frame_id=m.header.frame_id)), 10)
         self.create_service(ResetEpisode, p['reset_service'], self._on_reset)
         self.create_service(GetFrameBudget, p['budget_service'], self._on_budget)
         self._first_frame_due = True
