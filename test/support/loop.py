@@ -14,7 +14,8 @@ SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:heigh
 
 # A node graph on a loaded 2-core machine can wait long for its map or its scores: the
 # skeleton's timeouts are for dead services, not slow ones.
-PATIENT = ['skeleton:map_timeout:=600.0', 'skeleton:scoring_timeout:=600.0']
+PATIENT = ['skeleton:map_timeout:=600.0', 'skeleton:scoring_timeout:=600.0',
+           'policy:graph_timeout:=1500.0']  # and the policy asks again only after both
 
 
 def read_bag(bag: Path) -> dict[str, list]:

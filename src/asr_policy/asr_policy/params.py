@@ -42,8 +42,10 @@ PARAMS = {
     'bev_topic': Param(names.BEV, "the skeleton's BEV, paired with the graph by step id"),
     'bev_timeout': Param(10.0, 'seconds a complete graph waits for its BEV (either may arrive first) before the policy '
                          'decides on the graph alone'),
-    'graph_timeout': Param(120.0, 'seconds to wait for the graph of a request before asking for it again (0: wait '
-                           'for ever): an answer lost on the way or dropped as malformed is asked for once more'),
+    'graph_timeout': Param(300.0, 'seconds to wait for the graph of a request before asking for it again (0: wait '
+                           'for ever): an answer lost on the way or dropped as malformed is asked for once more; '
+                           "longer than the skeleton's map_timeout plus its scoring_timeout (120 + 30 s), which "
+                           'it may wait legitimately'),
     'request_topic': Param(names.DECISION_REQUEST, 'decision requests out'),
     'plan_topic': Param(names.PLAN, 'the path along the graph, ending on the goal: what the bridge follows'),
     'goal_topic': Param('goal', 'the chosen camera pose alone (remap to goal_pose for a base that plans its own path)'),
@@ -68,7 +70,7 @@ class LoopConfig(NamedTuple):
     device: str = 'cpu'  # the learned policy's torch device: cpu, cuda or auto
     graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
     path_term: str = 'rate'  # activegs: rate (utility per frame spent) or sum (ActiveGS's normalisation)
-    graph_timeout: float = 120.0  # seconds before a request whose graph has not come is sent again (0: never)
+    graph_timeout: float = 300.0  # seconds before a request whose graph has not come is sent again (0: never)
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:

@@ -14,7 +14,8 @@ policy:
     bev_timeout: 10.0           # seconds a graph waits for its BEV before the policy decides on the graph alone
     threads: 1                  # torch/OpenMP/BLAS threads
     request_topic: "decision_request"
-    graph_timeout: 120.0        # seconds before a request whose graph has not come (or came malformed) is sent again; 0: never
+    graph_timeout: 300.0        # seconds before a request whose graph has not come (or came malformed) is sent again; 0: never;
+                                # longer than the skeleton's map_timeout + scoring_timeout (120 + 30 s)
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"
