@@ -1,7 +1,9 @@
 """Episode recorder: raw subscriptions to a topic list, written as a rosbag2 MCAP folder.
 
 Subscribes once a publisher of a listed topic appears, with QoS matched to the
-publishers, and closes the bag cleanly on SIGINT or SIGTERM.
+publishers, and closes the bag cleanly on SIGINT or SIGTERM. When the disk refuses a
+write (full, or a file size limit) it says so once, stops and exits 1; asr_bag_repair
+makes a readable bag of what was written.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from asr_common.bag.qos import matched_subscription_qos
 from asr_common.bag.topics import TopicSpec, import_message_class, parse_topic_specs
 from asr_common.bag.typestore import build_typestore
 from asr_common.bag.writer import EpisodeBagWriter
+from asr_common.errors import BagError
 from asr_common.node_params import Param, declare
 
 PARAMS = {
@@ -51,9 +54,15 @@ class EpisodeRecorder(Node):
         self._discover()
         self._timer = self.create_timer(p['discovery_period'], self._on_timer)
 
+    def finished(self) -> bool:
+        return bool(self._writer.failure)
+
+    def exit_code(self) -> int:
+        return 1 if self._writer.failure else 0
+
     def _on_timer(self) -> None:
         self._discover()
-        self._writer.flush_if_stale()
+        self._guarded(self._writer.flush_if_stale)
 
     def _discover(self) -> None:
         for topic, spec in list(self._pending.items()):
@@ -84,13 +93,22 @@ class EpisodeRecorder(Node):
         )
 
     def _on_message(self, topic: str, raw: bytes) -> None:
-        self._writer.write(topic, self.get_clock().now().nanoseconds, raw)
+        self._guarded(self._writer.write, topic, self.get_clock().now().nanoseconds, raw)
+
+    def _guarded(self, write, *args) -> None:
+        """Call one of the writer's methods; the first refusal of the disk is logged, and recording stops."""
+        if self._writer.failure:
+            return
+        try:
+            write(*args)
+        except BagError as exc:
+            self.get_logger().error(f'{exc}; recording stops.')
 
     def on_stop(self, executor: SingleThreadedExecutor, *, quiet_s: float = 0.2, limit_s: float = 10.0) -> None:
         """Write what the subscriptions still hold, until they stay quiet for ``quiet_s``."""
         deadline = time.monotonic() + limit_s
         quiet_since = time.monotonic()
-        while time.monotonic() < deadline and time.monotonic() - quiet_since < quiet_s:
+        while not self._writer.failure and time.monotonic() < deadline and time.monotonic() - quiet_since < quiet_s:
             before = self._writer.message_count
             executor.spin_once(timeout_sec=0.02)
             if self._writer.message_count != before:
@@ -98,7 +116,11 @@ class EpisodeRecorder(Node):
 
     def close(self) -> None:
         """Close the bag and report what it holds."""
-        self._writer.close()
+        try:
+            self._writer.close()
+        except BagError as exc:
+            self.get_logger().error(str(exc))
+            return
         self.get_logger().info(
             f'Closed {self._writer.path}: {self._writer.message_count} messages on {len(self._writer.counts)} topics'
         )

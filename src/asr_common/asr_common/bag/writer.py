@@ -2,7 +2,9 @@
 
 Completed chunks go to the operating system as soon as they close, and a chunk
 is closed once it holds 1 MiB or is older than ``flush_interval_s``; a writer
-killed with SIGKILL therefore loses at most its last chunk (see ``repair``).
+killed with SIGKILL therefore loses at most its last chunk (see ``repair``). A write
+the file system refuses (a full disk, a file size limit) is a BagError that says how
+many messages the bag holds, and the writer takes nothing more.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ class EpisodeBagWriter:
         self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
         self.bytes_written = 0
+        self.failure = ''  # why the file system refused a write; the writer takes nothing after it
         self._chunk_opened_at: float | None = None
         try:
             self._writer.open()
@@ -79,30 +82,53 @@ class EpisodeBagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, timestamp_ns: int, raw: bytes | memoryview) -> None:
-        """Append one CDR-serialised message received at ``timestamp_ns``."""
-        self._writer.write(self._connections[topic], timestamp_ns, raw)
+        """Append one CDR-serialised message received at ``timestamp_ns``; BagError once the disk refuses."""
+        if self.failure:
+            raise BagError(self.failure)
+        try:
+            self._writer.write(self._connections[topic], timestamp_ns, raw)
+            if self._storage_chunk_size() == 0:  # the storage just closed a full chunk
+                self._after_chunk_closed()
+        except OSError as exc:
+            raise self._refused(exc) from None
         self.counts[topic] += 1
         self.bytes_written += len(raw)
         if self._chunk_opened_at is None:
             self._chunk_opened_at = time.monotonic()
-        if self._storage_chunk_size() == 0:  # the storage just closed a full chunk
-            self._after_chunk_closed()
 
     def flush_if_stale(self) -> None:
         """Close the pending chunk if it is older than the flush interval."""
-        if self._chunk_opened_at is None:
+        if self._chunk_opened_at is None or self.failure:
             return
         if time.monotonic() - self._chunk_opened_at >= self._flush_interval_s:
             storage = self._writer.storage
-            if storage is not None and self._storage_chunk_size() > 0:
-                storage.close_chunk()
-            self._after_chunk_closed()
+            try:
+                if storage is not None and self._storage_chunk_size() > 0:
+                    storage.close_chunk()
+                self._after_chunk_closed()
+            except OSError as exc:
+                raise self._refused(exc) from None
+
+    def _refused(self, exc: OSError) -> BagError:
+        """The BagError of a write the file system refused; the writer takes nothing after it."""
+        self.failure = (f"Cannot write to bag '{self.path}' ({exc.strerror}); it holds the {self.message_count} "
+                        'messages before')
+        return BagError(self.failure)
 
     def close(self) -> None:
-        """Write the summary and metadata.yaml; the bag is complete afterwards."""
+        """Write the summary and metadata.yaml; the bag is complete afterwards.
+
+        BagError when the file system refuses: the complete chunks stay on disk, and
+        ``asr_bag_repair`` makes a readable bag of them.
+        """
         if self._writer.storage is None:
             return
-        self._writer.close()
+        try:
+            self._writer.close()
+        except (OSError, WriterError) as exc:
+            reason = getattr(exc, 'strerror', None) or str(exc)
+            raise BagError(f"Cannot finish bag '{self.path}' ({reason}); asr_bag_repair {self.path} recovers the "
+                           'messages of its complete chunks') from None
 
     def _storage_chunk_size(self) -> int:
         storage = self._writer.storage
