@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from asr_msgs.msg import EpisodeStatus
 from asr_msgs.srv import ResetEpisode
 from geometry_msgs.msg import PoseStamped
@@ -31,7 +30,7 @@ from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from graph_fuzz import FUZZ  # noqa: E402
-from processes import start, stop, wait_for_text  # noqa: E402
+from node_under_test import node_and_driver  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 SCENE = builtin_scene('two_room', 0)
@@ -81,21 +80,12 @@ class BridgeDriver(Watcher):
 
 @pytest.fixture(scope='module')
 def bridge(tmp_path_factory):
-    log = tmp_path_factory.mktemp('fuzz') / 'bridge.log'
-    node = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=32', '-p', 'height:=32',
-                  '-p', 'publish_points:=false', '-p', 'frame_budget:=100000', '-p', 'wait_for_subscribers:=0'],
-                 log=log)
-    rclpy.init()
-    driver = BridgeDriver()
-    try:
-        wait_for_text(node, "Scene 'two_room'", timeout=120)
-        driver.spin_until(lambda: driver.goal.get_subscription_count() and driver.plan.get_subscription_count()
-                          and driver.statuses)
-        yield node, driver
-    finally:
-        driver.node.destroy_node()
-        rclpy.try_shutdown()
-        stop(node)
+    argv = ['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=32', '-p', 'height:=32',
+            '-p', 'publish_points:=false', '-p', 'frame_budget:=100000', '-p', 'wait_for_subscribers:=0']
+    with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'bridge.log', ready="Scene 'two_room'",
+                         driver=BridgeDriver, connected=lambda d: d.goal.get_subscription_count() and
+                         d.plan.get_subscription_count() and d.statuses) as running:
+        yield running
 
 
 @pytest.mark.fuzz

@@ -16,14 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from frame_publisher import FramePublisher, frame_parts  # noqa: E402
 from graph_fuzz import FUZZ  # noqa: E402
-from processes import start, stop, wait_for_text  # noqa: E402
+from node_under_test import node_and_driver  # noqa: E402
 
 IMAGE = ('truncated', 'short_step', 'zero_width', 'huge_height', 'unknown_encoding')
 CORRUPTIONS = {'colour': IMAGE, 'depth': (*IMAGE, 'nan_depth'), 'info': ('zero_k', 'nan_k', 'zero_size'),
@@ -68,18 +67,12 @@ def corruptions(draw) -> tuple[str, str]:
 
 @pytest.fixture(scope='module')
 def mapping(tmp_path_factory):
-    log = tmp_path_factory.mktemp('fuzz') / 'mapping.log'
-    node = start(['mapping', '--ros-args', '-p', 'sync_timeout:=0.5', '-p', 'iterations:=1'], log=log)
-    rclpy.init()
-    frames = FramePublisher()
-    try:
-        wait_for_text(node, 'Mapping at', timeout=120)
-        frames.wait_for_mapping()
-        yield node, frames
-    finally:
-        frames.node.destroy_node()
-        rclpy.try_shutdown()
-        stop(node)
+    argv = ['mapping', '--ros-args', '-p', 'sync_timeout:=0.5', '-p', 'iterations:=1']
+    with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'mapping.log', ready='Mapping at',
+                         driver=FramePublisher,
+                         connected=lambda d: min(p.get_subscription_count() for p in d.publishers.values()) > 0
+                         ) as running:
+        yield running
 
 
 def _accounted(node, frames: FramePublisher) -> int:

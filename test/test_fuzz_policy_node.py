@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from asr_msgs.msg import DecisionRequest, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import Point, PoseStamped
 from hypothesis import given, settings
@@ -28,7 +27,7 @@ from asr_common.ros_convert import pose_msg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from graph_fuzz import CORRUPTIONS, FUZZ, corrupt, valid_graphs  # noqa: E402
-from processes import start, stop, wait_for_text  # noqa: E402
+from node_under_test import node_and_driver  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 EPISODE = 'fuzz'
@@ -55,23 +54,16 @@ class PolicyDriver(Watcher):
 @pytest.fixture(scope='module')
 def policy(tmp_path_factory):
     """A policy node that has asked for the graph of step 1, and the driver that answers it."""
-    log = tmp_path_factory.mktemp('fuzz') / 'policy.log'
-    node = start(['policy', '--ros-args', '-p', 'graph_timeout:=0.0', '-p', 'bev_timeout:=0.5'], log=log)
-    rclpy.init()
-    driver = PolicyDriver()
-    try:
-        wait_for_text(node, 'waits for the bridge', timeout=120)
-        driver.spin_until(lambda: driver.status.get_subscription_count() and driver.graph.get_subscription_count())
+    argv = ['policy', '--ros-args', '-p', 'graph_timeout:=0.0', '-p', 'bev_timeout:=0.5']
+    with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'policy.log', ready='waits for the bridge',
+                         driver=PolicyDriver, connected=lambda d: d.status.get_subscription_count() and
+                         d.graph.get_subscription_count()) as (node, driver):
         driver.pose.publish(PoseStamped(pose=pose_msg(camera_pose(ROBOT, yaw=0.0))))
         driver.status.publish(EpisodeStatus(episode_id=EPISODE, frames_used=1, frame_budget=200, motions=0,
                                             motion=EpisodeStatus.MOTION_IDLE,
                                             last_outcome=EpisodeStatus.OUTCOME_NONE))
         driver.spin_until(lambda: any(r.step_id == 1 for r in driver.requests), timeout=60)
         yield node, driver
-    finally:
-        driver.node.destroy_node()
-        rclpy.try_shutdown()
-        stop(node)
 
 
 def good_graph() -> TopoGraph:

@@ -17,8 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-import torch
 from asr_msgs.msg import DecisionRequest, MapUpdated, TopoGraph
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -26,37 +24,21 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
 from asr_common import names
-from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.geometry import camera_pose
 from asr_common.node_runtime import reliable_latched
 from asr_common.ros_convert import pose_msg
-from asr_mapping.clouds import map_clouds
-from asr_mapping.map_messages import cloud_msg
-from asr_mapping.rasterizer import Surfels
-from asr_mapping.voxels import VoxelMap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from graph_fuzz import FUZZ  # noqa: E402
-from processes import start, stop, wait_for_text  # noqa: E402
+from node_under_test import node_and_driver  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
+from wall_map import wall_clouds  # noqa: E402
 
 ROBOT = camera_pose(np.array([0.45, 0.15, 1.05]), yaw=0.0)
 MAP_CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois')
 CORRUPTIONS = ('truncated', 'point_step', 'no_x', 'float64_x', 'offset', 'huge_width', 'nan_point', 'far_point',
                'big_endian')
 tried = {'maps': 0, 'requests': 0}
-
-
-def wall_clouds() -> dict[str, PointCloud2]:
-    """The clouds of a wall 2.1 m in front of one frame, as the mapping node publishes them (no Gaussians)."""
-    voxels = VoxelMap()
-    look_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    voxels.integrate(np.full((64, 64), 2.1, np.float32),
-                     Intrinsics(width=64, height=64, fx=50.0, fy=50.0, cx=31.5, cy=31.5), look_x,
-                     np.array([0.15, 0.15, 1.05]))
-    no_surfels = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
-                         torch.zeros(0))
-    clouds = map_clouds(voxels, no_surfels).clouds
-    return {name: cloud_msg(clouds[name], Header(frame_id='map')) for name in MAP_CLOUDS}
 
 
 def corrupt(cloud: PointCloud2, how: str, data) -> None:
@@ -123,19 +105,11 @@ class SkeletonDriver(Watcher):
 
 @pytest.fixture(scope='module')
 def skeleton(tmp_path_factory):
-    log = tmp_path_factory.mktemp('fuzz') / 'skeleton.log'
-    node = start(['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0'], log=log)
-    rclpy.init()
-    driver = SkeletonDriver()
-    try:
-        wait_for_text(node, 'Skeleton graphs', timeout=120)
-        driver.spin_until(lambda: driver.requests.get_subscription_count() > 0 and
-                          all(p.get_subscription_count() for p in driver.clouds.values()))
-        yield node, driver
-    finally:
-        driver.node.destroy_node()
-        rclpy.try_shutdown()
-        stop(node)
+    argv = ['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0']
+    with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'skeleton.log', ready='Skeleton graphs',
+                         driver=SkeletonDriver, connected=lambda d: d.requests.get_subscription_count() > 0 and
+                         all(p.get_subscription_count() for p in d.clouds.values())) as running:
+        yield running
 
 
 @pytest.mark.fuzz
@@ -144,7 +118,7 @@ def skeleton(tmp_path_factory):
 def test_a_corrupted_map_cloud_gets_a_partial_graph_and_the_node_keeps_running(skeleton, cloud: str, how: str,
                                                                               data) -> None:
     node, driver = skeleton
-    clouds = wall_clouds()
+    clouds = {name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS}
     corrupt(clouds[cloud], how, data)
     driver.publish_map(clouds)
     tried['maps'] += 1
@@ -168,7 +142,7 @@ def test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph(skeleton,
 def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
     node, driver = skeleton
     assert tried['maps'] >= 60 and tried['requests'] > 0, tried  # the fuzz ran first, in this module
-    driver.publish_map(wall_clouds())
+    driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
     refused = node.output().count('cannot read the map or the robot pose')

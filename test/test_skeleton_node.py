@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-import torch
 from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
@@ -19,18 +18,15 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.geometry import camera_pose
 from asr_common.ros_convert import pose_msg
-from asr_mapping.clouds import map_clouds
-from asr_mapping.map_messages import cloud_msg
-from asr_mapping.rasterizer import Surfels
-from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT, builtin_scene
 from asr_sim_bridge.sim.tour import VoxelPaths, look_around, with_headings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import start, stop, wait_for_text  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
+from wall_map import wall_clouds  # noqa: E402
 
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -147,20 +143,13 @@ def reachable(start: int, sources, targets) -> set[int]:
 
 def publish_map(ros: GraphWatcher) -> None:
     """A small mapped wall, as the mapping node would publish it (no mapping node, so no scoring service)."""
-    voxels = VoxelMap()
-    look_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    voxels.integrate(np.full((64, 64), 2.1, np.float32),
-                     Intrinsics(width=64, height=64, fx=50.0, fy=50.0, cx=31.5, cy=31.5), look_x,
-                     np.array([0.15, 0.15, 1.05]))
-    no_surfels = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
-                         torch.zeros(0))
     header = Header(frame_id='map')
     header.stamp.sec = 7
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros.keep = []
-    for name, cloud in map_clouds(voxels, no_surfels).clouds.items():
+    for name, cloud in wall_clouds(header).items():
         ros.keep.append(ros.node.create_publisher(PointCloud2, name, latched))
-        ros.keep[-1].publish(cloud_msg(cloud, header))
+        ros.keep[-1].publish(cloud)
     ros.keep.append(ros.node.create_publisher(MapUpdated, 'map_updated', latched))
     ros.keep[-1].publish(MapUpdated(header=header, frames_integrated=1))
 
