@@ -102,5 +102,5 @@ def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_table
         assert 0 < int(episode['frames']) <= 6
         assert 0.0 < float(episode['completeness']) <= 1.0 and float(episode['psnr']) > 0
     summary = list(csv.DictReader((tmp_path / 'eval' / 'table.csv').open()))
-    assert [(s['method'], s['episodes']) for s in summary] == [('activegs', '2'), ('random', '2')]
+    assert [(s['method'], s['episodes']) for s in summary] == [('activegs', '2'), ('random', '2')]  # as asked
     assert '| activegs |' in (tmp_path / 'eval' / 'table.md').read_text()

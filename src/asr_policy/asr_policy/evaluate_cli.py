@@ -67,6 +67,7 @@ def evaluate(args: argparse.Namespace) -> None:
           f'{args.seeds} seeds) on {args.jobs} processes of {threads} threads')
     rows = list(tqdm(run_jobs(work, processes=args.jobs, threads=threads), total=len(work), desc='episodes',
                      unit='episode'))
+    rows.sort(key=lambda r: args.methods.index(r.method))  # the table in the order asked for, whichever ended first
     files = write_tables(rows, output)
     print(files[2].read_text(), end='')
     print(f"Tables: {', '.join(str(f) for f in files)}")
