@@ -47,7 +47,8 @@ class GraphWatcher(Watcher):
         self.requests = self.node.create_publisher(DecisionRequest, 'decision_request', LATCHED)
 
     def ask(self, step: int, frames: int, robot) -> TopoGraph:
-        self.requests.publish(DecisionRequest(episode_id='test', step_id=step, frames_required=frames,
+        episode = self.statuses[-1].episode_id if self.statuses else ''  # the skeleton answers the bridge's episode
+        self.requests.publish(DecisionRequest(episode_id=episode, step_id=step, frames_required=frames,
                                               robot_pose=pose_msg(robot)))
         self.spin_until(lambda: any(g.step_id == step for g in self.graphs), timeout=240)
         return next(g for g in self.graphs if g.step_id == step)

@@ -36,11 +36,11 @@ def start(argv: list[str], *, log: Path, cwd: Path | None = None, env: dict[str,
     return Running(process, log)
 
 
-def wait_for_text(running: Running, text: str, *, timeout: float = 30.0) -> None:
-    """Wait until ``text`` appears in the process output; fail if it exits or times out."""
+def wait_for_text(running: Running, text: str, *, timeout: float = 30.0, times: int = 1) -> None:
+    """Wait until ``text`` appears in the process output (``times`` times); fail if it exits or times out."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if text in running.output():
+        if running.output().count(text) >= times:
             return
         if running.process.poll() is not None:
             raise AssertionError(f'process exited ({running.process.returncode}) before printing {text!r}:\n'

@@ -1,8 +1,8 @@
 """The mapping node's work per message and per request, without ROS: the one copy the node and the headless runner call.
 
 Frame intake (pairing by stamp, decoding, the reasons a frame is dropped), integration
-with its map messages, the score_viewpoints answer with its guards and save_map.
-Message classes in and out, no Node.
+with its map messages, the score_viewpoints answer with its guards and save_map, and a
+fresh map when the bridge's status names a new episode. Message classes in and out, no Node.
 """
 
 from __future__ import annotations
@@ -13,10 +13,13 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from asr_msgs.msg import MapUpdated
+from asr_msgs.msg import EpisodeStatus, MapUpdated
 from asr_msgs.srv import SaveMap, ScoreViewpoints
 from sensor_msgs.msg import PointCloud2
 
+from asr_common import logs
+from asr_common.episodes import EpisodeWatch, Recent
+from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, stamp_ns
 from asr_mapping import map_messages
 from asr_mapping.frames import Frame, FrameAssembler, FrameError
@@ -24,6 +27,11 @@ from asr_mapping.mapper import Mapper
 from asr_mapping.params import MappingConfig
 
 PART_KINDS = ('colour', 'depth', 'info', 'pose')
+# Frames kept after integration, for a new episode whose first frames came before its status
+# (a few at most: the status is published with the first frame).
+REPLAYED_FRAMES = 8
+# More candidates than any decision scores (ActiveGS: 100) in one request: refused, not rendered for minutes.
+MAX_CANDIDATES = 10_000
 
 
 class MapOutput(NamedTuple):
@@ -64,13 +72,20 @@ class MappingCore:
 
     def __init__(self, config: MappingConfig) -> None:
         self.config = config
-        self.mapper = Mapper(config.mapper)
         self._assembler = FrameAssembler(max_pose_age_ns=int(config.max_pose_age * 1e9),
                                          slop_ns=int(config.sync_slop * 1e9), hold_ns=int(config.sync_timeout * 1e9))
+        self.episodes = EpisodeWatch()
+        self._start_map()
+
+    def _start_map(self) -> None:
+        """An empty map with nothing queued, as a fresh node has (the parts waiting in the assembler stay)."""
+        self.mapper = Mapper(self.config.mapper)
         self._queue: deque[Frame] = deque()
+        self._recent: Recent[Frame] = Recent(REPLAYED_FRAMES)
         self.dropped = 0
         self.skipped = 0  # complete frames too near the last one taken (keyframe_step)
         self._last_taken: Frame | None = None
+        self._first_stamp: int | None = None
         self._stamp: int | None = None
         self._updated: MapUpdated | None = None
 
@@ -94,16 +109,44 @@ class MappingCore:
         Raises ValueError for a pose message that cannot be a pose (its frame waits for another).
         """
         value = part_value(kind, msg)
+        self.episodes.note(stamp_ns(msg.header))
         return self._take(self._assembler.add(kind, stamp_ns(msg.header), value, now_ns=now_ns))
 
     def expire(self, *, now_ns: int) -> list[str]:
         """Frames that waited ``sync_timeout`` for a part: kept if complete, else their reasons."""
         return self._take(self._assembler.expire(now_ns=now_ns))
 
+    def on_status(self, msg: EpisodeStatus) -> list[LogLine]:
+        """A status of the bridge: one naming a new episode starts an empty map, taking the new episode's frames
+        that came before it again and leaving out the old episode's frames still queued."""
+        try:
+            start = self.episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
+        except ValueError as exc:
+            return [logs.error(f'Ignored {exc}')]
+        if start is None:
+            return []
+        if self._first_stamp is None or self._first_stamp >= start.stamp_ns:
+            return [logs.info(f"Mapping episode '{start.episode_id}'")]  # the map holds only its frames
+        again = self._recent.since(start.stamp_ns)
+        lost = not self._recent.covers(start.stamp_ns)
+        queued = [frame for frame in self._queue if frame.stamp_ns >= start.stamp_ns]
+        left_out, old_frames = len(self._queue) - len(queued), self.frames
+        self._start_map()
+        self._take([*again, *queued])
+        log = [logs.info(f"Episode '{start.episode_id}': a new map (the last held {old_frames} frames; "
+                         f'{len(again)} frames of the new episode taken again, {left_out} queued frames of the old '
+                         'one left out)')]
+        if lost:
+            log.append(logs.error(f'More than {REPLAYED_FRAMES} frames of the new episode came before its status; '
+                                  'the earliest are not in its map'))
+        return log
+
     def _take(self, results: list[Frame | FrameError]) -> list[str]:
         reasons = []
         for result in results:
-            if isinstance(result, FrameError):
+            if not isinstance(result, FrameError) and self.episodes.is_over(result.stamp_ns):
+                reasons.append(f"it belongs to an episode before '{self.episodes.episode_id}'")
+            elif isinstance(result, FrameError):
                 self.dropped += 1
                 reasons.append(str(result))
             elif is_keyframe(result, self._last_taken, step=self.config.keyframe_step):
@@ -118,6 +161,7 @@ class MappingCore:
         if self._updated is None:
             self._updated = MapUpdated(header=map_messages.map_header(None, self.config.map_frame))
         self._updated.frames_dropped = self.dropped
+        self._updated.episode_id = self.episodes.episode_id
         return self._updated
 
     def integrate_next(self) -> MapOutput:
@@ -125,7 +169,9 @@ class MappingCore:
         frame = self._queue.popleft()
         start = time.perf_counter()
         self.mapper.integrate(frame)
+        self._recent.add(frame.stamp_ns, frame)
         self._stamp = frame.stamp_ns
+        self._first_stamp = frame.stamp_ns if self._first_stamp is None else self._first_stamp
         return self._output(time.perf_counter() - start,
                             with_gaussians=publish_gaussians(self.frames, self.config.gaussians_every))
 
@@ -133,6 +179,7 @@ class MappingCore:
         clouds, self._updated = map_messages.map_messages(
             self.mapper.clouds(), header=map_messages.map_header(self._stamp, self.config.map_frame),
             frames=self.frames, dropped=self.dropped, seconds=seconds, with_gaussians=with_gaussians)
+        self._updated.episode_id = self.episodes.episode_id
         return MapOutput(clouds, self._updated)
 
     def score(self, request: ScoreViewpoints.Request) -> ScoreViewpoints.Response:
@@ -142,6 +189,10 @@ class MappingCore:
         if self.frames + self.dropped < request.frames_required or self.mapper.camera is None:
             response.message = (f'the map holds {self.frames} frames ({self.dropped} dropped), '
                                  f'{max(request.frames_required, 1)} required')
+            return response
+        count = len(request.candidate_poses)
+        if count > MAX_CANDIDATES:
+            response.message = f'{count} candidates, more than the {MAX_CANDIDATES} scored at once'
             return response
         try:
             poses = [pose_from_msg(m) for m in request.candidate_poses]

@@ -5,7 +5,8 @@ Subscribes to colour (rgb8/bgra8/...), depth (16UC1 mm or 32FC1 m), camera info
 frames are integrated by a timer, so slow mapping never blocks the subscriptions.
 Publishes occupied and free voxels, frontiers, ROIs and the Gaussians as PointCloud2
 with named fields (reliable, transient local) and a map_updated message with the frame
-count. The score_viewpoints service scores candidate camera poses against the map (ROI
+count and the episode id. A status of the bridge (episode_status) that names a new
+episode starts an empty map. The score_viewpoints service scores candidate camera poses against the map (ROI
 ids refer to the latest rois cloud); save_map writes the Gaussians as a 3DGS PLY and
 the voxel grid.
 """
@@ -15,7 +16,7 @@ from __future__ import annotations
 import sys
 import time
 
-from asr_msgs.msg import MapUpdated
+from asr_msgs.msg import EpisodeStatus, MapUpdated
 from asr_msgs.srv import SaveMap, ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -53,6 +54,7 @@ class MappingNode(Node):
                                        ('info', 'info_topic', CameraInfo), ('pose', 'pose_topic', PoseStamped)):
             qos = poses if kind == 'pose' else sensors
             self.create_subscription(kind_type, p[topic], lambda m, k=kind: self._on_part(k, m), qos)
+        self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, node_runtime.reliable_latched(100))
         latched = node_runtime.reliable_latched(1)
         self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched) for k in names.CLOUDS}
         self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)
@@ -73,6 +75,9 @@ class MappingNode(Node):
             self._report(self.core.add(kind, msg, now_ns=time.monotonic_ns()))
         except ValueError as exc:  # its frame is dropped, and counted, when no other pose is near enough
             self.get_logger().error(f'Dropped a {kind} message: {exc}.')
+
+    def _on_status(self, msg: EpisodeStatus) -> None:
+        node_runtime.write_log(self, self.core.on_status(msg))
 
     def _report(self, reasons: list[str]) -> None:
         for reason in reasons:

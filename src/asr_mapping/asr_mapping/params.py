@@ -48,6 +48,7 @@ PARAMS = {
     'depth_topic': Param(names.DEPTH, 'depth image registered to colour (16UC1 mm or 32FC1 m)'),
     'info_topic': Param(names.COLOUR_INFO, 'camera info of the colour image'),
     'pose_topic': Param(names.CAMERA_POSE, 'camera (optical frame) pose in the map frame'),
+    'status_topic': Param(names.EPISODE_STATUS, "the bridge's episode status: a new episode id starts an empty map"),
     **{f'{cloud}_topic': Param(cloud, f'{cloud} cloud (PointCloud2, reliable, transient local)')
        for cloud in names.CLOUDS},
     'updated_topic': Param(names.MAP_UPDATED, 'map_updated: frames integrated and dropped, map sizes'),

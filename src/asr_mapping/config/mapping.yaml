@@ -28,6 +28,7 @@ mapping:
     depth_topic: "depth_to_rgb/image_raw"
     info_topic: "rgb/camera_info"
     pose_topic: "camera_pose"
+    status_topic: "episode_status"   # a new episode id starts an empty map
     occupancy_topic: "occupancy"
     free_space_topic: "free_space"
     frontiers_topic: "frontiers"

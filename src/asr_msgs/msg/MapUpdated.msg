@@ -1,6 +1,7 @@
 # Sent by asr_mapping after each integrated frame so that consumers can wait for it.
 
 std_msgs/Header header         # stamp of the newest integrated frame
+string episode_id              # the episode of the map's frames (the bridge's status); empty before any status
 uint32 frames_integrated
 uint32 frames_dropped
 uint32 num_gaussians

@@ -205,8 +205,8 @@ class _Episode:
     def _graph(self, request: DecisionRequest) -> tuple[TopoGraph, BevImage | None]:
         """The skeleton node's answer to ``request``, with the mapping core scoring the candidates."""
         header = self._header('skeleton')
-        if not self.skeleton.map_ready(request):
-            reason = f'the map holds {self.skeleton.latest_frames} frames, not the {request.frames_required} asked for'
+        reason = self.skeleton.not_ready(request)
+        if reason:
             out: GraphOutput = self.skeleton.partial(request, reason, header=header)
         else:
             begun = self.skeleton.begin(request, header=header)

@@ -17,6 +17,8 @@ PARAMS = {
     'seed': Param(0, "seed of the policy's random choices"),
     'epsilon': Param(0.0, 'exploration noise: the share of decisions that take a random reachable candidate'),
     'map_directory': Param('', 'when set, have the mapping node save the map there once the episode is over'),
+    'exit_when_done': Param(True, 'exit once the episode is over (and its map saved); false: stay for the next '
+                            "episode the bridge's reset_episode starts, each map in map_directory/<episode id>"),
     'save_service': Param(names.SAVE_MAP, "the mapping node's save_map service"),
     'updated_topic': Param(names.MAP_UPDATED, "the mapping node's map_updated (saving waits for every frame)"),
     'path_term': Param('rate', "activegs: 'rate' (utility per frame the trip spends, U / (1 + L / step)) or 'sum' "

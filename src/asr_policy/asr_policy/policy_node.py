@@ -12,7 +12,10 @@ whether the step completed the reconstruction. The episode ends when no reachabl
 candidate still sees unexplored space (complete: terminal, with the bonus), when the
 graph offers nothing (partial), when the frame budget is spent, or after max_stalled
 motions in a row that took no frame. With map_directory set, the mapping node then
-saves the map there. The node exits 0, or 1 when the map could not be saved.
+saves the map there. The node exits 0, or 1 when the map could not be saved; with
+exit_when_done false it stays, and a status naming a new episode (the bridge's
+reset_episode) starts a fresh loop, as a new node would, with the map saved in
+map_directory/<episode id>.
 
 With policy learned the model file (checkpoint) is read when the node starts: a missing,
 damaged or mismatched file (or one trained on another graph kind than the node's
@@ -22,6 +25,7 @@ anything is asked; a graph of another kind than the model's stops the node the s
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -32,14 +36,19 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from asr_common import node_runtime
+from asr_common.episodes import EpisodeWatch, Recent
 from asr_common.logs import LogLine
 from asr_common.map_saver import MapSaver
 from asr_common.node_params import declare
+from asr_common.ros_convert import stamp_ns
 from asr_common.sync import Dropped, Matched, StampSync
 from asr_common.threads import limit_threads, resolve
 from asr_policy import decision
 from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record
 from asr_policy.params import PARAMS, loop_config
+
+# Camera poses kept for a new episode whose first frames came before its status.
+REPLAYED_POSES = 32
 
 
 class PolicyNode(Node):
@@ -50,9 +59,10 @@ class PolicyNode(Node):
         self.p = p = declare(self, PARAMS)
         limit_threads(resolve(p['threads']))
         self.loop = PolicyLoop(loop_config(p), header=self._header)
+        self._episodes, self._poses = EpisodeWatch(), Recent[PoseStamped](REPLAYED_POSES)
         deep = node_runtime.reliable_latched(100)
-        self.create_subscription(EpisodeStatus, p['status_topic'], lambda m: self._act(self.loop.on_status(m)), deep)
-        self.create_subscription(PoseStamped, p['pose_topic'], lambda m: self._act(self.loop.on_pose(m)), deep)
+        self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
+        self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
         self.create_subscription(TopoGraph, p['graph_topic'], self._on_graph, deep)
         self.create_subscription(BevImage, p['bev_topic'], self._on_bev, deep)
         # A graph and its BEV are two topics, so either may come first: they pair by step id.
@@ -72,13 +82,32 @@ class PolicyNode(Node):
         self.get_logger().info(f"Policy '{policy.name}'{about} waits for the bridge")
 
     def finished(self) -> bool:
-        return self.result is not None
+        return self.result is not None and self.p['exit_when_done']
 
     def exit_code(self) -> int:
         return self.result or 0
 
     def on_stop(self, _executor) -> None:
         node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub])
+
+    def _on_status(self, msg: EpisodeStatus) -> None:
+        try:
+            start = self._episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
+        except ValueError as exc:
+            return self.get_logger().error(f'Ignored {exc}')
+        if start is not None and self.loop.status is not None:  # the loop has an episode: a fresh one for this
+            self.get_logger().info(f"Episode '{start.episode_id}' begins: deciding afresh")
+            self.loop, self.result = PolicyLoop(loop_config(self.p), header=self._header), None
+            for pose in self._poses.since(start.stamp_ns):
+                self._act(self.loop.on_pose(pose))
+        self._act(self.loop.on_status(msg))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        if self._episodes.is_over(stamp_ns(msg.header)):
+            return  # a late pose of an episode that is over
+        self._episodes.note(stamp_ns(msg.header))
+        self._poses.add(stamp_ns(msg.header), msg)
+        self._act(self.loop.on_pose(msg))
 
     def _on_graph(self, graph: TopoGraph) -> None:
         if graph.partial:  # a partial graph comes without a BEV
@@ -119,8 +148,12 @@ class PolicyNode(Node):
     def _end(self, end: End) -> None:
         if self._saver is None:
             self.result = 0
+        elif self.p['exit_when_done']:
+            self._saver.save_after(end.frames_used, episode_id=self._episodes.episode_id)
         else:
-            self._saver.save_after(end.frames_used)
+            episode = self._episodes.episode_id
+            self._saver.save_after(end.frames_used, episode_id=episode,
+                                   directory=os.path.join(self.p['map_directory'], episode))
 
     def _on_saved(self, saved: bool) -> None:
         self.result = 0 if saved else 1

@@ -29,5 +29,6 @@ policy:
     completion_share: 0.01      # a candidate is a viewpoint while >= 1 % of its scoring rays end in unknown space; none left: complete
     epsilon: 0.0                # exploration noise: share of decisions taking a random reachable candidate (data collection)
     map_directory: ""           # when set, the mapping node saves the map there after the episode
+    exit_when_done: true        # false: stay for the next episode (reset_episode); each map then in map_directory/<episode id>
     save_service: "save_map"
     updated_topic: "map_updated"

@@ -54,6 +54,7 @@ class ScriptedTour(Node):
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, status_qos)
         self._sent = False
         self._bridge_up = False
+        self._episode_id = ''
         self._frames_sent: int | None = None  # known once the tour has ended
         self._reached = False
         self._saved = not p['map_directory']
@@ -81,6 +82,7 @@ class ScriptedTour(Node):
 
     def _on_status(self, status: EpisodeStatus) -> None:
         self._bridge_up = True
+        self._episode_id = status.episode_id  # the skeleton answers requests of the bridge's episode
         if not self._sent:
             self._send_when_ready()
             return
@@ -120,7 +122,7 @@ class ScriptedTour(Node):
         self._asked.add(frames)
         self._request_pub.publish(DecisionRequest(
             header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame']),
-            episode_id='scripted_tour',
+            episode_id=self._episode_id,
             step_id=frames, frames_required=frames, robot_pose=self._last_pose))
 
     def _on_graph(self, graph: TopoGraph) -> None:

@@ -4,7 +4,9 @@ It keeps the latest complete map (map_updated and its clouds paired by stamp) an
 camera trajectory, and answers a decision request in two halves around the mapping
 node's scoring: ``begin`` checks the map and the robot pose, extracts the graph and
 samples candidates; ``finish`` takes the scores (or why there are none) and builds
-the graph, BEV and marker messages. Message classes in and out, no Node.
+the graph, BEV and marker messages. A status that names a new episode starts a new
+trajectory and leaves out the old episode's map; a request waits for the status and the
+map of its episode. Message classes in and out, no Node.
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from asr_msgs.msg import BevImage, DecisionRequest, MapUpdated, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from asr_common import logs, names
+from asr_common.episodes import EpisodeWatch
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, pose_msg, stamp_ns
 from asr_common.sync import Dropped, Matched, StampSync
@@ -60,7 +63,8 @@ class SkeletonCore:
         self.clouds: dict[str, PointCloud2] = {}  # of the latest complete map update, and the latest Gaussians
         self.update: MapUpdated | None = None  # the latest complete map update
         self.latest_frames = 0  # the latest map update's frame count, complete or not
-        self.trajectory: list[np.ndarray] = []
+        self.episodes = EpisodeWatch()
+        self._poses: list[tuple[int, np.ndarray]] = []  # the trajectory: stamp and camera position
         self._maps = StampSync(pivot='updated', tolerances={name: 0 for name in MAP_CLOUDS},
                                hold_ns=int(config.sync_timeout * 1e9), latest_only=True,
                                labels={'updated': 'map update', **{n: f'{n} cloud' for n in MAP_CLOUDS}})
@@ -95,16 +99,48 @@ class SkeletonCore:
             self.clouds.update({name: result.parts[name] for name in MAP_CLOUDS})
         return log
 
+    @property
+    def trajectory(self) -> list[np.ndarray]:
+        """The camera positions of the current episode, oldest first."""
+        return [position for _, position in self._poses]
+
     def add_pose(self, msg) -> None:
-        """A camera pose of the trajectory (one that is not finite is left out)."""
+        """A camera pose of the trajectory (one that is not finite, or of an episode that is over, is left out)."""
         p = msg.pose.position
-        if np.all(np.isfinite([p.x, p.y, p.z])):
-            self.trajectory.append(np.array([p.x, p.y, p.z]))
+        if np.all(np.isfinite([p.x, p.y, p.z])) and not self.episodes.is_over(stamp_ns(msg.header)):
+            self.episodes.note(stamp_ns(msg.header))
+            self._poses.append((stamp_ns(msg.header), np.array([p.x, p.y, p.z])))
+
+    def on_status(self, msg: EpisodeStatus) -> list[LogLine]:
+        """A status of the bridge; one naming a new episode starts afresh, as a new node would: the trajectory from
+        the episode's first stamp on, no map until one of the new episode comes, the candidates' random stream."""
+        try:
+            start = self.episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
+        except ValueError as exc:
+            return [logs.error(f'Ignored {exc}')]
+        if start is None:
+            return []
+        self._poses = [(stamp, p) for stamp, p in self._poses if stamp >= start.stamp_ns]
+        self.rng = np.random.default_rng(self.config.seed)
+        if self.update is not None and self.update.episode_id not in ('', start.episode_id):
+            self.clouds, self.update, self.latest_frames = {}, None, 0
+        return [logs.info(f"Graphs for episode '{start.episode_id}'")]
 
     def map_ready(self, request: DecisionRequest) -> bool:
-        """Whether the complete map has taken (integrated or dropped) the frames the request asks for."""
-        return self.update is not None and \
-            self.update.frames_integrated + self.update.frames_dropped >= request.frames_required
+        """Whether the complete map of the request's episode has taken (integrated or dropped) the frames it asks
+        for (a map without an episode id, from a mapper that saw no status, counts as any episode's)."""
+        return not self.not_ready(request)
+
+    def not_ready(self, request: DecisionRequest) -> str:
+        """Why the request cannot be answered yet; '' when it can."""
+        if self.episodes.current is not None and self.episodes.episode_id != request.episode_id:
+            return f"the request is of episode '{request.episode_id}', the bridge's is '{self.episodes.episode_id}'"
+        if self.update is not None and self.update.episode_id not in ('', request.episode_id):
+            return f"the map is of episode '{self.update.episode_id}', the request of '{request.episode_id}'"
+        taken = self.update.frames_integrated + self.update.frames_dropped if self.update is not None else 0
+        if self.update is None or taken < request.frames_required:
+            return f'the map holds {self.latest_frames} frames, not the {request.frames_required} asked for'
+        return ''
 
     def begin(self, request: DecisionRequest, *, header: Header) -> Begun | GraphOutput:
         """The graph and candidates for ``request``; an empty graph when the map or robot pose is unusable."""

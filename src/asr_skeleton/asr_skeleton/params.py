@@ -47,6 +47,8 @@ PARAMS = {
     'updated_topic': Param(names.MAP_UPDATED, "the mapping node's map_updated"),
     **{f'{cloud}_topic': Param(cloud, f"the mapping node's {cloud} cloud") for cloud in names.CLOUDS},
     'pose_topic': Param(names.CAMERA_POSE, 'camera pose (the trajectory for the visited feature and the BEV)'),
+    'status_topic': Param(names.EPISODE_STATUS, "the bridge's episode status: a new episode id starts a new "
+                          'trajectory and waits for its map'),
     'score_service': Param(names.SCORE_VIEWPOINTS, "the mapping node's score_viewpoints service"),
     'graph_topic': Param(names.GRAPH, 'TopoGraph out'),
     'bev_topic': Param(names.BEV, 'BevImage out'),

@@ -1,12 +1,14 @@
 """Skeleton node: on each decision request, the graph of free space with scored candidate viewpoints.
 
 Keeps the mapping node's latest complete map (map_updated and its clouds, paired by
-stamp) and the camera trajectory. A decision request waits until the map holds the
-frames it asks for; then the node extracts the skeleton graph, samples candidates,
-has the mapping node score them (score_viewpoints), clusters and links them, and
-publishes the graph (asr_msgs/TopoGraph), the BEV image and a MarkerArray. A map that
-never comes, a scoring service that is down or slow, an empty map or a robot outside
-free space give a graph marked partial with the reason, never a hang.
+stamp) and the camera trajectory; a status that names a new episode (episode_status)
+starts a new trajectory, and the requests of other episodes still queued are dropped.
+A decision request waits until the map of its episode holds the frames it asks for;
+then the node extracts the skeleton graph, samples candidates, has the mapping node
+score them (score_viewpoints), clusters and links them, and publishes the graph
+(asr_msgs/TopoGraph), the BEV image and a MarkerArray. A map that never comes, a
+scoring service that is down or slow, an empty map or a robot outside free space give
+a graph marked partial with the reason, never a hang.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import sys
 import time
 from collections import deque
 
-from asr_msgs.msg import BevImage, DecisionRequest, MapUpdated, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -23,7 +25,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from asr_common import names, node_runtime
+from asr_common import logs, names, node_runtime
 from asr_common.node_params import declare
 from asr_common.threads import limit_threads, resolve
 from asr_skeleton.graph_core import Begun, GraphOutput, SkeletonCore
@@ -48,6 +50,7 @@ class SkeletonNode(Node):
         self.create_subscription(MapUpdated, p['updated_topic'], self._on_update, latched)
         self.create_subscription(PoseStamped, p['pose_topic'], self.core.add_pose, deep)
         self.create_subscription(DecisionRequest, p['request_topic'], self._on_request, deep)
+        self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
         self._client = self.create_client(ScoreViewpoints, p['score_service'])
         # One graph and BEV per decision, an event stream: with a history of one, a graph published
         # before a slower reader (the recorder) acknowledged the previous one replaced it there.
@@ -71,6 +74,20 @@ class SkeletonNode(Node):
 
     def _on_update(self, msg: MapUpdated) -> None:
         node_runtime.write_log(self, self.core.add_update(msg, now_ns=time.monotonic_ns()))
+        self._try_build()
+
+    def _on_status(self, msg: EpisodeStatus) -> None:
+        before = self.core.episodes.episode_id
+        log = self.core.on_status(msg)
+        episode = self.core.episodes.episode_id
+        stale = [r for r in self.queue if r.episode_id != episode] if episode != before else []
+        if stale:
+            if self._scoring is not None and self._scoring[1].request.episode_id != episode:
+                self._scoring = None  # its answer, for the old map, is ignored when it comes
+            self.queue = deque(r for r in self.queue if r.episode_id == episode)
+            self._head_since = time.monotonic()
+            log.append(logs.info(f'Dropped {len(stale)} requests of the episode before'))
+        node_runtime.write_log(self, log)
         self._try_build()
 
     def _on_request(self, msg: DecisionRequest) -> None:
@@ -111,8 +128,7 @@ class SkeletonNode(Node):
         elif self.queue and self._scoring is None and now - self._head_since > self.p['map_timeout']:
             request = self.queue[0]
             self._publish(self.core.partial(
-                request, f'the map holds {self.core.latest_frames} frames, not the {request.frames_required} asked '
-                         f"for, after {self.p['map_timeout']:.0f} s", header=self._header()))
+                request, f"{self.core.not_ready(request)}, after {self.p['map_timeout']:.0f} s", header=self._header()))
 
     def _finish(self, begun: Begun, answer: ScoreViewpoints.Response | None, *, failure: str,
                 scoring_time: float = 0.0) -> None:

@@ -34,6 +34,7 @@ skeleton:
     rois_topic: "rois"
     gaussians_topic: "gaussians"
     pose_topic: "camera_pose"
+    status_topic: "episode_status"   # a new episode id starts a new trajectory and waits for its map
     score_service: "score_viewpoints"
     graph_topic: "graph"
     bev_topic: "bev"
