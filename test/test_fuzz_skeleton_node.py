@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from asr_msgs.msg import DecisionRequest, MapUpdated, TopoGraph
+from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sensor_msgs.msg import PointCloud2
@@ -78,6 +78,7 @@ class SkeletonDriver(Watcher):
         self.clouds = {n: self.node.create_publisher(PointCloud2, n, latched) for n in MAP_CLOUDS}
         self.updated = self.node.create_publisher(MapUpdated, names.MAP_UPDATED, latched)
         self.requests = self.node.create_publisher(DecisionRequest, names.DECISION_REQUEST, reliable_latched(100))
+        self.status = self.node.create_publisher(EpisodeStatus, names.EPISODE_STATUS, reliable_latched(100))
         self.step = 0
         self.stamp = 0
 
@@ -108,6 +109,7 @@ def skeleton(tmp_path_factory):
     argv = ['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0']
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'skeleton.log', ready='Skeleton graphs',
                          driver=SkeletonDriver, connected=lambda d: d.requests.get_subscription_count() > 0 and
+                         d.status.get_subscription_count() > 0 and
                          all(p.get_subscription_count() for p in d.clouds.values())) as running:
         yield running
 
@@ -147,3 +149,29 @@ def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
     assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
     refused = node.output().count('cannot read the map or the robot pose')
     print(f"skeleton node: {tried['maps']} corrupted maps, {tried['requests']} bad poses, {refused} refused")
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=30)
+@given(episode=st.text(max_size=300), sec=st.integers(0, 2**31 - 2), nanosec=st.integers(0, 10**9 - 1))
+def test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton, episode, sec, nanosec) -> None:
+    node, driver = skeleton
+    assert tried['maps'] >= 60, tried  # after the map fuzz, whose requests name no episode's status
+    status = EpisodeStatus(episode_id=episode)
+    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec
+    driver.status.publish(status)
+    tried['statuses'] = tried.get('statuses', 0) + 1
+    assert node.process.poll() is None, node.output()[-3000:]
+
+
+@pytest.mark.fuzz
+def test_after_the_statuses_the_episode_they_end_on_gets_its_graphs(skeleton) -> None:
+    node, driver = skeleton
+    assert tried.get('statuses', 0) >= 30, tried
+    last = EpisodeStatus(episode_id='fuzz')  # stamped after every fuzzed one, so it opens the requests' episode
+    last.header.stamp.sec, last.header.stamp.nanosec = 2**31 - 1, 10**9 - 1
+    driver.status.publish(last)
+    driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
+    graph = driver.ask(node, pose_msg(ROBOT))
+    assert len(graph.node_positions) > 1, graph.status
+    print(f"skeleton node: {tried['statuses']} fuzzed statuses, then a graph for the episode they end on")
