@@ -54,7 +54,8 @@ class PolicyDriver(Watcher):
 @pytest.fixture(scope='module')
 def policy(tmp_path_factory):
     """A policy node that has asked for the graph of step 1, and the driver that answers it."""
-    argv = ['policy', '--ros-args', '-p', 'graph_timeout:=0.0', '-p', 'bev_timeout:=0.5']
+    argv = ['policy', '--ros-args', '-p', 'graph_timeout:=0.0', '-p', 'bev_timeout:=0.5', '-p',
+            'exit_when_done:=false']  # a fuzzed status may end the episode; the node must stay for the next
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'policy.log', ready='waits for the bridge',
                          driver=PolicyDriver, connected=lambda d: d.status.get_subscription_count() and
                          d.graph.get_subscription_count()) as (node, driver):
@@ -123,3 +124,43 @@ def test_after_the_fuzz_a_good_graph_is_still_decided_on(policy) -> None:
     assert np.all(np.isfinite([goal.x, goal.y, goal.z]))
     assert node.process.poll() is None
     print(f"policy node: {tried['graphs']} malformed graphs, {tried['poses']} malformed poses, each dropped")
+
+
+FIELDS = st.fixed_dictionaries({
+    'episode_id': st.one_of(st.just(EPISODE), st.text(max_size=200)),
+    'frames_used': st.integers(0, 2**32 - 1), 'frame_budget': st.integers(0, 2**32 - 1),
+    'path_length': st.floats(allow_nan=True, allow_infinity=True), 'done': st.booleans(),
+    'done_reason': st.integers(0, 255), 'motion': st.integers(0, 255), 'last_outcome': st.integers(0, 255),
+    'motions': st.integers(0, 2**64 - 1), 'step': st.integers(0, 2**64 - 1),
+})
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=40)
+@given(fields=FIELDS, sec=st.integers(0, 2**31 - 1), nanosec=st.integers(0, 10**9 - 1))
+def test_statuses_of_any_content_are_taken_or_ignored(policy, fields, sec, nanosec) -> None:
+    node, driver = policy
+    assert driver.goals, 'after the good graph: a status may end that episode'
+    status = EpisodeStatus(**fields)
+    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec
+    driver.status.publish(status)
+    tried['statuses'] = tried.get('statuses', 0) + 1
+    assert node.process.poll() is None, node.output()[-3000:]
+
+
+@pytest.mark.fuzz
+def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
+    node, driver = policy
+    assert tried.get('statuses', 0) >= 40, tried
+    # The poses so far are stamped 0, so a new episode's status may be stamped at most 60 s: no taken one is newer.
+    status = EpisodeStatus(episode_id='after the fuzz', frames_used=1, frame_budget=200,
+                           motion=EpisodeStatus.MOTION_IDLE, last_outcome=EpisodeStatus.OUTCOME_NONE)
+    status.header.stamp.sec = 60
+    driver.status.publish(status)
+    pose = PoseStamped(pose=pose_msg(camera_pose(ROBOT, yaw=0.0)))
+    pose.header.stamp.sec = 60
+    driver.pose.publish(pose)
+    driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == 1 for r in driver.requests),
+                      timeout=60)
+    assert node.process.poll() is None
+    print(f"policy node: {tried['statuses']} fuzzed statuses, then a new episode's first request")
