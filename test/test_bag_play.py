@@ -11,6 +11,8 @@ import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -158,3 +160,40 @@ def test_a_bad_bag_or_topic_is_one_sentence_and_exit_2(argv: list[str], sentence
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.startswith('asr_bag_play:')]
     assert len(lines) == 1 and sentence in lines[0], result.stderr
+
+
+OLD_MAP_UPDATED = '''std_msgs/Header header
+uint32 frames_integrated
+uint32 frames_dropped
+uint32 num_gaussians
+uint32 num_occupied
+uint32 num_free
+uint32 num_frontiers
+uint32 num_rois
+float64 update_time
+'''  # as bags recorded before issue 17 hold it: no episode_id
+
+
+def bag_with_an_old_definition(path: Path) -> Path:
+    """A bag whose /map_updated was recorded with MapUpdated's definition before it carried the episode id."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(OLD_MAP_UPDATED, 'asr_msgs/msg/MapUpdated'))
+    kind = store.types['asr_msgs/msg/MapUpdated']
+    header = store.types['std_msgs/msg/Header'](stamp=store.types['builtin_interfaces/msg/Time'](sec=1, nanosec=0),
+                                                frame_id='map')
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection('/map_updated', 'asr_msgs/msg/MapUpdated', typestore=store)
+        raw = store.serialize_cdr(kind(header=header, frames_integrated=1, frames_dropped=0, num_gaussians=0,
+                                       num_occupied=0, num_free=0, num_frontiers=0, num_rois=0, update_time=0.0),
+                                  'asr_msgs/msg/MapUpdated')
+        writer.write(connection, 10**9, raw)
+    return path
+
+
+def test_a_topic_recorded_with_another_definition_than_the_installed_one_is_not_played(tmp_path: Path) -> None:
+    bag = bag_with_an_old_definition(tmp_path / 'old')
+    result = subprocess.run(['asr_bag_play', str(bag), '--topics', '/map_updated'], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith('asr_bag_play:')]
+    assert len(lines) == 1 and 'recorded with another definition of asr_msgs/msg/MapUpdated' in lines[0], lines

@@ -17,6 +17,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rosbags.interfaces import MessageDefinitionFormat
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from tqdm import tqdm
@@ -35,6 +36,7 @@ from asr_common.bag.playback import (
 )
 from asr_common.bag.reading import open_bag
 from asr_common.bag.topics import import_message_class
+from asr_common.bag.typestore import definition_mismatch
 from asr_common.cli import run_command
 from asr_common.errors import BagError, ConfigError
 
@@ -97,7 +99,7 @@ class BagPlayer(Node):
         if self.options.clock_hz and '/clock' in chosen:
             chosen.remove('/clock')
             self.get_logger().info("Not playing the bag's own '/clock': --clock publishes it from the bag's time.")
-        chosen = [t for t in chosen if self._installed(t, by_topic[t].msgtype)]
+        chosen = [t for t in chosen if self._playable(t, by_topic[t])]
         if not chosen:
             raise BagError('No topic of the bag is left to play: none of their message types is installed.')
         return {
@@ -106,9 +108,17 @@ class BagPlayer(Node):
             for topic in chosen
         }
 
-    def _installed(self, topic: str, msgtype: str) -> bool:
+    def _playable(self, topic: str, connection) -> bool:
+        """Whether the topic's type is installed with the definition the bag recorded (else it is left out, or,
+        when asked for by name, a ConfigError)."""
+        msgtype = connection.msgtype
         try:
             import_message_class(msgtype)
+            recorded = connection.msgdef.data if connection.msgdef.format == MessageDefinitionFormat.MSG else ''
+            changed = definition_mismatch(msgtype, recorded)
+            if changed:
+                raise ConfigError(f"'{topic}' was recorded with another definition of {changed} than the installed "
+                                  "one, so its bytes would be misread (rosbags reads it by the bag's own definition)")
         except ConfigError as exc:
             if topic in {f"/{t.lstrip('/')}" for t in self.options.selection.topics}:
                 raise

@@ -13,7 +13,7 @@ from asr_common.bag.topics import (
     import_message_class,
     parse_topic_specs,
 )
-from asr_common.bag.typestore import build_typestore
+from asr_common.bag.typestore import build_typestore, definition_mismatch
 from asr_common.errors import ConfigError
 
 
@@ -74,3 +74,15 @@ def test_typestore_resolves_nested_custom_types(tmp_path: Path) -> None:
     assert {'demo_msgs/msg/Outer', 'demo_msgs/msg/Inner'} <= set(store.fielddefs)
     with pytest.raises(ConfigError, match="'demo_msgs/msg/Missing' is not installed"):
         build_typestore(['demo_msgs/msg/Missing'], prefixes=[tmp_path])
+
+
+def test_a_recorded_definition_is_compared_field_by_field_with_the_installed_one() -> None:
+    installed = build_typestore(['asr_msgs/msg/MapUpdated']).fielddefs
+    current = 'std_msgs/Header header\nstring episode_id\n' + ''.join(
+        f'uint32 {name}\n' for name in ('frames_integrated', 'frames_dropped', 'num_gaussians', 'num_occupied',
+                                        'num_free', 'num_frontiers', 'num_rois')) + 'float64 update_time\n'
+    assert 'episode_id' in dict(installed['asr_msgs/msg/MapUpdated'][1])
+    assert definition_mismatch('asr_msgs/msg/MapUpdated', current) == ''
+    old = current.replace('string episode_id\n', '')
+    assert definition_mismatch('asr_msgs/msg/MapUpdated', old) == 'asr_msgs/msg/MapUpdated'
+    assert definition_mismatch('asr_msgs/msg/MapUpdated', '') == ''  # a bag that recorded none: nothing to compare

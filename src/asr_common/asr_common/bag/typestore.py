@@ -67,3 +67,20 @@ def build_typestore(msgtypes: Iterable[str], *, prefixes: Sequence[Path] | None 
         store.register(types)
         pending.extend(t for t in _referenced_types(types[msgtype][1]) if t not in store.fielddefs)
     return store
+
+
+def definition_mismatch(msgtype: str, recorded: str, *, prefixes: Sequence[Path] | None = None) -> str:
+    """The first type in a bag's recorded ``.msg`` definition of ``msgtype`` (its nested types included) whose
+    fields differ from the installed definition; '' when they agree or the bag recorded none.
+
+    A player sends the recorded bytes as they are, so such a topic would be misread by every subscriber.
+    """
+    if not recorded.strip():
+        return ''
+    try:
+        types = get_types_from_msg(recorded, canonical_msgtype(msgtype))
+    except Exception:  # noqa: BLE001 - rosbags raises its own parser errors: unreadable is not comparable
+        return ''
+    installed = build_typestore([msgtype], prefixes=prefixes).fielddefs
+    return next((name for name, (_, fields) in types.items() if name in installed and installed[name][1] != fields),
+                '')
