@@ -12,9 +12,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, read_bag  # noqa: E402
 from processes import start, stop, wait_for_written  # noqa: E402
+
+from asr_common.bag.repair import count_written  # noqa: E402
 
 
 def launch_words(bag: Path, *extra: str) -> list[str]:
@@ -22,7 +26,10 @@ def launch_words(bag: Path, *extra: str) -> list[str]:
     return ['asr_launch', 'asr_sim_bridge', 'explore.yaml', *[w for o in overrides for w in ('--param', o)]]
 
 
-def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: Path) -> None:
+@pytest.mark.faults
+@pytest.mark.parametrize('victim', ['skeleton', 'sim_bridge', 'mapping', 'policy', 'episode_recorder'])
+def test_a_node_killed_mid_episode_stops_the_episode_is_named_and_the_bag_keeps_what_it_held(
+        tmp_path: Path, victim: str) -> None:
     bag = tmp_path / 'episode'
     launch = start(launch_words(bag), log=tmp_path / 'launch.log')
     try:
@@ -30,16 +37,27 @@ def test_a_node_that_dies_mid_episode_stops_the_episode_and_is_named(tmp_path: P
         # recorder when its writer is killed can be lost, one it has received must not be. The first record
         # follows the second graph (it waits to learn whether the step completed the reconstruction), so it
         # is waited for, not assumed.
-        wait_for_written(launch, bag, {'/graph': 2, '/decision_request': 2, '/decision_record': 1}, timeout=600)
-        pid = int(re.search(r"started 'skeleton' \(pid (\d+)\)", launch.output()).group(1))
+        wanted = {'/graph': 2, '/decision_request': 2, '/decision_record': 1}
+        wait_for_written(launch, bag, wanted, timeout=600)
+        on_disk = count_written(bag)
+        pid = int(re.search(rf"started '{victim}' \(pid (\d+)\)", launch.output()).group(1))
         os.kill(pid, signal.SIGKILL)
         assert launch.process.wait(timeout=120) != 0
     finally:
         stop(launch)
-    assert "node 'skeleton' died" in launch.output()
-    topics = read_bag(bag)  # the recorder, stopped last, closed it
+    assert f"node '{victim}' died" in launch.output()
+    if victim == 'episode_recorder':  # nobody closed the bag: the repair gives back its complete chunks
+        assert not (bag / 'metadata.yaml').exists()
+        repaired = subprocess.run(['asr_bag_repair', str(bag)], capture_output=True, text=True, timeout=120,
+                                  check=False)
+        assert repaired.returncode == 0, repaired.stderr
+    topics = read_bag(bag)  # closed by the recorder, stopped last, or repaired
+    assert all(len(topics.get(topic, [])) >= count for topic, count in on_disk.items()), (on_disk, topics.keys())
     assert len(topics['/graph']) >= 2 and len(topics['/decision_request']) >= 2
     assert len(topics['/decision_record']) >= 1
+    kept = 'repaired' if victim == 'episode_recorder' else 'closed'
+    print(f'{victim} killed: {sum(on_disk.values())} messages on disk then, '
+          f'{sum(len(m) for m in topics.values())} in the {kept} bag')
 
 
 def ended_episode(tmp_path: Path, *extra: str) -> tuple[str, dict[str, list]]:

@@ -27,6 +27,7 @@ def words(overrides: list[str], *, robot: bool) -> list[str]:
     return [w for o in overrides if (o.split(':')[0] in ROBOT_NODES) == robot for w in ('--param', o)]
 
 
+@pytest.mark.faults
 @pytest.mark.slow
 @pytest.mark.parametrize('late', ['workstation', 'robot'])
 def test_when_one_half_starts_late_the_other_waits_and_the_episode_is_the_same(late: str, tmp_path: Path) -> None:

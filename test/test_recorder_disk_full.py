@@ -24,6 +24,7 @@ from processes import recorder_argv, start, stop, wait_for_text  # noqa: E402
 LIMIT = 3_000_000  # bytes the recorder may write to one file
 
 
+@pytest.mark.faults
 @pytest.mark.skipif(shutil.which('prlimit') is None, reason='prlimit (util-linux) is not installed')
 def test_a_full_disk_stops_the_recorder_with_one_clear_error_and_the_bag_can_be_repaired(tmp_path: Path) -> None:
     bag = tmp_path / 'full'
