@@ -21,10 +21,11 @@ MAX_AHEAD_NS = 60 * 10**9
 
 
 class EpisodeStart(NamedTuple):
-    """An episode id and the stamp of the first status that named it."""
+    """An episode id, the stamp of the first status that named it, and whether it follows another episode."""
 
     episode_id: str
     stamp_ns: int
+    follows: bool  # False for the first episode seen: what came before its status is its own (a driver up first)
 
 
 class EpisodeWatch:
@@ -53,12 +54,12 @@ class EpisodeWatch:
         if self._newest is not None and stamp_ns > self._newest + MAX_AHEAD_NS:
             ahead = (stamp_ns - self._newest) / 1e9
             raise ValueError(f"a status of episode '{episode_id}' stamped {ahead:.0f} s after the newest message")
-        self.current = EpisodeStart(episode_id, stamp_ns)
+        self.current = EpisodeStart(episode_id, stamp_ns, follows=self.current is not None)
         return self.current
 
     def is_over(self, stamp_ns: int) -> bool:
         """Whether a message stamped ``stamp_ns`` belongs to an episode before the current one."""
-        return self.current is not None and stamp_ns < self.current.stamp_ns
+        return self.current is not None and self.current.follows and stamp_ns < self.current.stamp_ns
 
 
 class Recent(Generic[Item]):

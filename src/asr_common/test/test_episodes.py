@@ -10,9 +10,10 @@ from asr_common.episodes import MAX_AHEAD_NS, EpisodeStart, EpisodeWatch, Recent
 def test_a_new_id_opens_an_episode_at_its_stamp_and_the_same_or_an_older_status_does_not() -> None:
     watch = EpisodeWatch()
     assert watch.episode_id == '' and not watch.is_over(0)  # before any status nothing is over
-    assert watch.on_status(episode_id='a', stamp_ns=100) == EpisodeStart('a', 100)
+    assert watch.on_status(episode_id='a', stamp_ns=100) == EpisodeStart('a', 100, follows=False)
+    assert not watch.is_over(50)  # before the first episode's status: its own frames (a driver up first)
     assert watch.on_status(episode_id='a', stamp_ns=200) is None
-    assert watch.on_status(episode_id='b', stamp_ns=500) == EpisodeStart('b', 500)
+    assert watch.on_status(episode_id='b', stamp_ns=500) == EpisodeStart('b', 500, follows=True)
     assert watch.on_status(episode_id='a', stamp_ns=300) is None  # a late status of the episode before
     assert watch.episode_id == 'b' and watch.is_over(499) and not watch.is_over(500)
 

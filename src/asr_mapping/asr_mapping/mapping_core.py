@@ -125,7 +125,7 @@ class MappingCore:
             return [logs.error(f'Ignored {exc}')]
         if start is None:
             return []
-        if self._first_stamp is None or self._first_stamp >= start.stamp_ns:
+        if not start.follows or self._first_stamp is None or self._first_stamp >= start.stamp_ns:
             return [logs.info(f"Mapping episode '{start.episode_id}'")]  # the map holds only its frames
         again = self._recent.since(start.stamp_ns)
         lost = not self._recent.covers(start.stamp_ns)

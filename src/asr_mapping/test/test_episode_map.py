@@ -73,3 +73,13 @@ def test_without_any_status_the_map_names_no_episode() -> None:
     mapping = core()
     send(mapping, 1.0, 0.0)
     assert integrate_all(mapping).updated.episode_id == '' and mapping.drop_update().episode_id == ''
+
+
+def test_frames_before_the_first_status_are_the_first_episodes_own() -> None:
+    mapping = core()  # a camera driver up before the robot's status publisher (nav_monitor)
+    send(mapping, 1.0, 0.0), send(mapping, 1.1, 0.1)
+    integrate_all(mapping)
+    assert "Mapping episode 'robot'" in mapping.on_status(status('robot', 5.0))[0].text
+    assert mapping.frames == 2
+    send(mapping, 1.2, 0.2)  # late, and still before the status's stamp: not an episode that is over
+    assert integrate_all(mapping).updated.frames_integrated == 3

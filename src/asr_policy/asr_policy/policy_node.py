@@ -95,7 +95,7 @@ class PolicyNode(Node):
             start = self._episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
         except ValueError as exc:
             return self.get_logger().error(f'Ignored {exc}')
-        if start is not None and self.loop.status is not None:  # the loop has an episode: a fresh one for this
+        if start is not None and start.follows:  # after another episode: a fresh loop, as a new node has
             self.get_logger().info(f"Episode '{start.episode_id}' begins: deciding afresh")
             self.loop, self.result = PolicyLoop(loop_config(self.p), header=self._header), None
             for pose in self._poses.since(start.stamp_ns):

@@ -55,3 +55,11 @@ def test_without_episode_ids_every_map_serves() -> None:
     assert core.map_ready(request('', 1)) and core.map_ready(request('any', 1))
     core.add_pose(pose(1.0, 2.0))
     assert np.allclose(core.trajectory, [[2.0, 0.0, 0.0]])
+
+
+def test_poses_before_the_first_status_stay_in_the_trajectory() -> None:
+    core = SkeletonCore(skeleton_config({name: p.default for name, p in PARAMS.items()}))
+    core.add_pose(pose(1.0, 0.0))
+    core.on_status(EpisodeStatus(header=header(5.0), episode_id='robot'))
+    core.add_pose(pose(2.0, 1.0))
+    assert [p[0] for p in core.trajectory] == [0.0, 1.0]
