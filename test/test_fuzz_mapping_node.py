@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from frame_publisher import LATCHED, FramePublisher, frame_parts  # noqa: E402
-from graph_fuzz import FUZZ  # noqa: E402
+from graph_fuzz import FUZZ, STATUS_STAMPS, publish_fuzzed_status, status_at  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
 from processes import wait_for_text  # noqa: E402
 
@@ -112,7 +112,7 @@ def test_after_the_fuzz_a_good_frame_is_integrated(mapping) -> None:
     print(f"mapping node: {sent['frames'] - 1} corrupted frames, {dropped} dropped, {before} integrated")
 
 
-statuses = {'sent': 0}
+statuses = {'statuses': 0}
 
 
 def status_publisher(frames: FramePublisher):
@@ -124,38 +124,30 @@ def status_publisher(frames: FramePublisher):
 
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=40)
-@given(episode=st.text(max_size=300), sec=st.integers(0, 2**31 - 1), nanosec=st.integers(0, 10**9 - 1))
+@given(episode=st.text(max_size=300), **STATUS_STAMPS)
 def test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(mapping, episode, sec, nanosec) -> None:
     node, frames = mapping
     assert sent['frames'] > 60  # after the frame fuzz and its good frame, whose counts a new map would reset
-    status = EpisodeStatus(episode_id=episode)
-    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec  # the past, now, the future, far beyond
-    status_publisher(frames).publish(status)
-    statuses['sent'] += 1
-    assert node.process.poll() is None, node.output()[-3000:]
+    publish_fuzzed_status(status_publisher(frames), node, statuses, status_at(sec, nanosec, episode_id=episode))
 
 
 @pytest.mark.fuzz
 def test_after_the_statuses_a_new_episode_starts_an_empty_map_that_takes_its_frames(mapping) -> None:
     node, frames = mapping
-    assert statuses['sent'] >= 40, statuses
+    assert statuses['statuses'] >= 40, statuses
     # One topic is in order: once this status is taken, every fuzzed one is. It is stamped as late as a status
     # may be (60 s after the newest frame), so no fuzzed one that was taken is newer, and it is always taken.
-    fence = EpisodeStatus(episode_id='fence')
-    fence.header.stamp.sec = sent['frames'] + 60
-    status_publisher(frames).publish(fence)
+    status_publisher(frames).publish(status_at(sent['frames'] + 60, episode_id='fence'))
     wait_for_text(node, "'fence'", timeout=60)
     first = 1000  # past every fuzzed stamp that could open an episode (at most 60 s past the frames' 1 to 61 s)
     for name, msg in frame_parts(first).items():
         frames.publishers[name].publish(msg)
     frames.spin_until(lambda: any(u.header.stamp.sec == first for u in frames.updates), timeout=60)
-    status = EpisodeStatus(episode_id='after the fuzz')  # after its first frame, as it may come over DDS
-    status.header.stamp.sec = first
-    status_publisher(frames).publish(status)
+    status_publisher(frames).publish(status_at(first, episode_id='after the fuzz'))  # after its first frame
     for name, msg in frame_parts(first + 1).items():
         frames.publishers[name].publish(msg)
     frames.spin_until(lambda: any(u.episode_id == 'after the fuzz' and u.frames_integrated == 2
                                   for u in frames.updates), timeout=60)
     last = next(u for u in frames.updates if u.episode_id == 'after the fuzz' and u.frames_integrated == 2)
     assert last.frames_dropped == 0 and node.process.poll() is None
-    print(f"mapping node: {statuses['sent']} fuzzed statuses, then a new episode's map of its 2 frames")
+    print(f"mapping node: {statuses['statuses']} fuzzed statuses, then a new episode's map of its 2 frames")

@@ -26,7 +26,15 @@ from asr_common.node_runtime import reliable_latched
 from asr_common.ros_convert import pose_msg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from graph_fuzz import CORRUPTIONS, FUZZ, corrupt, valid_graphs  # noqa: E402
+from graph_fuzz import (  # noqa: E402
+    CORRUPTIONS,
+    FUZZ,
+    STATUS_STAMPS,
+    corrupt,
+    publish_fuzzed_status,
+    status_at,
+    valid_graphs,
+)
 from node_under_test import node_and_driver  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
@@ -137,15 +145,11 @@ FIELDS = st.fixed_dictionaries({
 
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=40)
-@given(fields=FIELDS, sec=st.integers(0, 2**31 - 1), nanosec=st.integers(0, 10**9 - 1))
+@given(fields=FIELDS, **STATUS_STAMPS)
 def test_statuses_of_any_content_are_taken_or_ignored(policy, fields, sec, nanosec) -> None:
     node, driver = policy
     assert driver.goals, 'after the good graph: a status may end that episode'
-    status = EpisodeStatus(**fields)
-    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec
-    driver.status.publish(status)
-    tried['statuses'] = tried.get('statuses', 0) + 1
-    assert node.process.poll() is None, node.output()[-3000:]
+    publish_fuzzed_status(driver.status, node, tried, status_at(sec, nanosec, **fields))
 
 
 @pytest.mark.fuzz
@@ -153,10 +157,8 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
     node, driver = policy
     assert tried.get('statuses', 0) >= 40, tried
     # The poses so far are stamped 0, so a new episode's status may be stamped at most 60 s: no taken one is newer.
-    status = EpisodeStatus(episode_id='after the fuzz', frames_used=1, frame_budget=200,
-                           motion=EpisodeStatus.MOTION_IDLE, last_outcome=EpisodeStatus.OUTCOME_NONE)
-    status.header.stamp.sec = 60
-    driver.status.publish(status)
+    driver.status.publish(status_at(60, episode_id='after the fuzz', frames_used=1, frame_budget=200,
+                                    motion=EpisodeStatus.MOTION_IDLE, last_outcome=EpisodeStatus.OUTCOME_NONE))
     pose = PoseStamped(pose=pose_msg(camera_pose(ROBOT, yaw=0.0)))
     pose.header.stamp.sec = 60
     driver.pose.publish(pose)

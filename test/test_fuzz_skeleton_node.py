@@ -29,7 +29,7 @@ from asr_common.node_runtime import reliable_latched
 from asr_common.ros_convert import pose_msg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from graph_fuzz import FUZZ  # noqa: E402
+from graph_fuzz import FUZZ, STATUS_STAMPS, publish_fuzzed_status, status_at  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 from wall_map import wall_clouds  # noqa: E402
@@ -153,24 +153,19 @@ def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
 
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=30)
-@given(episode=st.text(max_size=300), sec=st.integers(0, 2**31 - 2), nanosec=st.integers(0, 10**9 - 1))
+@given(episode=st.text(max_size=300), **STATUS_STAMPS)
 def test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton, episode, sec, nanosec) -> None:
     node, driver = skeleton
     assert tried['maps'] >= 60, tried  # after the map fuzz, whose requests name no episode's status
-    status = EpisodeStatus(episode_id=episode)
-    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec
-    driver.status.publish(status)
-    tried['statuses'] = tried.get('statuses', 0) + 1
-    assert node.process.poll() is None, node.output()[-3000:]
+    publish_fuzzed_status(driver.status, node, tried, status_at(sec, nanosec, episode_id=episode))
 
 
 @pytest.mark.fuzz
 def test_after_the_statuses_the_episode_they_end_on_gets_its_graphs(skeleton) -> None:
     node, driver = skeleton
     assert tried.get('statuses', 0) >= 30, tried
-    last = EpisodeStatus(episode_id='fuzz')  # stamped after every fuzzed one, so it opens the requests' episode
-    last.header.stamp.sec, last.header.stamp.nanosec = 2**31 - 1, 10**9 - 1
-    driver.status.publish(last)
+    # Stamped as late as a stamp can be: at or after every fuzzed one, so it opens the requests' episode.
+    driver.status.publish(status_at(2**31 - 1, 10**9 - 1, episode_id='fuzz'))
     driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1, graph.status

@@ -1,6 +1,7 @@
-"""Hypothesis strategies for TopoGraphs: valid ones, and one corruption of a valid one (asr_policy.graph_check).
+"""Hypothesis strategies for TopoGraphs: valid ones, and one corruption of a valid one (asr_policy.graph_check);
+the settings of every fuzz test, and the fuzzed episode statuses the mapping, skeleton and policy nodes take.
 
-Shared by the check's unit test and the policy node's fuzz test over DDS.
+Shared by the check's unit test and the nodes' fuzz tests over DDS.
 """
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from asr_msgs.msg import TopoGraph
+from asr_msgs.msg import EpisodeStatus, TopoGraph
 from geometry_msgs.msg import Point, Pose
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
@@ -19,6 +20,21 @@ from asr_common.ros_convert import pose_msg
 FUZZ = settings(max_examples=300, derandomize=True, database=None, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])
 BAD_FLOATS = st.sampled_from([math.nan, math.inf, -math.inf])
+STATUS_STAMPS = {'sec': st.integers(0, 2**31 - 1), 'nanosec': st.integers(0, 10**9 - 1)}  # the past to far beyond
+
+
+def status_at(sec: int, nanosec: int = 0, **fields) -> EpisodeStatus:
+    """An episode status stamped ``sec`` s and ``nanosec`` ns, with ``fields``."""
+    status = EpisodeStatus(**fields)
+    status.header.stamp.sec, status.header.stamp.nanosec = sec, nanosec
+    return status
+
+
+def publish_fuzzed_status(publisher, running, tried: dict, status: EpisodeStatus) -> None:
+    """Send one fuzzed status, count it in ``tried['statuses']``, and fail if the node died."""
+    publisher.publish(status)
+    tried['statuses'] = tried.get('statuses', 0) + 1
+    assert running.process.poll() is None, running.output()[-3000:]
 
 
 @st.composite
