@@ -78,6 +78,3 @@ class Recent(Generic[Item]):
     def covers(self, stamp_ns: int) -> bool:
         """Whether every item stamped at or after ``stamp_ns`` is still held (none fell out of the window)."""
         return len(self._items) < self._items.maxlen or self._items[0][0] < stamp_ns
-
-    def clear(self) -> None:
-        self._items.clear()

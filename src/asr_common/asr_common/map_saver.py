@@ -40,7 +40,7 @@ class MapSaver:
 
     def _try(self) -> None:
         episode, mapped = self._mapped
-        wanted = episode in ('', self._episode or episode)  # a map of the episode to save (or of one unnamed)
+        wanted = not self._episode or episode in ('', self._episode)  # a map of the episode to save, or unnamed
         if self._saving or self._frames is None or mapped < self._frames or not wanted:
             return
         if not self._client.service_is_ready():

@@ -27,8 +27,6 @@ def test_recent_items_are_handed_on_from_a_stamp_and_it_says_when_some_fell_out(
         recent.add(stamp, item)
     assert recent.since(0) == ['b', 'c', 'd']
     assert not recent.covers(0) and not recent.covers(2) and recent.covers(3)  # 'a' at 1 fell out
-    recent.clear()
-    assert recent.since(0) == [] and recent.covers(0)
 
 
 def test_a_new_episode_stamped_far_past_the_newest_message_is_refused_with_the_reason() -> None:

@@ -94,7 +94,8 @@ class PolicyNode(Node):
         try:
             start = self._episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
         except ValueError as exc:
-            return self.get_logger().error(f'Ignored {exc}')
+            self.get_logger().error(f'Ignored {exc}')
+            return
         if start is not None and start.follows:  # after another episode: a fresh loop, as a new node has
             self.get_logger().info(f"Episode '{start.episode_id}' begins: deciding afresh")
             self.loop, self.result = PolicyLoop(loop_config(self.p), header=self._header), None

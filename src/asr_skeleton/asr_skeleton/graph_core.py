@@ -118,12 +118,13 @@ class SkeletonCore:
             start = self.episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
         except ValueError as exc:
             return [logs.error(f'Ignored {exc}')]
-        if start is None or not start.follows:
-            return [logs.info(f"Graphs for episode '{start.episode_id}'")] if start else []
-        self._poses = [(stamp, p) for stamp, p in self._poses if stamp >= start.stamp_ns]
-        self.rng = np.random.default_rng(self.config.seed)
-        if self.update is not None and self.update.episode_id not in ('', start.episode_id):
-            self.clouds, self.update, self.latest_frames = {}, None, 0
+        if start is None:
+            return []
+        if start.follows:  # what came before the first status is the first episode's own
+            self._poses = [(stamp, p) for stamp, p in self._poses if stamp >= start.stamp_ns]
+            self.rng = np.random.default_rng(self.config.seed)
+            if self.update is not None and self.update.episode_id not in ('', start.episode_id):
+                self.clouds, self.update, self.latest_frames = {}, None, 0
         return [logs.info(f"Graphs for episode '{start.episode_id}'")]
 
     def map_ready(self, request: DecisionRequest) -> bool:
