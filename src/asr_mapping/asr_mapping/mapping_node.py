@@ -57,7 +57,9 @@ class MappingNode(Node):
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, node_runtime.reliable_latched(100))
         latched = node_runtime.reliable_latched(1)
         self._clouds = {k: self.create_publisher(PointCloud2, p[f'{k}_topic'], latched) for k in names.CLOUDS}
-        self._updated = self.create_publisher(MapUpdated, p['updated_topic'], latched)
+        # Small and one per frame: a late subscriber (the recorder discovers publishers on a timer) gets the
+        # updates it missed, not only the last; with a history of one it lost the first frame's update.
+        self._updated = self.create_publisher(MapUpdated, p['updated_topic'], node_runtime.reliable_latched(100))
         self.create_service(SaveMap, p['save_service'], self._on_save)
         self.create_service(ScoreViewpoints, p['score_service'], self._on_score)
         self.create_timer(0.01, self._on_tick)
