@@ -12,6 +12,10 @@ from __future__ import annotations
 from collections import deque
 from typing import Generic, NamedTuple, TypeVar
 
+from asr_common import logs
+from asr_common.logs import LogLine
+from asr_common.ros_convert import stamp_ns
+
 Item = TypeVar('Item')
 
 # How far past the newest message taken a new episode's status may be stamped: the bridge stamps it
@@ -56,6 +60,14 @@ class EpisodeWatch:
             raise ValueError(f"a status of episode '{episode_id}' stamped {ahead:.0f} s after the newest message")
         self.current = EpisodeStart(episode_id, stamp_ns, follows=self.current is not None)
         return self.current
+
+    def take(self, msg) -> tuple[EpisodeStart | None, list[LogLine]]:
+        """An EpisodeStatus message: the start it opens (see on_status), or None with the error line that says why
+        a status stamped too far ahead is ignored."""
+        try:
+            return self.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header)), []
+        except ValueError as exc:
+            return None, [logs.error(f'Ignored {exc}')]
 
     def is_over(self, stamp_ns: int) -> bool:
         """Whether a message stamped ``stamp_ns`` belongs to an episode before the current one."""

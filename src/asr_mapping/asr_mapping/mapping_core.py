@@ -119,12 +119,9 @@ class MappingCore:
     def on_status(self, msg: EpisodeStatus) -> list[LogLine]:
         """A status of the bridge: one naming a new episode starts an empty map, taking the new episode's frames
         that came before it again and leaving out the old episode's frames still queued."""
-        try:
-            start = self.episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
-        except ValueError as exc:
-            return [logs.error(f'Ignored {exc}')]
+        start, refused = self.episodes.take(msg)
         if start is None:
-            return []
+            return refused
         if not start.follows or self._first_stamp is None or self._first_stamp >= start.stamp_ns:
             return [logs.info(f"Mapping episode '{start.episode_id}'")]  # the map holds only its frames
         again = self._recent.since(start.stamp_ns)

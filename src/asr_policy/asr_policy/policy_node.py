@@ -91,11 +91,9 @@ class PolicyNode(Node):
         node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub])
 
     def _on_status(self, msg: EpisodeStatus) -> None:
-        try:
-            start = self._episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
-        except ValueError as exc:
-            self.get_logger().error(f'Ignored {exc}')
-            return
+        start, refused = self._episodes.take(msg)
+        if refused:
+            return node_runtime.write_log(self, refused)
         if start is not None and start.follows:  # after another episode: a fresh loop, as a new node has
             self.get_logger().info(f"Episode '{start.episode_id}' begins: deciding afresh")
             self.loop, self.result = PolicyLoop(loop_config(self.p), header=self._header), None

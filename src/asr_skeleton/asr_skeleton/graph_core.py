@@ -114,12 +114,9 @@ class SkeletonCore:
     def on_status(self, msg: EpisodeStatus) -> list[LogLine]:
         """A status of the bridge; one naming a new episode starts afresh, as a new node would: the trajectory from
         the episode's first stamp on, no map until one of the new episode comes, the candidates' random stream."""
-        try:
-            start = self.episodes.on_status(episode_id=msg.episode_id, stamp_ns=stamp_ns(msg.header))
-        except ValueError as exc:
-            return [logs.error(f'Ignored {exc}')]
+        start, refused = self.episodes.take(msg)
         if start is None:
-            return []
+            return refused
         if start.follows:  # what came before the first status is the first episode's own
             self._poses = [(stamp, p) for stamp, p in self._poses if stamp >= start.stamp_ns]
             self.rng = np.random.default_rng(self.config.seed)
