@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DecisionRecord.msg"
   "msg/DecisionRequest.msg"
   "msg/MapUpdated.msg"
+  "msg/EpisodeResult.msg"
   "srv/ScoreViewpoints.srv"
   "srv/ResetEpisode.srv"
   "srv/GetFrameBudget.srv"

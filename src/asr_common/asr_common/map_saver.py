@@ -12,11 +12,11 @@ from asr_common import node_runtime
 
 
 class MapSaver:
-    """Part of a node: ``save_after(frames)``, then ``on_done(True)`` once saved or ``on_done(False)`` on failure;
+    """Part of a node: ``save_after(frames)``, then ``on_done(files)`` once saved or ``on_done(None)`` on failure;
     again for each episode of a long-lived node graph."""
 
     def __init__(self, node: Node, *, directory: str, updated_topic: str, service: str,
-                 on_done: Callable[[bool], None]) -> None:
+                 on_done: Callable[[list[str] | None], None]) -> None:
         self._node, self._directory, self._service, self._on_done = node, directory, service, on_done
         self._target = directory
         self._frames: int | None = None
@@ -45,7 +45,7 @@ class MapSaver:
             return
         if not self._client.service_is_ready():
             self._node.get_logger().error(f"The mapping node's {self._service} service is not up; the map is not saved")
-            return self._on_done(False)
+            return self._on_done(None)
         self._saving = True
         self._client.call_async(SaveMap.Request(directory=self._target)).add_done_callback(self._on_saved)
 
@@ -54,6 +54,6 @@ class MapSaver:
         response = future.result()
         if response is None or not response.success:
             self._node.get_logger().error(f"The map was not saved: {response.message if response else 'no answer'}")
-            return self._on_done(False)
+            return self._on_done(None)
         self._node.get_logger().info(f"Map saved: {', '.join(response.files)}")
-        self._on_done(True)
+        self._on_done(list(response.files))

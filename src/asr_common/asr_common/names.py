@@ -21,5 +21,6 @@ GRAPH = 'graph'
 BEV = 'bev'
 GRAPH_MARKERS = 'graph_markers'
 DECISION_RECORD = 'decision_record'
+EPISODE_RESULT = 'episode_result'
 
 MAP_FRAME = 'map'

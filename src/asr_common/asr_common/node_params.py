@@ -46,3 +46,8 @@ def declare(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:
 
     return {name: node.declare_parameter(name, p.default, ParameterDescriptor(name=name, description=p.doc)).value
             for name, p in params.items()}
+
+
+def current(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:
+    """The values the parameters have now (``ros2 param set`` may have changed them since ``declare``)."""
+    return {name: node.get_parameter(name).value for name in params}

@@ -31,3 +31,4 @@ episode_recorder:
       - "goal geometry_msgs/msg/PoseStamped"
       - "plan nav_msgs/msg/Path"
       - "decision_record asr_msgs/msg/DecisionRecord"
+      - "episode_result asr_msgs/msg/EpisodeResult"

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable, NamedTuple
 
 import numpy as np
-from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeResult, TopoGraph
 from std_msgs.msg import Header
 
 from asr_common.geometry import Pose
@@ -223,6 +223,13 @@ class _Episode:
         self._write('skeleton', 'markers_topic', out.markers)
         return out.graph, out.bev
 
+    def write_result(self, end: End, map_files: list[Path]) -> None:
+        """The policy node's episode_result."""
+        self._write('policy', 'result_topic', EpisodeResult(
+            header=self._header('policy'), episode_id=self.bridge.episode_id, ending=end.why, terminal=end.terminal,
+            frames_used=end.frames_used, steps=self.loop.step, map_saved=bool(map_files),
+            map_files=[str(f) for f in map_files]))
+
     def save_map(self, folder: str) -> list[Path]:
         """The save_map service: the files, then the saved map on the topics."""
         response, output = self.mapping.save(folder)
@@ -244,6 +251,7 @@ def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int]
     end = episode.run()
     folder = settings.policy['map_directory']
     map_files = episode.save_map(folder) if folder else []
+    episode.write_result(end, map_files)
     records, robot = episode.loop.records, episode.bridge.robot
     timings = Timings(graph=[r.graph_time for r in records], scoring=[r.scoring_time for r in records],
                       selection=[r.selection_time for r in records], mapping=episode.mapping_seconds)

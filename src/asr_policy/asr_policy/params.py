@@ -52,6 +52,7 @@ PARAMS = {
     'plan_topic': Param(names.PLAN, 'the path along the graph, ending on the goal: what the bridge follows'),
     'goal_topic': Param('goal', 'the chosen camera pose alone (remap to goal_pose for a base that plans its own path)'),
     'record_topic': Param(names.DECISION_RECORD, 'decision records out (choice, scores, eq. (1) terms, timing)'),
+    'result_topic': Param(names.EPISODE_RESULT, "each episode's end out (why, frames, the map's files)"),
 }
 
 

@@ -12,9 +12,11 @@ whether the step completed the reconstruction. The episode ends when no reachabl
 candidate still sees unexplored space (complete: terminal, with the bonus), when the
 graph offers nothing (partial), when the frame budget is spent, or after max_stalled
 motions in a row that took no frame. With map_directory set, the mapping node then
-saves the map there. The node exits 0, or 1 when the map could not be saved; with
-exit_when_done false it stays, and a status naming a new episode (the bridge's
-reset_episode) starts a fresh loop, as a new node would, with the map saved in
+saves the map there. Then episode_result says the episode is over (why, frames, the map's
+files). The node exits 0, or 1 when the map could not be saved; with exit_when_done false
+it stays, and a status naming a new episode (the bridge's reset_episode) starts a fresh
+loop, as a new node would, with the parameters' values at that moment (`ros2 param set`
+between episodes: another seed, policy or model file) and the map saved in
 map_directory/<episode id>.
 
 With policy learned the model file (checkpoint) is read when the node starts: a missing,
@@ -29,7 +31,7 @@ import os
 import sys
 import time
 
-from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeStatus, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeResult, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -37,9 +39,10 @@ from std_msgs.msg import Header
 
 from asr_common import node_runtime
 from asr_common.episodes import EpisodeWatch, Recent
+from asr_common.errors import AsrError
 from asr_common.logs import LogLine
 from asr_common.map_saver import MapSaver
-from asr_common.node_params import declare
+from asr_common.node_params import current, declare
 from asr_common.ros_convert import stamp_ns
 from asr_common.sync import Dropped, Matched, StampSync
 from asr_common.threads import limit_threads, resolve
@@ -74,6 +77,8 @@ class PolicyNode(Node):
         self._goal_pub = self.create_publisher(PoseStamped, p['goal_topic'], deep)
         self._plan_pub = self.create_publisher(Path, p['plan_topic'], deep)
         self._record_pub = self.create_publisher(DecisionRecord, p['record_topic'], deep)
+        self._result_pub = self.create_publisher(EpisodeResult, p['result_topic'], deep)
+        self._ended: End | None = None  # the episode's end, until its result is published
         self.result: int | None = None
         self._saver = MapSaver(self, directory=p['map_directory'], updated_topic=p['updated_topic'],
                                service=p['save_service'], on_done=self._on_saved) if p['map_directory'] else None
@@ -88,7 +93,7 @@ class PolicyNode(Node):
         return self.result or 0
 
     def on_stop(self, _executor) -> None:
-        node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub])
+        node_runtime.flush([self._record_pub, self._goal_pub, self._plan_pub, self._request_pub, self._result_pub])
 
     def _on_status(self, msg: EpisodeStatus) -> None:
         start, refused = self._episodes.take(msg)
@@ -96,10 +101,21 @@ class PolicyNode(Node):
             return node_runtime.write_log(self, refused)
         if start is not None and start.follows:  # after another episode: a fresh loop, as a new node has
             self.get_logger().info(f"Episode '{start.episode_id}' begins: deciding afresh")
-            self.loop, self.result = PolicyLoop(loop_config(self.p), header=self._header), None
+            self.loop, self.result = self._fresh_loop(), None
             for pose in self._poses.since(start.stamp_ns):
                 self._act(self.loop.on_pose(pose))
         self._act(self.loop.on_status(msg))
+
+    def _fresh_loop(self) -> PolicyLoop:
+        """A loop with the parameters' current values; the last good ones when those are refused."""
+        wanted = current(self, PARAMS)
+        try:
+            loop = PolicyLoop(loop_config(wanted), header=self._header)
+        except AsrError as exc:
+            self.get_logger().error(f'The new parameters are refused ({exc}); the episode keeps the last ones')
+            return PolicyLoop(loop_config(self.p), header=self._header)
+        self.p = wanted
+        return loop
 
     def _on_pose(self, msg: PoseStamped) -> None:
         if self._episodes.is_over(stamp_ns(msg.header)):
@@ -145,8 +161,9 @@ class PolicyNode(Node):
                 node_runtime.write_log(self, [action])
 
     def _end(self, end: End) -> None:
+        self._ended = end
         if self._saver is None:
-            self.result = 0
+            self._on_saved(None)
         elif self.p['exit_when_done']:
             self._saver.save_after(end.frames_used, episode_id=self._episodes.episode_id)
         else:
@@ -154,8 +171,14 @@ class PolicyNode(Node):
             self._saver.save_after(end.frames_used, episode_id=episode,
                                    directory=os.path.join(self.p['map_directory'], episode))
 
-    def _on_saved(self, saved: bool) -> None:
-        self.result = 0 if saved else 1
+    def _on_saved(self, files: list[str] | None) -> None:
+        self.result = 0 if files is not None or self._saver is None else 1
+        end, self._ended = self._ended, None
+        if end is not None:
+            self._result_pub.publish(EpisodeResult(
+                header=self._header(), episode_id=self._episodes.episode_id, ending=end.why, terminal=end.terminal,
+                frames_used=end.frames_used, steps=self.loop.step, map_saved=files is not None,
+                map_files=files or []))
 
     def _header(self) -> Header:
         return Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])

@@ -19,6 +19,7 @@ policy:
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"
+    result_topic: "episode_result"  # each episode's end: why, frames, the map's files
     path_term: "rate"           # activegs: rate (utility per frame spent, U / (1 + L / step)) or sum (ActiveGS's U / sum U - 0.5 L / sum L)
     max_stalled: 5              # end the episode after this many goals in a row that took no frame
     blocked_cone: 30.0          # degrees: a first step found blocked closes every way setting off within this of it

@@ -24,5 +24,6 @@ episode_recorder:
       - "graph_markers visualization_msgs/msg/MarkerArray"
       - "goal_pose geometry_msgs/msg/PoseStamped"
       - "decision_record asr_msgs/msg/DecisionRecord"
+      - "episode_result asr_msgs/msg/EpisodeResult"
       - "advice/plan nav_msgs/msg/Path"
       - "advice/goal geometry_msgs/msg/PoseStamped"

@@ -139,8 +139,8 @@ class ScriptedTour(Node):
             return
         self.result = 0 if self._reached else 1
 
-    def _on_saved(self, saved: bool) -> None:
-        if not saved:
+    def _on_saved(self, files: list[str] | None) -> None:
+        if files is None:
             self.result = 1
             return
         self._saved = True

@@ -11,7 +11,7 @@ map of its episode. Message classes in and out, no Node.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
@@ -111,13 +111,16 @@ class SkeletonCore:
             self.episodes.note(stamp_ns(msg.header))
             self._poses.append((stamp_ns(msg.header), np.array([p.x, p.y, p.z])))
 
-    def on_status(self, msg: EpisodeStatus) -> list[LogLine]:
+    def on_status(self, msg: EpisodeStatus, *,
+                  next_config: Callable[[], SkeletonConfig] | None = None) -> list[LogLine]:
         """A status of the bridge; one naming a new episode starts afresh, as a new node would: the trajectory from
-        the episode's first stamp on, no map until one of the new episode comes, the candidates' random stream."""
+        the episode's first stamp on, no map until one of the new episode comes, the candidates' random stream
+        (with ``next_config()``'s seed and settings when given: the node's parameters now)."""
         start, refused = self.episodes.take(msg)
         if start is None:
             return refused
         if start.follows:  # what came before the first status is the first episode's own
+            self.config = next_config() if next_config is not None else self.config
             self._poses = [(stamp, p) for stamp, p in self._poses if stamp >= start.stamp_ns]
             self.rng = np.random.default_rng(self.config.seed)
             if self.update is not None and self.update.episode_id not in ('', start.episode_id):

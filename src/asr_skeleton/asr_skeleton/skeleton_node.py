@@ -2,7 +2,8 @@
 
 Keeps the mapping node's latest complete map (map_updated and its clouds, paired by
 stamp) and the camera trajectory; a status that names a new episode (episode_status)
-starts a new trajectory, and the requests of other episodes still queued are dropped.
+starts a new trajectory, with the parameters' values at that moment (another seed, set
+between episodes), and the requests of other episodes still queued are dropped.
 A decision request waits until the map of its episode holds the frames it asks for;
 then the node extracts the skeleton graph, samples candidates, has the mapping node
 score them (score_viewpoints), clusters and links them, and publishes the graph
@@ -26,10 +27,11 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from asr_common import logs, names, node_runtime
-from asr_common.node_params import declare
+from asr_common.errors import AsrError
+from asr_common.node_params import current, declare
 from asr_common.threads import limit_threads, resolve
 from asr_skeleton.graph_core import Begun, GraphOutput, SkeletonCore
-from asr_skeleton.params import PARAMS, skeleton_config
+from asr_skeleton.params import PARAMS, SkeletonConfig, skeleton_config
 
 
 class SkeletonNode(Node):
@@ -78,7 +80,7 @@ class SkeletonNode(Node):
 
     def _on_status(self, msg: EpisodeStatus) -> None:
         before = self.core.episodes.episode_id
-        log = self.core.on_status(msg)
+        log = self.core.on_status(msg, next_config=self._next_config)
         episode = self.core.episodes.episode_id
         stale = [r for r in self.queue if r.episode_id != episode] if episode != before else []
         if stale:
@@ -89,6 +91,14 @@ class SkeletonNode(Node):
             log.append(logs.info(f'Dropped {len(stale)} requests of the episode before'))
         node_runtime.write_log(self, log)
         self._try_build()
+
+    def _next_config(self) -> SkeletonConfig:
+        """The parameters' current values for a new episode; the last good ones when those are refused."""
+        try:
+            return skeleton_config(current(self, PARAMS))
+        except AsrError as exc:
+            self.get_logger().error(f'The new parameters are refused ({exc}); the episode keeps the last ones')
+            return self.core.config
 
     def _on_request(self, msg: DecisionRequest) -> None:
         if not self.queue:
