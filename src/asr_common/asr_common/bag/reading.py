@@ -36,3 +36,12 @@ def open_bag(path: Path | str) -> Iterator[AnyReader]:
         yield reader
     finally:
         reader.close()
+
+
+def read_topic(path: Path | str, topic: str) -> list:
+    """Every message of ``topic`` in the bag at ``path``, deserialised, in log order; BagError as open_bag."""
+    with open_bag(path) as reader:
+        wanted = [c for c in reader.connections if c.topic == topic]
+        if not wanted:  # no connections would mean all of them to rosbags
+            return []
+        return [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=wanted)]
