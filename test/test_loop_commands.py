@@ -1,5 +1,5 @@
 """The loop's commands on tiny episodes: headless runs, data collection, episode reports, evaluation tables,
-bad input."""
+bad input; collection and evaluation over DDS, which give what the headless workers give."""
 
 from __future__ import annotations
 
@@ -9,12 +9,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from asr_policy.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import SMALL, read_bag  # noqa: E402
+from loop import SMALL, positions, read_bag  # noqa: E402
 
 TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32']
         for word in ('--param', override)]
@@ -24,21 +25,42 @@ def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:
     return subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout, check=False)
 
 
-def test_collection_writes_one_bag_per_training_episode_and_reports_them(tmp_path: Path) -> None:
-    result = run('asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY,
-                 '--output', str(tmp_path / 'data'))
+COLLECTION = ['asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY]
+EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1', '--seeds', '2',
+              '--budget', '6', '--views', '2', *TINY]
+
+
+@pytest.fixture(scope='module')
+def collection(tmp_path_factory) -> Path:
+    """Two training episodes collected by the headless workers."""
+    folder = tmp_path_factory.mktemp('collection') / 'data'
+    result = run(*COLLECTION, '--output', str(folder))
     assert result.returncode == 0, result.stderr[-2000:]
-    index = json.loads((tmp_path / 'data' / 'episodes.json').read_text())
+    return folder
+
+
+@pytest.fixture(scope='module')
+def evaluation(tmp_path_factory) -> Path:
+    """Two methods on one test scene with two seeds, evaluated by the headless workers."""
+    folder = tmp_path_factory.mktemp('evaluation') / 'eval'
+    result = run(*EVALUATION, '--jobs', '2', '--threads', '1', '--output', str(folder))
+    assert result.returncode == 0, result.stderr[-2000:]
+    return folder
+
+
+def test_collection_writes_one_bag_per_training_episode_and_reports_them(collection: Path, tmp_path: Path) -> None:
+    index = json.loads((collection / 'episodes.json').read_text())
     assert [e['bag'] for e in index] == ['episode_00000', 'episode_00001'] and [e['seed'] for e in index] == [0, 1]
     for entry in index:
-        topics = read_bag(tmp_path / 'data' / entry['bag'])
+        topics = read_bag(collection / entry['bag'])
         assert len(topics['/camera_pose']) == entry['frames'] <= 6
         assert len(topics['/decision_record']) == entry['decisions'] >= 1
         assert topics['/episode_status'][-1].episode_id == entry['bag']
-    again = run('asr_collect', '--episodes', '1', '--output', str(tmp_path / 'data'))
+        assert [r.episode_id for r in topics['/episode_result']] == [entry['bag']]
+    again = run('asr_collect', '--episodes', '1', '--output', str(collection))
     assert again.returncode == 2 and 'already exists' in again.stderr  # nothing is overwritten
 
-    report = run('asr_episode_report', str(tmp_path / 'data' / 'episode_00000'), '--output', str(tmp_path / 'r.png'))
+    report = run('asr_episode_report', str(collection / 'episode_00000'), '--output', str(tmp_path / 'r.png'))
     assert report.returncode == 0, report.stderr
     assert 'frames' in report.stdout and 'completeness at 5 cm' in report.stdout
     assert "frames' coverage" in report.stdout
@@ -52,6 +74,8 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(tmp_pat
     (['asr_evaluate', '--scenes', '0'], 'must be at least 1'),
     (['asr_evaluate', '--methods', 'greedy'], "unknown method 'greedy'"),
     (['asr_collect', '--episodes', '1', '--epsilon', '2', '--output', 'x'], '--epsilon within [0, 1]'),
+    (['asr_collect', '--episodes', '1', '--over-dds', '--jobs', '2', '--output', 'x'], 'leave out --jobs'),
+    (['asr_evaluate', '--over-dds', '--threads', '2'], 'leave out --jobs and --threads'),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])
 def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str) -> None:
@@ -88,19 +112,58 @@ def test_the_table_has_one_row_per_method_with_the_means(tmp_path: Path) -> None
     assert first['completeness'] == '0.7' and float(first['coverage']) == pytest.approx(0.8)
 
 
-def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_tables(tmp_path: Path) -> None:
+def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_tables(evaluation: Path) -> None:
     """asr_evaluate end to end: every episode is run, scored against the scene, and lands in the tables."""
-    result = run('asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1',
-                 '--seeds', '2', '--budget', '6', '--views', '2', '--jobs', '2', '--threads', '1', *TINY,
-                 '--output', str(tmp_path / 'eval'))
-    assert result.returncode == 0, result.stderr[-2000:]
-    episodes = list(csv.DictReader((tmp_path / 'eval' / 'episodes.csv').open()))
+    episodes = list(csv.DictReader((evaluation / 'episodes.csv').open()))
     assert sorted((e['method'], e['run_seed']) for e in episodes) == [
         ('activegs', '0'), ('activegs', '1'), ('random', '0'), ('random', '1')]
     for episode in episodes:
         assert episode['scene'] == 'two_room' and int(episode['scene_seed']) >= 1_000_000
         assert 0 < int(episode['frames']) <= 6
         assert 0.0 < float(episode['completeness']) <= 1.0 and float(episode['psnr']) > 0
-    summary = list(csv.DictReader((tmp_path / 'eval' / 'table.csv').open()))
+    summary = list(csv.DictReader((evaluation / 'table.csv').open()))
     assert [(s['method'], s['episodes']) for s in summary] == [('activegs', '2'), ('random', '2')]  # as asked
-    assert '| activegs |' in (tmp_path / 'eval' / 'table.md').read_text()
+    assert '| activegs |' in (evaluation / 'table.md').read_text()
+
+
+@pytest.mark.slow
+def test_a_collection_over_dds_gives_the_episodes_of_the_headless_workers(collection: Path, tmp_path: Path) -> None:
+    """One launch, the second episode after a reset with other seeds: each episode as a fresh headless one."""
+    folder = tmp_path / 'data'
+    result = run(*COLLECTION, '--over-dds', '--output', str(folder), timeout=1200)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 'Traceback' not in (folder / 'launch.log').read_text()
+    index, headless = (json.loads((f / 'episodes.json').read_text()) for f in (folder, collection))
+    assert [{k: v for k, v in e.items() if k != 'wall_seconds'} for e in index] == [
+        {k: v for k, v in e.items() if k != 'wall_seconds'} for e in headless]
+    for entry in index:
+        episode = entry['bag']
+        topics = read_bag(folder / episode)
+        assert np.array_equal(positions(topics), positions(read_bag(collection / episode)))  # to the last bit
+        assert {s.episode_id for s in topics['/episode_status']} == {episode}  # the launch's bag split by episode
+        updates = topics['/map_updated']
+        assert {u.episode_id for u in updates} == {episode} and updates[0].frames_integrated == 1  # a fresh map
+        assert all(c.header.stamp == u.header.stamp for c, u in zip(topics['/occupancy'], updates))
+        assert [r.step_id for r in topics['/decision_record']] == list(range(1, entry['decisions'] + 1))
+        [outcome] = topics['/episode_result']
+        assert outcome.map_saved and (folder / 'maps' / episode / 'map.ply').is_file()
+    assert not (folder / 'launch_bag').exists()
+
+
+@pytest.mark.slow
+def test_an_evaluation_over_dds_gives_the_rows_of_the_headless_workers(evaluation: Path, tmp_path: Path) -> None:
+    """A node graph per method; each row as the headless one (the map read back from its PLY file)."""
+    result = run(*EVALUATION, '--over-dds', '--output', str(tmp_path / 'eval'), timeout=1200)
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows, headless = (sorted(csv.DictReader((f / 'episodes.csv').open()), key=lambda r: (r['method'], r['run_seed']))
+                      for f in (tmp_path / 'eval', evaluation))
+    assert len(rows) == len(headless) == 4
+    for dds, alone in zip(rows, headless):
+        same = ('method', 'scene_seed', 'run_seed', 'frames', 'complete', 'path_length', 'episode_return', 'coverage',
+                'completeness')
+        assert {k: dds[k] for k in same} == {k: alone[k] for k in same}
+        for metric in ('psnr', 'ssim', 'depth_mae'):
+            assert float(dds[metric]) == pytest.approx(float(alone[metric]), rel=1e-6, abs=1e-6), metric
+    for method in ('activegs', 'random'):
+        assert sorted(p.name for p in (tmp_path / 'eval' / 'over_dds' / method / 'maps').iterdir()) == [
+            f'{method}_1000000_0', f'{method}_1000000_1']

@@ -1,5 +1,5 @@
 """asr_collect: offline-RL data, N episodes of the expert with a little exploration noise on training scenes,
-one bag each."""
+one bag each: in headless worker processes, or over DDS in one long-lived node graph (--over-dds)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,15 @@ from typing import NamedTuple
 
 from tqdm import tqdm
 
+from asr_common import names
+from asr_common.bag.reading import read_topic
 from asr_common.bag.writer import check_new_bag_folder
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import available_cores
 from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
+from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
 from asr_policy.workers import default_threads, in_workers
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
@@ -35,8 +38,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--output', type=Path, required=True, help='folder that receives one bag per episode')
-    parser.add_argument('--jobs', type=int, default=available_cores(),
-                        help='worker processes, one episode each at a time (default: one per core)')
+    parser.add_argument('--jobs', type=int, default=None,
+                        help='worker processes, one episode each at a time (default: one per core; '
+                             'with --over-dds the episodes run one after another)')
+    parser.add_argument('--over-dds', action='store_true',
+                        help="run the episodes over DDS in one launch of explore.yaml, the bridge's reset_episode "
+                             'between them (the launch log and the saved maps go to the output folder too)')
     parser.add_argument('--threads', type=int, default=0,
                         help='torch, OpenMP and BLAS threads per worker '
                              '(default 0: the cores shared out among the workers)')
@@ -78,17 +85,44 @@ def collect_episode(episode: Episode) -> dict:
             'wall_seconds': summary.wall_seconds}
 
 
+def collect_over_dds(args: argparse.Namespace, work: list[Episode]) -> list[dict]:
+    """The episodes in one node graph over DDS; their lines of the index."""
+    common = [f'policy:policy:={args.policy}', f'policy:epsilon:={args.epsilon}',
+              *([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []), *args.param]
+    episodes = [DdsEpisode(e.bag.name, e.scene, e.seed, {'policy': {'seed': e.seed}, 'skeleton': {'seed': e.seed}})
+                for e in work]
+    print(f'{len(work)} episodes over DDS in one node graph (its log: {args.output / "launch.log"})')
+    with tqdm(total=len(work), desc='episodes', unit='episode') as bar:
+        outcomes = run_over_dds(episodes, overrides=common, folder=args.output, on_result=lambda _: bar.update())
+    return [_index_line(o, episode) for o, episode in zip(outcomes, work)]
+
+
+def _index_line(outcome: DdsOutcome, episode: Episode) -> dict:
+    rewards = [r.reward for r in read_topic(outcome.bag, '/' + names.DECISION_RECORD)]
+    result = outcome.result
+    return {'bag': outcome.bag.name, 'scene': episode.scene, 'seed': episode.seed, 'frames': result.frames_used,
+            'decisions': len(rewards), 'complete': result.terminal, 'return': sum(rewards), 'ending': result.ending,
+            'wall_seconds': outcome.wall_seconds}
+
+
 def collect(args: argparse.Namespace) -> None:
-    if args.episodes < 1 or args.jobs < 1 or args.threads < 0 or not 0.0 <= args.epsilon <= 1.0:
+    jobs = args.jobs if args.jobs is not None else (1 if args.over_dds else available_cores())
+    if args.episodes < 1 or jobs < 1 or args.threads < 0 or not 0.0 <= args.epsilon <= 1.0:
         raise ConfigError('--episodes and --jobs must be at least 1, --threads 0 or more and --epsilon within [0, 1].')
+    if args.over_dds and (jobs > 1 or args.threads):
+        raise ConfigError('--over-dds runs the episodes one after another in one node graph, whose nodes take their '
+                          'threads from their YAML files; leave out --jobs and --threads.')
     work = episodes_of(args)
     for episode in work:
         check_new_bag_folder(episode.bag)
-    threads = args.threads or default_threads(args.jobs)
-    print(f'{len(work)} episodes on {args.jobs} processes of {threads} threads')
-    done = tqdm(in_workers(collect_episode, work, processes=args.jobs, threads=threads), total=len(work),
-                desc='episodes', unit='episode')
-    index = sorted(done, key=lambda e: e['bag'])
+    if args.over_dds:
+        index = collect_over_dds(args, work)
+    else:
+        threads = args.threads or default_threads(jobs)
+        print(f'{len(work)} episodes on {jobs} processes of {threads} threads')
+        done = tqdm(in_workers(collect_episode, work, processes=jobs, threads=threads), total=len(work),
+                    desc='episodes', unit='episode')
+        index = sorted(done, key=lambda e: e['bag'])
     (args.output / 'episodes.json').write_text(json.dumps(index, indent=2) + '\n')
     complete = sum(e['complete'] for e in index)
     print(f'{len(index)} episodes in {args.output} ({complete} complete); index: {args.output / "episodes.json"}')

@@ -1,5 +1,5 @@
-"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner;
-the paper's Table I as CSV and Markdown."""
+"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner, or over DDS in one long-lived
+node graph per method (--over-dds); the paper's Table I as CSV and Markdown."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import available_cores
 from asr_policy.evaluation import BASELINES, LEARNED_METHODS, METHODS, check_jobs, jobs, run_jobs, write_tables
+from asr_policy.evaluation_dds import run_jobs_over_dds
 from asr_policy.workers import default_threads
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
@@ -34,7 +35,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
     parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
-    parser.add_argument('--jobs', type=int, default=available_cores(), help='worker processes (default: one per core)')
+    parser.add_argument('--jobs', type=int, default=None,
+                        help='worker processes (default: one per core; with --over-dds the episodes run one after '
+                             'another)')
+    parser.add_argument('--over-dds', action='store_true',
+                        help="run each method's episodes over DDS in one launch of explore.yaml, the bridge's "
+                             'reset_episode between them (their bags, maps and launch log under OUTPUT/over_dds)')
     parser.add_argument('--threads', type=int, default=0,
                         help='torch, OpenMP and BLAS threads per worker '
                              '(default 0: the cores shared out among the workers)')
@@ -51,8 +57,12 @@ def evaluate(args: argparse.Namespace) -> None:
     unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
         raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
-    if min(args.scenes, args.seeds, args.jobs, args.views) < 1 or args.threads < 0:
+    jobs_wanted = args.jobs if args.jobs is not None else (1 if args.over_dds else available_cores())
+    if min(args.scenes, args.seeds, jobs_wanted, args.views) < 1 or args.threads < 0:
         raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1, and --threads 0 or more.')
+    if args.over_dds and (jobs_wanted > 1 or args.threads):
+        raise ConfigError('--over-dds runs the episodes one after another in one node graph, whose nodes take their '
+                          'threads from their YAML files; leave out --jobs and --threads.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
     overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
@@ -61,12 +71,18 @@ def evaluate(args: argparse.Namespace) -> None:
                 run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
                 checkpoints=args.checkpoints)
     check_jobs(work)  # a learned method's missing or unfit model file, before any episode
-    threads = args.threads or default_threads(args.jobs)
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
-    print(f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
-          f'{args.seeds} seeds) on {args.jobs} processes of {threads} threads')
-    rows = list(tqdm(run_jobs(work, processes=args.jobs, threads=threads), total=len(work), desc='episodes',
-                     unit='episode'))
+    what = (f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
+            f'{args.seeds} seeds)')
+    if args.over_dds:
+        print(f'{what} over DDS, one node graph per method (bags, maps and logs in {output / "over_dds"})')
+        with tqdm(total=len(work), desc='episodes', unit='episode') as bar:
+            rows = list(run_jobs_over_dds(work, folder=output / 'over_dds', on_result=lambda _: bar.update()))
+    else:
+        threads = args.threads or default_threads(jobs_wanted)
+        print(f'{what} on {jobs_wanted} processes of {threads} threads')
+        rows = list(tqdm(run_jobs(work, processes=jobs_wanted, threads=threads), total=len(work), desc='episodes',
+                         unit='episode'))
     rows.sort(key=lambda r: args.methods.index(r.method))  # the table in the order asked for, whichever ended first
     files = write_tables(rows, output)
     print(files[2].read_text(), end='')

@@ -112,7 +112,11 @@ def job_settings(job: Job) -> Settings:
     """The four nodes' settings of ``job``'s episode."""
     return load_settings([f'sim_bridge:scene:={job.scene}', f'sim_bridge:seed:={job.scene_seed}',
                           f'policy:seed:={job.run_seed}', f'skeleton:seed:={job.run_seed}',
-                          f'sim_bridge:episode_id:={job.method}_{job.scene_seed}_{job.run_seed}', *job.overrides])
+                          f'sim_bridge:episode_id:={episode_id(job)}', *job.overrides])
+
+
+def episode_id(job: Job) -> str:
+    return f'{job.method}_{job.scene_seed}_{job.run_seed}'
 
 
 def check_jobs(all_jobs: Iterable[Job]) -> None:
@@ -137,25 +141,45 @@ def _with(flag: bool) -> str:
     return 'with' if flag else 'without'
 
 
+class EpisodeFacts(NamedTuple):
+    """What an episode's row is measured from, whether it ran headless or over DDS."""
+
+    frames: int
+    terminal: bool
+    path_length: float
+    records: list  # decision records
+    poses: list  # the camera pose of each frame (asr_common.geometry.Pose)
+    surfels: object  # the final map (asr_mapping Surfels)
+    wall_seconds: float
+
+
 def run_job(job: Job) -> EpisodeRow:
     """One episode and its metrics (in a worker process, whose thread count ``run_jobs`` set)."""
+    summary = run_episode(job_settings(job), sink=NoBag())
+    return episode_row(job, EpisodeFacts(frames=summary.frames, terminal=summary.terminal,
+                                         path_length=summary.path_length, records=summary.records,
+                                         poses=summary.poses, surfels=summary.surfels,
+                                         wall_seconds=summary.wall_seconds), scene=summary.world)
+
+
+def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
+    """The metrics of ``job``'s episode: its map on test views kept away from its trajectory, in ``scene``."""
     from asr_mapping.coverage import frames_coverage  # noqa: PLC0415
     from asr_mapping.evaluation import evaluate  # noqa: PLC0415
     from asr_mapping.lpips import Lpips  # noqa: PLC0415
     from asr_mapping.metrics import sample_test_views  # noqa: PLC0415
-    summary = run_episode(job_settings(job), sink=NoBag())
-    scene = summary.world
-    views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=summary.trajectory)
+    trajectory = np.array([p.position for p in facts.poses]).reshape(-1, 3)
+    views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=trajectory)
     network = Lpips.from_files(*job.lpips) if job.lpips else None
-    metrics = evaluate(summary.surfels, scene, views, lpips=network)
-    t = summary.timings
-    decision = float(np.mean(np.add(np.add(t.graph, t.scoring), t.selection))) if t.graph else 0.0
+    metrics = evaluate(facts.surfels, scene, views, lpips=network)
+    records = facts.records
+    decision = float(np.mean([r.graph_time + r.scoring_time + r.selection_time for r in records])) if records else 0.0
     return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
-                      frames=summary.frames, complete=summary.terminal, path_length=summary.path_length,
-                      episode_return=float(sum(r.reward for r in summary.records)),
+                      frames=facts.frames, complete=facts.terminal, path_length=facts.path_length,
+                      episode_return=float(sum(r.reward for r in records)),
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
-                      coverage=frames_coverage(scene, summary.poses).final,
-                      completeness=metrics.completeness, decision_time=decision, wall_seconds=summary.wall_seconds)
+                      coverage=frames_coverage(scene, facts.poses).final,
+                      completeness=metrics.completeness, decision_time=decision, wall_seconds=facts.wall_seconds)
 
 
 def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:
