@@ -1,6 +1,7 @@
-"""Bad input to the closed loop over real DDS: a node dies, a graph has no candidates, the bridge refuses a goal.
+"""Bad input to the closed loop over real DDS: a node dies, a graph has no candidates, the bridge refuses a goal,
+the scoring service answers late or never.
 
-Each ends the episode with its reason and leaves a closed, readable bag.
+Each ends the episode with its reason (or costs it only time) and leaves a closed, readable bag.
 """
 
 from __future__ import annotations
@@ -10,9 +11,15 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+import rclpy
+from asr_msgs.srv import ScoreViewpoints
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, read_bag  # noqa: E402
@@ -72,9 +79,10 @@ def test_a_graph_without_candidates_ends_the_episode_with_its_reason(tmp_path: P
     # No scoring service under that name: the skeleton node publishes a graph without candidates.
     log, topics = ended_episode(tmp_path, 'skeleton:score_service:=no_such_service')
     assert 'Episode over after 1 steps: the graph offers no reachable viewpoint' in log
-    assert 'no_such_service service is not up' in log
-    graph, = topics['/graph']
-    assert graph.partial and not graph.candidate_nodes.size and '/decision_record' not in topics
+    assert 'no_such_service service is not up' in log and 'asking again (2 of 2)' in log
+    assert len(topics['/graph']) == 3  # asked for again twice (partial_retries)
+    assert all(g.partial and not g.candidate_nodes.size for g in topics['/graph'])
+    assert '/decision_record' not in topics
 
 
 def test_a_goal_the_bridge_refuses_ends_the_episode_with_its_reason(tmp_path: Path) -> None:
@@ -85,3 +93,59 @@ def test_a_goal_the_bridge_refuses_ends_the_episode_with_its_reason(tmp_path: Pa
     record, = topics['/decision_record']
     assert record.travel_cost == 0.0 and not record.terminal
     assert topics['/episode_status'][-1].message.startswith('rejected path')
+
+
+class SlowScoring:
+    """score_viewpoints as a slow or lost service: it forwards each request to the mapping node, but answers the
+    second never and the third only once the fourth has come (after the skeleton gave up on the third)."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node('slow_scoring')
+        self.requests = 0
+        calls = ReentrantCallbackGroup()  # a request held open must not hold back the others or the answers
+        self._client = self.node.create_client(ScoreViewpoints, 'score_viewpoints', callback_group=calls)
+        self.node.create_service(ScoreViewpoints, 'slow_score', self._serve, callback_group=calls)
+        self._late = Future()
+
+    async def _serve(self, request, _response):
+        self.requests += 1
+        number = self.requests
+        if number == 2:
+            await Future()  # never done: no answer
+        if number == 3:
+            await self._late
+        if number >= 4:
+            self._late.set_result(True)  # the third is answered now, too late
+        return await self._client.call_async(request)
+
+
+@pytest.mark.faults
+def test_a_scoring_service_that_answers_late_or_never_costs_the_episode_only_time(tmp_path: Path) -> None:
+    bag = tmp_path / 'episode'
+    rclpy.init()
+    scoring = SlowScoring()
+    executor = SingleThreadedExecutor()
+    executor.add_node(scoring.node)
+    launch = start(launch_words(bag, 'skeleton:score_service:=slow_score', 'skeleton:scoring_timeout:=5.0',
+                                'policy:partial_retries:=5', 'sim_bridge:frame_budget:=8'), log=tmp_path / 'launch.log')
+    try:
+        deadline = time.monotonic() + 900
+        while launch.process.poll() is None:  # the episode ends by itself
+            assert time.monotonic() < deadline, f'the episode did not end:\n{launch.output()[-3000:]}'
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        stop(launch)
+        executor.shutdown()
+        scoring.node.destroy_node()
+        rclpy.try_shutdown()
+    log = launch.output()
+    assert launch.process.returncode == 0 and 'Traceback' not in log, log[-3000:]
+    timed_out = log.count('scoring failed (no answer within 5 s)')
+    assert timed_out >= 2 and 'asking again (2 of 5)' in log  # the lost one and the late one
+    assert 'the frame budget of 8 frames is spent' in log and scoring.requests >= 4
+    topics = read_bag(bag)
+    assert topics['/episode_status'][-1].frames_used == 8
+    steps = [r.step_id for r in topics['/decision_record']]
+    assert steps == list(range(1, len(steps) + 1)) and len(steps) >= 2
+    print(f'scoring late or never: {scoring.requests} scoring requests, {timed_out} timed out, {len(steps)} decisions, '
+          '8 frames')

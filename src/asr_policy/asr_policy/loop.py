@@ -5,7 +5,9 @@ their BEVs), it says what to do, as a list of actions: ask for a graph, move alo
 plan, publish a decision record, end the episode, or log a line. It is synchronised
 by step ids and frame counts: a request goes out once the bridge is idle after a motion
 and the pose of its latest frame has come. Time enters once: a request whose graph has
-not come within ``graph_timeout`` (lost, or dropped as malformed) is sent again on a tick.
+not come within ``graph_timeout`` (lost, or dropped as malformed) is sent again on a tick,
+and one whose partial graph (scoring down or late) offers no viewpoint is sent again
+``partial_retries`` times before the episode ends there.
 """
 
 from __future__ import annotations
@@ -107,6 +109,7 @@ class PolicyLoop:
         self._open: DecisionRecord | None = None
         self._trail: list[Pose] = []  # the camera pose of every frame, oldest first
         self._retreats = 0
+        self._partial_retries = 0  # requests sent again for the current step after a partial graph
 
     def on_pose(self, msg: PoseStamped) -> list[Action]:
         try:
@@ -196,8 +199,13 @@ class PolicyLoop:
             way = decision.retreat(self._trail, distance=self.config.retreat_distance) if chosen.cornered else []
             if way and self._retreats < MAX_RETREATS:
                 return self._retreat(chosen, way)
+            if graph.partial and self._partial_retries < self.config.partial_retries:
+                self._partial_retries += 1
+                self._asked_at = self._clock()
+                return [logs.warning(f'Step {self.step}: {chosen.ending}; asking again ({self._partial_retries} of '
+                                     f'{self.config.partial_retries})'), self._request()]
             return self._end(terminal=chosen.terminal, why=chosen.ending)
-        self._retreats = 0
+        self._retreats = self._partial_retries = 0
         actions = self._close_record(complete=False)
         header = self._header()
         move = self._move(chosen, header)

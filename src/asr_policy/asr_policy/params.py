@@ -48,6 +48,8 @@ PARAMS = {
                            'for ever): an answer lost on the way or dropped as malformed is asked for once more; '
                            "longer than the skeleton's map_timeout plus its scoring_timeout (120 + 30 s), which "
                            'it may wait legitimately'),
+    'partial_retries': Param(2, 'times to ask again for the graph of a step when a partial graph (the scoring '
+                             'service down or slow, the map late) offers no viewpoint, before the episode ends there'),
     'request_topic': Param(names.DECISION_REQUEST, 'decision requests out'),
     'plan_topic': Param(names.PLAN, 'the path along the graph, ending on the goal: what the bridge follows'),
     'goal_topic': Param('goal', 'the chosen camera pose alone (remap to goal_pose for a base that plans its own path)'),
@@ -74,6 +76,7 @@ class LoopConfig(NamedTuple):
     graph_kind: str = 'skeleton3d'  # the skeleton's graph kind, which a learned model must have been trained on
     path_term: str = 'rate'  # activegs: rate (utility per frame spent) or sum (ActiveGS's normalisation)
     graph_timeout: float = 300.0  # seconds before a request whose graph has not come is sent again (0: never)
+    partial_retries: int = 2  # requests again for a step whose partial graph offers no viewpoint
 
 
 def loop_config(p: dict[str, Any]) -> LoopConfig:
@@ -83,4 +86,5 @@ def loop_config(p: dict[str, Any]) -> LoopConfig:
                       transit_heading=p['transit_heading'], retreat_distance=p['retreat_distance'],
                       blocked_cone=p['blocked_cone'], blocked_radius=p['blocked_radius'],
                       checkpoint=p['checkpoint'], device=p['device'], graph_kind=p['graph_kind'],
-                      path_term=p['path_term'], graph_timeout=p['graph_timeout'])
+                      path_term=p['path_term'], graph_timeout=p['graph_timeout'],
+                      partial_retries=p['partial_retries'])

@@ -16,6 +16,7 @@ policy:
     request_topic: "decision_request"
     graph_timeout: 300.0        # seconds before a request whose graph has not come (or came malformed) is sent again; 0: never;
                                 # longer than the skeleton's map_timeout + scoring_timeout (120 + 30 s)
+    partial_retries: 2          # ask again this often for a step whose partial graph (scoring down or late) offers no viewpoint
     plan_topic: "plan"          # the bridge follows it
     goal_topic: "goal"          # the chosen pose alone; remap to goal_pose for a base that plans its own path
     record_topic: "decision_record"

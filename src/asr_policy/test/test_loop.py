@@ -109,3 +109,35 @@ def test_a_camera_pose_that_is_not_finite_is_dropped() -> None:
     bad.position.x = float('nan')
     assert 'Dropped a camera pose' in loop.on_pose(PoseStamped(pose=bad))[0].text
     assert loop.pose is None
+
+
+def partial_graph(step_id: int) -> TopoGraph:
+    """What the skeleton sends when scoring failed: the robot alone, no candidate, marked partial."""
+    return TopoGraph(step_id=step_id, node_positions=[Point(x=0.0, y=0.0, z=1.0)], node_features=[0.0] * 10,
+                     robot_node=0, partial=True, status='scoring failed: no answer within 30 s')
+
+
+def started_loop(retries: int) -> PolicyLoop:
+    loop = PolicyLoop(config(1.0)._replace(partial_retries=retries), header=Header)
+    loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(TRAIL[-1], yaw=0.0))))
+    assert loop.on_status(status(frames=1, motions=0, outcome=EpisodeStatus.OUTCOME_NONE))[0].request.step_id == 1
+    return loop
+
+
+def test_a_partial_graph_without_viewpoints_is_asked_for_again_before_the_episode_ends() -> None:
+    loop = started_loop(2)
+    for attempt in (1, 2):
+        again = loop.on_graph(partial_graph(1), None)
+        assert f'asking again ({attempt} of 2)' in again[0].text and again[-1].request.step_id == 1
+    end = loop.on_graph(partial_graph(1), None)
+    assert isinstance(end[-1], End) and 'no answer within 30 s' in end[-1].why and not end[-1].terminal
+
+
+def test_after_a_full_graph_a_later_partial_one_has_its_retries_again() -> None:
+    loop = started_loop(1)
+    assert loop.on_graph(partial_graph(1), None)[-1].request.step_id == 1
+    assert any(isinstance(a, Move) for a in loop.on_graph(graph(1), None))  # the second answer is a full graph
+    loop.on_pose(PoseStamped(pose=pose_msg(camera_pose(np.array([1.0, 1.0, 1.0]), yaw=1.0))))
+    assert loop.on_status(status(frames=2, motions=1, outcome=EpisodeStatus.OUTCOME_REACHED))[-1].request.step_id == 2
+    assert loop.on_graph(partial_graph(2), None)[-1].request.step_id == 2
+    assert isinstance(loop.on_graph(partial_graph(2), None)[-1], End)
