@@ -1,5 +1,6 @@
 """The policy node under fuzzed input over real DDS: malformed graphs and camera poses are dropped, one log line
-each, the node keeps running, and a good graph afterwards is still decided on.
+each, the node keeps running, and a good graph afterwards is still decided on; statuses of any content are taken
+or ignored; a malformed BEV is refused and its graph decided on alone.
 
 Before issue 17 the node reshaped a TopoGraph without checking it: features that were not
 N x 10 or an edge past the last node raised inside the decision and killed the node. The
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from asr_msgs.msg import DecisionRequest, EpisodeStatus, TopoGraph
+from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, TopoGraph
 from geometry_msgs.msg import Point, PoseStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -57,6 +58,7 @@ class PolicyDriver(Watcher):
         self.status = self.node.create_publisher(EpisodeStatus, names.EPISODE_STATUS, qos)
         self.pose = self.node.create_publisher(PoseStamped, names.CAMERA_POSE, qos)
         self.graph = self.node.create_publisher(TopoGraph, names.GRAPH, qos)
+        self.bev = self.node.create_publisher(BevImage, names.BEV, qos)
 
 
 @pytest.fixture(scope='module')
@@ -75,11 +77,12 @@ def policy(tmp_path_factory):
         yield node, driver
 
 
-def good_graph() -> TopoGraph:
-    """Skeleton node 0, a candidate 1 m off it that sees unexplored space, the robot's node 2 on node 0."""
-    positions = [(1.0, 0.0, 1.2), (1.0, 1.0, 1.2), tuple(ROBOT)]
+def good_graph(*, episode: str = EPISODE, step: int = 1) -> TopoGraph:
+    """Skeleton node 0, a candidate off it (one metre further along y each step) that sees unexplored space, the
+    robot's node 2 on node 0."""
+    positions = [(1.0, 0.0, 1.2), (1.0, float(step), 1.2), tuple(ROBOT)]
     return TopoGraph(
-        episode_id=EPISODE, step_id=1, node_positions=[Point(x=x, y=y, z=z) for x, y, z in positions],
+        episode_id=episode, step_id=step, node_positions=[Point(x=x, y=y, z=z) for x, y, z in positions],
         node_types=[0, 1, 2], node_features=[0.5] * 30, edge_sources=[0, 0], edge_targets=[1, 2],
         edge_lengths=[1.0, 1.0], candidate_nodes=[1], candidate_poses=[pose_msg(camera_pose(np.array(positions[1]),
                                                                                              yaw=1.0))],
@@ -166,3 +169,50 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
                       timeout=60)
     assert node.process.poll() is None
     print(f"policy node: {tried['statuses']} fuzzed statuses, then a new episode's first request")
+
+
+def bad_bev(how: str, step: int, data) -> BevImage:
+    """A 2 x 4 x 4 BEV of ``step`` broken as ``how`` says."""
+    bev = BevImage(step_id=step, resolution=0.1, height=4, width=4, channels=['known', 'free'], data=[0.5] * 32)
+    if how == 'short':
+        bev.data = [0.5] * data.draw(st.integers(0, 31))
+    elif how == 'long':
+        bev.data = [0.5] * data.draw(st.integers(33, 5000))
+    elif how == 'no_channels':
+        bev.channels = []
+    elif how == 'huge':
+        bev.height = bev.width = data.draw(st.sampled_from([2**16, 2**32 - 1]))
+    elif how == 'empty':
+        bev.height, bev.data = 0, []
+    elif how == 'not_finite':
+        values = np.full(32, 0.5, np.float32)
+        values[data.draw(st.integers(0, 31))] = data.draw(st.sampled_from([math.nan, math.inf, -math.inf]))
+        bev.data = values
+    elif how == 'resolution':
+        bev.resolution = data.draw(st.sampled_from([0.0, -0.1, math.nan, math.inf]))
+    return bev
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=16)
+@given(how=st.sampled_from(['short', 'long', 'no_channels', 'huge', 'empty', 'not_finite', 'resolution']),
+       data=st.data())
+def test_a_malformed_bev_is_refused_and_its_graph_decided_on_alone(policy, how: str, data) -> None:
+    node, driver = policy
+    step = max(r.step_id for r in driver.requests if r.episode_id == 'after the fuzz')  # the pending request
+    goals = len(driver.goals)
+    driver.bev.publish(bad_bev(how, step, data))
+    driver.graph.publish(good_graph(episode='after the fuzz', step=step))
+    tried['bevs'] = tried.get('bevs', 0) + 1
+    _wait_for_lines(node, driver, 'the BEV is unusable', tried['bevs'])
+    driver.spin_until(lambda: len(driver.goals) > goals, timeout=60)  # decided on the graph alone
+    arrived = PoseStamped(pose=driver.goals[-1].pose)  # the robot reached the goal, with one more frame
+    arrived.header.stamp.sec = 60 + step
+    driver.pose.publish(arrived)
+    driver.status.publish(status_at(60 + step, episode_id='after the fuzz', frames_used=step + 1, frame_budget=200,
+                                    motions=step, motion=EpisodeStatus.MOTION_IDLE,
+                                    last_outcome=EpisodeStatus.OUTCOME_REACHED))
+    driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == step + 1 for r in driver.requests),
+                      timeout=60)
+    if tried['bevs'] == 16:
+        print(f"policy node: {tried['bevs']} malformed BEVs, each refused; every graph decided on alone")

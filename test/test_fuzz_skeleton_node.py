@@ -1,6 +1,6 @@
-"""The skeleton node under fuzzed map clouds and decision requests over real DDS: every request is answered (a
-partial graph with the reason when the map or the pose is unusable), the node keeps running, and a good map
-afterwards gives a graph again.
+"""The skeleton node under fuzzed map clouds, map updates, camera poses and decision requests over real DDS: every
+request is answered (a partial graph with the reason when the map or the pose is unusable), a camera pose that is
+not finite is dropped with a log line, the node keeps running, and a good map afterwards gives a graph again.
 
 Each example is one map update whose clouds are those of a small mapped wall with one
 cloud corrupted (hypothesis, derandomized): its data cut short, its point step or a field
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
+from geometry_msgs.msg import PoseStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sensor_msgs.msg import PointCloud2
@@ -79,6 +80,7 @@ class SkeletonDriver(Watcher):
         self.updated = self.node.create_publisher(MapUpdated, names.MAP_UPDATED, latched)
         self.requests = self.node.create_publisher(DecisionRequest, names.DECISION_REQUEST, reliable_latched(100))
         self.status = self.node.create_publisher(EpisodeStatus, names.EPISODE_STATUS, reliable_latched(100))
+        self.pose = self.node.create_publisher(PoseStamped, names.CAMERA_POSE, reliable_latched(100))
         self.step = 0
         self.stamp = 0
 
@@ -109,7 +111,7 @@ def skeleton(tmp_path_factory):
     argv = ['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0']
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'skeleton.log', ready='Skeleton graphs',
                          driver=SkeletonDriver, connected=lambda d: d.requests.get_subscription_count() > 0 and
-                         d.status.get_subscription_count() > 0 and
+                         d.status.get_subscription_count() > 0 and d.pose.get_subscription_count() > 0 and
                          all(p.get_subscription_count() for p in d.clouds.values())) as running:
         yield running
 
@@ -141,14 +143,52 @@ def test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph(skeleton,
 
 
 @pytest.mark.fuzz
+@settings(FUZZ, max_examples=12)
+@given(value=st.sampled_from([math.nan, math.inf, -math.inf]), field=st.sampled_from(['x', 'y', 'z']))
+def test_a_camera_pose_that_is_not_finite_is_dropped_with_a_log_line(skeleton, value: float, field: str) -> None:
+    node, driver = skeleton
+    pose = PoseStamped(pose=pose_msg(ROBOT))
+    setattr(pose.pose.position, field, value)
+    driver.pose.publish(pose)
+    tried['poses'] = tried.get('poses', 0) + 1
+
+    def logged() -> bool:
+        assert node.process.poll() is None, f'the skeleton node died:\n{node.output()[-3000:]}'
+        return node.output().count('Dropped a camera pose') >= tried['poses']
+    driver.spin_until(logged, timeout=60)
+
+
+UPDATES = st.fixed_dictionaries({
+    'episode_id': st.text(max_size=200), 'frames_integrated': st.integers(0, 2**32 - 1),
+    'frames_dropped': st.integers(0, 2**32 - 1), 'num_gaussians': st.integers(0, 2**32 - 1),
+    'update_time': st.floats(allow_nan=True, allow_infinity=True),
+    'sec': st.integers(10**6, 2**31 - 2),  # past the driver's map stamps (1, 2, ...), before the last status's
+})
+
+
+@pytest.mark.fuzz
+@settings(FUZZ, max_examples=30)
+@given(fields=UPDATES)
+def test_map_updates_of_any_content_without_their_clouds_are_held_or_left_out(skeleton, fields: dict) -> None:
+    node, driver = skeleton
+    update = MapUpdated(**{k: v for k, v in fields.items() if k != 'sec'})
+    update.header.stamp.sec = fields['sec']
+    driver.updated.publish(update)
+    tried['updates'] = tried.get('updates', 0) + 1
+    assert node.process.poll() is None, node.output()[-3000:]
+
+
+@pytest.mark.fuzz
 def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
     node, driver = skeleton
     assert tried['maps'] >= 60 and tried['requests'] > 0, tried  # the fuzz ran first, in this module
+    assert tried['poses'] >= 9 and tried['updates'] >= 30, tried  # every value in every coordinate
     driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
     refused = node.output().count('cannot read the map or the robot pose')
-    print(f"skeleton node: {tried['maps']} corrupted maps, {tried['requests']} bad poses, {refused} refused")
+    print(f"skeleton node: {tried['maps']} corrupted maps, {tried['requests']} requests with a bad pose, {refused} "
+          f"refused; {tried['poses']} camera poses not finite, each dropped; {tried['updates']} fuzzed map updates")
 
 
 @pytest.mark.fuzz

@@ -65,11 +65,18 @@ class Decision(NamedTuple):
 
 
 def bev_array(bev: BevImage) -> np.ndarray:
-    """The BEV message's channels as (C, H, W) float32; ValueError when its data does not fill them."""
+    """The BEV message's channels as (C, H, W) float32; ValueError when its data does not fill them, it is empty,
+    or a value or its resolution is not finite."""
     shape = (len(bev.channels), bev.height, bev.width)
     data = np.asarray(bev.data, np.float32)
     if data.size != int(np.prod(shape)):
         raise ValueError(f'the BEV holds {data.size} values, not {shape[0]} x {shape[1]} x {shape[2]}')
+    if not data.size:
+        raise ValueError('the BEV is empty')
+    if not np.isfinite(bev.resolution) or bev.resolution <= 0:
+        raise ValueError(f'its resolution {bev.resolution} m is not a positive number')
+    if not np.all(np.isfinite(data)):
+        raise ValueError('it holds NaN or infinite values')
     return data.reshape(shape)
 
 

@@ -104,12 +104,16 @@ class SkeletonCore:
         """The camera positions of the current episode, oldest first."""
         return [position for _, position in self._poses]
 
-    def add_pose(self, msg) -> None:
-        """A camera pose of the trajectory (one that is not finite, or of an episode that is over, is left out)."""
+    def add_pose(self, msg) -> list[LogLine]:
+        """A camera pose of the trajectory (one that is not finite is dropped with a log line, one of an episode that
+        is over is left out)."""
         p = msg.pose.position
-        if np.all(np.isfinite([p.x, p.y, p.z])) and not self.episodes.is_over(stamp_ns(msg.header)):
+        if not np.all(np.isfinite([p.x, p.y, p.z])):
+            return [logs.error('Dropped a camera pose: its position is NaN or infinite')]
+        if not self.episodes.is_over(stamp_ns(msg.header)):
             self.episodes.note(stamp_ns(msg.header))
             self._poses.append((stamp_ns(msg.header), np.array([p.x, p.y, p.z])))
+        return []
 
     def on_status(self, msg: EpisodeStatus, *,
                   next_config: Callable[[], SkeletonConfig] | None = None) -> list[LogLine]:

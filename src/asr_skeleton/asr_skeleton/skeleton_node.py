@@ -50,7 +50,7 @@ class SkeletonNode(Node):
         for name in names.CLOUDS:
             self.create_subscription(PointCloud2, p[f'{name}_topic'], lambda m, n=name: self._on_cloud(n, m), latched)
         self.create_subscription(MapUpdated, p['updated_topic'], self._on_update, latched)
-        self.create_subscription(PoseStamped, p['pose_topic'], self.core.add_pose, deep)
+        self.create_subscription(PoseStamped, p['pose_topic'], self._on_pose, deep)
         self.create_subscription(DecisionRequest, p['request_topic'], self._on_request, deep)
         self.create_subscription(EpisodeStatus, p['status_topic'], self._on_status, deep)
         self._client = self.create_client(ScoreViewpoints, p['score_service'])
@@ -77,6 +77,9 @@ class SkeletonNode(Node):
     def _on_update(self, msg: MapUpdated) -> None:
         node_runtime.write_log(self, self.core.add_update(msg, now_ns=time.monotonic_ns()))
         self._try_build()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        node_runtime.write_log(self, self.core.add_pose(msg))
 
     def _on_status(self, msg: EpisodeStatus) -> None:
         before = self.core.episodes.episode_id
