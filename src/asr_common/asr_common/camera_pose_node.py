@@ -4,7 +4,8 @@ Subscribes to the base's odometry (nav_msgs/Odometry, odom -> base_link) or, wit
 ``source: pose``, to a PoseStamped of the base from a SLAM system, composes it with the
 fixed mount base_link -> rgb_camera_link (the Azure Kinect driver's optical frame; its
 calibration is on /tf_static) and publishes the camera's pose with the input's stamp.
-A message with a non-finite position or a degenerate orientation is logged and dropped.
+A message with a non-finite position, one farther than 1000 km from the origin (no odometry or
+map a robot explores spans that) or a degenerate orientation is logged and dropped.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, camera_in_map, mount_f
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param, declare
 from asr_common.ros_convert import pose_from_msg, pose_msg
+
+MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's pose
 
 PARAMS = {
     'source': Param('odom', "what gives the base's pose: odom (nav_msgs/Odometry) or pose (geometry_msgs/PoseStamped)"),
@@ -67,6 +70,10 @@ class CameraPoseNode(Node):
             return
         if not np.all(np.isfinite(base.position)):
             self.get_logger().error('Dropped a base pose: its position is not finite')
+            return
+        if np.max(np.abs(base.position)) > MAX_POSITION_M:
+            self.get_logger().error(f'Dropped a base pose: its position {base.position.tolist()} is more than '
+                                    f'{MAX_POSITION_M:g} m from the origin')
             return
         out = PoseStamped()
         out.header.stamp, out.header.frame_id = header.stamp, self.p['map_frame']
