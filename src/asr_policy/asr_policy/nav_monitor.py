@@ -5,6 +5,9 @@ goal goes to Nav2 (``goal_pose``), and this core turns what Nav2 and the robot r
 same status: a motion starts when a goal is sent, and is over when Nav2's action status says
 the goal succeeded (reached) or was aborted or canceled, or when the odometry shows the robot
 stuck for a timeout. The frame budget counts the keyframes the mapping node integrated.
+A goal Nav2 cannot follow (a position not finite or 1000 km away, no valid orientation) ends its
+motion at once as rejected, as the simulated bridge answers it; odometry at such a position and
+a map update of another episode or of fewer keyframes than counted are not taken.
 No rclpy: plain values in, a status message out.
 """
 
@@ -16,11 +19,37 @@ import numpy as np
 from asr_msgs.msg import EpisodeStatus
 from std_msgs.msg import Header
 
-# action_msgs/msg/GoalStatus
+# action_msgs/msg/GoalStatus: STATUS_UNKNOWN (0) to STATUS_ABORTED (6)
 GOAL_SUCCEEDED, GOAL_CANCELED, GOAL_ABORTED = 4, 5, 6
+GOAL_CODES = range(7)
+MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's position or goal
 _ENDED = {GOAL_SUCCEEDED: (EpisodeStatus.OUTCOME_REACHED, 'reached'),
           GOAL_ABORTED: (EpisodeStatus.OUTCOME_BLOCKED, 'aborted by Nav2'),
           GOAL_CANCELED: (EpisodeStatus.OUTCOME_BLOCKED, 'canceled')}
+
+
+def position_problem(position) -> str | None:
+    """Why ``position`` is no robot's position or goal (not finite, more than 1000 km away), or None."""
+    position = np.asarray(position, dtype=float)
+    if not np.all(np.isfinite(position)):
+        return 'its position is not finite'
+    if np.max(np.abs(position)) > MAX_POSITION_M:
+        return f'its position is more than {MAX_POSITION_M:g} m from the origin'
+    return None
+
+
+def goal_problem(position, orientation_xyzw) -> str | None:
+    """Why Nav2 cannot follow a goal pose, or None."""
+    q = np.asarray(orientation_xyzw, dtype=float)
+    problem = position_problem(position)
+    if problem is None and not (np.all(np.isfinite(q)) and np.any(np.abs(q) > 1e-9)):
+        problem = 'its orientation is not a valid quaternion'
+    return problem
+
+
+def unknown_codes(goals: list[tuple[bytes, int]]) -> list[int]:
+    """The status codes of Nav2's (goal id, status) list that action_msgs does not define."""
+    return sorted({code for _, code in goals if code not in GOAL_CODES})
 
 
 class MonitorConfig(NamedTuple):
@@ -49,9 +78,12 @@ class NavMonitor:
         self._progress: tuple[np.ndarray | None, float] | None = None  # where and when the robot last made progress
         self._finished_goals: set[bytes] = set()  # Nav2 goals already over before the current motion
 
-    def on_goal(self, *, now_s: float) -> str:
-        """The policy sent a goal to Nav2: a motion starts."""
+    def on_goal(self, *, now_s: float, problem: str | None = None) -> str:
+        """The policy sent a goal to Nav2: a motion starts, or, with the ``problem`` Nav2 cannot follow it for, it
+        is over at once (rejected)."""
         self.motions += 1
+        if problem is not None:
+            return self._end_motion(EpisodeStatus.OUTCOME_REJECTED, f'goal {self.motions} refused: {problem}')
         self.motion = EpisodeStatus.MOTION_MOVING
         self._progress = (self._position, now_s)
         self.message = f'goal {self.motions} sent to Nav2'
@@ -69,7 +101,7 @@ class NavMonitor:
     def on_odom(self, position: np.ndarray, *, now_s: float) -> str | None:
         """The base moved: path length, progress of the motion, and the stuck test."""
         position = np.asarray(position, dtype=float)
-        if not np.all(np.isfinite(position)):
+        if position_problem(position) is not None:
             return None
         if self._position is not None:
             self.path_length += float(np.linalg.norm(position - self._position))
@@ -89,6 +121,14 @@ class NavMonitor:
         return self._end_motion(EpisodeStatus.OUTCOME_BLOCKED,
                                 f'stuck: moved less than {self.config.stuck_distance} m in '
                                 f'{self.config.stuck_timeout_s:g} s')
+
+    def frames_problem(self, frames_integrated: int, episode_id: str) -> str | None:
+        """Why a map update is not taken (another episode's, fewer keyframes than counted), or None."""
+        if episode_id not in ('', self.config.episode_id):
+            return f'it is of episode {episode_id[:80]!r}, not {self.config.episode_id!r}'
+        if frames_integrated < self.frames_used:
+            return f'it counts {frames_integrated} keyframes, fewer than the {self.frames_used} counted before'
+        return None
 
     def on_frames(self, frames_integrated: int) -> str | None:
         """The mapping node's keyframe count; the budget ends the episode when it is spent."""
