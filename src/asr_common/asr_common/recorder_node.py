@@ -1,9 +1,13 @@
 """Episode recorder: raw subscriptions to a topic list, written as a rosbag2 MCAP folder.
 
 Subscribes once a publisher of a listed topic appears, with QoS matched to the
-publishers, and closes the bag cleanly on SIGINT or SIGTERM. When the disk refuses a
-write (full, or a file size limit) it says so once, stops and exits 1; asr_bag_repair
-makes a readable bag of what was written.
+publishers (a reliable topic keeps all it receives until it is written, so that a burst
+faster than the writing waits instead of overwriting the oldest messages), and closes the
+bag cleanly on SIGINT or SIGTERM. A publisher of another type
+than the listed one on a topic is named once in an error line; its messages are not
+recorded, those of the listed type are. When the disk refuses a write (full, or a file
+size limit) it says so once, stops and exits 1; asr_bag_repair makes a readable bag of
+what was written.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from functools import partial
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, ReliabilityPolicy
 
 from asr_common import node_runtime
 from asr_common.bag.qos import matched_subscription_qos
@@ -26,7 +31,7 @@ from asr_common.node_params import Param, declare
 PARAMS = {
     'output': Param('bags/episode_%Y%m%d_%H%M%S', 'bag folder to create, a strftime pattern; must not exist'),
     'topics': Param([''], 'entries "<topic> <package>/msg/<Type>" to record'),
-    'qos_depth': Param(100, 'subscription queue depth per topic'),
+    'qos_depth': Param(100, 'subscription queue depth per best-effort topic (a reliable one keeps all until written)'),
     'compress': Param(True, 'zstd-compress the MCAP chunks'),
     'flush_interval': Param(1.0, 'seconds after which an open chunk is written out'),
     'discovery_period': Param(0.05, 'seconds between looks for new publishers'),
@@ -49,10 +54,12 @@ class EpisodeRecorder(Node):
             flush_interval_s=p['flush_interval'],
         )
         self._recorded: dict[str, object] = {}
-        self._warned: set[str] = set()
+        self._recorded_types: dict[str, str] = {}
+        self._warned: set[tuple[str, str]] = set()  # (topic, type) of publishers of another type, named once
         self.get_logger().info(f'Recording {len(specs)} topics into {self._writer.path}')
         self._discover()
         self._timer = self.create_timer(p['discovery_period'], self._on_timer)
+        self._type_check = self.create_timer(1.0, self._check_recorded_types)
 
     def finished(self) -> bool:
         return bool(self._writer.failure)
@@ -67,25 +74,34 @@ class EpisodeRecorder(Node):
     def _discover(self) -> None:
         for topic, spec in list(self._pending.items()):
             infos = self.get_publishers_info_by_topic(topic)
-            if infos:
-                self._subscribe(topic, spec, infos)
+            self._name_wrong_types(topic, spec.msgtype, infos)
+            right = [i for i in infos if i.topic_type == spec.msgtype]
+            if right:
+                self._subscribe(topic, spec, right)
+
+    def _check_recorded_types(self) -> None:
+        for topic, msgtype in self._recorded_types.items():
+            self._name_wrong_types(topic, msgtype, self.get_publishers_info_by_topic(topic))
+
+    def _name_wrong_types(self, topic: str, msgtype: str, infos: list) -> None:
+        for wrong in sorted({i.topic_type for i in infos} - {msgtype}):
+            if (topic, wrong) not in self._warned:
+                self._warned.add((topic, wrong))
+                self.get_logger().error(f"Not recording the {wrong} messages on '{topic}': the topic list says "
+                                        f'{msgtype}.')
 
     def _subscribe(self, topic: str, spec: TopicSpec, infos: list) -> None:
-        wrong = [i.topic_type for i in infos if i.topic_type != spec.msgtype]
-        if wrong:
-            if topic not in self._warned:
-                self._warned.add(topic)
-                self.get_logger().error(
-                    f"Not recording '{topic}': it carries {wrong[0]}, the topic list says {spec.msgtype}."
-                )
-            return
+        """Subscribe with the QoS matched to ``infos``, the publishers of the listed type."""
         offered = [node_runtime.to_bag_qos(i.qos_profile) for i in infos]
         qos = matched_subscription_qos(offered, depth=self._depth)
         del self._pending[topic]
+        self._recorded_types[topic] = spec.msgtype
         self._writer.add_topic(topic, spec.msgtype, offered_qos=offered)
+        profile = node_runtime.to_rclpy_qos(qos)
+        if profile.reliability == ReliabilityPolicy.RELIABLE:  # a burst of 600 kept only its last 100 before
+            profile.history = HistoryPolicy.KEEP_ALL
         self._recorded[topic] = self.create_subscription(
-            self._classes[spec.msgtype], topic, partial(self._on_message, topic), node_runtime.to_rclpy_qos(qos),
-            raw=True,
+            self._classes[spec.msgtype], topic, partial(self._on_message, topic), profile, raw=True,
         )
         self.get_logger().info(
             f"Recording '{topic}' ({spec.msgtype}, {qos.reliability.name.lower()}, "
