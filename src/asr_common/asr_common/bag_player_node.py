@@ -4,6 +4,8 @@ Each topic is offered with its recorded QoS (transient local stays transient loc
 with a start offset the last messages of latched topics before it are sent first.
 Services ``~/pause``, ``~/resume``, ``~/toggle_paused``, ``~/play_next`` and ``~/is_paused``
 (std_srvs/srv/Trigger) steer it; ``--clock`` publishes ``/clock`` from the bag's time.
+A bag that turns out damaged (it cannot be opened, a chunk cannot be read, or a whole pass
+plays another number of messages than its metadata.yaml counts) ends it with one sentence.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from asr_common.cli import run_command
 from asr_common.errors import BagError, ConfigError
 
 _NS = 1_000_000_000
+STEP_WAIT_S = 10.0  # play_next answers once its message is out (a pass takes a step at once)
 
 
 class BagPlayer(Node):
@@ -50,7 +53,7 @@ class BagPlayer(Node):
         super().__init__('asr_bag_play')
         self.options = options = parse_play_options(argv, self._given_parameters())
         self._bag = ExitStack()
-        self._reader = reader = self._bag.enter_context(open_bag(options.bag))
+        self._reader = reader = self._open(options.bag)
         try:  # an offset past the end or a topic the bag lacks: the bag is closed before the error goes up
             self._window = play_window(bag_start_ns=reader.start_time, bag_end_ns=reader.end_time,
                                        start_offset_s=options.start_offset_s, duration_s=options.duration_s)
@@ -78,11 +81,21 @@ class BagPlayer(Node):
             self._clock_timer = self.create_timer(1.0 / options.clock_hz, self._publish_clock)
         self.sent = 0
         self.sent_bytes = 0
+        self._progress = threading.Condition()  # notified on each message sent and when a pass starts or ends
+        self._passing = False
         for t in self._played.values():
             self.get_logger().info(
                 f"Playing '{t.bag_topic}'" + (f" as '{t.topic}'" if t.topic != t.bag_topic else '')
                 + f' ({t.msgtype}, {t.qos.reliability.name.lower()}, {t.qos.durability.name.lower()})'
             )
+
+    def _open(self, bag: str):
+        try:
+            return self._bag.enter_context(open_bag(bag))
+        except BagError:
+            raise
+        except Exception as exc:  # rosbags' parsers raise TypeError, KeyError, UnicodeDecodeError on damaged files
+            raise BagError(f"'{bag}' is not a readable rosbag2 bag: {type(exc).__name__}: {exc}.") from None
 
     def _given_parameters(self) -> dict[str, object]:
         """The options given as ROS parameters (a launch file's or -p NAME:=VALUE), by name."""
@@ -149,9 +162,18 @@ class BagPlayer(Node):
         return self._answer(response, success=True, message='paused' if self.clock.paused else 'playing')
 
     def _on_play_next(self, _request, response):
-        stepped = self.clock.step()
-        return self._answer(response, success=stepped, message='next message sent' if stepped
-                            else 'play_next works only while paused')
+        with self._progress:
+            before, passing = self.sent, self._passing
+            if not self.clock.step():
+                return self._answer(response, success=False, message='play_next works only while paused')
+            if not passing:  # before playing starts: the first message goes then
+                return self._answer(response, success=True, message='the next message goes once playing starts')
+            # answered once the message is out: a resume or pause right after it finds no step pending (before,
+            # one in 25 of "play_next, resume, pause" sent nothing)
+            sent = self._progress.wait_for(lambda: self.sent > before or not self._passing, timeout=STEP_WAIT_S)
+        if not sent or self.sent == before:
+            return self._answer(response, success=False, message='no message is left to play')
+        return self._answer(response, success=True, message='next message sent')
 
     def _on_is_paused(self, _request, response):
         return self._answer(response, success=self.clock.paused, message='paused' if self.clock.paused else 'playing')
@@ -180,19 +202,58 @@ class BagPlayer(Node):
         self._send_latched_preamble()
         span_s = (self._window.stop_ns - self._window.start_ns) / _NS
         hide = None if self.options.progress is None else not self.options.progress  # None: when not a terminal
+        played = 0
         with tqdm(total=round(span_s, 2), unit='s', desc='bag time', disable=hide, leave=False) as bar:
             shown = self._window.start_ns
-            for connection, stamp, raw in self._reader.messages(connections=self._connections,
-                                                                start=self._window.start_ns,
-                                                                stop=self._window.stop_ns + 1):
-                if self.clock.wait_until(stamp) is Wake.STOPPED:
-                    return False
-                self._topic_publishers[connection.topic].publish(raw)
-                self.sent += 1
-                self.sent_bytes += len(raw)
-                bar.update(round((stamp - shown) / _NS, 2))
-                shown = stamp
+            self._set_passing(True)
+            try:
+                for connection, stamp, raw in self._window_messages():
+                    if self.clock.wait_until(stamp) is Wake.STOPPED:
+                        return False
+                    self._topic_publishers[connection.topic].publish(raw)
+                    played += 1
+                    self._count_sent(len(raw))
+                    bar.update(round((stamp - shown) / _NS, 2))
+                    shown = stamp
+            finally:
+                self._set_passing(False)
+        self._check_all_played(played)
         return True
+
+    def _set_passing(self, passing: bool) -> None:
+        with self._progress:
+            self._passing = passing
+            self._progress.notify_all()
+
+    def _count_sent(self, size: int) -> None:
+        with self._progress:
+            self.sent += 1
+            self.sent_bytes += size
+            self._progress.notify_all()
+
+    def _window_messages(self):
+        """The window's messages in time order; BagError when a chunk of the bag cannot be read."""
+        messages = self._reader.messages(connections=self._connections, start=self._window.start_ns,
+                                         stop=self._window.stop_ns + 1)
+        while True:
+            try:
+                message = next(messages)
+            except StopIteration:
+                return
+            except Exception as exc:  # rosbags' ReaderError, zstd's and lz4's errors, struct.error alike
+                raise BagError(f"'{self.options.bag}' is damaged: reading its messages failed after {self.sent} were "
+                               f'played ({type(exc).__name__}: {exc}).') from None
+            yield message
+
+    def _check_all_played(self, played: int) -> None:
+        """A pass over the whole bag plays the messages its metadata.yaml counts (rosbags skips those it cannot
+        place in the bag's time span or index, silently)."""
+        if self.options.start_offset_s > 0 or self.options.duration_s is not None:
+            return
+        counted = sum(c.msgcount for c in self._connections)
+        if played != counted:
+            raise BagError(f"'{self.options.bag}' is damaged: it played {played} of the {counted} messages its "
+                           'metadata.yaml counts on the topics played.')
 
     def _send_latched_preamble(self) -> None:
         if self._window.start_ns <= self._reader.start_time:
