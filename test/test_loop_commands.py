@@ -142,7 +142,11 @@ def test_a_collection_over_dds_gives_the_episodes_of_the_headless_workers(collec
         assert np.array_equal(positions(topics), positions(read_bag(collection / episode)))  # to the last bit
         assert {s.episode_id for s in topics['/episode_status']} == {episode}  # the launch's bag split by episode
         updates = topics['/map_updated']
-        assert {u.episode_id for u in updates} == {episode} and updates[0].frames_integrated == 1  # a fresh map
+        ids = [u.episode_id for u in updates]
+        first_named = ids.index(episode)  # before the mapping node's first status, the first episode's have no id
+        assert ids[first_named:] == [episode] * (len(ids) - first_named), ids
+        assert set(ids[:first_named]) <= ({''} if episode == index[0]['bag'] else set()), ids
+        assert updates[0].frames_integrated == 1  # a fresh map
         assert all(c.header.stamp == u.header.stamp for c, u in zip(topics['/occupancy'], updates))
         assert [r.step_id for r in topics['/decision_record']] == list(range(1, entry['decisions'] + 1))
         [outcome] = topics['/episode_result']
