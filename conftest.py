@@ -1,4 +1,5 @@
-"""Test-wide settings: DDS stays on loopback, and each test run has its own ROS domain."""
+"""Test-wide settings: DDS stays on loopback, and each test run (each pytest-xdist worker of it) has its own ROS
+domain."""
 
 from __future__ import annotations
 
@@ -7,12 +8,18 @@ import random
 
 import pytest
 
+WORKERS_AT_MOST = 4  # a run takes domains base .. base + 3 (4 to 99, never the default 0)
+
 
 def pytest_configure(config: pytest.Config) -> None:
     if 'install' not in os.environ.get('AMENT_PREFIX_PATH', ''):
         raise pytest.UsageError('Run the tests through scripts/run_tests.sh (it builds and sources the workspace).')
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    if 'ASR_TEST_DOMAIN_ID' not in os.environ:
-        os.environ['ASR_TEST_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
-    os.environ['ROS_DOMAIN_ID'] = os.environ['ASR_TEST_DOMAIN_ID']
+    if 'ASR_TEST_DOMAIN_ID' not in os.environ:  # set once by the controller, inherited by the workers
+        os.environ['ASR_TEST_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 24) * WORKERS_AT_MOST)
+    worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')  # gw0, gw1, ...: each worker on a domain of its own
+    offset = int(worker[2:])
+    if offset >= WORKERS_AT_MOST:
+        raise pytest.UsageError(f'At most {WORKERS_AT_MOST} pytest-xdist workers: each needs a ROS domain of its own.')
+    os.environ['ROS_DOMAIN_ID'] = str(int(os.environ['ASR_TEST_DOMAIN_ID']) + offset)

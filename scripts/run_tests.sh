@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Every test: set up what is missing, run the lint gate (ruff, ruff.toml) on the whole tree,
 # then the unit tests of each package and the system tests across processes over DDS
-# (loopback only, a ROS domain of its own). Extra arguments go to pytest, e.g. -k recorder
+# (loopback only, a ROS domain of its own), in two pytest-xdist workers: most system tests wait on
+# nodes more than they compute, and each test file stays in one worker (its module fixtures run once).
+# Extra arguments go to pytest, e.g. -k recorder (or -n 0 for one process)
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
@@ -10,4 +12,4 @@ source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 echo "[tests] ruff check (the lint gate)"
 ruff check .
-exec python -m pytest "$@"
+exec python -m pytest -n 2 --dist loadfile "$@"
