@@ -76,6 +76,8 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
     (['asr_collect', '--episodes', '1', '--epsilon', '2', '--output', 'x'], '--epsilon within [0, 1]'),
     (['asr_collect', '--episodes', '1', '--over-dds', '--jobs', '2', '--output', 'x'], 'leave out --jobs'),
     (['asr_evaluate', '--over-dds', '--threads', '2'], 'leave out --jobs and --threads'),
+    (['asr_collect', '--episodes', '1', '--jobs', '0', '--output', 'x'], '--jobs must be at least 1'),
+    (['asr_evaluate', '--threads', '-1'], '--threads 0 or more'),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])
 def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str) -> None:

@@ -16,11 +16,10 @@ from asr_common.bag.reading import read_topic
 from asr_common.bag.writer import check_new_bag_folder
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
-from asr_common.threads import available_cores
 from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
 from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
-from asr_policy.workers import default_threads, in_workers
+from asr_policy.workers import add_worker_arguments, default_threads, in_workers, jobs_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -38,15 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--output', type=Path, required=True, help='folder that receives one bag per episode')
-    parser.add_argument('--jobs', type=int, default=None,
-                        help='worker processes, one episode each at a time (default: one per core; '
-                             'with --over-dds the episodes run one after another)')
-    parser.add_argument('--over-dds', action='store_true',
-                        help="run the episodes over DDS in one launch of explore.yaml, the bridge's reset_episode "
-                             'between them (the launch log and the saved maps go to the output folder too)')
-    parser.add_argument('--threads', type=int, default=0,
-                        help='torch, OpenMP and BLAS threads per worker '
-                             '(default 0: the cores shared out among the workers)')
+    add_worker_arguments(parser, over_dds_help="run the episodes over DDS in one launch of explore.yaml, the bridge's "
+                                               'reset_episode between them (the launch log and the saved maps go to '
+                                               'the output folder too)')
     return parser
 
 
@@ -106,12 +99,9 @@ def _index_line(outcome: DdsOutcome, episode: Episode) -> dict:
 
 
 def collect(args: argparse.Namespace) -> None:
-    jobs = args.jobs if args.jobs is not None else (1 if args.over_dds else available_cores())
-    if args.episodes < 1 or jobs < 1 or args.threads < 0 or not 0.0 <= args.epsilon <= 1.0:
-        raise ConfigError('--episodes and --jobs must be at least 1, --threads 0 or more and --epsilon within [0, 1].')
-    if args.over_dds and (jobs > 1 or args.threads):
-        raise ConfigError('--over-dds runs the episodes one after another in one node graph, whose nodes take their '
-                          'threads from their YAML files; leave out --jobs and --threads.')
+    jobs = jobs_of(args)
+    if args.episodes < 1 or not 0.0 <= args.epsilon <= 1.0:
+        raise ConfigError('--episodes must be at least 1 and --epsilon within [0, 1].')
     work = episodes_of(args)
     for episode in work:
         check_new_bag_folder(episode.bag)

@@ -12,10 +12,9 @@ from tqdm import tqdm
 
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
-from asr_common.threads import available_cores
 from asr_policy.evaluation import BASELINES, LEARNED_METHODS, METHODS, check_jobs, jobs, run_jobs, write_tables
 from asr_policy.evaluation_dds import run_jobs_over_dds
-from asr_policy.workers import default_threads
+from asr_policy.workers import add_worker_arguments, default_threads, jobs_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -35,15 +34,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
     parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
-    parser.add_argument('--jobs', type=int, default=None,
-                        help='worker processes (default: one per core; with --over-dds the episodes run one after '
-                             'another)')
-    parser.add_argument('--over-dds', action='store_true',
-                        help="run each method's episodes over DDS in one launch of explore.yaml, the bridge's "
-                             'reset_episode between them (their bags, maps and launch log under OUTPUT/over_dds)')
-    parser.add_argument('--threads', type=int, default=0,
-                        help='torch, OpenMP and BLAS threads per worker '
-                             '(default 0: the cores shared out among the workers)')
+    add_worker_arguments(parser, over_dds_help="run each method's episodes over DDS in one launch of explore.yaml, "
+                                               "the bridge's reset_episode between them (their bags, maps and launch "
+                                               'log under OUTPUT/over_dds)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='any node parameter, for every episode (repeatable)')
     parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
@@ -57,12 +50,9 @@ def evaluate(args: argparse.Namespace) -> None:
     unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
         raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
-    jobs_wanted = args.jobs if args.jobs is not None else (1 if args.over_dds else available_cores())
-    if min(args.scenes, args.seeds, jobs_wanted, args.views) < 1 or args.threads < 0:
-        raise ConfigError('--scenes, --seeds, --jobs and --views must be at least 1, and --threads 0 or more.')
-    if args.over_dds and (jobs_wanted > 1 or args.threads):
-        raise ConfigError('--over-dds runs the episodes one after another in one node graph, whose nodes take their '
-                          'threads from their YAML files; leave out --jobs and --threads.')
+    jobs_wanted = jobs_of(args)
+    if min(args.scenes, args.seeds, args.views) < 1:
+        raise ConfigError('--scenes, --seeds and --views must be at least 1.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
     overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
