@@ -2,11 +2,14 @@
 
 With rclpy's own handlers a signal shuts the context down at once, so a node can no
 longer drain its subscriptions or wait until its reliable subscribers have what it
-published. Here a signal only sets a flag; the node finishes its work, then exits.
+published. Here a signal only sets a flag; the node finishes its work, then exits. A
+SIGTERM after that first signal (asr_launch escalates so after its --stop-timeout) prints
+every thread's stack before the node goes on stopping: where a node hangs on its way out.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -33,8 +36,14 @@ def init(args: list[str] | None) -> threading.Event:
     """rclpy.init without its signal handlers; the returned event is set by SIGINT or SIGTERM."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
+
+    def on_signal(_number, _frame) -> None:
+        if not stop.is_set():  # from now on a SIGTERM dumps the stacks, also while a thread is stuck in C code
+            faulthandler.register(signal.SIGTERM, file=sys.stderr, all_threads=True, chain=True)
+        stop.set()
+
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda _number, _frame: stop.set())
+        signal.signal(signum, on_signal)
     return stop
 
 

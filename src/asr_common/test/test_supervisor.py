@@ -90,6 +90,25 @@ def test_child_ignoring_sigint_is_escalated_and_reported() -> None:
     assert "node 'stubborn' did not stop cleanly (signal SIGTERM)" in out.getvalue()
 
 
+def test_a_node_that_hangs_on_its_way_out_shows_where_before_it_is_killed() -> None:
+    out = Output('[hanging] ready')
+    code = ('import threading\n'
+            'from asr_common import node_runtime\n'
+            'stop = node_runtime.init(None)\n'
+            'print("ready", flush=True)\n'
+            'stop.wait()\n'
+            'lock = threading.Lock(); lock.acquire()\n'
+            'def wait_forever():\n'
+            '    lock.acquire()\n'
+            'wait_forever()\n')
+    supervisor = Supervisor([python_node('hanging', code)], stop_timeout=1.0, out=out)
+    stop_once(out, supervisor)
+    result = supervisor.run()  # SIGINT, then SIGTERM (the stacks), then SIGKILL
+    text = out.getvalue()
+    assert result.failed == ('hanging',) and "did not stop cleanly (signal SIGKILL)" in text, text
+    assert 'most recent call first' in text and 'in wait_forever' in text, text
+
+
 def test_grandchildren_are_not_left_behind(tmp_path) -> None:
     pid_file = tmp_path / 'grandchild.pid'
     code = (
