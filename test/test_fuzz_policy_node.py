@@ -166,7 +166,7 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
     pose.header.stamp.sec = 60
     driver.pose.publish(pose)
     driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == 1 for r in driver.requests),
-                      timeout=60)
+                      timeout=60, what="the new episode's first request", running=node)
     assert node.process.poll() is None
     print(f"policy node: {tried['statuses']} fuzzed statuses, then a new episode's first request")
 
@@ -199,7 +199,9 @@ def bad_bev(how: str, step: int, data) -> BevImage:
        data=st.data())
 def test_a_malformed_bev_is_refused_and_its_graph_decided_on_alone(policy, how: str, data) -> None:
     node, driver = policy
-    step = max(r.step_id for r in driver.requests if r.episode_id == 'after the fuzz')  # the pending request
+    pending = [r.step_id for r in driver.requests if r.episode_id == 'after the fuzz']
+    assert pending, 'the new episode has asked for no graph (see the test before)'
+    step = max(pending)  # the pending request
     goals = len(driver.goals)
     driver.bev.publish(bad_bev(how, step, data))
     driver.graph.publish(good_graph(episode='after the fuzz', step=step))
