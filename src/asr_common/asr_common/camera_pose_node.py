@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -21,10 +20,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from asr_common import node_runtime
 from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, camera_in_map, mount_from
 from asr_common.errors import ConfigError
+from asr_common.geometry import position_problem
 from asr_common.node_params import Param, declare
 from asr_common.ros_convert import pose_from_msg, pose_msg
-
-MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's pose
 
 PARAMS = {
     'source': Param('odom', "what gives the base's pose: odom (nav_msgs/Odometry) or pose (geometry_msgs/PoseStamped)"),
@@ -68,12 +66,9 @@ class CameraPoseNode(Node):
         except ValueError as exc:
             self.get_logger().error(f'Dropped a base pose: {exc}')
             return
-        if not np.all(np.isfinite(base.position)):
-            self.get_logger().error('Dropped a base pose: its position is not finite')
-            return
-        if np.max(np.abs(base.position)) > MAX_POSITION_M:
-            self.get_logger().error(f'Dropped a base pose: its position {base.position.tolist()} is more than '
-                                    f'{MAX_POSITION_M:g} m from the origin')
+        problem = position_problem(base.position)
+        if problem is not None:
+            self.get_logger().error(f'Dropped a base pose: {problem}')
             return
         out = PoseStamped()
         out.header.stamp, out.header.frame_id = header.stamp, self.p['map_frame']

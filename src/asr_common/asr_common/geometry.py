@@ -106,3 +106,16 @@ def rotation_from_quaternion(q_xyzw: np.ndarray) -> np.ndarray:
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ])
+
+
+MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's pose or goal
+
+
+def position_problem(position) -> str | None:
+    """Why ``position`` is no robot's position or goal (not finite, more than 1000 km away), or None."""
+    position = np.asarray(position, dtype=float)
+    if not np.all(np.isfinite(position)):
+        return 'its position is not finite'
+    if np.max(np.abs(position)) > MAX_POSITION_M:
+        return f'its position is more than {MAX_POSITION_M:g} m from the origin'
+    return None

@@ -19,23 +19,14 @@ import numpy as np
 from asr_msgs.msg import EpisodeStatus
 from std_msgs.msg import Header
 
+from asr_common.geometry import position_problem
+
 # action_msgs/msg/GoalStatus: STATUS_UNKNOWN (0) to STATUS_ABORTED (6)
 GOAL_SUCCEEDED, GOAL_CANCELED, GOAL_ABORTED = 4, 5, 6
 GOAL_CODES = range(7)
-MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's position or goal
 _ENDED = {GOAL_SUCCEEDED: (EpisodeStatus.OUTCOME_REACHED, 'reached'),
           GOAL_ABORTED: (EpisodeStatus.OUTCOME_BLOCKED, 'aborted by Nav2'),
           GOAL_CANCELED: (EpisodeStatus.OUTCOME_BLOCKED, 'canceled')}
-
-
-def position_problem(position) -> str | None:
-    """Why ``position`` is no robot's position or goal (not finite, more than 1000 km away), or None."""
-    position = np.asarray(position, dtype=float)
-    if not np.all(np.isfinite(position)):
-        return 'its position is not finite'
-    if np.max(np.abs(position)) > MAX_POSITION_M:
-        return f'its position is more than {MAX_POSITION_M:g} m from the origin'
-    return None
 
 
 def goal_problem(position, orientation_xyzw) -> str | None:
