@@ -53,7 +53,7 @@ class BagPlayer(Node):
         super().__init__('asr_bag_play')
         self.options = options = parse_play_options(argv, self._given_parameters())
         self._bag = ExitStack()
-        self._reader = reader = self._open(options.bag)
+        self._reader = reader = self._bag.enter_context(open_bag(options.bag))
         try:  # an offset past the end or a topic the bag lacks: the bag is closed before the error goes up
             self._window = play_window(bag_start_ns=reader.start_time, bag_end_ns=reader.end_time,
                                        start_offset_s=options.start_offset_s, duration_s=options.duration_s)
@@ -88,14 +88,6 @@ class BagPlayer(Node):
                 f"Playing '{t.bag_topic}'" + (f" as '{t.topic}'" if t.topic != t.bag_topic else '')
                 + f' ({t.msgtype}, {t.qos.reliability.name.lower()}, {t.qos.durability.name.lower()})'
             )
-
-    def _open(self, bag: str):
-        try:
-            return self._bag.enter_context(open_bag(bag))
-        except BagError:
-            raise
-        except Exception as exc:  # rosbags' parsers raise TypeError, KeyError, UnicodeDecodeError on damaged files
-            raise BagError(f"'{bag}' is not a readable rosbag2 bag: {type(exc).__name__}: {exc}.") from None
 
     def _given_parameters(self) -> dict[str, object]:
         """The options given as ROS parameters (a launch file's or -p NAME:=VALUE), by name."""

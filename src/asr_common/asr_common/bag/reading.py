@@ -29,6 +29,8 @@ def open_bag(path: Path | str) -> Iterator[AnyReader]:
         reader.open()
     except (AnyReaderError, OSError) as exc:
         raise BagError(f"'{path}' is not a readable rosbag2 bag: {exc}") from None
+    except Exception as exc:  # rosbags' parsers raise TypeError, KeyError, UnicodeDecodeError on damaged files
+        raise BagError(f"'{path}' is not a readable rosbag2 bag: {type(exc).__name__}: {exc}.") from None
     if not reader.is2:
         reader.close()
         raise BagError(f"'{path}' is a ROS 1 bag; only rosbag2 bags (MCAP or SQLite 3 folders) are read.")
