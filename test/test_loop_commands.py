@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -15,19 +14,7 @@ import pytest
 from asr_policy.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import SMALL, positions, read_bag  # noqa: E402
-
-TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32']
-        for word in ('--param', override)]
-
-
-def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:
-    return subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout, check=False)
-
-
-COLLECTION = ['asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY]
-EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1', '--seeds', '2',
-              '--budget', '6', '--views', '2', *TINY]
+from loop import COLLECTION, EVALUATION, positions, read_bag, run  # noqa: E402
 
 
 @pytest.fixture(scope='module')
@@ -59,6 +46,12 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
         assert [r.episode_id for r in topics['/episode_result']] == [entry['bag']]
     again = run('asr_collect', '--episodes', '1', '--output', str(collection))
     assert again.returncode == 2 and 'already exists' in again.stderr  # nothing is overwritten
+    (collection / 'progress.jsonl').rename(collection / 'kept.jsonl')  # as if the run had never logged episode 0
+    try:
+        again = run('asr_collect', '--episodes', '1', '--resume', '--output', str(collection))
+    finally:
+        (collection / 'kept.jsonl').rename(collection / 'progress.jsonl')
+    assert again.returncode == 2 and 'already exists' in again.stderr  # a bag the run did not log is not its own
 
     report = run('asr_episode_report', str(collection / 'episode_00000'), '--output', str(tmp_path / 'r.png'))
     assert report.returncode == 0, report.stderr
@@ -78,6 +71,11 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
     (['asr_evaluate', '--over-dds', '--threads', '2'], 'leave out --jobs and --threads'),
     (['asr_collect', '--episodes', '1', '--jobs', '0', '--output', 'x'], '--jobs must be at least 1'),
     (['asr_evaluate', '--threads', '-1'], '--threads 0 or more'),
+    (['asr_collect', '--episodes', '1', '--retries', '-1', '--output', 'x'], '--retries 0 or more'),
+    (['asr_collect', '--episodes', '1', '--ray-address', 'auto', '--output', 'x'], '--ray-address is for --engine ray'),
+    (['asr_evaluate', '--engine', 'ray', '--ray-address', 'auto', '--jobs', '2'], 'leave out --jobs with'),
+    (['asr_collect', '--episodes', '1', '--over-dds', '--engine', 'ray', '--output', 'x'], 'neither --engine ray'),
+    (['asr_evaluate', '--resume'], '--resume goes on with the evaluation in --output'),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])
 def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str) -> None:

@@ -1,7 +1,8 @@
-"""Shared by the closed-loop tests: the reduced CPU setting and reading an episode bag."""
+"""Shared by the closed-loop tests: the reduced CPU setting, the loop commands' tiny runs, reading an episode bag."""
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -30,3 +31,16 @@ def read_bag(bag: Path) -> dict[str, list]:
 def positions(topics: dict[str, list]) -> np.ndarray:
     """The camera positions of an episode bag, one per frame."""
     return np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
+
+
+# The loop commands' tiny episodes: two_room at 32x32, 6 frames (test_loop_commands, test_scale_out).
+TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32']
+        for word in ('--param', override)]
+COLLECTION = ['asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY]
+EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1', '--seeds', '2',
+              '--budget', '6', '--views', '2', *TINY]
+
+
+def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:
+    """A command to its end, its output captured."""
+    return subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout, check=False)

@@ -1,7 +1,7 @@
 """The errors that commands and nodes report as one clear sentence, one class per subject.
 
 Every command turns an ``AsrError`` into one line on stderr and exit code 2
-(``asr_common.cli``); every node into one FATAL line and exit code 2
+(``EpisodesFailed``: 1; ``asr_common.cli``); every node into one FATAL line and exit code 2
 (``asr_common.node_runtime``).
 """
 
@@ -24,3 +24,7 @@ class SceneError(AsrError, ValueError):
 
 class DataFileError(AsrError, ValueError):
     """A data file (a saved map, network weights) is missing or not in its format."""
+
+
+class EpisodesFailed(AsrError, RuntimeError):
+    """Some episodes of a collection or evaluation failed after their retries; the others were written."""

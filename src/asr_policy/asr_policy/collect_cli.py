@@ -1,25 +1,28 @@
 """asr_collect: offline-RL data, N episodes of the expert with a little exploration noise on training scenes,
-one bag each: in headless worker processes, or over DDS in one long-lived node graph (--over-dds)."""
+one bag each: in headless worker processes, as Ray tasks on a cluster (--engine ray), or over DDS in one
+long-lived node graph (--over-dds). An interrupted collection goes on with --resume."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import NamedTuple
-
-from tqdm import tqdm
 
 from asr_common import names
 from asr_common.bag.reading import read_topic
 from asr_common.bag.writer import check_new_bag_folder
 from asr_common.cli import run_command
-from asr_common.errors import ConfigError
+from asr_common.errors import ConfigError, EpisodesFailed
+from asr_policy.engines import Engine, Outcome, run_tasks
 from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
 from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
-from asr_policy.workers import add_worker_arguments, default_threads, in_workers, jobs_of
+from asr_policy.progress import EpisodeBar, ProgressLog
+from asr_policy.workers import add_worker_arguments, jobs_of, threads_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -65,9 +68,15 @@ def episodes_of(args: argparse.Namespace) -> list[Episode]:
     return out
 
 
-def collect_episode(episode: Episode) -> dict:
-    """Run one episode into its bag (in a worker process); its line of the index."""
-    bag = EpisodeBag(episode.bag)
+def partial_folder(episode: Episode) -> Path:
+    """Where a local worker writes ``episode``'s bag until it has ended: a bag in the output is a whole one."""
+    return episode.bag.parent / '.partial' / episode.bag.name
+
+
+def record_episode(episode: Episode, folder: Path) -> dict:
+    """Run one episode into a new bag in ``folder``; its line of the index."""
+    shutil.rmtree(folder, ignore_errors=True)  # an earlier try's, cut short
+    bag = EpisodeBag(folder)
     try:
         summary = run_episode(load_settings(episode.overrides), sink=bag)
     finally:
@@ -78,6 +87,65 @@ def collect_episode(episode: Episode) -> dict:
             'wall_seconds': summary.wall_seconds}
 
 
+def collect_episode(episode: Episode) -> dict:
+    """A local worker's task: the episode's bag in the output's partial folder; its line of the index."""
+    return record_episode(episode, partial_folder(episode))
+
+
+def collect_shipped(episode: Episode) -> tuple[dict, dict[str, bytes]]:
+    """A Ray task's: the episode's bag in this node's temporary space, sent back as its files' bytes by name."""
+    with tempfile.TemporaryDirectory(prefix='asr_collect_') as scratch:
+        folder = Path(scratch) / episode.bag.name
+        line = record_episode(episode, folder)
+        return line, {path.name: path.read_bytes() for path in folder.iterdir() if path.is_file()}
+
+
+def land(outcome: Outcome, *, shipped: bool) -> dict:
+    """Move an ended episode's bag into the output (writing its files when they were shipped); its index line."""
+    episode = outcome.item
+    if outcome.error:
+        return {'bag': episode.bag.name, 'scene': episode.scene, 'seed': episode.seed, 'error': outcome.error,
+                'tries': outcome.tries}
+    line, files = outcome.result if shipped else (outcome.result, {})
+    partial = partial_folder(episode)
+    if shipped:
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        for name, data in files.items():
+            (partial / name).write_bytes(data)
+    partial.rename(episode.bag)
+    return line
+
+
+def collect_as_tasks(args: argparse.Namespace, work: list[Episode], *, jobs: int) -> None:
+    """The episodes not done yet on the chosen engine, each landing in the output and the progress log as it ends."""
+    if not args.resume:
+        for episode in work:
+            check_new_bag_folder(episode.bag)
+    progress = ProgressLog(args.output, resume=args.resume)
+    done = {e.bag.name for e in work if e.bag.name in progress.succeeded() and e.bag.is_dir()}
+    todo = [e for e in work if e.bag.name not in done]
+    for episode in todo:  # with --resume: a bag the log does not list as done is not this run's to overwrite
+        check_new_bag_folder(episode.bag)
+    threads, shipped = threads_of(args, jobs), args.engine is Engine.RAY
+    where = ('on Ray at ' + args.ray_address if args.ray_address else f'on a local Ray instance of {jobs} CPUs'
+             ) if shipped else f'on {jobs} processes'
+    print(f'{len(todo)} episodes {where} of {threads} threads' + (f' ({len(done)} done already)' if done else ''),
+          flush=True)
+    task = collect_shipped if shipped else collect_episode
+    with EpisodeBar(len(work), done=len(done)) as bar:
+        for outcome in run_tasks(task, todo, engine=args.engine, processes=jobs, threads=threads,
+                                 retries=args.retries, address=args.ray_address):
+            line = land(outcome, shipped=shipped)
+            progress.append({'id': line['bag'], **line})
+            bar.update(failed=bool(outcome.error))
+            print(f"{line['bag']}: " + (f"failed after {line['tries']} tries: {line['error']}" if outcome.error
+                                        else f"{line['frames']} frames, {line['decisions']} decisions"), flush=True)
+    shutil.rmtree(args.output / '.partial', ignore_errors=True)
+    index = [{k: v for k, v in progress.lines[e.bag.name].items() if k != 'id'} for e in work]
+    write_index(args.output, index)
+
+
 def collect_over_dds(args: argparse.Namespace, work: list[Episode]) -> list[dict]:
     """The episodes in one node graph over DDS; their lines of the index."""
     common = [f'policy:policy:={args.policy}', f'policy:epsilon:={args.epsilon}',
@@ -85,7 +153,7 @@ def collect_over_dds(args: argparse.Namespace, work: list[Episode]) -> list[dict
     episodes = [DdsEpisode(e.bag.name, e.scene, e.seed, {'policy': {'seed': e.seed}, 'skeleton': {'seed': e.seed}})
                 for e in work]
     print(f'{len(work)} episodes over DDS in one node graph (its log: {args.output / "launch.log"})')
-    with tqdm(total=len(work), desc='episodes', unit='episode') as bar:
+    with EpisodeBar(len(work)) as bar:
         outcomes = run_over_dds(episodes, overrides=common, folder=args.output, on_result=lambda _: bar.update())
     return [_index_line(o, episode) for o, episode in zip(outcomes, work)]
 
@@ -98,24 +166,32 @@ def _index_line(outcome: DdsOutcome, episode: Episode) -> dict:
             'wall_seconds': outcome.wall_seconds}
 
 
+def write_index(output: Path, index: list[dict]) -> None:
+    """episodes.json, one line per episode in order; EpisodesFailed when some failed (the others are written)."""
+    (output / 'episodes.json').write_text(json.dumps(index, indent=2) + '\n')
+    failed = [e for e in index if e.get('error')]
+    complete = sum(bool(e.get('complete')) for e in index)
+    print(f'{len(index) - len(failed)} episodes in {output} ({complete} complete); index: {output / "episodes.json"}')
+    if failed:
+        raise EpisodesFailed(f"{len(failed)} of {len(index)} episodes failed ({failed[0]['bag']}: "
+                             f"{failed[0]['error']}); episodes.json lists each, and --resume runs them again.")
+
+
 def collect(args: argparse.Namespace) -> None:
     jobs = jobs_of(args)
     if args.episodes < 1 or not 0.0 <= args.epsilon <= 1.0:
         raise ConfigError('--episodes must be at least 1 and --epsilon within [0, 1].')
     work = episodes_of(args)
-    for episode in work:
-        check_new_bag_folder(episode.bag)
     if args.over_dds:
-        index = collect_over_dds(args, work)
-    else:
-        threads = args.threads or default_threads(jobs)
-        print(f'{len(work)} episodes on {jobs} processes of {threads} threads')
-        done = tqdm(in_workers(collect_episode, work, processes=jobs, threads=threads), total=len(work),
-                    desc='episodes', unit='episode')
-        index = sorted(done, key=lambda e: e['bag'])
-    (args.output / 'episodes.json').write_text(json.dumps(index, indent=2) + '\n')
-    complete = sum(e['complete'] for e in index)
-    print(f'{len(index)} episodes in {args.output} ({complete} complete); index: {args.output / "episodes.json"}')
+        for episode in work:
+            check_new_bag_folder(episode.bag)
+        write_index(args.output, collect_over_dds(args, work))
+        return
+    try:
+        collect_as_tasks(args, work, jobs=jobs)
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(f'interrupted; the episodes that ended are in {args.output}, and the same command '
+                                'with --resume runs the rest.') from exc
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,20 +1,33 @@
-"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner, or over DDS in one long-lived
-node graph per method (--over-dds); the paper's Table I as CSV and Markdown."""
+"""asr_evaluate: methods x held-out test scenes x seeds in the headless runner (local workers or Ray tasks,
+--engine), or over DDS in one long-lived node graph per method (--over-dds); the paper's Table I as CSV and
+Markdown. An interrupted evaluation goes on with --resume and the same --output."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
 from asr_common.cli import run_command
-from asr_common.errors import ConfigError
-from asr_policy.evaluation import BASELINES, LEARNED_METHODS, METHODS, check_jobs, jobs, run_jobs, write_tables
+from asr_common.errors import ConfigError, EpisodesFailed
+from asr_policy.engines import Engine, run_tasks
+from asr_policy.evaluation import (
+    BASELINES,
+    LEARNED_METHODS,
+    METHODS,
+    EpisodeRow,
+    Job,
+    check_jobs,
+    episode_id,
+    jobs,
+    run_job,
+    write_tables,
+)
 from asr_policy.evaluation_dds import run_jobs_over_dds
-from asr_policy.workers import add_worker_arguments, default_threads, jobs_of
+from asr_policy.progress import EpisodeBar, ProgressLog
+from asr_policy.workers import add_worker_arguments, gpus_of, jobs_of, threads_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -61,22 +74,58 @@ def evaluate(args: argparse.Namespace) -> None:
                 run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
                 checkpoints=args.checkpoints)
     check_jobs(work)  # a learned method's missing or unfit model file, before any episode
+    if args.resume and args.output is None:
+        raise ConfigError('--resume goes on with the evaluation in --output; give its folder.')
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
     what = (f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
             f'{args.seeds} seeds)')
     if args.over_dds:
         print(f'{what} over DDS, one node graph per method (bags, maps and logs in {output / "over_dds"})')
-        with tqdm(total=len(work), desc='episodes', unit='episode') as bar:
+        with EpisodeBar(len(work)) as bar:
             rows = list(run_jobs_over_dds(work, folder=output / 'over_dds', on_result=lambda _: bar.update()))
+        failed = []
     else:
-        threads = args.threads or default_threads(jobs_wanted)
-        print(f'{what} on {jobs_wanted} processes of {threads} threads')
-        rows = list(tqdm(run_jobs(work, processes=jobs_wanted, threads=threads), total=len(work), desc='episodes',
-                         unit='episode'))
+        try:
+            rows, failed = evaluate_as_tasks(args, work, output=output, processes=jobs_wanted, what=what)
+        except KeyboardInterrupt as exc:
+            raise KeyboardInterrupt(f'interrupted; the episodes that ended are in {output / "progress.jsonl"}, '
+                                    f'and the same command with --resume --output {output} runs the rest.') from exc
     rows.sort(key=lambda r: args.methods.index(r.method))  # the table in the order asked for, whichever ended first
     files = write_tables(rows, output)
     print(files[2].read_text(), end='')
     print(f"Tables: {', '.join(str(f) for f in files)}")
+    if failed:
+        (output / 'failed.json').write_text(json.dumps(failed, indent=2) + '\n')
+        raise EpisodesFailed(f"{len(failed)} of {len(work)} episodes failed ({failed[0]['id']}: {failed[0]['error']}) "
+                             f"and are left out of the tables; {output / 'failed.json'} lists each, and --resume "
+                             'runs them again.')
+
+
+def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path, processes: int,
+                      what: str) -> tuple[list[EpisodeRow], list[dict]]:
+    """The episodes not done yet on the chosen engine; every episode's row and the failures' lines."""
+    progress = ProgressLog(output, resume=args.resume)
+    done = progress.succeeded()
+    todo = [job for job in work if episode_id(job) not in done]
+    threads, gpus = threads_of(args, processes), gpus_of(list(work[0].overrides))
+    where = (f'on Ray at {args.ray_address}' if args.ray_address else f'on a local Ray instance of {processes} CPUs'
+             ) if args.engine is Engine.RAY else f'on {processes} processes'
+    print(f'{what} {where} of {threads} threads' + (f', {len(work) - len(todo)} done already' if done else ''),
+          flush=True)
+    with EpisodeBar(len(work), done=len(work) - len(todo)) as bar:
+        for outcome in run_tasks(run_job, todo, engine=args.engine, processes=processes, threads=threads,
+                                 retries=args.retries, address=args.ray_address, gpus=gpus):
+            key = episode_id(outcome.item)
+            progress.append({'id': key, 'error': outcome.error, 'tries': outcome.tries} if outcome.error
+                            else {'id': key, **outcome.result._asdict()})
+            bar.update(failed=bool(outcome.error))
+            row = outcome.result
+            print(f'{key}: ' + (f'failed after {outcome.tries} tries: {outcome.error}' if outcome.error else
+                                f'{row.frames} frames, PSNR {row.psnr:.2f} dB, completeness {row.completeness:.3f}'),
+                  flush=True)
+    lines = [progress.lines[episode_id(job)] for job in work]
+    rows = [EpisodeRow(**{k: v for k, v in line.items() if k != 'id'}) for line in lines if not line.get('error')]
+    return rows, [line for line in lines if line.get('error')]
 
 
 def main(argv: list[str] | None = None) -> int:

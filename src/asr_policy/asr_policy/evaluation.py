@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Iterable, Iterator, NamedTuple
+from typing import Iterable, NamedTuple
 
 import numpy as np
 
@@ -24,7 +24,6 @@ from asr_common.launch_description import package_share
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import Settings, episode_policy, load_settings, run_episode
 from asr_policy.policies import LEARNED, PolicyName
-from asr_policy.workers import in_workers
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
            'depth_mae', 'coverage', 'completeness', 'decision_time')
@@ -154,7 +153,7 @@ class EpisodeFacts(NamedTuple):
 
 
 def run_job(job: Job) -> EpisodeRow:
-    """One episode and its metrics (in a worker process, whose thread count ``run_jobs`` set)."""
+    """One episode and its metrics (in a worker process or Ray task, whose thread count the engine set)."""
     summary = run_episode(job_settings(job), sink=NoBag())
     return episode_row(job, EpisodeFacts(frames=summary.frames, terminal=summary.terminal,
                                          path_length=summary.path_length, records=summary.records,
@@ -180,11 +179,6 @@ def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
                       coverage=frames_coverage(scene, facts.poses).final,
                       completeness=metrics.completeness, decision_time=decision, wall_seconds=facts.wall_seconds)
-
-
-def run_jobs(all_jobs: list[Job], *, processes: int, threads: int) -> Iterator[EpisodeRow]:
-    """Rows as the episodes finish (any order), ``processes`` workers of ``threads`` threads each."""
-    return in_workers(run_job, all_jobs, processes=processes, threads=threads)
 
 
 def table(rows: list[EpisodeRow]) -> list[dict]:

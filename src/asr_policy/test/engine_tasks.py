@@ -1,0 +1,33 @@
+"""Tasks for the engine tests, importable by name in spawned workers and Ray workers alike."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def task(item: tuple[str, object]) -> object:
+    """Do what ``item`` names: square a number, die once, always raise, or report the worker's threads and IP."""
+    kind, value = item
+    if kind == 'square':
+        return value * value
+    if kind == 'die_once':  # the first try kills its worker process outright, as a segfault or the OOM killer would
+        marker = Path(value)
+        if not marker.exists():
+            marker.touch()
+            os._exit(3)
+        return 'survived'
+    if kind == 'die':
+        os._exit(3)
+    if kind == 'raise':
+        raise ValueError(f'bad item {value}')
+    import torch  # noqa: F401, PLC0415 - so that its pool is among the counts
+
+    from asr_common.threads import current_threads  # noqa: PLC0415
+
+    address = None
+    if value == 'ray':
+        import ray  # noqa: PLC0415
+
+        address = ray.util.get_node_ip_address()
+    return current_threads()['torch'], address
