@@ -168,6 +168,8 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
     driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == 1 for r in driver.requests),
                       timeout=60, what="the new episode's first request", running=node)
     assert node.process.poll() is None
+    # Each malformed pose was dropped once: none was kept and handed again to the episodes the statuses began.
+    assert node.output().count('Dropped a camera pose') == tried['poses'], node.output()[-3000:]
     print(f"policy node: {tried['statuses']} fuzzed statuses, then a new episode's first request")
 
 

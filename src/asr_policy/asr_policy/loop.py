@@ -81,6 +81,15 @@ def policy_of(config: LoopConfig) -> Policy:
     return policy
 
 
+def camera_pose_problem(msg: PoseStamped) -> str:
+    """Why a camera pose cannot be used ('' when it can): not a rotation, or not a finite position."""
+    try:
+        pose = pose_from_msg(msg.pose)
+    except ValueError as exc:
+        return str(exc)
+    return '' if np.all(np.isfinite(pose.position)) else 'its position is NaN or infinite'
+
+
 class PolicyLoop:
     """The loop's state: step, what it waits for, the open record and the ways found blocked."""
 
@@ -112,12 +121,10 @@ class PolicyLoop:
         self._partial_retries = 0  # requests sent again for the current step after a partial graph
 
     def on_pose(self, msg: PoseStamped) -> list[Action]:
-        try:
-            pose = pose_from_msg(msg.pose)
-            if not np.all(np.isfinite(pose.position)):
-                raise ValueError('its position is NaN or infinite')
-        except ValueError as exc:
-            return [logs.error(f'Dropped a camera pose: {exc}')]
+        problem = camera_pose_problem(msg)
+        if problem:
+            return [logs.error(f'Dropped a camera pose: {problem}')]
+        pose = pose_from_msg(msg.pose)
         self.pose = msg.pose
         self._poses_seen += 1
         self._trail.append(pose)

@@ -47,7 +47,7 @@ from asr_common.ros_convert import stamp_ns
 from asr_common.sync import Dropped, Matched, StampSync
 from asr_common.threads import limit_threads, resolve
 from asr_policy import decision
-from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record
+from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record, camera_pose_problem
 from asr_policy.params import PARAMS, loop_config
 
 # Camera poses kept for a new episode whose first frames came before its status.
@@ -118,6 +118,9 @@ class PolicyNode(Node):
         return loop
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        problem = camera_pose_problem(msg)
+        if problem:  # not kept for a later episode either, nor its stamp noted
+            return self.get_logger().error(f'Dropped a camera pose: {problem}')
         if self._episodes.is_over(stamp_ns(msg.header)):
             return  # a late pose of an episode that is over
         self._episodes.note(stamp_ns(msg.header))
