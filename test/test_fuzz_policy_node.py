@@ -165,8 +165,12 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
     pose = PoseStamped(pose=pose_msg(camera_pose(ROBOT, yaw=0.0)))
     pose.header.stamp.sec = 60
     driver.pose.publish(pose)
-    driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == 1 for r in driver.requests),
-                      timeout=60, what="the new episode's first request", running=node)
+    try:
+        driver.spin_until(lambda: any(r.episode_id == 'after the fuzz' and r.step_id == 1 for r in driver.requests),
+                          timeout=60, what="the new episode's first request", running=node)
+    except AssertionError as exc:  # which episodes the node asked for, to read a rare failure by
+        raise AssertionError(f'{exc}\nthe last requests: {[(r.episode_id, r.step_id) for r in driver.requests[-8:]]}'
+                             ) from None
     assert node.process.poll() is None
     # Each malformed pose was dropped once: none was kept and handed again to the episodes the statuses began.
     assert node.output().count('Dropped a camera pose') == tried['poses'], node.output()[-3000:]
