@@ -14,25 +14,19 @@ import pytest
 from asr_policy.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import COLLECTION, EVALUATION, positions, read_bag, run  # noqa: E402
+from loop import COLLECTION, EVALUATION, positions, read_bag, run, run_into  # noqa: E402
 
 
 @pytest.fixture(scope='module')
 def collection(tmp_path_factory) -> Path:
     """Two training episodes collected by the headless workers."""
-    folder = tmp_path_factory.mktemp('collection') / 'data'
-    result = run(*COLLECTION, '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    return folder
+    return run_into(tmp_path_factory.mktemp('collection') / 'data', *COLLECTION)
 
 
 @pytest.fixture(scope='module')
 def evaluation(tmp_path_factory) -> Path:
     """Two methods on one test scene with two seeds, evaluated by the headless workers."""
-    folder = tmp_path_factory.mktemp('evaluation') / 'eval'
-    result = run(*EVALUATION, '--jobs', '2', '--threads', '1', '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    return folder
+    return run_into(tmp_path_factory.mktemp('evaluation') / 'eval', *EVALUATION, '--jobs', '2', '--threads', '1')
 
 
 def test_collection_writes_one_bag_per_training_episode_and_reports_them(collection: Path, tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import COLLECTION, EVALUATION, positions, read_bag, run  # noqa: E402
+from loop import COLLECTION, EVALUATION, positions, read_bag, run, run_into  # noqa: E402
 
 pytestmark = pytest.mark.slow
 TIMES = ('wall_seconds', 'decision_time')
@@ -40,18 +40,13 @@ def summary_of(folder: Path) -> list[dict]:
 
 @pytest.fixture(scope='module')
 def local_collection(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp('local') / 'data'
-    result = run(*COLLECTION, '--episodes', '3', '--jobs', '2', '--threads', '1', '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    return folder
+    return run_into(tmp_path_factory.mktemp('local') / 'data', *COLLECTION, '--episodes', '3', '--jobs', '2',
+                    '--threads', '1')
 
 
 @pytest.fixture(scope='module')
 def local_evaluation(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp('local') / 'eval'
-    result = run(*EVALUATION, '--jobs', '2', '--threads', '1', '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    return folder
+    return run_into(tmp_path_factory.mktemp('local') / 'eval', *EVALUATION, '--jobs', '2', '--threads', '1')
 
 
 def test_a_collection_on_ray_gives_the_episodes_of_the_local_workers(local_collection: Path, tmp_path: Path) -> None:

@@ -44,3 +44,10 @@ EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two
 def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:
     """A command to its end, its output captured."""
     return subprocess.run(list(argv), capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def run_into(folder: Path, *argv: str) -> Path:
+    """Run a command that writes into ``folder`` (its ``--output``); ``folder``, once it has succeeded."""
+    result = run(*argv, '--output', str(folder))
+    assert result.returncode == 0, result.stderr[-2000:]
+    return folder
