@@ -141,7 +141,12 @@ def test_a_collection_over_dds_gives_the_episodes_of_the_headless_workers(collec
         assert ids[first_named:] == [episode] * (len(ids) - first_named), ids
         assert set(ids[:first_named]) <= ({''} if episode == index[0]['bag'] else set()), ids
         assert updates[0].frames_integrated == 1  # a fresh map
-        assert all(c.header.stamp == u.header.stamp for c, u in zip(topics['/occupancy'], updates))
+        # Each cloud is stamped as a map update of its bag. Not one to one: when the next episode's first frame
+        # reaches the mapping node before its status, the node integrates it into the old map and says so (an update
+        # naming the old episode, which the split keeps there), then starts afresh; that update's clouds, which name
+        # no episode, go by their stamp to the new episode.
+        stamps = {(u.header.stamp.sec, u.header.stamp.nanosec) for u in updates}
+        assert {(c.header.stamp.sec, c.header.stamp.nanosec) for c in topics['/occupancy']} <= stamps
         assert [r.step_id for r in topics['/decision_record']] == list(range(1, entry['decisions'] + 1))
         [outcome] = topics['/episode_result']
         assert outcome.map_saved and (folder / 'maps' / episode / 'map.ply').is_file()
