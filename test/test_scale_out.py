@@ -132,8 +132,9 @@ def test_episodes_that_fail_on_every_try_are_listed_with_their_error(tmp_path: P
     assert not list(folder.glob('episode_*'))  # no bag for an episode that never ran
 
 
-def test_episodes_that_ask_ray_for_more_than_it_has_are_refused_at_once(tmp_path: Path) -> None:
+def test_episodes_that_ask_ray_for_more_than_it_has_are_one_sentence_before_any_work(tmp_path: Path) -> None:
     result = run(*EVALUATION, '--engine', 'ray', '--jobs', '1', '--threads', '2', '--output', str(tmp_path / 'e'))
     assert result.returncode == 2, result.stderr[-2000:]
-    assert result.stderr.strip().splitlines()[-1] == (
-        'asr_evaluate: Each episode asks Ray for 2 CPUs and 0 GPUs, but the Ray cluster has 1 CPUs and 0 GPUs.')
+    assert result.stderr.strip().splitlines() == [
+        'asr_evaluate: Each episode asks Ray for 2 CPUs and 0 GPUs, but the Ray cluster has 1 CPUs and 0 GPUs.']
+    assert not (tmp_path / 'e').exists()

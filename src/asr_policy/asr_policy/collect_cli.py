@@ -133,9 +133,10 @@ def collect_as_tasks(args: argparse.Namespace, work: list[Episode], *, jobs: int
     print(f'{len(todo)} episodes {where} of {threads} threads' + (f' ({len(done)} done already)' if done else ''),
           flush=True)
     task = collect_shipped if shipped else collect_episode
+    outcomes = run_tasks(task, todo, engine=args.engine, processes=jobs, threads=threads, retries=args.retries,
+                         address=args.ray_address)
     with EpisodeBar(len(work), done=len(done)) as bar:
-        for outcome in run_tasks(task, todo, engine=args.engine, processes=jobs, threads=threads,
-                                 retries=args.retries, address=args.ray_address):
+        for outcome in outcomes:
             line = land(outcome, shipped=shipped)
             progress.append({'id': line['bag'], **line})
             bar.update(failed=bool(outcome.error))

@@ -55,9 +55,9 @@ def run_tasks(function: Callable, items: Iterable, *, engine: Engine, processes:
               retries: int = 2, address: str | None = None, gpus: float = 0.0) -> Iterator[Outcome]:
     """One ``Outcome`` per item of ``items`` as each ends (any order); see the module's docstring."""
     items = list(items)
-    if engine is Engine.RAY:
-        return _on_ray(function, items, threads=threads, retries=retries, address=address, cpus=processes,
-                       gpus=gpus)
+    if engine is Engine.RAY:  # started at once: a bad address or too few CPUs is one sentence before any work
+        ray = _start_ray(address=address, cpus=processes, threads=threads, gpus=gpus)
+        return _on_ray(ray, function, items, threads=threads, retries=retries, gpus=gpus)
     return _in_processes(function, items, processes=processes, threads=threads, retries=retries)
 
 
@@ -198,21 +198,33 @@ def _check_feasible(resources: dict, *, threads: int, gpus: float) -> None:
                           f"{resources.get('CPU', 0):g} CPUs and {resources.get('GPU', 0):g} GPUs.")
 
 
-def _on_ray(function: Callable, items: list, *, threads: int, retries: int, address: str | None, cpus: int,
-            gpus: float) -> Iterator[Outcome]:
+def _start_ray(*, address: str | None, cpus: int, threads: int, gpus: float):
+    """Start a local Ray instance or join ``address``, or say in one sentence why not; the ``ray`` module."""
     if address is None:
         os.environ.setdefault(*RAY_LOOPBACK_ONLY)
     import ray  # noqa: PLC0415 - only the Ray engine needs it
 
-    if address is None:  # this machine: its workers import what this process can (sys.path, not only PYTHONPATH)
-        paths = {'env_vars': {'PYTHONPATH': os.pathsep.join(p for p in sys.path if p)}}
-        ray.init(address='local', num_cpus=cpus, num_gpus=0 if gpus == 0 else None, include_dashboard=False,
-                 log_to_driver=False, configure_logging=False, runtime_env=paths)  # 'local': never a running one
-    else:
-        ray.init(address=address, log_to_driver=False, configure_logging=False)
-    running = {}
+    try:
+        if address is None:  # this machine: its workers import what this process can (sys.path, not only PYTHONPATH)
+            paths = {'env_vars': {'PYTHONPATH': os.pathsep.join(p for p in sys.path if p)}}
+            ray.init(address='local', num_cpus=cpus, num_gpus=0 if gpus == 0 else None, include_dashboard=False,
+                     log_to_driver=False, configure_logging=False, runtime_env=paths)  # 'local': never a running one
+        else:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+    except ConnectionError as exc:  # no cluster at that address
+        raise ConfigError(f"Cannot join a Ray cluster at '{address}' ({str(exc).strip().splitlines()[0]}); start "
+                          "one with 'ray start --head', or leave out --ray-address for a local instance.") from None
     try:
         _check_feasible(ray.cluster_resources(), threads=threads, gpus=gpus)
+    except ConfigError:
+        ray.shutdown()
+        raise
+    return ray
+
+
+def _on_ray(ray, function: Callable, items: list, *, threads: int, retries: int, gpus: float) -> Iterator[Outcome]:
+    running = {}
+    try:
         task = ray.remote(_in_ray_worker).options(num_cpus=threads, num_gpus=gpus, max_retries=retries,
                                                   retry_exceptions=True)
         running = {task.remote(function, threads, item): item for item in items}

@@ -112,9 +112,10 @@ def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path
              ) if args.engine is Engine.RAY else f'on {processes} processes'
     print(f'{what} {where} of {threads} threads' + (f', {len(work) - len(todo)} done already' if done else ''),
           flush=True)
+    outcomes = run_tasks(run_job, todo, engine=args.engine, processes=processes, threads=threads,
+                         retries=args.retries, address=args.ray_address, gpus=gpus)
     with EpisodeBar(len(work), done=len(work) - len(todo)) as bar:
-        for outcome in run_tasks(run_job, todo, engine=args.engine, processes=processes, threads=threads,
-                                 retries=args.retries, address=args.ray_address, gpus=gpus):
+        for outcome in outcomes:
             key = episode_id(outcome.item)
             progress.append({'id': key, 'error': outcome.error, 'tries': outcome.tries} if outcome.error
                             else {'id': key, **outcome.result._asdict()})
