@@ -22,7 +22,7 @@ from asr_policy.episode_bag import EpisodeBag
 from asr_policy.headless import load_settings, run_episode
 from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
 from asr_policy.progress import EpisodeBar, ProgressLog
-from asr_policy.workers import add_worker_arguments, jobs_of, threads_of
+from asr_policy.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -128,13 +128,11 @@ def collect_as_tasks(args: argparse.Namespace, work: list[Episode], *, jobs: int
     for episode in todo:  # with --resume: a bag the log does not list as done is not this run's to overwrite
         check_new_bag_folder(episode.bag)
     threads, shipped = threads_of(args, jobs), args.engine is Engine.RAY
-    where = ('on Ray at ' + args.ray_address if args.ray_address else f'on a local Ray instance of {jobs} CPUs'
-             ) if shipped else f'on {jobs} processes'
-    print(f'{len(todo)} episodes {where} of {threads} threads' + (f' ({len(done)} done already)' if done else ''),
-          flush=True)
+    print(f'{len(todo)} episodes {engine_place(args, jobs)} of {threads} threads'
+          + (f' ({len(done)} done already)' if done else ''), flush=True)
     task = collect_shipped if shipped else collect_episode
     outcomes = run_tasks(task, todo, engine=args.engine, processes=jobs, threads=threads, retries=args.retries,
-                         address=args.ray_address)
+                         address=args.ray_address, gpus=gpus_of(args.param))
     with EpisodeBar(len(work), done=len(done)) as bar:
         for outcome in outcomes:
             line = land(outcome, shipped=shipped)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError, EpisodesFailed
-from asr_policy.engines import Engine, run_tasks
+from asr_policy.engines import run_tasks
 from asr_policy.evaluation import (
     BASELINES,
     LEARNED_METHODS,
@@ -27,7 +27,7 @@ from asr_policy.evaluation import (
 )
 from asr_policy.evaluation_dds import run_jobs_over_dds
 from asr_policy.progress import EpisodeBar, ProgressLog
-from asr_policy.workers import add_worker_arguments, gpus_of, jobs_of, threads_of
+from asr_policy.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -108,10 +108,8 @@ def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path
     done = progress.succeeded()
     todo = [job for job in work if episode_id(job) not in done]
     threads, gpus = threads_of(args, processes), gpus_of(list(work[0].overrides))
-    where = (f'on Ray at {args.ray_address}' if args.ray_address else f'on a local Ray instance of {processes} CPUs'
-             ) if args.engine is Engine.RAY else f'on {processes} processes'
-    print(f'{what} {where} of {threads} threads' + (f', {len(work) - len(todo)} done already' if done else ''),
-          flush=True)
+    print(f'{what} {engine_place(args, processes)} of {threads} threads'
+          + (f', {len(work) - len(todo)} done already' if done else ''), flush=True)
     outcomes = run_tasks(run_job, todo, engine=args.engine, processes=processes, threads=threads,
                          retries=args.retries, address=args.ray_address, gpus=gpus)
     with EpisodeBar(len(work), done=len(work) - len(todo)) as bar:

@@ -88,3 +88,10 @@ def gpus_of(overrides: list[str]) -> float:
     """GPUs a Ray task declares: one when the settings put the mapper or the policy on CUDA, else none."""
     devices = [o.split(':=', 1)[1] for o in overrides if o.startswith(('mapping:device:=', 'policy:device:='))]
     return 1.0 if any(d.startswith('cuda') for d in devices) else 0.0
+
+
+def engine_place(args: argparse.Namespace, jobs: int) -> str:
+    """Where the episodes run, for the commands' first line: 'on 2 processes', 'on a local Ray instance of 2 CPUs'."""
+    if args.engine is not Engine.RAY:
+        return f'on {jobs} processes'
+    return f'on Ray at {args.ray_address}' if args.ray_address else f'on a local Ray instance of {jobs} CPUs'
