@@ -11,7 +11,8 @@ SRC = Path(__file__).resolve().parents[1] / 'src'
 # (asr_map_refine only for a bag that names a simulated scene; it refines a real robot's without).
 SIMULATOR_TOOLS = {'asr_mapping/evaluation.py', 'asr_mapping/coverage.py', 'asr_mapping/metrics_cli.py',
                    'asr_mapping/refine_cli.py', 'asr_policy/evaluation_dds.py',
-                   'asr_policy/headless.py', 'asr_policy/evaluation.py', 'asr_policy/evaluate_cli.py',
+                   'asr_policy/headless.py', 'asr_policy/headless_cli.py', 'asr_policy/evaluation.py',
+                   'asr_policy/evaluate_cli.py',
                    'asr_policy/collect_cli.py', 'asr_policy/report.py', 'asr_policy/report_cli.py'}
 
 

@@ -16,6 +16,7 @@ class Param(NamedTuple):
 
     default: Any
     doc: str
+    dynamic_typing: bool = False  # take a value of another type than the default's (converted by the node)
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -41,11 +42,17 @@ def help_text(*, executable: str, summary: str, params: Mapping[str, Param]) -> 
 
 
 def declare(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:
-    """Declare every parameter on ``node``, with its description, and return the values it was given."""
+    """Declare every parameter on ``node``, with its description, and return the values it was given.
+
+    An empty-list default would fix the type to a byte array, so such a parameter is
+    dynamically typed (it takes a list of numbers), as is one that asks for it.
+    """
     from rcl_interfaces.msg import ParameterDescriptor  # noqa: PLC0415 - a message class; the table stays importable without ROS
 
-    return {name: node.declare_parameter(name, p.default, ParameterDescriptor(name=name, description=p.doc)).value
-            for name, p in params.items()}
+    def descriptor(name: str, p: Param) -> ParameterDescriptor:
+        return ParameterDescriptor(name=name, description=p.doc, dynamic_typing=p.dynamic_typing or p.default == [])
+
+    return {name: node.declare_parameter(name, p.default, descriptor(name, p)).value for name, p in params.items()}
 
 
 def current(node: Any, params: Mapping[str, Param]) -> dict[str, Any]:

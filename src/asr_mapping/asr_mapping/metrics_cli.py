@@ -22,6 +22,7 @@ from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, sample_test_views
 from asr_mapping.ply import read_ply
+from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_options_of
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
@@ -34,9 +35,10 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--bag', type=Path,
                         help="the episode's bag: names the scene and seed, and its camera poses are "
                              'kept 0.3 m from every test view')
-    parser.add_argument('--scene', help=f'built-in scene or mesh file (default: the bag\'s, else {DEFAULT_SCENE})')
     parser.add_argument('--seed', type=int, help="the scene's seed (default: the bag's, else 0)")
-    parser.add_argument('--up-axis', default='z', help='up axis of a mesh file (default z)')
+    add_scene_arguments(parser, default=None, scene_help=f"built-in scene or mesh file (default: the bag's, else "
+                                                         f'{DEFAULT_SCENE}); a mesh file takes the options the '
+                                                         'episode ran with')
     parser.add_argument('--views', type=int, default=100, help='test views (default 100)')
     parser.add_argument('--view-seed', type=int, default=7, help='seed of the test views (default 7)')
     parser.add_argument('--width', type=int, default=64, help='test image size (default 64x64, 60x60 degrees)')
@@ -64,7 +66,7 @@ def run(args: argparse.Namespace) -> dict:
     episode = read_episode(args.bag) if args.bag else Episode(None, None, np.zeros((0, 3)))
     name = args.scene or episode.scene or DEFAULT_SCENE
     seed = args.seed if args.seed is not None else (episode.seed if episode.seed is not None else 0)
-    scene = load_scene(name, seed=seed, up_axis=args.up_axis)
+    scene = load_scene(name, seed=seed, mesh=mesh_options_of(args))
     lpips = Lpips.from_files(args.lpips_trunk, args.lpips_heads) if args.lpips_trunk else None
     views = sample_test_views(scene.free_space, args.views, seed=args.view_seed,
                               trajectory=episode.positions if len(episode.positions) else None)

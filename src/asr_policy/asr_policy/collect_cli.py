@@ -23,6 +23,7 @@ from asr_policy.headless import load_settings, run_episode
 from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
 from asr_policy.progress import EpisodeBar, ProgressLog
 from asr_policy.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
+from asr_sim_bridge.scene_arguments import add_scene_arguments, check_scene, mesh_overrides
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
@@ -32,7 +33,9 @@ def _parser() -> argparse.ArgumentParser:
         epilog='Episode k runs on training scene k of the family (seeds 0, 1, ...) with policy and sampling seed k. '
                'e.g. asr_collect --episodes 500 --scene apartment --output bags/dataset')
     parser.add_argument('--episodes', type=int, required=True, help='how many episodes (bags)')
-    parser.add_argument('--scene', default='apartment', choices=BUILTIN_SCENES, help='built-in scene family')
+    add_scene_arguments(parser, default='apartment', scene_help=f"built-in scene family ({', '.join(BUILTIN_SCENES)}; "
+                                                                'episode k on its training scene k) or a mesh file '
+                                                                '(every episode on it, policy seed k)')
     parser.add_argument('--first', type=int, default=0, help='index of the first training scene')
     parser.add_argument('--policy', default='activegs', help='the expert (default activegs)')
     parser.add_argument('--epsilon', type=float, default=0.1, help='exploration noise: share of random decisions')
@@ -180,6 +183,8 @@ def collect(args: argparse.Namespace) -> None:
     jobs = jobs_of(args)
     if args.episodes < 1 or not 0.0 <= args.epsilon <= 1.0:
         raise ConfigError('--episodes must be at least 1 and --epsilon within [0, 1].')
+    check_scene(args.scene)
+    args.param = mesh_overrides(args) + args.param
     work = episodes_of(args)
     if args.over_dds:
         for episode in work:

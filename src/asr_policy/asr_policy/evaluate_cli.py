@@ -22,28 +22,33 @@ from asr_policy.evaluation import (
     check_jobs,
     episode_id,
     jobs,
+    mesh_scene_notes,
     run_job,
     write_tables,
 )
 from asr_policy.evaluation_dds import run_jobs_over_dds
 from asr_policy.progress import EpisodeBar, ProgressLog
 from asr_policy.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
+from asr_sim_bridge.scene_arguments import add_scene_arguments, check_scene, mesh_overrides
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='asr_evaluate', description=__doc__,
-        epilog='Scenes are the held-out test family of a built-in scene (seeds from 1000000 on). '
-               'e.g. asr_evaluate --scene two_room --scenes 5 --seeds 3 --output results/two_room')
+        epilog='Scenes are the held-out test family of a built-in scene (seeds from 1000000 on), or one mesh file. '
+               'e.g. asr_evaluate --scene two_room --scenes 5 --seeds 3 --output results/two_room; '
+               'asr_evaluate --scene site.obj --up-axis y --seeds 3 --output results/site')
     parser.add_argument('--methods', nargs='+', default=list(BASELINES),
                         help=f"policies to compare, of {', '.join(METHODS)} (default: the baselines)")
     parser.add_argument('--checkpoints', type=Path, default=None,
                         help=f"folder of the learned methods' model files, <method>.pt "
                              f"({', '.join(f'{m}.pt' for m in LEARNED_METHODS)}; default: the package's shipped "
                              'checkpoints folder)')
-    parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES, help='built-in scene family')
-    parser.add_argument('--scenes', type=int, default=5, help='held-out test scenes of that family')
+    add_scene_arguments(parser, default='two_room', scene_help=f"built-in scene family ({', '.join(BUILTIN_SCENES)}) "
+                                                               'or a mesh file (.ply, .obj, .glb, .gltf)')
+    parser.add_argument('--scenes', type=int, help='held-out test scenes of a built-in family (default 5; a mesh file '
+                                                   'is one scene)')
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
     parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
@@ -64,21 +69,24 @@ def evaluate(args: argparse.Namespace) -> None:
     if unknown:
         raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
     jobs_wanted = jobs_of(args)
-    if min(args.scenes, args.seeds, args.views) < 1:
+    scene_seeds = scene_seeds_of(args)
+    if min(args.seeds, args.views) < 1:
         raise ConfigError('--scenes, --seeds and --views must be at least 1.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
-    overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + args.param
+    overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + mesh_overrides(args) + args.param
     lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
-    work = jobs(args.methods, scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
+    work = jobs(args.methods, scene=args.scene, scene_seeds=scene_seeds,
                 run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
                 checkpoints=args.checkpoints)
     check_jobs(work)  # a learned method's missing or unfit model file, before any episode
+    for note in mesh_scene_notes(work[0]):  # an unusable mesh file, before any episode
+        print(note, flush=True)
     if args.resume and args.output is None:
         raise ConfigError('--resume goes on with the evaluation in --output; give its folder.')
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
-    what = (f'{len(work)} episodes ({len(args.methods)} methods x {args.scenes} {args.scene} test scenes x '
-            f'{args.seeds} seeds)')
+    scenes = f'{len(scene_seeds)} {args.scene} test scenes' if args.scene in BUILTIN_SCENES else f"'{args.scene}'"
+    what = f'{len(work)} episodes ({len(args.methods)} methods x {scenes} x {args.seeds} seeds)'
     if args.over_dds:
         print(f'{what} over DDS, one node graph per method (bags, maps and logs in {output / "over_dds"})')
         with EpisodeBar(len(work)) as bar:
@@ -99,6 +107,19 @@ def evaluate(args: argparse.Namespace) -> None:
         raise EpisodesFailed(f"{len(failed)} of {len(work)} episodes failed ({failed[0]['id']}: {failed[0]['error']}) "
                              f"and are left out of the tables; {output / 'failed.json'} lists each, and --resume "
                              'runs them again.')
+
+
+def scene_seeds_of(args: argparse.Namespace) -> list[int]:
+    """The held-out test seeds of a built-in family, or the one seed (0) of a mesh file."""
+    check_scene(args.scene)
+    if args.scene not in BUILTIN_SCENES:
+        if args.scenes not in (None, 1):
+            raise ConfigError(f"a mesh file is one scene: --scenes {args.scenes} applies to built-in families only.")
+        return [0]
+    count = 5 if args.scenes is None else args.scenes
+    if count < 1:
+        raise ConfigError('--scenes, --seeds and --views must be at least 1.')
+    return [seed_for(SeedFamily.TEST, i) for i in range(count)]
 
 
 def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path, processes: int,

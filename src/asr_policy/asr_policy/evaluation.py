@@ -24,6 +24,9 @@ from asr_common.launch_description import package_share
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import Settings, episode_policy, load_settings, run_episode
 from asr_policy.policies import LEARNED, PolicyName
+from asr_sim_bridge.params import bridge_config
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
+from asr_sim_bridge.sim.world import load_scene
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
            'depth_mae', 'coverage', 'completeness', 'decision_time')
@@ -134,6 +137,15 @@ def check_jobs(all_jobs: Iterable[Job]) -> None:
             if wanted[what] is not None and value != wanted[what]:
                 raise ConfigError(f"Method '{job.method}' needs a model trained {_with(wanted[what])} {what}, "
                                   f"but '{model}' was trained {_with(value)} it.")
+
+
+def mesh_scene_notes(job: Job) -> tuple[str, ...]:
+    """Load a job's mesh-file scene once, so that an unusable file is refused before any episode; what loading
+    it repaired or changed (nothing for a built-in scene)."""
+    if job.scene in BUILTIN_SCENES:
+        return ()
+    bridge = job_settings(job).sim_bridge
+    return load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh).notes
 
 
 def _with(flag: bool) -> str:

@@ -37,13 +37,14 @@ def run_jobs_over_dds(all_jobs: list[Job], *, folder: Path,
 
 def _row(job: Job, outcome: DdsOutcome) -> EpisodeRow:
     from asr_mapping.ply import read_ply  # noqa: PLC0415 - torch, only once there is a map to read
+    from asr_sim_bridge.params import bridge_config  # noqa: PLC0415
     from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
     maps = [f for f in outcome.map_files if f.suffix == '.ply']
     if not maps:
         raise AsrError(f"Episode '{outcome.result.episode_id}' left no saved map; see {outcome.bag.parent}/launch.log.")
     topics = _read(outcome.bag)
     bridge = job_settings(job).sim_bridge
-    scene = load_scene(bridge['scene'], seed=bridge['seed'], up_axis=bridge['up_axis'])
+    scene = load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh)
     last = topics[TOPICS[2]][-1]
     facts = EpisodeFacts(frames=outcome.result.frames_used, terminal=outcome.result.terminal,
                          path_length=last.path_length, records=topics[TOPICS[1]],

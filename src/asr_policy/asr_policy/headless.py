@@ -241,13 +241,16 @@ class _Episode:
 
 
 def run_episode(settings: Settings, *, sink: Sink, on_frame: Callable[[int, int], None] | None = None,
-                policy: Policy | None = None) -> EpisodeSummary:
+                policy: Policy | None = None, on_scene: Callable[[Scene], None] | None = None) -> EpisodeSummary:
     """One episode until the graph offers no reachable viewpoint, the budget is spent or the robot stalls.
 
     ``policy``: ``episode_policy(settings)``, made by the caller to refuse bad settings early (made here if None).
+    ``on_scene`` is told the scene once it is loaded, before the first frame (to log its notes).
     """
     started = time.perf_counter()
     episode = _Episode(settings, sink, on_frame, policy if policy is not None else episode_policy(settings))
+    if on_scene is not None:
+        on_scene(episode.bridge.scene)
     end = episode.run()
     folder = settings.policy['map_directory']
     map_files = episode.save_map(folder) if folder else []

@@ -17,6 +17,7 @@ from asr_common.threads import limit_threads, resolve
 from asr_mapping.coverage import Coverage, frames_coverage
 from asr_policy.episode_bag import EpisodeBag, NoBag
 from asr_policy.headless import EpisodeSummary, Settings, episode_policy, load_settings, run_episode
+from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_overrides
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -24,7 +25,7 @@ def _parser() -> argparse.ArgumentParser:
         prog='asr_headless', description=__doc__,
         epilog='Settings come from the installed YAML files of sim_bridge, mapping, skeleton and policy; '
                'e.g. asr_headless --scene two_room --param mapping:iterations:=1 --output bags/two_room')
-    parser.add_argument('--scene', help='built-in scene or mesh file (sim_bridge:scene)')
+    add_scene_arguments(parser, default=None, scene_help='built-in scene or mesh file (sim_bridge:scene)')
     parser.add_argument('--seed', type=int, help='scene seed (sim_bridge:seed)')
     parser.add_argument('--policy', help='activegs, nearest_frontier, random or learned (policy:policy; learned '
                                          'needs policy:checkpoint)')
@@ -45,7 +46,8 @@ def overrides_of(args: argparse.Namespace) -> list[str]:
     """The shorthand options as NODE:NAME:=VALUE overrides, before the explicit --param ones."""
     shorthands = [('sim_bridge:scene', args.scene), ('sim_bridge:seed', args.seed), ('policy:policy', args.policy),
                   ('policy:seed', args.policy_seed), ('sim_bridge:frame_budget', args.budget)]
-    return [f'{name}:={value}' for name, value in shorthands if value is not None] + list(args.param)
+    return ([f'{name}:={value}' for name, value in shorthands if value is not None] + mesh_overrides(args)
+            + list(args.param))
 
 
 def summary_dict(summary: EpisodeSummary, coverage: Coverage) -> dict:
@@ -85,7 +87,8 @@ def run(args: argparse.Namespace) -> EpisodeSummary:
             bars.append(tqdm(total=budget, desc='frames', unit='frame'))
         bars[0].update(frames - bars[0].n)
     try:
-        summary = run_episode(settings, sink=sink, on_frame=on_frame, policy=policy)
+        summary = run_episode(settings, sink=sink, on_frame=on_frame, policy=policy,
+                              on_scene=lambda scene: print(*scene.notes, sep='\n', file=sys.stderr))
     finally:
         sink.close()
         for bar in bars:

@@ -9,6 +9,7 @@ from pathlib import Path
 from asr_common.cli import run_command
 from asr_common.errors import BagError
 from asr_policy.report import completeness_curve, coverage_curve, episode_lines, plot_report, read_trace
+from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_options_of
 from asr_sim_bridge.sim.world import load_scene
 
 
@@ -16,9 +17,10 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='asr_episode_report', description=__doc__)
     parser.add_argument('bag', type=Path, help='episode bag folder')
     parser.add_argument('--output', type=Path, help='PNG to write (default: <bag>_report.png beside the bag)')
-    parser.add_argument('--scene', help="scene for completeness (default: the bag's episode_status)")
     parser.add_argument('--seed', type=int, help="scene seed (default: the bag's)")
-    parser.add_argument('--up-axis', default='z', help='up axis of a mesh-file scene')
+    add_scene_arguments(parser, default=None, scene_help="scene for completeness (default: the bag's "
+                                                         'episode_status); a mesh file takes the options the episode '
+                                                         'ran with')
     parser.add_argument('--no-completeness', action='store_true',
                         help="leave out the completeness and frames' coverage curves (no scene needed)")
     return parser
@@ -31,7 +33,8 @@ def report(args: argparse.Namespace) -> None:
     curve = coverage = None
     if not args.no_completeness:
         name = args.scene or trace.status.scene
-        scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed, up_axis=args.up_axis)
+        scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed,
+                           mesh=mesh_options_of(args))
         curve = completeness_curve(trace, scene)
         coverage = coverage_curve(trace, scene)
     output = args.output or args.bag.parent / f'{args.bag.name}_report.png'

@@ -46,7 +46,7 @@ class BridgeCore:
 
     @staticmethod
     def _world(config: BridgeConfig) -> tuple:
-        scene = load_scene(config.scene, seed=config.seed, up_axis=config.up_axis)
+        scene = load_scene(config.scene, seed=config.seed, mesh=config.mesh)
         return (scene, *make_world(config, scene))
 
     def stamp(self):

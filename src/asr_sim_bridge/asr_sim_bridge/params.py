@@ -9,6 +9,7 @@ from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, mount_from
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param
 from asr_sim_bridge.frame_messages import Frames
+from asr_sim_bridge.sim.mesh_files import mesh_options
 from asr_sim_bridge.sim.world import BridgeConfig
 
 DEPTH_ENCODINGS = ('16UC1', '32FC1')
@@ -16,7 +17,12 @@ DEPTH_ENCODINGS = ('16UC1', '32FC1')
 PARAMS = {
     'scene': Param('apartment', 'built-in scene (two_room, apartment, two_storey) or a .ply/.obj/.glb file'),
     'seed': Param(0, 'scene seed; seeds from 1000000 on are the held-out test family'),
-    'up_axis': Param('z', 'up axis of a mesh file: x, y, z, -x, -y or -z'),
+    'up_axis': Param('z', 'up axis of a mesh file: x, y, z, -x, -y or -z', dynamic_typing=True),
+    'free_space_resolution': Param(0.1, "metres per free-space voxel of a mesh file (coarsened, with a log line, "
+                                        'where the grid would pass 33.5 million voxels)'),
+    'start_position': Param([], 'x y z of the start in a mesh file, after the up-axis turn ([]: a clear spot '
+                                'camera_height above the ground near the centre)'),
+    'bounds': Param([], 'x0 y0 z0 x1 y1 z1: explore only this box of a mesh file ([]: its extent plus 1 m)'),
     'camera_profile': Param('sim', 'sim (512x512, 60x60 deg, 0.3-4 m) or azure_kinect (720P bgra8, 0.5-3.86 m)'),
     'width': Param(0, 'image width of the sim profile (0: 512)'),
     'height': Param(0, 'image height of the sim profile (0: 512)'),
@@ -67,11 +73,15 @@ PARAMS = {
 
 def bridge_config(p: dict[str, Any]) -> BridgeConfig:
     """What the bridge simulates, from its parameter values."""
-    return BridgeConfig(scene=p['scene'], seed=p['seed'], up_axis=p['up_axis'], camera_profile=p['camera_profile'],
+    reach = ground_reach.ground_reach(p)
+    up_axis = 'y' if p['up_axis'] is True else p['up_axis']  # ROS reads a bare -p up_axis:=y as YAML 1.1's true
+    mesh = mesh_options(up_axis=up_axis, free_space_resolution=p['free_space_resolution'],
+                        start_position=p['start_position'], bounds=p['bounds'], start_height=reach.camera_height)
+    return BridgeConfig(scene=p['scene'], seed=p['seed'], camera_profile=p['camera_profile'],
                         width=p['width'], height=p['height'], depth_noise=p['depth_noise'],
                         motion_profile=p['motion_profile'], mode=p['mode'], step=p['step'],
                         frame_budget=p['frame_budget'], turn_step=p['turn_step'],
-                        reach=ground_reach.ground_reach(p))
+                        reach=reach, mesh=mesh)
 
 
 def frames_config(p: dict[str, Any]) -> Frames:

@@ -57,6 +57,12 @@ class SimBridge(Node):
         self.get_logger().info(f"Scene '{core.scene.name}' (seed {p['seed']}), camera {core.camera.model.name}, "
                                f'{core.robot.mode.value} robot, {core.robot.frame_budget}-frame budget'
                                + (f' ({core.robot.reach.describe()})' if p['mode'] == 'ground' else ''))
+        self._log_notes()
+
+    def _log_notes(self) -> None:
+        """What loading a mesh-file scene repaired or changed."""
+        for note in self.core.scene.notes:
+            self.get_logger().info(note)
 
     def on_stop(self, _executor) -> None:
         """Frames still in flight to a slower subscriber (the recorder) are delivered before exit, within the
@@ -66,6 +72,7 @@ class SimBridge(Node):
             self.get_logger().warning('Not every subscriber acknowledged the last frames before shutdown')
 
     def _on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
+        scene = self.core.scene
         refused = self.core.reset(request)
         if refused:
             response.success, response.message = False, refused
@@ -74,6 +81,8 @@ class SimBridge(Node):
         self._first_frame_due = True
         response.success, response.message, response.status = True, 'episode reset', self.core.status()
         self.get_logger().info(f"Episode '{self.core.episode_id}' on '{self.core.scene.name}' seed {request.seed}")
+        if self.core.scene is not scene:
+            self._log_notes()
         return response
 
     def _on_budget(self, _request, response: GetFrameBudget.Response) -> GetFrameBudget.Response:

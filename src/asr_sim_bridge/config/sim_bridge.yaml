@@ -7,6 +7,9 @@
 sim_bridge:
   ros__parameters:
     up_axis: "z"                # of a mesh file (Habitat GLB: "y")
+    free_space_resolution: 0.1  # metres per free-space voxel of a mesh file; coarsened (logged) past 33.5 M voxels
+    start_position: []          # x y z in a mesh file after the up-axis turn; []: camera_height above the ground near the centre
+    bounds: []                  # x0 y0 z0 x1 y1 z1: explore only this box of a mesh file; []: its extent plus 1 m
     camera_profile: "sim"       # sim: 512x512 60x60 deg 0.3-4 m; azure_kinect: 1280x720 bgra8 0.5-3.86 m
     width: 0                    # sim profile image size (0: 512)
     height: 0

@@ -204,7 +204,7 @@ def test_glb_y_up_turns_to_z_up_and_keeps_its_texture(tmp_path: Path, plain_firs
     np.testing.assert_allclose(scene.bounds, [[0, 0, 0], [4, 4, 2]], atol=1e-6)
     assert isinstance(scene.colour, TexturedMaterials)
     np.testing.assert_allclose(floor_colours(scene, list(FLOOR_SPOTS)), list(FLOOR_SPOTS.values()), atol=1e-6)
-    np.testing.assert_allclose(scene.start_pose.position, [2, 2, 1])
+    assert_ground_start(scene, centre=(2.0, 2.0), floor=0.0)
     assert scene.name == 'habitat_room'
 
 
@@ -258,10 +258,18 @@ def test_free_space_does_not_leak_through_a_wall_on_a_voxel_face(tmp_path: Path)
     assert not scene.free_space.contains(np.array([[3.0, 1.0, 1.0], [2.2, 1.0, 1.0]])).any()
 
 
-def test_default_start_is_the_centre_of_the_bounds(tmp_path: Path) -> None:
+def assert_ground_start(scene: Scene, *, centre: tuple[float, float], floor: float, height: float = 1.2) -> None:
+    """The start is a voxel centre about ``height`` above the floor, in the column nearest ``centre``."""
+    start, resolution = scene.start_pose.position, scene.free_space.resolution
+    assert np.all(np.abs(start[:2] - centre) <= resolution / 2 + 1e-9), start
+    assert abs(start[2] - (floor + height)) <= resolution, start
+    assert scene.free_space.contains(start).all()
+
+
+def test_default_start_is_camera_height_above_the_floor_near_the_centre(tmp_path: Path) -> None:
     path = write_mesh(tmp_path / 'room.ply', box_mesh((-1, 2, 0), (5, 6, 3)))
     scene = load_mesh_scene(path, free_space_resolution=0.2)
-    np.testing.assert_allclose(scene.start_pose.position, [2.0, 4.0, 1.5])
+    assert_ground_start(scene, centre=(2.0, 4.0), floor=0.0)
     np.testing.assert_allclose(scene.start_pose.rotation, camera_pose(np.zeros(3), yaw=0.0).rotation)
     assert scene.free_space.contains(scene.start_pose.position).all()
     assert (scene.name, scene.seed, scene.rooms, scene.doors) == ('room', None, (), ())
@@ -306,14 +314,15 @@ def test_mesh_without_triangles_is_refused(tmp_path: Path, name: str, content: s
         load_mesh_scene(tmp_path / name)
 
 
-def test_obj_with_quads_is_refused_since_open3d_drops_them(tmp_path: Path) -> None:
+def test_obj_quads_are_triangulated_where_open3d_would_drop_them(tmp_path: Path) -> None:
     corners = box_corners((0, 0, 0), (2, 2, 2))
     lines = [f'v {x} {y} {z}' for x, y, z in corners] + ['f 1 2 4 3', 'f 5 6 8 7']
     lines += [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['walls']]
     (tmp_path / 'quads.obj').write_text('\n'.join(lines) + '\n')
-    message = r"'.*quads\.obj': Open3D drops 2 of its 10 faces, .*; triangulate it first\."
-    with pytest.raises(SceneError, match=message):
-        load_mesh_scene(tmp_path / 'quads.obj')
+    scene = load_mesh_scene(tmp_path / 'quads.obj', free_space_resolution=0.25)
+    assert len(scene.mesh.triangles) == 12
+    assert scene.notes[0].endswith("quads.obj': 2 polygons triangulated.")
+    cast(scene, np.array([[1.0, 1.0, 1.0]] * 2), np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]))  # floor and ceiling
 
 
 def test_invalid_up_axis_is_refused(tmp_path: Path) -> None:
@@ -322,7 +331,7 @@ def test_invalid_up_axis_is_refused(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(('start', 'reason'), [
-    ((9.0, 1.0, 1.0), 'outside the mesh bounds'), ((2.0, 1.0, 1.0), 'within 0.05 m of the surface'),
+    ((9.0, 1.0, 1.0), 'outside the free-space grid'), ((2.0, 1.0, 1.0), 'within 0.05 m of the surface'),
 ])
 def test_start_position_not_in_free_space_is_refused(tmp_path: Path, start: tuple[float, ...], reason: str) -> None:
     message = rf'Start position \(.*\) of mesh file .* is not in free space: it .*{reason}'

@@ -6,6 +6,7 @@ import numpy as np
 import open3d as o3d
 import pytest
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from asr_common.errors import SceneError
 from asr_sim_bridge.sim.builtin_scenes import (
@@ -79,3 +80,20 @@ def test_observable_surface_leaves_out_what_free_space_cannot_see() -> None:
     assert inside.mean() < 0.8  # the outer faces of the shell are a good part of the mesh
     assert np.all((observable >= low) & (observable <= high))  # and none of them is observable
     assert (observable[:, 2] < 0.01).mean() > 0.05  # the floor is, seen from above
+
+
+@pytest.mark.parametrize('name', ['two_room', 'apartment'])
+def test_the_border_voxels_hold_the_nearest_free_voxel_of_every_point_near_the_surface(name: str) -> None:
+    """observable_surface_points looks up only the free voxels near a blocked one (the open air of a site is
+    most of its grid): for points up to the reach off the surface, or in solids, the answer is the same."""
+    scene = builtin_scene(name, 0)
+    free, reach = scene.free_space, 0.3
+    o3d.utility.random.seed(3)
+    cloud = scene.mesh.sample_points_uniformly(number_of_points=20_000, use_triangle_normal=True)
+    points, normals = np.asarray(cloud.points), np.asarray(cloud.normals)
+    queries = np.concatenate([points + reach * normals, points - reach * normals, points])
+    border, every = free.border_centres(within=reach), free.centres()
+    assert len(border) < len(every)
+    nearest_border = cKDTree(border).query(queries)[0]
+    nearest = cKDTree(every).query(queries)[0]
+    np.testing.assert_allclose(nearest_border, nearest, atol=1e-9)

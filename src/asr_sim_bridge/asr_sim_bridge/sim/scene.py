@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 import open3d as o3d
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 if TYPE_CHECKING:
@@ -47,6 +48,15 @@ class FreeSpace(NamedTuple):
         """World centres (N, 3) of the free voxels."""
         return self.origin + (np.argwhere(self.free) + 0.5) * self.resolution
 
+    def border_centres(self, *, within: float) -> np.ndarray:
+        """Centres of the free voxels up to ``within`` metres (plus three voxels) from a blocked voxel or the
+        grid's edge: for any point at most ``within`` off the surface, or outside free space, the nearest
+        free voxel centre is among them, and the open air of a large site is left out."""
+        layers = int(np.ceil(within / self.resolution)) + 3
+        blocked = ndimage.binary_dilation(~self.free, structure=np.ones((3, 3, 3), bool), iterations=layers,
+                                          border_value=1)
+        return self.origin + (np.argwhere(self.free & blocked) + 0.5) * self.resolution
+
 
 class Scene(NamedTuple):
     """Everything the simulator and the evaluation need to know about one scene."""
@@ -59,6 +69,8 @@ class Scene(NamedTuple):
     start_pose: Pose
     rooms: tuple[Box, ...]  # room interiors of built-in scenes; empty for mesh files
     doors: tuple[Box, ...]  # door and stairwell openings of built-in scenes
+    region: Box | None = None  # the box a mesh scene is explored in (its bounds); None: all of it
+    notes: tuple[str, ...] = ()  # what loading repaired or changed, one log line each
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -76,17 +88,32 @@ class Scene(NamedTuple):
         o3d.utility.random.seed(seed)
         return np.asarray(self.mesh.sample_points_uniformly(number_of_points=count).points)
 
+    def _sample_region(self, count: int, *, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """About ``count`` points and their face normals, uniform on the surface inside the region."""
+        def sample(number: int) -> tuple[np.ndarray, np.ndarray]:
+            o3d.utility.random.seed(seed)
+            cloud = self.mesh.sample_points_uniformly(number_of_points=number, use_triangle_normal=True)
+            points, normals = np.asarray(cloud.points), np.asarray(cloud.normals)
+            inside = self.region.contains(points) if self.region is not None else np.ones(len(points), bool)
+            return points[inside], normals[inside]
+
+        points, normals = sample(count)
+        if 0 < len(points) < count:  # a region that holds a small share of the surface: sample that share
+            points, normals = sample(min(int(np.ceil(count * count / len(points) * 1.1)), 100 * count))
+        return points, normals
+
     def observable_surface_points(self, count: int, *, seed: int = 0, reach: float = 0.3) -> np.ndarray:
         """Points sampled uniformly on the surface that can be seen from free space: the completeness truth.
 
         A point counts when the free voxel nearest to ``reach`` off its face (either side)
         sees it along a clear line; the outside of the outer walls, the floor's underside
-        and faces buried in other solids are seen from nowhere the robot may go.
+        and faces buried in other solids are seen from nowhere the robot may go. A scene
+        with a ``region`` counts only the points inside it.
         """
-        o3d.utility.random.seed(seed)
-        cloud = self.mesh.sample_points_uniformly(number_of_points=4 * count, use_triangle_normal=True)
-        points, normals = np.asarray(cloud.points), np.asarray(cloud.normals)
-        centres = self.free_space.centres()
+        points, normals = self._sample_region(4 * count, seed=seed)
+        centres = self.free_space.border_centres(within=reach)
+        if not len(points) or not len(centres):
+            return np.zeros((0, 3))
         tree = cKDTree(centres)
         caster = self.raycasting_scene()
         seen = np.zeros(len(points), dtype=bool)

@@ -16,7 +16,7 @@ from asr_sim_bridge.sim.camera import (
     sim_camera,
 )
 from asr_sim_bridge.sim.episode import SimRobot
-from asr_sim_bridge.sim.mesh_files import load_mesh_scene
+from asr_sim_bridge.sim.mesh_files import MeshOptions, load_mesh_scene
 from asr_sim_bridge.sim.robot import MOTION_PROFILES, CollisionChecker, Mode, ground_checker
 from asr_sim_bridge.sim.scene import Scene
 
@@ -26,7 +26,6 @@ class BridgeConfig(NamedTuple):
 
     scene: str  # built-in name or mesh file path
     seed: int
-    up_axis: str
     camera_profile: str
     width: int  # 0: the profile's own size
     height: int
@@ -37,15 +36,16 @@ class BridgeConfig(NamedTuple):
     frame_budget: int
     turn_step: float = 0.0  # radians per frame when turning on the spot; 0: no frame (the paper)
     reach: GroundReach = GroundReach()  # ground mode's camera height, pitch range and step height
+    mesh: MeshOptions = MeshOptions()  # up axis, free-space resolution, start and bounds of a mesh-file scene
 
 
-def load_scene(name: str, *, seed: int, up_axis: str = 'z') -> Scene:
-    """A built-in scene by name, or a user's mesh file (.ply, .obj, .glb)."""
+def load_scene(name: str, *, seed: int, mesh: MeshOptions = MeshOptions()) -> Scene:
+    """A built-in scene by name, or a user's mesh file (.ply, .obj, .glb, .gltf) made a scene by ``mesh``."""
     if name in BUILTIN_SCENES:
         return builtin_scene(name, seed)
     if not Path(name).suffix:
         raise SceneError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
-    return load_mesh_scene(Path(name), up_axis=up_axis)
+    return load_mesh_scene(Path(name), options=mesh)
 
 
 def camera_model(config: BridgeConfig) -> CameraModel:

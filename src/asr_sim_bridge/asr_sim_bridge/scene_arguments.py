@@ -1,0 +1,63 @@
+"""The ``--scene`` options every command shares: a built-in scene or a mesh file, and how a mesh becomes a scene.
+
+Given, they override the bridge's YAML (``sim_bridge:up_axis``, ``free_space_resolution``,
+``start_position``, ``bounds``); left out, the YAML's values stand.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from asr_common.errors import ConfigError
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
+from asr_sim_bridge.sim.mesh_files import SUPPORTED_SUFFIXES, MeshOptions, mesh_options
+
+_MESH_PARAMS = ('up_axis', 'free_space_resolution', 'start_position', 'bounds')
+
+
+def add_scene_arguments(parser: argparse.ArgumentParser, *, default: str | None, scene_help: str) -> None:
+    """``--scene`` and the options that make a mesh file a scene."""
+    parser.add_argument('--scene', default=default, help=scene_help)
+    mesh = parser.add_argument_group('mesh-file scenes (sim_bridge parameters of the same names)')
+    mesh.add_argument('--up-axis', choices=('x', 'y', 'z', '-x', '-y', '-z'),
+                      help='up axis of the file (default z; Habitat GLB: y)')
+    mesh.add_argument('--free-space-resolution', type=float, metavar='M',
+                      help='metres per free-space voxel (default 0.1, coarsened past 33.5 million voxels)')
+    mesh.add_argument('--start-position', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
+                      help='start, in the frame after the up-axis turn (default: camera height above the ground '
+                           'near the centre)')
+    mesh.add_argument('--bounds', type=float, nargs=6, metavar=('X0', 'Y0', 'Z0', 'X1', 'Y1', 'Z1'),
+                      help='explore only this box (default: the extent plus 1 m)')
+
+
+def check_scene(name: str) -> None:
+    """ConfigError unless ``name`` is a built-in scene or an existing mesh file of a supported format."""
+    if name in BUILTIN_SCENES:
+        return
+    path = Path(name)
+    if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise ConfigError(f"--scene '{name}' is neither a built-in scene ({', '.join(BUILTIN_SCENES)}) nor a mesh "
+                          f"file ({', '.join(SUPPORTED_SUFFIXES)}).")
+    if not path.is_file():
+        raise ConfigError(f"--scene '{name}': no such mesh file.")
+
+
+def mesh_overrides(args: argparse.Namespace) -> list[str]:
+    """The mesh options given, as ``sim_bridge:NAME:=VALUE`` overrides."""
+    overrides = []
+    for name in _MESH_PARAMS:
+        value = getattr(args, name, None)
+        if value is not None:
+            overrides.append(f'sim_bridge:{name}:={list(map(float, value)) if isinstance(value, list) else value}')
+    return overrides
+
+
+def mesh_options_of(args: argparse.Namespace, *, start_height: float = 1.2) -> MeshOptions:
+    """MeshOptions from the options given (defaults for the rest), for commands that load the scene themselves."""
+    defaults = MeshOptions()
+    return mesh_options(up_axis=args.up_axis or defaults.up_axis,
+                        free_space_resolution=(args.free_space_resolution if args.free_space_resolution is not None
+                                               else defaults.free_space_resolution),
+                        start_position=args.start_position or (), bounds=args.bounds or (),
+                        start_height=start_height)
