@@ -133,7 +133,8 @@ def default_start_voxel(clear: np.ndarray, labels: np.ndarray, grid: Grid, *, he
     if not len(spots):
         if not clear.any():
             raise SceneError(f"Mesh file '{name}' has no free space at resolution {grid.resolution:g} m.")
-        spots = np.argwhere(labels == np.argmax(np.bincount(labels.ravel())[1:]) + 1)
+        largest = np.flatnonzero(labels == np.argmax(np.bincount(labels.ravel())[1:]) + 1)
+        spots = np.column_stack(np.unravel_index(largest[::max(1, len(largest) // _BATCH)], labels.shape))
     spot_labels = labels[tuple(spots.T)]
     sizes = np.bincount(labels.ravel())
     spots = spots[spot_labels == spot_labels[np.argmax(sizes[spot_labels])]]

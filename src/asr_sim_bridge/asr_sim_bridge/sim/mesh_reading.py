@@ -80,7 +80,7 @@ def read_mesh(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
         else:
             mesh, found = o3d.io.read_triangle_mesh(str(path), enable_post_processing=False), MeshRepairs()
             _make_consistent(mesh)
-    except (OSError, RuntimeError, ValueError, IndexError, KeyError) as error:
+    except Exception as error:  # noqa: BLE001 - whatever a third-party reader raises on a bad file is one sentence
         raise SceneError(f"Cannot read mesh file '{path}': {getattr(error, 'strerror', None) or error}.") from None
     if len(mesh.triangles) == 0:
         raise SceneError(f"Cannot read mesh file '{path}': it holds no triangles.")
