@@ -195,9 +195,19 @@ def test_reset_with_an_unreadable_mesh_is_refused_and_a_valid_reset_works(bridge
     assert running.process.poll() is None
 
 
-def test_unreadable_mesh_at_start_is_one_sentence(tmp_path: Path) -> None:
-    result = subprocess.run(['sim_bridge', '--ros-args', '-p', f'scene:={tmp_path / "missing.obj"}'],
-                            capture_output=True, text=True, timeout=60, check=False)
+@pytest.mark.parametrize(('params', 'phrase'), [
+    (['scene:={folder}/missing.obj'], 'missing.obj'),
+    (['bounds:=[0.0, 1.0]'], 'bounds must be 6 finite numbers'),
+    (['start_position:=[a, b, c]'], 'start_position must be 3 finite numbers'),
+    (['free_space_resolution:=-0.1'], 'free_space_resolution must be a positive number'),
+    (['up_axis:=w'], "up_axis 'w' is not one of"),
+])
+def test_unreadable_mesh_or_bad_mesh_options_at_start_are_one_sentence(tmp_path: Path, params: list[str],
+                                                                        phrase: str) -> None:
+    words = [word for param in params for word in ('-p', param.format(folder=tmp_path))]
+    result = subprocess.run(['sim_bridge', '--ros-args', *words], capture_output=True, text=True, timeout=60,
+                            check=False)
     text = result.stdout + result.stderr
     assert result.returncode == 2 and 'Traceback' not in text
-    assert len([line for line in text.splitlines() if '[FATAL]' in line]) == 1
+    fatal = [line for line in text.splitlines() if '[FATAL]' in line]
+    assert len(fatal) == 1 and phrase in fatal[0]

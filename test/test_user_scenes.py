@@ -54,6 +54,19 @@ def missing_texture_room(path: Path) -> Path:
     return path
 
 
+def ply_room(path: Path) -> Path:
+    """The room as an ASCII PLY of quads (Open3D's reader triangulates them) with a face that repeats a
+    corner and a zero-area one, and one vertex no face uses."""
+    corners = [(x, y, z) for z in (0.0, 2.4) for y in (0.0, 4.0) for x in (0.0, 4.0)] + [(2.0, 0.0, 0.0), (9, 9, 9)]
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    faces = [f'4 {a} {b} {c} {d}' for a, b, c, d in quads] + ['3 0 0 1', '3 0 8 1']
+    header = ['ply', 'format ascii 1.0', f'element vertex {len(corners)}', 'property float x', 'property float y',
+              'property float z', f'element face {len(faces)}', 'property list uchar int vertex_indices', 'end_header']
+    path = path.with_suffix('.ply')
+    path.write_text('\n'.join(header + [f'{x} {y} {z}' for x, y, z in corners] + faces) + '\n')
+    return path
+
+
 # The defects, the file that has each and what the loader's line must say of it.
 DEFECTS = {
     'quads': (lambda p: room(p), r'6 polygons triangulated'),
@@ -66,6 +79,8 @@ DEFECTS = {
     'duplicate vertices': (lambda p: room(p), r'16 duplicate vertices merged'),
     'missing texture': (missing_texture_room, r'1 missing texture files drawn untextured \(textures/plaster\.png\)'),
     'y up': (lambda p: room(p, y_up=True), r'6 polygons triangulated'),
+    'PLY': (ply_room, r'1 faces with fewer than 3 distinct vertices dropped; 1 zero-area faces dropped; '
+                      r'2 unreferenced vertices removed'),
 }
 
 
