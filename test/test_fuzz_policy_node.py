@@ -162,6 +162,10 @@ def test_after_the_statuses_a_new_episode_is_decided_afresh(policy) -> None:
     # The poses so far are stamped 0, so a new episode's status may be stamped at most 60 s: no taken one is newer.
     driver.status.publish(status_at(60, episode_id='after the fuzz', frames_used=1, frame_budget=200,
                                     motion=EpisodeStatus.MOTION_IDLE, last_outcome=EpisodeStatus.OUTCOME_NONE))
+    # The pose goes only once the node has taken that status, and with it every fuzzed one before it (one topic,
+    # in order): a pose stamped 60 s that overtook them would let a queued one stamped up to 120 s be taken, and
+    # the status of 60 s be ignored as older than that episode.
+    _wait_for_lines(node, driver, "Episode 'after the fuzz' begins", 1)
     pose = PoseStamped(pose=pose_msg(camera_pose(ROBOT, yaw=0.0)))
     pose.header.stamp.sec = 60
     driver.pose.publish(pose)

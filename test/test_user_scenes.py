@@ -10,13 +10,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import open3d as o3d
 import pytest
 
 from asr_common.errors import SceneError
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import load_settings, run_episode
 from asr_sim_bridge.sim.free_space_estimate import MAX_VOXELS, OPEN_MARGIN
-from asr_sim_bridge.sim.mesh_colours import ConstantColour
+from asr_sim_bridge.sim.mesh_colours import ConstantColour, VertexColours
 from asr_sim_bridge.sim.mesh_files import MeshOptions, load_mesh_scene, mesh_options
 from asr_sim_bridge.sim.scene import Scene
 
@@ -112,6 +113,21 @@ def test_a_mesh_with_each_defect_loads_says_what_was_repaired_and_runs_an_episod
     assert world.notes == scene.notes and summary.frames == 3
     positions = np.array([pose.position for pose in summary.poses])
     assert len(positions) == 3 and free.contains(positions).all()
+
+
+def test_obj_vertex_colours_are_kept_through_the_triangulation(tmp_path: Path) -> None:
+    """An OBJ of quads with ``v x y z r g b``: red grows along x, green along y."""
+    corners = [(x, y, z) for z in (0, 2) for y in (0, 4) for x in (0, 4)]
+    lines = [f'v {x} {y} {z} {x / 4} {y / 4} 0' for x, y, z in corners]
+    faces = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    lines += ['f ' + ' '.join(str(i + 1) for i in face) for face in faces]
+    (tmp_path / 'painted.obj').write_text('\n'.join(lines) + '\n')
+    scene = load_mesh_scene(tmp_path / 'painted.obj')
+    assert isinstance(scene.colour, VertexColours)
+    rays = np.array([[3.6, 0.4, 1.0, 0.0, 0.0, -1.0], [0.4, 3.6, 1.0, 0.0, 0.0, -1.0]], np.float32)
+    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))
+    colours = scene.colour(hits['primitive_ids'].numpy(), hits['primitive_uvs'].numpy(), None, None)
+    np.testing.assert_allclose(colours, [[0.9, 0.1, 0.0], [0.1, 0.9, 0.0]], atol=1e-5)
 
 
 def test_a_mesh_that_needs_no_repair_says_so(tmp_path: Path) -> None:
@@ -253,3 +269,15 @@ def test_a_closed_loop_episode_over_dds_runs_on_a_mesh_scene_as_the_headless_run
     report = run('asr_episode_report', str(bag), '--scene', str(path), '--up-axis', 'y', '--start-position', '1', '1.5',
                  '1', '--bounds', '0', '0', '0', '4', '4', '2.4')
     assert report.returncode == 0 and 'completeness' in report.stdout.lower(), report.stderr[-2000:]
+
+
+def test_asr_collect_records_episodes_on_a_mesh_file(tmp_path: Path) -> None:
+    path = room(tmp_path / 'room.obj', y_up=True)
+    output = tmp_path / 'dataset'
+    result = run('asr_collect', '--scene', str(path), '--up-axis', 'y', '--episodes', '2', '--budget', '3',
+                 '--jobs', '2', '--output', str(output), *TINY_WORDS)
+    assert result.returncode == 0, result.stderr[-2000:]
+    index = json.loads((output / 'episodes.json').read_text())
+    assert [(line['scene'], line['seed'], line['frames']) for line in index] == [(str(path), 0, 3), (str(path), 1, 3)]
+    first = positions(read_bag(output / index[0]['bag']))
+    assert len(first) == 3 and abs(first[0][2] - 1.2) <= 0.1  # the default start, turned y-up to z-up
