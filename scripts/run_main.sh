@@ -15,5 +15,11 @@ bag="bags/explore_$(date +%Y%m%d_%H%M%S)"
 asr_launch asr_sim_bridge explore.yaml --param "episode_recorder:output:=$bag" \
     --param "policy:map_directory:=${bag}_map" "$@"
 asr_bag_info "$bag"
-asr_map_metrics "${bag}_map/map.ply" --bag "$bag"
-asr_episode_report "$bag"
+# The bridge's parameters given (a mesh file, its up axis, start, bounds) make the same scene to measure against.
+bridge=()
+args=("$@")
+for ((i = 0; i + 1 < ${#args[@]}; i++)); do
+  if [[ ${args[i]} == --param && ${args[i + 1]} == sim_bridge:* ]]; then bridge+=(--param "${args[i + 1]}"); fi
+done
+asr_map_metrics "${bag}_map/map.ply" --bag "$bag" "${bridge[@]}"
+asr_episode_report "$bag" "${bridge[@]}"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -269,6 +270,8 @@ def test_a_closed_loop_episode_over_dds_runs_on_a_mesh_scene_as_the_headless_run
     report = run('asr_episode_report', str(bag), '--scene', str(path), '--up-axis', 'y', '--start-position', '1', '1.5',
                  '1', '--bounds', '0', '0', '0', '4', '4', '2.4')
     assert report.returncode == 0 and 'completeness' in report.stdout.lower(), report.stderr[-2000:]
+    unnamed = run('asr_episode_report', str(bag))  # the bag names the file's stem only
+    assert unnamed.returncode == 2 and "The bag's scene 'room' is not a built-in one" in unnamed.stderr
 
 
 def test_asr_collect_records_episodes_on_a_mesh_file(tmp_path: Path) -> None:
@@ -281,3 +284,27 @@ def test_asr_collect_records_episodes_on_a_mesh_file(tmp_path: Path) -> None:
     assert [(line['scene'], line['seed'], line['frames']) for line in index] == [(str(path), 0, 3), (str(path), 1, 3)]
     first = positions(read_bag(output / index[0]['bag']))
     assert len(first) == 3 and abs(first[0][2] - 1.2) <= 0.1  # the default start, turned y-up to z-up
+
+
+@pytest.mark.slow
+def test_the_main_job_runs_on_a_mesh_file_and_measures_the_map_against_the_same_scene(tmp_path: Path) -> None:
+    """run_main.sh hands the bridge parameters it was given to asr_map_metrics and asr_episode_report: the bag
+    names only the file's stem, and a y-up file read z-up would be another scene."""
+    path = room(tmp_path / 'room.obj', y_up=True)
+    small = [override for override in SMALL if not override.startswith('sim_bridge:scene:=')]
+    overrides = [*small, f'sim_bridge:scene:={path}', 'sim_bridge:up_axis:=y', 'sim_bridge:frame_budget:=6',
+                 *PATIENT]
+    root = Path(__file__).resolve().parents[1]
+    result = run(str(root / 'scripts' / 'run_main.sh'), *[w for o in overrides for w in ('--param', o)], timeout=1500)
+    bag = next((root / line.split()[-1] for line in result.stdout.splitlines() if line.startswith('Bag:')), None)
+    try:
+        assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]
+        assert "scene 'room.obj'" not in result.stdout and f"scene '{path}'" in result.stdout  # the file, not 'room'
+        metrics = re.search(r'^ +map: PSNR +([\d.]+) dB .* completeness ([\d.]+)', result.stdout, re.MULTILINE)
+        assert metrics and float(metrics[1]) > 5.0 and 0.0 < float(metrics[2]) <= 1.0, result.stdout[-2000:]
+        assert 'Report: ' in result.stdout
+    finally:
+        if bag is not None:
+            for folder in (bag, bag.with_name(bag.name + '_map')):
+                shutil.rmtree(folder, ignore_errors=True)
+            bag.with_name(bag.name + '_report.png').unlink(missing_ok=True)

@@ -22,7 +22,7 @@ from asr_mapping.evaluation import blank_surfels, evaluate
 from asr_mapping.lpips import Lpips
 from asr_mapping.metrics import Metrics, sample_test_views
 from asr_mapping.ply import read_ply
-from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_options_of
+from asr_sim_bridge.scene_arguments import add_bridge_params_argument, add_scene_arguments, mesh_options_of, scene_of
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     add_scene_arguments(parser, default=None, scene_help=f"built-in scene or mesh file (default: the bag's, else "
                                                          f'{DEFAULT_SCENE}); a mesh file takes the options the '
                                                          'episode ran with')
+    add_bridge_params_argument(parser)
     parser.add_argument('--views', type=int, default=100, help='test views (default 100)')
     parser.add_argument('--view-seed', type=int, default=7, help='seed of the test views (default 7)')
     parser.add_argument('--width', type=int, default=64, help='test image size (default 64x64, 60x60 degrees)')
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> dict:
         raise ConfigError(f'cannot write {args.json}: its folder does not exist.')
     surfels = read_ply(args.map)
     episode = read_episode(args.bag) if args.bag else Episode(None, None, np.zeros((0, 3)))
-    name = args.scene or episode.scene or DEFAULT_SCENE
+    name = scene_of(args, recorded=episode.scene) or DEFAULT_SCENE
     seed = args.seed if args.seed is not None else (episode.seed if episode.seed is not None else 0)
     scene = load_scene(name, seed=seed, mesh=mesh_options_of(args))
     lpips = Lpips.from_files(args.lpips_trunk, args.lpips_heads) if args.lpips_trunk else None

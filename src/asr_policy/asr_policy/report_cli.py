@@ -9,7 +9,7 @@ from pathlib import Path
 from asr_common.cli import run_command
 from asr_common.errors import BagError
 from asr_policy.report import completeness_curve, coverage_curve, episode_lines, plot_report, read_trace
-from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_options_of
+from asr_sim_bridge.scene_arguments import add_bridge_params_argument, add_scene_arguments, mesh_options_of, scene_of
 from asr_sim_bridge.sim.world import load_scene
 
 
@@ -21,6 +21,7 @@ def _parser() -> argparse.ArgumentParser:
     add_scene_arguments(parser, default=None, scene_help="scene for completeness (default: the bag's "
                                                          'episode_status); a mesh file takes the options the episode '
                                                          'ran with')
+    add_bridge_params_argument(parser)
     parser.add_argument('--no-completeness', action='store_true',
                         help="leave out the completeness and frames' coverage curves (no scene needed)")
     return parser
@@ -32,7 +33,7 @@ def report(args: argparse.Namespace) -> None:
     trace = read_trace(args.bag)
     curve = coverage = None
     if not args.no_completeness:
-        name = args.scene or trace.status.scene
+        name = scene_of(args, recorded=trace.status.scene)
         scene = load_scene(name, seed=trace.status.seed if args.seed is None else args.seed,
                            mesh=mesh_options_of(args))
         curve = completeness_curve(trace, scene)

@@ -10,8 +10,11 @@ import argparse
 from pathlib import Path
 
 from asr_common.errors import ConfigError
+from asr_common.launch_description import package_share
+from asr_common.node_config import node_parameters
+from asr_sim_bridge.params import PARAMS, bridge_config
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
-from asr_sim_bridge.sim.mesh_files import SUPPORTED_SUFFIXES, MeshOptions, mesh_options
+from asr_sim_bridge.sim.mesh_files import SUPPORTED_SUFFIXES, MeshOptions
 
 _MESH_PARAMS = ('up_axis', 'free_space_resolution', 'start_position', 'bounds')
 
@@ -53,11 +56,32 @@ def mesh_overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
-def mesh_options_of(args: argparse.Namespace, *, start_height: float = 1.2) -> MeshOptions:
-    """MeshOptions from the options given (defaults for the rest), for commands that load the scene themselves."""
-    defaults = MeshOptions()
-    return mesh_options(up_axis=args.up_axis or defaults.up_axis,
-                        free_space_resolution=(args.free_space_resolution if args.free_space_resolution is not None
-                                               else defaults.free_space_resolution),
-                        start_position=args.start_position or (), bounds=args.bounds or (),
-                        start_height=start_height)
+def add_bridge_params_argument(parser: argparse.ArgumentParser) -> None:
+    """``--param sim_bridge:NAME:=VALUE``: the bridge parameters an episode ran with (others are ignored)."""
+    parser.add_argument('--param', action='append', default=[], metavar='sim_bridge:NAME:=VALUE',
+                        help="a bridge parameter the episode ran with, as asr_launch took it (repeatable; other "
+                             "nodes' are ignored): its scene, up_axis, start_position, bounds, ...")
+
+
+def bridge_values(args: argparse.Namespace) -> dict:
+    """The bridge's parameter values: its installed YAML files, ``--param`` and the mesh options given."""
+    overrides = [o for o in getattr(args, 'param', []) if o.startswith('sim_bridge:')] + mesh_overrides(args)
+    files = [package_share('asr_common') / 'config' / 'ground_robot.yaml',
+             package_share('asr_sim_bridge') / 'config' / 'sim_bridge.yaml']
+    return node_parameters('sim_bridge', PARAMS, files=files, overrides=overrides)
+
+
+def scene_of(args: argparse.Namespace, *, recorded: str | None) -> str | None:
+    """The scene to measure against: ``--scene``, else a ``--param sim_bridge:scene``, else the bag's."""
+    given = [o.partition(':=')[2] for o in getattr(args, 'param', []) if o.startswith('sim_bridge:scene:=')]
+    name = args.scene or (given[-1] if given else None)
+    if name is None and recorded is not None and recorded not in BUILTIN_SCENES and not Path(recorded).suffix:
+        raise ConfigError(f"The bag's scene '{recorded}' is not a built-in one but a mesh file's name; give the file "
+                          'with --scene FILE, and the options the episode ran with.')
+    return name or recorded
+
+
+def mesh_options_of(args: argparse.Namespace) -> MeshOptions:
+    """How the bridge made its mesh-file scene (YAML, ``--param``, the mesh options), for the commands that load
+    the scene themselves to measure an episode against it."""
+    return bridge_config(bridge_values(args)).mesh
