@@ -67,8 +67,13 @@ def _scene_metrics(args: argparse.Namespace, maps: dict[str, object]) -> dict[st
     if args.views == 0 or episode.scene is None:
         return None
     from asr_mapping.evaluation import evaluate  # noqa: PLC0415 - the simulator, for simulated bags only
+    from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES  # noqa: PLC0415
     from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
 
+    if episode.scene not in BUILTIN_SCENES:  # the bag names a mesh file's stem only, not the file or its options
+        print(f"The bag's scene '{episode.scene}' is a mesh file's: no novel-view metrics here; asr_map_metrics "
+              'measures map_refined.ply against it with --scene FILE.')
+        return None
     scene = load_scene(episode.scene, seed=episode.seed or 0)
     views = sample_test_views(scene.free_space, args.views, seed=7,
                               trajectory=episode.positions if len(episode.positions) else None)

@@ -21,14 +21,20 @@ SAMPLE = Path(__file__).resolve().parents[3] / 'bags' / 'sample_episode'
 SAMPLE_MAP = SAMPLE.parent / 'sample_episode_map' / 'map.ply'
 
 
-def copy_bag(target: Path, *, topics: set[str], shift_ns: dict[str, int] | None = None) -> Path:
-    """The sample's ``topics`` alone, each message's header stamp moved by ``shift_ns`` of its topic."""
+def copy_bag(target: Path, *, topics: set[str], shift_ns: dict[str, int] | None = None,
+             scene: str | None = None) -> Path:
+    """The sample's ``topics`` alone, each message's header stamp moved by ``shift_ns`` of its topic, and the
+    episode status naming ``scene`` when given."""
     with AnyReader([SAMPLE]) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         wanted = [c for c in reader.connections if c.topic in topics]
         out = {c.topic: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
                for c in wanted}
         for connection, stamp, raw in reader.messages(connections=wanted):
             shift = (shift_ns or {}).get(connection.topic, 0)
+            if scene is not None and connection.topic == '/episode_status':
+                msg = reader.deserialize(raw, connection.msgtype)
+                msg.scene = scene
+                raw = reader.typestore.serialize_cdr(msg, connection.msgtype)
             if shift:
                 msg = reader.deserialize(raw, connection.msgtype)
                 total = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + shift
@@ -79,6 +85,18 @@ def test_asr_map_refine_writes_the_refined_map_and_its_metrics(tmp_path: Path, c
     assert set(result['novel_views']) == {'before', 'after'}  # the sample is simulated: its scene is known
     assert len(read_ply(tmp_path / 'out' / 'map_refined.ply').means) == len(read_ply(SAMPLE_MAP).means)
     assert 'held-out frames' in capsys.readouterr().out
+
+
+def test_a_bag_of_a_mesh_scene_is_refined_without_novel_views(tmp_path: Path, capsys) -> None:
+    """The bag names only the mesh file's stem: the refinement and refine.json are kept, the novel views left out."""
+    topics = FrameTopics()
+    bag = copy_bag(tmp_path / 'scan', topics={topics.colour, topics.depth, topics.info, topics.pose,
+                                              '/episode_status'}, scene='my_scan')
+    code = main([str(bag), '--map', str(SAMPLE_MAP), '--output', str(tmp_path / 'out'), '--iterations', '2',
+                 '--size', '32', '32', '--views', '2', '--view-size', '16', '--threads', '1'])
+    assert code == 0
+    assert json.loads((tmp_path / 'out' / 'refine.json').read_text())['novel_views'] is None
+    assert "The bag's scene 'my_scan' is a mesh file's: no novel-view metrics" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(('arguments', 'message'), [

@@ -70,7 +70,7 @@ def evaluate(args: argparse.Namespace) -> None:
         raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
     jobs_wanted = jobs_of(args)
     scene_seeds = scene_seeds_of(args)
-    if min(args.seeds, args.views) < 1:
+    if min(len(scene_seeds), args.seeds, args.views) < 1:
         raise ConfigError('--scenes, --seeds and --views must be at least 1.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
@@ -110,16 +110,13 @@ def evaluate(args: argparse.Namespace) -> None:
 
 
 def scene_seeds_of(args: argparse.Namespace) -> list[int]:
-    """The held-out test seeds of a built-in family, or the one seed (0) of a mesh file."""
+    """The held-out test seeds of a built-in family (none for --scenes below 1), or the one seed (0) of a mesh file."""
     check_scene(args.scene)
     if args.scene not in BUILTIN_SCENES:
         if args.scenes not in (None, 1):
             raise ConfigError(f"a mesh file is one scene: --scenes {args.scenes} applies to built-in families only.")
         return [0]
-    count = 5 if args.scenes is None else args.scenes
-    if count < 1:
-        raise ConfigError('--scenes, --seeds and --views must be at least 1.')
-    return [seed_for(SeedFamily.TEST, i) for i in range(count)]
+    return [seed_for(SeedFamily.TEST, i) for i in range(5 if args.scenes is None else args.scenes)]
 
 
 def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path, processes: int,

@@ -26,6 +26,7 @@ from asr_policy.headless import Settings, episode_policy, load_settings, run_epi
 from asr_policy.policies import LEARNED, PolicyName
 from asr_sim_bridge.params import bridge_config
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
+from asr_sim_bridge.sim.scene import Scene
 from asr_sim_bridge.sim.world import load_scene
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
@@ -139,13 +140,16 @@ def check_jobs(all_jobs: Iterable[Job]) -> None:
                                   f"but '{model}' was trained {_with(value)} it.")
 
 
+def job_scene(job: Job) -> Scene:
+    """The scene a job's bridge loads: its scene and seed, a mesh file made a scene by the bridge's options."""
+    bridge = job_settings(job).sim_bridge
+    return load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh)
+
+
 def mesh_scene_notes(job: Job) -> tuple[str, ...]:
     """Load a job's mesh-file scene once, so that an unusable file is refused before any episode; what loading
     it repaired or changed (nothing for a built-in scene)."""
-    if job.scene in BUILTIN_SCENES:
-        return ()
-    bridge = job_settings(job).sim_bridge
-    return load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh).notes
+    return () if job.scene in BUILTIN_SCENES else job_scene(job).notes
 
 
 def _with(flag: bool) -> str:

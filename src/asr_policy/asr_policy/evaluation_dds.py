@@ -16,7 +16,7 @@ from asr_common import names
 from asr_common.bag.reading import open_bag
 from asr_common.errors import AsrError
 from asr_common.ros_convert import pose_from_msg
-from asr_policy.evaluation import EpisodeFacts, EpisodeRow, Job, episode_id, episode_row, job_settings
+from asr_policy.evaluation import EpisodeFacts, EpisodeRow, Job, episode_id, episode_row, job_scene
 from asr_policy.over_dds import DdsEpisode, DdsOutcome, run_over_dds
 
 TOPICS = ('/' + names.CAMERA_POSE, '/' + names.DECISION_RECORD, '/' + names.EPISODE_STATUS)
@@ -37,20 +37,16 @@ def run_jobs_over_dds(all_jobs: list[Job], *, folder: Path,
 
 def _row(job: Job, outcome: DdsOutcome) -> EpisodeRow:
     from asr_mapping.ply import read_ply  # noqa: PLC0415 - torch, only once there is a map to read
-    from asr_sim_bridge.params import bridge_config  # noqa: PLC0415
-    from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
     maps = [f for f in outcome.map_files if f.suffix == '.ply']
     if not maps:
         raise AsrError(f"Episode '{outcome.result.episode_id}' left no saved map; see {outcome.bag.parent}/launch.log.")
     topics = _read(outcome.bag)
-    bridge = job_settings(job).sim_bridge
-    scene = load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh)
     last = topics[TOPICS[2]][-1]
     facts = EpisodeFacts(frames=outcome.result.frames_used, terminal=outcome.result.terminal,
                          path_length=last.path_length, records=topics[TOPICS[1]],
                          poses=[pose_from_msg(m.pose) for m in topics[TOPICS[0]]], surfels=read_ply(maps[0]),
                          wall_seconds=outcome.wall_seconds)
-    return episode_row(job, facts, scene=scene)
+    return episode_row(job, facts, scene=job_scene(job))
 
 
 def _read(bag: Path) -> dict[str, list]:
