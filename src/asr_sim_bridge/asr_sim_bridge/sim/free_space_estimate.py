@@ -17,7 +17,7 @@ from scipy import ndimage
 
 from asr_common.errors import SceneError
 from asr_sim_bridge.sim.geometry import Box
-from asr_sim_bridge.sim.scene import FreeSpace
+from asr_sim_bridge.sim.scene import FreeSpace, ray_caster
 
 MAX_VOXELS = 1 << 25  # 32 MiB of bool per grid; 33.5 million distance queries at most
 OPEN_MARGIN = 1.0  # metres of air beside and above the mesh
@@ -87,9 +87,7 @@ def _block_centres(grid: Grid, *, step: int) -> list[np.ndarray]:
 
 def clear_voxels(mesh: o3d.geometry.TriangleMesh, grid: Grid) -> np.ndarray:
     """Which voxel centres lie more than half a voxel from the surface (nx, ny, nz)."""
-    caster = o3d.t.geometry.RaycastingScene()
-    caster.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
-                         o3d.core.Tensor(np.asarray(mesh.triangles, dtype=np.uint32)))
+    caster = ray_caster(mesh)
 
     def distance(points: np.ndarray) -> np.ndarray:
         parts = [caster.compute_distance(o3d.core.Tensor(points[i:i + _BATCH].astype(np.float32))).numpy()

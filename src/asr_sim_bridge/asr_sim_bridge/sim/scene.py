@@ -14,6 +14,14 @@ if TYPE_CHECKING:
     from asr_sim_bridge.sim.geometry import Box
 
 
+def ray_caster(mesh: o3d.geometry.TriangleMesh) -> o3d.t.geometry.RaycastingScene:
+    """An Open3D ray-casting scene of the mesh's triangles alone (geometry id 0; its colours and uvs stay out)."""
+    caster = o3d.t.geometry.RaycastingScene()
+    caster.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+                         o3d.core.Tensor(np.asarray(mesh.triangles, dtype=np.uint32)))
+    return caster
+
+
 class SurfaceColour(Protocol):
     """Colour (N, 3) of ray hits given triangle ids, barycentric uvs, points, normals.
 
@@ -79,9 +87,7 @@ class Scene(NamedTuple):
 
     def raycasting_scene(self) -> o3d.t.geometry.RaycastingScene:
         """An Open3D ray-casting scene of the mesh (geometry id 0)."""
-        scene = o3d.t.geometry.RaycastingScene()
-        scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(self.mesh))
-        return scene
+        return ray_caster(self.mesh)
 
     def surface_points(self, count: int, *, seed: int = 0) -> np.ndarray:
         """Points sampled uniformly on the whole surface."""
