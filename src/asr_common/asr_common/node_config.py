@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from asr_common.errors import ConfigError
+from asr_common.launch_description import package_share
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -66,3 +67,16 @@ def node_parameters(node: str, params: Mapping[str, Param], *, files: Sequence[P
     for name, value in given.items():
         values[name] = _coerce(name, value, params[name].default)
     return values
+
+
+# A ground robot's camera poses, shared by the bridge and the skeleton as explore.yaml gives them.
+GROUND_ROBOT_NODES = ('sim_bridge', 'skeleton')
+
+
+def installed_parameters(node: str, params: Mapping[str, Param], *, package: str, file: str,
+                         overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The values ``node`` runs with in explore.yaml: asr_common's ground_robot.yaml (for the nodes that read
+    it), ``package``'s installed ``config/file``, then ``overrides``."""
+    shared = [package_share('asr_common') / 'config' / 'ground_robot.yaml'] if node in GROUND_ROBOT_NODES else []
+    return node_parameters(node, params, files=[*shared, package_share(package) / 'config' / file],
+                           overrides=overrides)

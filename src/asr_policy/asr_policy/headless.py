@@ -21,9 +21,8 @@ from asr_msgs.msg import BevImage, DecisionRecord, DecisionRequest, EpisodeResul
 from std_msgs.msg import Header
 
 from asr_common.geometry import Pose
-from asr_common.launch_description import package_share
 from asr_common.logs import LogLine
-from asr_common.node_config import node_parameters
+from asr_common.node_config import installed_parameters
 from asr_common.ros_convert import pose_from_msg
 from asr_mapping.mapping_core import MappingCore
 from asr_mapping.params import PARAMS as MAPPING_PARAMS
@@ -47,9 +46,6 @@ NODE_FILES = {'sim_bridge': ('asr_sim_bridge', 'sim_bridge.yaml', BRIDGE_PARAMS)
               'mapping': ('asr_mapping', 'mapping.yaml', MAPPING_PARAMS),
               'skeleton': ('asr_skeleton', 'skeleton.yaml', SKELETON_PARAMS),
               'policy': ('asr_policy', 'policy.yaml', POLICY_PARAMS)}
-# A ground robot's camera poses, shared by the bridge and the skeleton as explore.yaml gives it them.
-GROUND_ROBOT = 'ground_robot.yaml'
-REACH_NODES = ('sim_bridge', 'skeleton')
 # What the mapping node takes of a frame, in the order the headless runner hands it over.
 FRAME_PARTS = (('info', 'colour_info'), ('pose', 'pose'), ('colour', 'colour'), ('depth', 'depth'))
 
@@ -65,12 +61,8 @@ class Settings(NamedTuple):
 
 def load_settings(overrides: list[str] | tuple[str, ...] = ()) -> Settings:
     """The installed YAML files of the four nodes, then ``NODE:NAME:=VALUE`` overrides (asr_launch's --param)."""
-    values = {}
-    for node, (package, name, params) in NODE_FILES.items():
-        shared = [package_share('asr_common') / 'config' / GROUND_ROBOT] if node in REACH_NODES else []
-        files = [*shared, package_share(package) / 'config' / name]
-        values[node] = node_parameters(node, params, files=files, overrides=overrides)
-    return Settings(**values)
+    return Settings(**{node: installed_parameters(node, params, package=package, file=name, overrides=overrides)
+                       for node, (package, name, params) in NODE_FILES.items()})
 
 
 def episode_policy(settings: Settings) -> Policy:

@@ -10,8 +10,7 @@ import argparse
 from pathlib import Path
 
 from asr_common.errors import ConfigError
-from asr_common.launch_description import package_share
-from asr_common.node_config import node_parameters
+from asr_common.node_config import installed_parameters
 from asr_sim_bridge.params import PARAMS, bridge_config
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
 from asr_sim_bridge.sim.mesh_files import SUPPORTED_SUFFIXES, MeshOptions
@@ -66,9 +65,8 @@ def add_bridge_params_argument(parser: argparse.ArgumentParser) -> None:
 def bridge_values(args: argparse.Namespace) -> dict:
     """The bridge's parameter values: its installed YAML files, ``--param`` and the mesh options given."""
     overrides = [o for o in getattr(args, 'param', []) if o.startswith('sim_bridge:')] + mesh_overrides(args)
-    files = [package_share('asr_common') / 'config' / 'ground_robot.yaml',
-             package_share('asr_sim_bridge') / 'config' / 'sim_bridge.yaml']
-    return node_parameters('sim_bridge', PARAMS, files=files, overrides=overrides)
+    return installed_parameters('sim_bridge', PARAMS, package='asr_sim_bridge', file='sim_bridge.yaml',
+                                overrides=overrides)
 
 
 def scene_of(args: argparse.Namespace, *, recorded: str | None) -> str | None:
