@@ -83,10 +83,12 @@ def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) ->
             return {c.topic: {(q.reliability, q.durability) for q in c.ext.offered_qos_profiles}
                     for c in reader.connections}
         assert qos(after) == qos(before)
-    # the pace: the copy spans the original's span / RATE (latency aside)
+    # The player keeps to its clock: the copy spans at least the original's span / RATE. Only the lower
+    # bound: a loaded machine stretches the copy (6.2 s for 3.0 once, beside the other test worker), and
+    # the clock's rate itself is unit-tested with a fake clock (test_playback).
     span = (max(s for m in original.values() for s, _ in m) - min(s for m in original.values() for s, _ in m)) / 1e9
     copy_span = (max(s for m in replayed.values() for s, _ in m) - min(s for m in replayed.values() for s, _ in m))
-    assert span / RATE * 0.8 < copy_span / 1e9 < span / RATE * 1.5 + 1.0
+    assert copy_span / 1e9 > span / RATE * 0.8
 
 
 def test_a_start_offset_sends_the_latched_topics_last_messages_first(tmp_path: Path, ros: RawWatcher) -> None:
