@@ -2,14 +2,16 @@
 
 ``scripts/setup.sh`` builds it (about a minute, g++ and ninja), into
 ``$TORCH_EXTENSIONS_DIR`` (``scripts/env.sh`` points it into the workspace's build
-folder); later imports load the cached library in milliseconds. Where it cannot be
-built, ``available()`` says why and the rasteriser keeps its PyTorch path.
+folder); later imports load the built library directly, in milliseconds. Where it
+cannot be built, ``available()`` says why and the rasteriser keeps its PyTorch path.
 """
 
 from __future__ import annotations
 
+import fcntl
 import functools
 import hashlib
+import importlib.util
 import logging
 import os
 import sys
@@ -29,22 +31,69 @@ class NativeUnavailable(RuntimeError):
     """The compiled compositor could not be built or loaded here."""
 
 
+_FLAGS = {'extra_cflags': ('-O3', '-fopenmp'), 'extra_ldflags': ('-fopenmp',)}
+
+
+def _name() -> str:
+    """The library's name, from its sources, headers, flags and torch version: a change to any is a new build."""
+    parts = [SOURCE.with_name(f).read_bytes() for f in (SOURCE.name, *HEADERS)]
+    parts += [repr(sorted(_FLAGS.items())).encode(), torch.__version__.encode()]
+    return f'asr_rasterizer_{hashlib.sha256(b"".join(parts)).hexdigest()[:12]}'
+
+
+def _import(name: str, library: Path) -> ModuleType:
+    """The built library as a module, without torch's builder (no ninja run, no lock file)."""
+    spec = importlib.util.spec_from_file_location(name, library)
+    if spec is None or spec.loader is None:
+        raise ImportError(f'{library} is not an extension module')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _build(name: str, build: Path) -> ModuleType:
+    """Build under a lock the kernel drops when its holder dies, then import.
+
+    torch's builder guards a build with a lock file that each load, even of a built
+    library, creates and removes: a process killed meanwhile leaves it, and every later
+    load waits on it for ever. Every build here holds ``build.flock`` first, so a lock
+    file found under it was left by the dead, and is removed; so is a library a killed
+    link left unloadable.
+    """
+    from torch.utils import cpp_extension  # noqa: PLC0415 - only when a build is needed
+
+    build.mkdir(parents=True, exist_ok=True)
+    library = build / f'{name}.so'
+    with (build / 'build.flock').open('w') as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        if library.exists():
+            try:
+                return _import(name, library)  # built by another process while this one waited
+            except ImportError:
+                library.unlink()
+        print(f'asr_mapping: compiling the native rasteriser into {build} (once per machine and version, about a '
+              'minute)', file=sys.stderr, flush=True)
+        (build / 'lock').unlink(missing_ok=True)
+        return cpp_extension.load(name=name, sources=[str(SOURCE)], build_directory=str(build),
+                                  extra_cflags=list(_FLAGS['extra_cflags']),
+                                  extra_ldflags=list(_FLAGS['extra_ldflags']),
+                                  verbose=bool(os.environ.get('ASR_NATIVE_VERBOSE')))
+
+
 @functools.cache
 def _library() -> ModuleType | str:
     from torch.utils import cpp_extension  # noqa: PLC0415 - only when the native path is used
 
-    # torch rebuilds when a source or a flag changes, not a header: the name carries them all.
-    digest = hashlib.sha256(b''.join(SOURCE.with_name(f).read_bytes() for f in (SOURCE.name, *HEADERS)))
-    name = f'asr_rasterizer_{digest.hexdigest()[:12]}'
+    name = _name()
     build = Path(cpp_extension._get_build_directory(name, verbose=False))
-    if not (build / f'{name}.so').exists():
-        print(f'asr_mapping: compiling the native rasteriser into {build} (once per machine and version, about a '
-              'minute)', file=sys.stderr, flush=True)
+    library = build / f'{name}.so'
     try:
-        return cpp_extension.load(name=name, sources=[str(SOURCE)],
-                                  extra_cflags=['-O3', '-fopenmp'],
-                                  extra_ldflags=['-fopenmp'],
-                                  verbose=bool(os.environ.get('ASR_NATIVE_VERBOSE')))
+        if library.exists():
+            try:
+                return _import(name, library)
+            except ImportError:
+                pass  # a killed link left it broken: rebuilt
+        return _build(name, build)
     except Exception as error:  # noqa: BLE001 - no compiler, no ninja, a failed build: whatever stops it, fall back
         first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
         reason = f'the native rasteriser could not be built ({first_line}; ASR_NATIVE_VERBOSE=1 shows the compiler)'
