@@ -131,6 +131,21 @@ def test_obj_vertex_colours_are_kept_through_the_triangulation(tmp_path: Path) -
     np.testing.assert_allclose(colours, [[0.9, 0.1, 0.0], [0.1, 0.9, 0.0]], atol=1e-5)
 
 
+def test_a_wall_with_a_door_as_one_concave_face_keeps_its_door_open(tmp_path: Path) -> None:
+    """The room's front wall is one 8-gon around a 1 x 2 m door: a fan from its first corner covers the door."""
+    others = [quad for quad in box_quads(*ROOM) if not np.all(quad.corners[:, 1] == 0.0)]
+    wall = ['v 0 0 0', 'v 0 0 2.4', 'v 4 0 2.4', 'v 4 0 0', 'v 2.5 0 0', 'v 2.5 0 2', 'v 1.5 0 2', 'v 1.5 0 0']
+    base = 4 * len(others)
+    path = write_obj(tmp_path / 'door.obj', others,
+                     extra_lines=(*wall, 'f ' + ' '.join(str(base + k) for k in range(1, 9))))
+    scene = load_mesh_scene(path)
+    assert re.search(r'6 polygons triangulated \(1 concave, by ear clipping\)', scene.notes[0]), scene.notes
+    rays = np.array([[2.0, 2.0, 1.0, 0.0, -1.0, 0.0], [0.75, 2.0, 1.0, 0.0, -1.0, 0.0]], np.float32)
+    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))['t_hit'].numpy()
+    assert np.isinf(hits[0]) and np.isclose(hits[1], 2.0)  # through the door; the wall beside it
+    assert scene.free_space.contains(np.array([[2.0, 0.0, 1.0], [2.0, -0.5, 1.0]])).all()
+
+
 def test_a_mesh_that_needs_no_repair_says_so(tmp_path: Path) -> None:
     lines = ['v 0 0 0', 'v 4 0 0', 'v 4 4 0', 'v 0 4 0', 'v 0 0 2', 'v 4 0 2', 'v 4 4 2', 'v 0 4 2',
              'f 1 2 3', 'f 1 3 4', 'f 5 7 6', 'f 5 8 7', 'f 1 6 2', 'f 1 5 6', 'f 2 7 3', 'f 2 6 7',

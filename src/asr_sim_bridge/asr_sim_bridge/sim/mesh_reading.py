@@ -7,9 +7,10 @@ Readers (Open3D 0.19, trimesh 5.2; behaviour checked by the tests):
   into the vertices. Assimp keeps ``triangle_uvs`` (3 per triangle), material ids and
   textures (bottom row first, uvs v up) and adds an empty texture for its default material.
 * OBJ goes through trimesh: Open3D's Assimp reader drops every face that is not a
-  triangle. trimesh triangulates quads and n-gons as fans, skips faces of one or two
-  vertices and reads the MTL materials, one geometry per material; a texture file that
-  is missing leaves its material untextured (drawn in the fallback colour).
+  triangle. trimesh triangulates quads and n-gons as fans (concave ones are ear-clipped
+  first, ``obj_polygons``), skips faces of one or two vertices and reads the MTL
+  materials, one geometry per material; a texture file that is missing leaves its
+  material untextured (drawn in the fallback colour).
 * Uvs, vertex colours and normals are appended by Assimp only for the sub-meshes that
   have them; a mix leaves them short and misaligned, so they are realigned or dropped.
 
@@ -20,6 +21,7 @@ says what it did in one line.
 
 from __future__ import annotations
 
+import io
 import re
 from pathlib import Path
 from typing import NamedTuple
@@ -28,6 +30,7 @@ import numpy as np
 import open3d as o3d
 
 from asr_common.errors import SceneError
+from asr_sim_bridge.sim.obj_polygons import Retriangulated, triangulate_concave_polygons
 
 SUPPORTED_SUFFIXES = ('.ply', '.obj', '.glb', '.gltf')
 _ZERO_AREA = 1e-12  # of the squared bounding-box diagonal: below it a face has no area to hit
@@ -41,6 +44,7 @@ class MeshRepairs(NamedTuple):
     """What reading and repairing a mesh file changed, counted."""
 
     polygons: int = 0  # OBJ faces of four or more vertices, triangulated
+    concave_polygons: int = 0  # of those, the concave ones, triangulated by ear clipping (the others as fans)
     line_faces: int = 0  # OBJ faces of one or two vertices, skipped
     non_finite: int = 0  # triangles with a NaN or infinite corner, dropped
     degenerate: int = 0  # triangles with fewer than three distinct vertices, dropped
@@ -51,7 +55,9 @@ class MeshRepairs(NamedTuple):
 
     def describe(self, name: str) -> str:
         """One log line: what was repaired in mesh file ``name``, or that nothing was."""
-        counts = [(self.polygons, 'polygons triangulated'), (self.line_faces, 'faces of fewer than 3 vertices skipped'),
+        polygons = 'polygons triangulated' + (f' ({self.concave_polygons} concave, by ear clipping)'
+                                              if self.concave_polygons else '')
+        counts = [(self.polygons, polygons), (self.line_faces, 'faces of fewer than 3 vertices skipped'),
                   (self.non_finite, 'faces with non-finite corners dropped'),
                   (self.degenerate, 'faces with fewer than 3 distinct vertices dropped'),
                   (self.zero_area, 'zero-area faces dropped'),
@@ -84,8 +90,8 @@ def read_mesh(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
         raise SceneError(f"Cannot read mesh file '{path}': {getattr(error, 'strerror', None) or error}.") from None
     if len(mesh.triangles) == 0:
         raise SceneError(f"Cannot read mesh file '{path}': it holds no triangles.")
-    repairs = repair(mesh)._replace(polygons=found.polygons, line_faces=found.line_faces,
-                                    missing_textures=found.missing_textures)
+    repairs = repair(mesh)._replace(polygons=found.polygons, concave_polygons=found.concave_polygons,
+                                    line_faces=found.line_faces, missing_textures=found.missing_textures)
     if len(mesh.triangles) == 0:
         raise SceneError(f"Cannot read mesh file '{path}': none of its {_faces(repairs)} faces has an area.")
     return mesh, repairs
@@ -177,10 +183,15 @@ def _read_obj(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
     import trimesh  # noqa: PLC0415 (only OBJ scenes pay for its import)
 
     scan = _scan_obj(path)
-    loaded = trimesh.load(str(path), file_type='obj', process=False, maintain_order=True)
+    retriangulated = triangulate_concave_polygons(path.read_bytes()) if scan.polygons else Retriangulated(None, 0)
+    if retriangulated.text is None:
+        loaded = trimesh.load(str(path), file_type='obj', process=False, maintain_order=True)
+    else:  # materials and textures are still found beside the file
+        loaded = trimesh.load(io.BytesIO(retriangulated.text), file_type='obj', process=False, maintain_order=True,
+                              resolver=trimesh.resolvers.FilePathResolver(str(path)))
     parts = loaded.dump(concatenate=False) if isinstance(loaded, trimesh.Scene) else [loaded]
     parts = [part for part in parts if isinstance(part, trimesh.Trimesh) and len(part.faces)]
-    found = MeshRepairs(polygons=scan.polygons, line_faces=scan.line_faces,
+    found = MeshRepairs(polygons=scan.polygons, concave_polygons=retriangulated.concave, line_faces=scan.line_faces,
                         missing_textures=_missing_textures(path, scan.material_libraries))
     return _open3d_mesh(parts), found
 
