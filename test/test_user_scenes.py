@@ -136,13 +136,23 @@ def test_a_wall_with_a_door_as_one_concave_face_keeps_its_door_open(tmp_path: Pa
     others = [quad for quad in box_quads(*ROOM) if not np.all(quad.corners[:, 1] == 0.0)]
     wall = ['v 0 0 0', 'v 0 0 2.4', 'v 4 0 2.4', 'v 4 0 0', 'v 2.5 0 0', 'v 2.5 0 2', 'v 1.5 0 2', 'v 1.5 0 0']
     base = 4 * len(others)
-    path = write_obj(tmp_path / 'door.obj', others,
-                     extra_lines=(*wall, 'f ' + ' '.join(str(base + k) for k in range(1, 9))))
+    # The wall is textured (a red texture, its material in an MTL beside the file): the rewritten text must
+    # still find both.
+    o3d.io.write_image(str(tmp_path / 'red.png'), o3d.geometry.Image(np.tile([[[200, 0, 0]]], (8, 8, 1))
+                                                                     .astype(np.uint8)))
+    (tmp_path / 'door.mtl').write_text('newmtl brick\nKd 1 1 1\nmap_Kd red.png\n')
+    face = 'f ' + ' '.join(f'{base + k}/1' for k in range(1, 9))
+    path = write_obj(tmp_path / 'door.obj', others, extra_lines=(*wall, 'vt 0.5 0.5', 'mtllib door.mtl',
+                                                                 'usemtl brick', face))
     scene = load_mesh_scene(path)
     assert re.search(r'6 polygons triangulated \(1 concave, by ear clipping\)', scene.notes[0]), scene.notes
     rays = np.array([[2.0, 2.0, 1.0, 0.0, -1.0, 0.0], [0.75, 2.0, 1.0, 0.0, -1.0, 0.0]], np.float32)
-    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))['t_hit'].numpy()
-    assert np.isinf(hits[0]) and np.isclose(hits[1], 2.0)  # through the door; the wall beside it
+    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))
+    t_hit = hits['t_hit'].numpy()
+    assert np.isinf(t_hit[0]) and np.isclose(t_hit[1], 2.0)  # through the door; the wall beside it
+    wall_colour = scene.colour(hits['primitive_ids'].numpy()[1:], hits['primitive_uvs'].numpy()[1:], None, None)
+    np.testing.assert_allclose(np.asarray(wall_colour, float).reshape(-1)[:3] / (255 if np.asarray(
+        wall_colour).dtype == np.uint8 else 1), [200 / 255, 0, 0], atol=0.02)
     assert scene.free_space.contains(np.array([[2.0, 0.0, 1.0], [2.0, -0.5, 1.0]])).all()
 
 

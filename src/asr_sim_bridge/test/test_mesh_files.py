@@ -103,15 +103,23 @@ def test_mesh_without_colours_or_textures_is_grey(tmp_path: Path) -> None:
 # --- OBJ and GLB textures ---------------------------------------------------------------
 
 
-def write_textured_obj(folder: Path, *, plain_first: bool = False) -> Path:
-    """A 4 x 4 x 2 m room: floor textured with uv = (x, y) / 4 (OBJ: v up), walls and ceiling untextured."""
+def write_textured_obj(folder: Path, *, plain_first: bool = False, uv_per_corner: bool = False) -> Path:
+    """A 4 x 4 x 2 m room: floor textured with uv = (x, y) / 4 (OBJ: v up), walls and ceiling untextured.
+
+    ``uv_per_corner``: a uv line per face corner, as exporters write seams, so that a
+    vertex has several uv indices and the uv indices are not the vertex indices.
+    """
     quadrant_texture(folder / 'quadrants.png')
     materials = ['newmtl floor\nKd 1 1 1\nmap_Kd quadrants.png\n', 'newmtl plain\nKd 0.2 0.8 0.2\n']
     (folder / 'room.mtl').write_text('\n'.join(materials[::-1] if plain_first else materials))
     corners = box_corners((0, 0, 0), (4, 4, 2))
     lines = ['mtllib room.mtl'] + [f'v {x} {y} {z}' for x, y, z in corners]
-    lines += [f'vt {x / 4} {y / 4}' for x, y, _ in corners]
-    floor = ['usemtl floor'] + [f'f {a + 1}/{a + 1} {b + 1}/{b + 1} {c + 1}/{c + 1}' for a, b, c in BOX_FACES['floor']]
+    floor_corners = [a for face in BOX_FACES['floor'] for a in face]
+    uv_corners = floor_corners if uv_per_corner else range(len(corners))
+    lines += [f'vt {corners[a][0] / 4} {corners[a][1] / 4}' for a in uv_corners]
+    uv_index = iter(range(1, len(floor_corners) + 1))
+    floor = ['usemtl floor'] + ['f ' + ' '.join(f'{a + 1}/{next(uv_index) if uv_per_corner else a + 1}' for a in face)
+                                for face in BOX_FACES['floor']]
     plain = ['usemtl plain'] + [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['ceiling'] + BOX_FACES['walls']]
     lines += plain + floor if plain_first else floor + plain
     path = folder / 'room.obj'
@@ -119,10 +127,12 @@ def write_textured_obj(folder: Path, *, plain_first: bool = False) -> Path:
     return path
 
 
-@pytest.mark.parametrize('plain_first', [False, True])
-def test_obj_texture_lookup_returns_the_texel_under_the_hit(tmp_path: Path, plain_first: bool) -> None:
+@pytest.mark.parametrize(('plain_first', 'uv_per_corner'), [(False, False), (True, False), (False, True)])
+def test_obj_texture_lookup_returns_the_texel_under_the_hit(tmp_path: Path, plain_first: bool,
+                                                            uv_per_corner: bool) -> None:
     # Open3D keeps uvs only for the textured part: they must still land on the right triangles.
-    scene = load_mesh_scene(write_textured_obj(tmp_path, plain_first=plain_first), free_space_resolution=0.25)
+    scene = load_mesh_scene(write_textured_obj(tmp_path, plain_first=plain_first, uv_per_corner=uv_per_corner),
+                            free_space_resolution=0.25)
     assert len(scene.mesh.triangle_uvs) == 3 * len(scene.mesh.triangles)
     assert isinstance(scene.colour, TexturedMaterials)
     np.testing.assert_allclose(floor_colours(scene, list(FLOOR_SPOTS)), list(FLOOR_SPOTS.values()), atol=1e-6)

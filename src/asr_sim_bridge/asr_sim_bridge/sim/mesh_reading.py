@@ -184,11 +184,11 @@ def _read_obj(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
 
     scan = _scan_obj(path)
     retriangulated = triangulate_concave_polygons(path.read_bytes()) if scan.polygons else Retriangulated(None, 0)
-    if retriangulated.text is None:
-        loaded = trimesh.load(str(path), file_type='obj', process=False, maintain_order=True)
-    else:  # materials and textures are still found beside the file
-        loaded = trimesh.load(io.BytesIO(retriangulated.text), file_type='obj', process=False, maintain_order=True,
-                              resolver=trimesh.resolvers.FilePathResolver(str(path)))
+    # maintain_order=False: a vertex with several uvs (a seam) becomes one vertex per uv; with True,
+    # trimesh drops every uv of a file that has such a vertex (most exported files do).
+    source = str(path) if retriangulated.text is None else io.BytesIO(retriangulated.text)
+    loaded = trimesh.load(source, file_type='obj', process=False, maintain_order=False,
+                          resolver=trimesh.resolvers.FilePathResolver(str(path)))  # the MTL and textures beside it
     parts = loaded.dump(concatenate=False) if isinstance(loaded, trimesh.Scene) else [loaded]
     parts = [part for part in parts if isinstance(part, trimesh.Trimesh) and len(part.faces)]
     found = MeshRepairs(polygons=scan.polygons, concave_polygons=retriangulated.concave, line_faces=scan.line_faces,
