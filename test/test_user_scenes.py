@@ -18,7 +18,7 @@ from asr_common.errors import SceneError
 from asr_policy.episode_bag import NoBag
 from asr_policy.headless import load_settings, run_episode
 from asr_sim_bridge.sim.free_space_estimate import MAX_VOXELS, OPEN_MARGIN
-from asr_sim_bridge.sim.mesh_colours import ConstantColour, VertexColours
+from asr_sim_bridge.sim.mesh_colours import VertexColours
 from asr_sim_bridge.sim.mesh_files import MeshOptions, load_mesh_scene, mesh_options
 from asr_sim_bridge.sim.scene import Scene
 
@@ -108,8 +108,10 @@ def test_a_mesh_with_each_defect_loads_says_what_was_repaired_and_runs_an_episod
     free = scene.free_space
     assert free.contains(np.array([[0.3, 0.3, 0.3], [3.7, 3.7, 2.1]])).all()
     assert not free.contains(np.array([[-0.5, 2.0, 1.0], [2.0, 2.0, 2.9]])).any()  # outside: a closed room
-    if defect == 'missing texture':
-        assert isinstance(scene.colour, ConstantColour)
+    if defect == 'missing texture':  # drawn in its material's Kd (0.8 grey)
+        hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(np.array([[2, 2, 1.2, 0, 0, -1]], np.float32)))
+        colour = scene.colour(hits['primitive_ids'].numpy(), hits['primitive_uvs'].numpy(), None, None)
+        np.testing.assert_allclose(colour, [[0.8, 0.8, 0.8]], atol=1 / 255)
     summary, world = short_episode(path, f'sim_bridge:up_axis:={up_axis}')
     assert world.notes == scene.notes and summary.frames == 3
     positions = np.array([pose.position for pose in summary.poses])

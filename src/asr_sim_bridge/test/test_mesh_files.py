@@ -136,9 +136,26 @@ def test_obj_texture_lookup_returns_the_texel_under_the_hit(tmp_path: Path, plai
     assert len(scene.mesh.triangle_uvs) == 3 * len(scene.mesh.triangles)
     assert isinstance(scene.colour, TexturedMaterials)
     np.testing.assert_allclose(floor_colours(scene, list(FLOOR_SPOTS)), list(FLOOR_SPOTS.values()), atol=1e-6)
-    # The untextured material falls back to grey (the legacy mesh keeps no Kd colour).
+    # The untextured material is drawn in its Kd colour.
     ceiling = scene.colour(*cast(scene, np.array([[1.0, 3.0, 1.0], [2.5, 0.5, 1.0]]), np.array([0.0, 0.0, 1.0])))
-    np.testing.assert_allclose(ceiling, 0.5)
+    np.testing.assert_allclose(ceiling, [[0.2, 0.8, 0.2]] * 2, atol=1 / 255)
+
+
+def test_obj_materials_without_textures_keep_their_kd_colour_up_to_the_shared_corners(tmp_path: Path) -> None:
+    """A floor and walls of two Kd colours sharing their corner vertices: no colour runs into the other."""
+    (tmp_path / 'plain.mtl').write_text('newmtl floor\nKd 0.9 0.1 0.1\nnewmtl walls\nKd 0.1 0.1 0.9\n'
+                                        'newmtl unreadable\nKd x 0 0\n')
+    corners = box_corners((0, 0, 0), (4, 4, 2))
+    lines = ['mtllib plain.mtl'] + [f'v {x} {y} {z}' for x, y, z in corners]
+    lines += ['usemtl floor'] + [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['floor']]
+    lines += ['usemtl walls'] + [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['walls']]
+    lines += ['usemtl unreadable'] + [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in BOX_FACES['ceiling']]
+    (tmp_path / 'plain.obj').write_text('\n'.join(lines) + '\n')
+    scene = load_mesh_scene(tmp_path / 'plain.obj', free_space_resolution=0.25)
+    near_the_corner = np.array([[0.05, 0.05, 1.0], [0.05, 2.0, 0.05], [2.0, 2.0, 1.0]])
+    hits = cast(scene, near_the_corner, np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))
+    np.testing.assert_allclose(scene.colour(*hits), [[0.9, 0.1, 0.1], [0.1, 0.1, 0.9], [0.5, 0.5, 0.5]],
+                               atol=1 / 255)  # floor, wall, and the grey fallback for the unreadable Kd
 
 
 def test_texture_lookup_repeats_and_blends_bilinearly(tmp_path: Path) -> None:

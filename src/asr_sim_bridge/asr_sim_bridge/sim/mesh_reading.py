@@ -9,8 +9,8 @@ Readers (Open3D 0.19, trimesh 5.2; behaviour checked by the tests):
 * OBJ goes through trimesh: Open3D's Assimp reader drops every face that is not a
   triangle. trimesh triangulates quads and n-gons as fans (concave ones are ear-clipped
   first, ``obj_polygons``), skips faces of one or two vertices and reads the MTL
-  materials, one geometry per material; a texture file that is missing leaves its
-  material untextured (drawn in the fallback colour).
+  materials, one geometry per material; an untextured material (its texture file
+  missing, or none named) is drawn in its ``Kd`` colour, read here from the MTL.
 * Uvs, vertex colours and normals are appended by Assimp only for the sub-meshes that
   have them; a mix leaves them short and misaligned, so they are realigned or dropped.
 
@@ -38,6 +38,8 @@ _LINE_FACE = re.compile(rb'^f(?:[ \t]+\S+){1,2}[ \t]*\r?$', re.MULTILINE)
 _POLYGON = re.compile(rb'^f(?:[ \t]+\S+){4,}[ \t]*\r?$', re.MULTILINE)
 _MTLLIB = re.compile(rb'^mtllib[ \t]+(.+?)[ \t]*\r?$', re.MULTILINE)
 _TEXTURE_MAP = re.compile(r'^\s*map_Kd\s+(?:-\S+\s+\S+\s+)*(.+?)\s*$', re.MULTILINE)
+_NEW_MATERIAL = re.compile(r'^[ \t]*newmtl[ \t]+(.+?)[ \t]*\r?$', re.MULTILINE)
+_DIFFUSE = re.compile(r'^[ \t]*Kd[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)', re.MULTILINE)
 
 
 class MeshRepairs(NamedTuple):
@@ -167,15 +169,36 @@ def _scan_obj(path: Path) -> _ObjScan:
                 return _ObjScan(polygons, line_faces, tuple(libraries))
 
 
-def _missing_textures(path: Path, libraries: tuple[str, ...]) -> tuple[str, ...]:
-    """Texture files the OBJ's materials name that do not exist (relative to their MTL file)."""
-    missing = []
+class _Materials(NamedTuple):
+    missing_textures: tuple[str, ...]  # texture files the materials name that do not exist
+    base_colours: dict[str, tuple[float, float, float]]  # each material's Kd, where it gives one
+
+
+def _read_materials(path: Path, libraries: tuple[str, ...]) -> _Materials:
+    """What the OBJ's MTL files say that trimesh does not: missing textures (relative to their MTL) and Kd."""
+    missing, colours = [], {}
     for library in libraries:
         mtl = path.parent / library
         if mtl.is_file():
             text = mtl.read_text(encoding='utf-8', errors='replace')
             missing += [name for name in _TEXTURE_MAP.findall(text) if not (mtl.parent / name).is_file()]
-    return tuple(dict.fromkeys(missing))
+            colours.update(_base_colours(text))
+    return _Materials(tuple(dict.fromkeys(missing)), colours)
+
+
+def _base_colours(mtl: str) -> dict[str, tuple[float, float, float]]:
+    """Each material's diffuse colour (``Kd``) in [0, 1], for the materials of MTL text that give a readable one."""
+    names = list(_NEW_MATERIAL.finditer(mtl))
+    colours = {}
+    for name, following in zip(names, [*names[1:], None]):
+        diffuse = _DIFFUSE.search(mtl, name.end(), following.start() if following else len(mtl))
+        try:
+            rgb = np.clip([float(value) for value in diffuse.groups()], 0.0, 1.0) if diffuse else None
+        except ValueError:
+            rgb = None
+        if rgb is not None and np.isfinite(rgb).all():
+            colours[name.group(1)] = tuple(float(value) for value in rgb)
+    return colours
 
 
 def _read_obj(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
@@ -191,13 +214,19 @@ def _read_obj(path: Path) -> tuple[o3d.geometry.TriangleMesh, MeshRepairs]:
                           resolver=trimesh.resolvers.FilePathResolver(str(path)))  # the MTL and textures beside it
     parts = loaded.dump(concatenate=False) if isinstance(loaded, trimesh.Scene) else [loaded]
     parts = [part for part in parts if isinstance(part, trimesh.Trimesh) and len(part.faces)]
+    materials = _read_materials(path, scan.material_libraries)
     found = MeshRepairs(polygons=scan.polygons, concave_polygons=retriangulated.concave, line_faces=scan.line_faces,
-                        missing_textures=_missing_textures(path, scan.material_libraries))
-    return _open3d_mesh(parts), found
+                        missing_textures=materials.missing_textures)
+    return _open3d_mesh(parts, base_colours=materials.base_colours), found
 
 
-def _open3d_mesh(parts: list) -> o3d.geometry.TriangleMesh:
-    """One Open3D mesh of trimesh geometries: triangle uvs, a material id and a texture (or none) per part."""
+def _open3d_mesh(parts: list, *, base_colours: dict[str, tuple[float, float, float]]) -> o3d.geometry.TriangleMesh:
+    """One Open3D mesh of trimesh geometries: triangle uvs, a material id and a texture (or none) per part.
+
+    An untextured material with a ``Kd`` gets a texture of one texel of that colour: a
+    material's colour per triangle, which vertex colours would smear across the corners
+    that the repair merges.
+    """
     mesh = o3d.geometry.TriangleMesh()
     if not parts:
         return mesh
@@ -205,7 +234,7 @@ def _open3d_mesh(parts: list) -> o3d.geometry.TriangleMesh:
     mesh.vertices = o3d.utility.Vector3dVector(np.concatenate([np.asarray(part.vertices, float) for part in parts]))
     mesh.triangles = o3d.utility.Vector3iVector(
         np.concatenate([np.asarray(part.faces, np.int64) + offset for part, offset in zip(parts, offsets)]))
-    textures, uvs = zip(*(_texture_and_uvs(part) for part in parts))
+    textures, uvs = zip(*(_texture_and_uvs(part, base_colours) for part in parts))
     if any(not texture.is_empty() for texture in textures):
         mesh.triangle_uvs = o3d.utility.Vector2dVector(np.concatenate(uvs))
         mesh.triangle_material_ids = o3d.utility.IntVector(
@@ -219,14 +248,20 @@ def _open3d_mesh(parts: list) -> o3d.geometry.TriangleMesh:
     return mesh
 
 
-def _texture_and_uvs(part) -> tuple[o3d.geometry.Image, np.ndarray]:
+def _texture_and_uvs(part, base_colours: dict[str, tuple[float, float, float]]) -> tuple[o3d.geometry.Image,
+                                                                                          np.ndarray]:
     """The part's texture as Open3D stores it (bottom row first) and its corner uvs (3 per face, v up)."""
     corners = np.zeros((3 * len(part.faces), 2))
     visual = part.visual
-    image = getattr(getattr(visual, 'material', None), 'image', None)
+    material = getattr(visual, 'material', None)
+    image = getattr(material, 'image', None)
     uv = getattr(visual, 'uv', None)
     if image is None or uv is None or len(uv) != len(part.vertices):
-        return o3d.geometry.Image(), corners
+        colour = base_colours.get(getattr(material, 'name', None)) if _vertex_colours(part) is None else None
+        if colour is None:
+            return o3d.geometry.Image(), corners
+        texel = np.round(np.array(colour) * 255).astype(np.uint8).reshape(1, 1, 3)
+        return o3d.geometry.Image(texel), corners
     rgb = np.ascontiguousarray(np.flipud(np.asarray(image.convert('RGB'), dtype=np.uint8)))
     return o3d.geometry.Image(rgb), np.asarray(uv, float)[np.asarray(part.faces)].reshape(-1, 2)
 
