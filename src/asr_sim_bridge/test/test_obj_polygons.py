@@ -38,6 +38,17 @@ def test_the_fan_trimesh_would_make_covers_the_door() -> None:
     assert not np.isclose(np.abs(areas(DOOR_WALL, fan)).sum() / 2, 4 * 2.4 - 1 * 2.0)
 
 
+def test_an_l_shaped_floor_with_corners_along_its_edges_is_covered_exactly() -> None:
+    """CAD exports put extra corners on straight edges (T-junctions); they are kept and never cut across."""
+    floor = np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (2, 1, 0), (1, 1, 0), (1, 2, 0), (0, 2, 0), (0, 1, 0)], float)
+    triangles = ear_clip(floor)
+    assert len(triangles) == len(floor) - 2
+    assert np.all(areas(floor, triangles) > 0)
+    assert np.isclose(areas(floor, triangles).sum() / 2, 3.0)
+    centroids = floor[np.array(triangles)].mean(axis=1)
+    assert not ((centroids[:, 0] > 1) & (centroids[:, 1] > 1)).any()  # the notch stays open
+
+
 @st.composite
 def star_polygons(draw) -> np.ndarray:
     """Simple polygons in a tilted plane: corners at increasing angles around a centre, radii at random."""
