@@ -153,8 +153,7 @@ def test_a_wall_with_a_door_as_one_concave_face_keeps_its_door_open(tmp_path: Pa
     t_hit = hits['t_hit'].numpy()
     assert np.isinf(t_hit[0]) and np.isclose(t_hit[1], 2.0)  # through the door; the wall beside it
     wall_colour = scene.colour(hits['primitive_ids'].numpy()[1:], hits['primitive_uvs'].numpy()[1:], None, None)
-    np.testing.assert_allclose(np.asarray(wall_colour, float).reshape(-1)[:3] / (255 if np.asarray(
-        wall_colour).dtype == np.uint8 else 1), [200 / 255, 0, 0], atol=0.02)
+    np.testing.assert_allclose(wall_colour, [[200 / 255, 0, 0]], atol=1 / 255)
     assert scene.free_space.contains(np.array([[2.0, 0.0, 1.0], [2.0, -0.5, 1.0]])).all()
 
 
