@@ -30,12 +30,11 @@ import numpy as np
 import open3d as o3d
 
 from asr_common.errors import SceneError
-from asr_sim_bridge.sim.obj_polygons import Retriangulated, triangulate_concave_polygons
+from asr_sim_bridge.sim.obj_polygons import POLYGON_FACE, Retriangulated, triangulate_concave_polygons
 
 SUPPORTED_SUFFIXES = ('.ply', '.obj', '.glb', '.gltf')
 _ZERO_AREA = 1e-12  # of the squared bounding-box diagonal: below it a face has no area to hit
 _LINE_FACE = re.compile(rb'^f(?:[ \t]+\S+){1,2}[ \t]*\r?$', re.MULTILINE)
-_POLYGON = re.compile(rb'^f(?:[ \t]+\S+){4,}[ \t]*\r?$', re.MULTILINE)
 _MTLLIB = re.compile(rb'^mtllib[ \t]+(.+?)[ \t]*\r?$', re.MULTILINE)
 _TEXTURE_MAP = re.compile(r'^\s*map_Kd\s+(?:-\S+\s+\S+\s+)*(.+?)\s*$', re.MULTILINE)
 _NEW_MATERIAL = re.compile(r'^[ \t]*newmtl[ \t]+(.+?)[ \t]*\r?$', re.MULTILINE)
@@ -162,7 +161,7 @@ def _scan_obj(path: Path) -> _ObjScan:
             if chunk:
                 cut = block.rfind(b'\n') + 1
                 block, rest = block[:cut], block[cut:]
-            polygons += len(_POLYGON.findall(block))
+            polygons += len(POLYGON_FACE.findall(block))
             line_faces += len(_LINE_FACE.findall(block))
             libraries += [name.decode('utf-8', 'replace') for name in _MTLLIB.findall(block)]
             if not chunk:
@@ -257,7 +256,7 @@ def _texture_and_uvs(part, base_colours: dict[str, tuple[float, float, float]]) 
     image = getattr(material, 'image', None)
     uv = getattr(visual, 'uv', None)
     if image is None or uv is None or len(uv) != len(part.vertices):
-        colour = base_colours.get(getattr(material, 'name', None)) if _vertex_colours(part) is None else None
+        colour = base_colours.get(getattr(material, 'name', None))  # vertex-coloured parts have no material
         if colour is None:
             return o3d.geometry.Image(), corners
         texel = np.round(np.array(colour) * 255).astype(np.uint8).reshape(1, 1, 3)

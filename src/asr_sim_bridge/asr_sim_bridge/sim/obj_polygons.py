@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 _VERTEX = re.compile(rb'^v[ \t]+(\S+[ \t]+\S+[ \t]+\S+)', re.MULTILINE)  # x y z, colours after
-_POLYGON = re.compile(rb'^f((?:[ \t]+\S+){4,})[ \t]*\r?$', re.MULTILINE)
+POLYGON_FACE = re.compile(rb'^f((?:[ \t]+\S+){4,})[ \t]*\r?$', re.MULTILINE)  # a face of 4+ corners
 _REFERENCE_TAIL = re.compile(rb'/\S*')  # a corner's uv and normal references
 _TURN = 1e-9  # a corner turning against the polygon's normal by more than this (sine) is reflex
 
@@ -32,25 +32,26 @@ class Retriangulated(NamedTuple):
 
 def triangulate_concave_polygons(data: bytes) -> Retriangulated:
     """Replace each concave polygon face of OBJ text ``data`` by its ear-clipped triangles."""
-    faces = _POLYGON.findall(data)
+    faces = POLYGON_FACE.findall(data)
     if not faces:
         return Retriangulated(None, 0)
-    positions = _numbers(b'\n'.join(_VERTEX.findall(data)), float)
+    numbers = _numbers(b'\n'.join(_VERTEX.findall(data)), float)
     references = b'\n'.join(faces)
     references = _REFERENCE_TAIL.sub(b'', references) if b'/' in references else references
     sizes = _tokens_per_line(references)
     indices = _numbers(references, np.int64)
-    if positions is None or indices is None or len(positions) % 3 or len(indices) != sizes.sum():
+    if numbers is None or indices is None or len(numbers) % 3 or len(indices) != sizes.sum():
         return Retriangulated(None, 0)  # a malformed vertex or reference: left to trimesh, which says what is wrong
+    positions = numbers.reshape(-1, 3)
     defined = _vertices_before_each_polygon(data) if (indices < 0).any() else None
-    concave = _concave_polygons(indices, sizes, positions.reshape(-1, 3), defined)
+    concave = _concave_polygons(indices, sizes, positions, defined)
     if not concave:
         return Retriangulated(None, 0)
     pieces, end = [], 0
-    for row, face in enumerate(_POLYGON.finditer(data)):
+    for row, face in enumerate(POLYGON_FACE.finditer(data)):
         if row in concave:
             tokens = face.group(1).split()
-            triangles = ear_clip(positions.reshape(-1, 3)[concave[row]])
+            triangles = ear_clip(positions[concave[row]])
             pieces += [data[end:face.start()],
                        b'\n'.join(b'f ' + b' '.join(tokens[k] for k in triangle) for triangle in triangles)]
             end = face.end()
@@ -81,7 +82,7 @@ def _tokens_per_line(text: bytes) -> np.ndarray:
 def _vertices_before_each_polygon(data: bytes) -> np.ndarray:
     """How many vertices the OBJ defines before each polygon face: relative references count back from it."""
     vertices = np.array([line.start() for line in _VERTEX.finditer(data)], dtype=np.int64)
-    return np.searchsorted(vertices, [face.start() for face in _POLYGON.finditer(data)])
+    return np.searchsorted(vertices, [face.start() for face in POLYGON_FACE.finditer(data)])
 
 
 def _concave_polygons(indices: np.ndarray, sizes: np.ndarray, positions: np.ndarray,
