@@ -20,11 +20,12 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from asr_common.geometry import Pose
+from asr_common.map_layout import VoxelState
 from asr_mapping import scoring
 from asr_mapping.clouds import map_clouds
 from asr_mapping.rasterizer import Backend
 from asr_mapping.surfel_map import MapConfig, SurfelMap
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.tour import tour_frames

@@ -17,7 +17,7 @@ import argparse
 import numpy as np
 
 from asr_common.geometry import camera_pose
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import MapView, TopologyConfig, finish, prepare
 

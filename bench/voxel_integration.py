@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_common.map_layout import VoxelState
+from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.tour import tour_frames

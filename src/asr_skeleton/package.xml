@@ -10,7 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>asr_common</exec_depend>
   <exec_depend>asr_msgs</exec_depend>
-  <exec_depend>asr_mapping</exec_depend>  <!-- the voxel states and ROI kinds of its clouds -->
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -19,7 +18,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-skimage</exec_depend>
   <exec_depend>python3-networkx</exec_depend>
-  <test_depend>asr_sim_bridge</test_depend>  <!-- mapped scenes for the tests -->
+  <test_depend>asr_mapping</test_depend>  <!-- maps of simulated scenes for the tests -->
+  <test_depend>asr_sim_bridge</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

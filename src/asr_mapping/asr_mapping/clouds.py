@@ -7,9 +7,10 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from asr_common.map_layout import VoxelState
 from asr_mapping.rasterizer import Surfels, quaternion_matrices
 from asr_mapping.rois import Rois, regions_of_interest
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap
 
 FLOAT32 = 7  # sensor_msgs/PointField datatype
 GAUSSIAN_ORIENTATION = ('qw', 'qx', 'qy', 'qz')  # the unit quaternion of each surfel, so that a bag's clouds are maps

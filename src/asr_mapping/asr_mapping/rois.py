@@ -11,19 +11,14 @@ A frontier ROI's normal is the mean direction to its free neighbours.
 
 from __future__ import annotations
 
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_common.map_layout import RoiKind, VoxelState
+from asr_mapping.voxels import VoxelMap
 
 _STEPS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
-
-
-class RoiKind(IntEnum):
-    FRONTIER = 0
-    LOW_CONFIDENCE = 1
 
 
 class Rois(NamedTuple):

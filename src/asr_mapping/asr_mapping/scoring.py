@@ -30,11 +30,12 @@ import numpy as np
 import torch
 
 from asr_common.geometry import Intrinsics, Pose
+from asr_common.map_layout import VoxelState
 from asr_mapping import native
 from asr_mapping.rasterizer import Backend, Surfels, rasterize_many, use_native
 from asr_mapping.rois import Rois
 from asr_mapping.surfel_map import training_camera
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap
 
 
 class ExplorationTerm(str, Enum):

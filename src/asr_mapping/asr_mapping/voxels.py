@@ -19,21 +19,13 @@ at it again and again (100 frames on two_storey without new surface).
 
 from __future__ import annotations
 
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
 
 from asr_common.geometry import Intrinsics
-
-
-class VoxelState(IntEnum):
-    """What the map knows about a voxel."""
-
-    UNKNOWN = 0
-    FREE = 1
-    OCCUPIED = 2
+from asr_common.map_layout import VoxelState
 
 
 class LogOdds(NamedTuple):

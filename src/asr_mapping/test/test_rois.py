@@ -6,10 +6,11 @@ import numpy as np
 import torch
 
 from asr_common.geometry import Intrinsics
+from asr_common.map_layout import RoiKind, VoxelState
 from asr_mapping.clouds import map_clouds, unpack
 from asr_mapping.rasterizer import Surfels
-from asr_mapping.rois import RoiKind, regions_of_interest
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_mapping.rois import regions_of_interest
+from asr_mapping.voxels import VoxelMap
 
 LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 

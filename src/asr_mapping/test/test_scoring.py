@@ -7,11 +7,12 @@ import pytest
 import torch
 
 from asr_common.geometry import Intrinsics, Pose, camera_pose
+from asr_common.map_layout import RoiKind, VoxelState
 from asr_mapping.rasterizer import Surfels, rasterize
-from asr_mapping.rois import RoiKind, Rois
+from asr_mapping.rois import Rois
 from asr_mapping.scoring import ExplorationTerm, ScoringConfig, score_viewpoints
 from asr_mapping.surfel_map import training_camera
-from asr_mapping.voxels import VoxelMap, VoxelState
+from asr_mapping.voxels import VoxelMap
 
 K = Intrinsics(width=128, height=128, fx=100.0, fy=100.0, cx=63.5, cy=63.5)
 START = np.array([0.15, 0.15, 1.05])

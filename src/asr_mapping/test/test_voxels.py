@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from asr_common.geometry import Intrinsics
-from asr_mapping.voxels import LogOdds, VoxelMap, VoxelState
+from asr_common.map_layout import VoxelState
+from asr_mapping.voxels import LogOdds, VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import maximum_filter
 
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 
 CHANNELS = ('known', 'free', 'occupied', 'height', 'frontier', 'low_confidence', 'visited', 'red', 'green', 'blue')
 

@@ -49,7 +49,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from asr_common.geometry import Pose, camera_pose
-from asr_mapping.rois import RoiKind
+from asr_common.map_layout import RoiKind
 from asr_skeleton.graph import Graph, line_is_free
 
 if TYPE_CHECKING:

@@ -19,7 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from asr_common.ground_reach import GroundReach
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 
 NO_FLOOR = -(10**6)  # the level of a voxel with no floor seen under it: no move keeps its footing there
 

@@ -11,8 +11,8 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from asr_common.graph_layout import NodeType
+from asr_common.map_layout import VoxelState
 from asr_common.ros_convert import pose_msg
-from asr_mapping.voxels import VoxelState
 from asr_skeleton.bev import Bev, GaussianColumns, bev_image
 from asr_skeleton.features import CandidateScores
 from asr_skeleton.topology import MapView, Topology

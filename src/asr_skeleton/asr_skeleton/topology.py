@@ -22,7 +22,7 @@ from scipy import ndimage
 from asr_common.geometry import Pose
 from asr_common.graph_layout import NodeType
 from asr_common.ground_reach import GroundReach
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 from asr_skeleton.candidates import (
     CandidateConfig,
     FreeGrid,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from asr_common.graph_layout import NodeType
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 from asr_skeleton.bev import CHANNELS, GaussianColumns, bev_image
 from asr_skeleton.candidates import (
     CandidateConfig,

@@ -7,7 +7,7 @@ import pytest
 
 from asr_common.geometry import camera_pose, yaw_pitch
 from asr_common.ground_reach import GroundReach
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 from asr_skeleton.graph import line_is_free
 from asr_skeleton.ground import floor_levels, ground_space
 from asr_skeleton.topology import MapView, Profile, TopologyConfig, finish, prepare

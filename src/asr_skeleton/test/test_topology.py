@@ -8,7 +8,7 @@ from scipy import ndimage
 
 from asr_common.geometry import camera_pose
 from asr_common.graph_layout import NodeType
-from asr_mapping.voxels import VoxelState
+from asr_common.map_layout import VoxelState
 from asr_skeleton.topology import GraphKind, MapView, Profile, TopologyConfig, finish, prepare, with_surfaces
 
 
