@@ -16,8 +16,8 @@ import os
 
 import numpy as np
 
-from asr_policy.episode_bag import NoBag
-from asr_policy.headless import load_settings, run_episode
+from asr_experiments.episode_bag import NoBag
+from asr_experiments.headless import load_settings, run_episode
 
 PAPER_DECISION_SECONDS = 0.25
 

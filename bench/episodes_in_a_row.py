@@ -1,7 +1,7 @@
 """Short closed-loop episodes over DDS in a row, as a newcomer's first runs:
 does every frame the bridge sent reach the map?
 
-Each episode is `asr_launch asr_sim_bridge explore.yaml` at the main job's 512x512 frames
+Each episode is `asr_launch asr_bringup explore.launch.yaml` at the main job's 512x512 frames
 with a small budget (8 frames, one Adam step, 16x16 scoring by default). From each bag
 it counts the frames the bridge sent and the mapping node's last map_updated, checks
 that the first frame was integrated and that the saved map holds Gaussians, and
@@ -38,10 +38,10 @@ def vertices(ply: Path) -> int:
 def episode(folder: Path, overrides: list[str], timeout: float) -> dict:
     bag, map_dir = folder / 'bag', folder / 'map'
     words = [w for o in [*SHORT, f'episode_recorder:output:={bag}', f'policy:map_directory:={map_dir}', *overrides]
-             for w in ('--param', o)]
+             for w in (('--param', o) if ':' in o.partition(':=')[0] else (o,))]  # NODE:NAME:= or a launch argument
     started = time.perf_counter()
     try:
-        run = subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml', *words], capture_output=True, text=True,
+        run = subprocess.run(['asr_launch', 'asr_bringup', 'explore.launch.yaml', *words], capture_output=True, text=True,
                              timeout=timeout, check=False)
         code, output = run.returncode, run.stdout + run.stderr
     except subprocess.TimeoutExpired as exc:

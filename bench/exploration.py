@@ -4,7 +4,7 @@ Runs headless episodes (no bag) of each policy on held-out test scenes of a buil
 family and prints, per episode and on average:
 
 - frames' coverage: the share of the observable surface the frames' own depth points
-  reach (``asr_mapping.coverage``), and the map's completeness at 5 cm;
+  reach (``asr_experiments.coverage``), and the map's completeness at 5 cm;
 - the share of frames that added new surface (at least 0.1 % of it);
 - candidate locality: the mean share of each graph's candidates lying more than 3 m
   from the robot, and the mean distance of the farthest one;
@@ -37,16 +37,14 @@ from tqdm import tqdm
 
 from asr_common.ros_convert import pose_from_msg
 from asr_common.threads import limit_threads
-from asr_mapping.coverage import frames_coverage
-from asr_mapping.metrics import completeness_accuracy
-from asr_policy.headless import load_settings, run_episode
+from asr_experiments.coverage import frames_coverage
+from asr_experiments.headless import load_settings, run_episode
+from asr_experiments.map_quality import completeness_accuracy
 from asr_policy.policies import EXPLORATION_WEIGHT
 from asr_sim_bridge.sim.builtin_scenes import SeedFamily, seed_for
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.tour import tour_frames
 
-REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
-           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
 
 
 class Capture:
@@ -136,7 +134,7 @@ def episode(args, policy: str, scene_seed: int) -> dict:
     settings = load_settings([f'sim_bridge:scene:={args.scene}', f'sim_bridge:seed:={scene_seed}',
                               f'sim_bridge:frame_budget:={args.budget}', f'policy:policy:={policy}',
                               f'policy:seed:={args.run_seed}', f'skeleton:seed:={args.run_seed}',
-                              *(REDUCED if args.reduced else []), *args.param])
+                              *(['profile:=reduced'] if args.reduced else []), *args.param])
     capture = Capture()
     summary = run_episode(settings, sink=capture)
     coverage = frames_coverage(summary.world, summary.poses)
@@ -166,7 +164,8 @@ def main() -> None:
     parser.add_argument('--budget', type=int, default=200)
     parser.add_argument('--policies', nargs='+', default=['activegs', 'nearest_frontier', 'random'])
     parser.add_argument('--run-seed', type=int, default=0)
-    parser.add_argument('--reduced', action='store_true', help="the loop tests' reduced setting (64x64 frames, ...)")
+    parser.add_argument('--reduced', action='store_true', help='the reduced profile (64x64 frames, one Adam step, '
+                                                               '16x16 scoring)')
     parser.add_argument('--at', type=int, nargs='*', default=[96, 120], help='frames to report the coverage at')
     parser.add_argument('--param', action='append', default=[])
     parser.add_argument('--threads', type=int, default=2)

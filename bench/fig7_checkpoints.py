@@ -31,13 +31,12 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from asr_common.errors import ConfigError
-from asr_policy.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
+from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
+from asr_experiments.workers import default_threads, in_workers
 from asr_policy.learned.model_file import read_checkpoint
-from asr_policy.workers import default_threads, in_workers
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
-REDUCED = ('sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
-           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16')
+REDUCED = ('profile:=reduced',)
 EXPERT = 'expert (activegs)'
 
 

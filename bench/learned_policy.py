@@ -15,12 +15,12 @@ import numpy as np
 import torch
 
 from asr_common.graph_layout import FEATURE_DIM, NodeType
+from asr_policy.choice import Observation
 from asr_policy.learned.dataset import Transition, TransitionSet
 from asr_policy.learned.inference import LearnedPolicy
 from asr_policy.learned.model_file import Checkpoint
 from asr_policy.learned.network import Actor, NetworkConfig
 from asr_policy.learned.training import TrainConfig, build_learner, update
-from asr_policy.policies import Observation
 
 
 def synthetic_observation(rng: np.random.Generator, *, nodes: int, candidates: int, bev: int):

@@ -18,10 +18,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from asr_experiments.coverage import frames_coverage
+from asr_experiments.map_quality import sample_test_views
+from asr_experiments.novel_views import blank_surfels, evaluate
 from asr_mapping.clouds import map_clouds
-from asr_mapping.coverage import frames_coverage
-from asr_mapping.evaluation import blank_surfels, evaluate
-from asr_mapping.metrics import sample_test_views
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene

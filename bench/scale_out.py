@@ -20,14 +20,13 @@ import tempfile
 import time
 from pathlib import Path
 
-REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
-           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
+REDUCED = ['--profile', 'reduced']
 
 
 def collect(engine: str, *, episodes: int, scene: str, budget: int, output: Path) -> float:
     """Run asr_collect on ``engine``; its wall time in seconds."""
     argv = ['asr_collect', '--episodes', str(episodes), '--scene', scene, '--budget', str(budget), '--engine', engine,
-            '--jobs', '2', '--threads', '1', '--output', str(output), *[w for p in REDUCED for w in ('--param', p)]]
+            '--jobs', '2', '--threads', '1', '--output', str(output), *REDUCED]
     start = time.monotonic()
     result = subprocess.run(argv, capture_output=True, text=True, check=False)
     wall = time.monotonic() - start

@@ -21,12 +21,11 @@ from pathlib import Path
 
 from asr_common.threads import available_cores
 
-REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
-           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
+REDUCED = ['--profile', 'reduced']
 
 
 def command(tool: str, episodes: int, output: Path, jobs: int, threads: int) -> list[str]:
-    params = [w for p in REDUCED for w in ('--param', p)]
+    params = list(REDUCED)
     common = ['--jobs', str(jobs), '--threads', str(threads), '--budget', '30', *params]
     if tool == 'evaluate':  # methods x scenes x seeds = episodes
         return ['asr_evaluate', '--methods', 'activegs', '--scene', 'two_room', '--scenes', str(episodes),

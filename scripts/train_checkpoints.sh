@@ -6,7 +6,7 @@
 # folder with its episodes.json, a dataset file; training resumes), so a stopped run goes on
 # (remove the bags of an interrupted collection first: asr_collect never overwrites a bag).
 #   scripts/train_checkpoints.sh [collect|datasets|train|ship|all] [WORK_FOLDER (default runs/checkpoints)]
-# Settings: the reduced mapping setting, 10 % exploration noise, 200-frame budget,
+# Settings: the reduced profile, 10 % exploration noise, 200-frame budget,
 # EPISODES3D (44) and EPISODES2D (12) episodes, STEPS (1500) IQL steps, one thread per process.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -24,9 +24,7 @@ esac
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
-REDUCED=(--param sim_bridge:width:=64 --param sim_bridge:height:=64 --param sim_bridge:publish_points:=false
-         --param mapping:iterations:=1 --param mapping:scoring_width:=16 --param mapping:scoring_height:=16)
-COLLECT=(--scene two_room --first 0 --epsilon 0.1 --budget 200 --jobs 2 --threads 1 "${REDUCED[@]}")
+COLLECT=(--scene two_room --first 0 --epsilon 0.1 --budget 200 --jobs 2 --threads 1 --profile reduced)
 
 collect() {  # episode k runs on training scene k of the family, with seed k
     [ -f "$WORK/bags_skeleton3d/episodes.json" ] ||

@@ -12,14 +12,12 @@ import numpy as np
 from asr_msgs.msg import EpisodeStatus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, command_words, launch_argv, positions, read_bag  # noqa: E402
 
 
 def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:
-    params = [word for override in [*SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra]
-              for word in ('--param', override)]
-    return subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml', *params], capture_output=True, text=True,
-                          timeout=timeout, check=False)
+    argv = launch_argv('explore.launch.yaml', *SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra)
+    return subprocess.run(argv, capture_output=True, text=True, timeout=timeout, check=False)
 
 
 def assert_every_decision_recorded(topics: dict[str, list]) -> None:
@@ -49,9 +47,8 @@ def test_the_node_graph_explores_two_rooms_to_completion_and_the_headless_runner
     assert (tmp_path / 'nodes_map' / 'map.ply').stat().st_size > 0
 
     summary = tmp_path / 'headless.json'
-    words = [word for override in SMALL for word in ('--param', override)]
-    headless = subprocess.run(['asr_headless', *words, '--output', str(headless_bag), '--json', str(summary)],
-                              capture_output=True, text=True, timeout=1500, check=False)
+    headless = subprocess.run(['asr_headless', *command_words(*SMALL), '--output', str(headless_bag),
+                               '--json', str(summary)], capture_output=True, text=True, timeout=1500, check=False)
     assert headless.returncode == 0, headless.stderr[-3000:]
     alone = read_bag(headless_bag)
     assert set(alone) == set(nodes)  # the same bag layout

@@ -22,15 +22,14 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, launch_argv, read_bag  # noqa: E402
 from processes import start, stop, wait_for_written  # noqa: E402
 
 from asr_common.bag.repair import count_written  # noqa: E402
 
 
 def launch_words(bag: Path, *extra: str) -> list[str]:
-    overrides = [*SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra]
-    return ['asr_launch', 'asr_sim_bridge', 'explore.yaml', *[w for o in overrides for w in ('--param', o)]]
+    return launch_argv('explore.launch.yaml', *SMALL, f'episode_recorder:output:={bag}', *PATIENT, *extra)
 
 
 @pytest.mark.faults

@@ -15,7 +15,7 @@ from asr_policy.learned.network import NetworkConfig
 from asr_policy.learned.training import Rngs, TrainConfig, build_learner, save_checkpoint
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, launch_argv, read_bag  # noqa: E402
 
 BUDGET = 12
 
@@ -31,11 +31,10 @@ def tiny_model(path: Path) -> Path:
 @pytest.mark.slow
 def test_the_node_graph_runs_a_short_episode_with_the_learned_policy(tmp_path: Path) -> None:
     bag, model = tmp_path / 'bag', tiny_model(tmp_path / 'model.pt')
-    overrides = [*SMALL, f'sim_bridge:frame_budget:={BUDGET}', f'episode_recorder:output:={bag}', *PATIENT,
-                 'policy:policy:=learned', f'policy:checkpoint:={model}']
-    result = subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml',
-                             *[w for o in overrides for w in ('--param', o)]],
-                            capture_output=True, text=True, timeout=900, check=False)
+    argv = launch_argv('explore.launch.yaml', *SMALL, f'sim_bridge:frame_budget:={BUDGET}',
+                       f'episode_recorder:output:={bag}', *PATIENT, 'policy:policy:=learned',
+                       f'policy:checkpoint:={model}')
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=900, check=False)
     assert result.returncode == 0, result.stdout[-3000:]
     assert f"Policy 'learned' (model '{model}'" in result.stdout
     topics = read_bag(bag)

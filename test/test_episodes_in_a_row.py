@@ -1,8 +1,7 @@
 """Five short closed-loop episodes in a row over DDS at the main job's 512x512 frames: none loses a frame at start-up.
 
-Before issue 11 the mapping node dropped a frame whose image came before its camera info,
-so about every second episode lost its first frame, waited 120 s for it and crashed
-saving the empty map.
+A frame whose image comes before its camera info must wait for it: dropped, the episode would
+lose its first frame, wait for it and end with an empty map.
 """
 
 from __future__ import annotations
@@ -14,7 +13,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import read_bag  # noqa: E402
+from loop import launch_argv, read_bag  # noqa: E402
 
 SHORT = ['sim_bridge:scene:=two_room', 'sim_bridge:frame_budget:=8', 'mapping:iterations:=1',
          'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
@@ -29,10 +28,9 @@ def ply_vertices(path: Path) -> int:
 @pytest.mark.parametrize('run', range(5))
 def test_a_short_episode_integrates_every_frame_the_bridge_sent(tmp_path: Path, run: int) -> None:
     bag, map_dir = tmp_path / 'bag', tmp_path / 'map'
-    words = [w for o in [*SHORT, f'episode_recorder:output:={bag}', f'policy:map_directory:={map_dir}']
-             for w in ('--param', o)]
-    result = subprocess.run(['asr_launch', 'asr_sim_bridge', 'explore.yaml', *words], capture_output=True, text=True,
-                            timeout=900, check=False)
+    argv = launch_argv('explore.launch.yaml', *SHORT, f'episode_recorder:output:={bag}',
+                       f'policy:map_directory:={map_dir}')
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=900, check=False)
     assert result.returncode == 0, result.stdout[-3000:]
     assert 'Dropped' not in result.stdout, result.stdout[-3000:]
     topics = read_bag(bag)

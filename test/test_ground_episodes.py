@@ -1,11 +1,11 @@
 """Ground-mode closed-loop episodes on two_storey: every pose the robot took is one its reach allows.
 
-The bridge in ground mode and the skeleton's ground profile read the same reach
-(asr_common/config/ground_robot.yaml). Two episodes run side by side through the headless
-runner, as a user runs them; the bags are checked against the scene itself: each camera
-1.2 m above the floor under it, pitched within the range, its base clear, the budget
-spent without the refused goals in a row that ended issue 16's example after 44 of 60 frames, and
-the robot up the stairs on the upper floor before the budget is spent.
+The ground mode (asr_bringup config/modes/ground.yaml: the bridge's ground mode and the skeleton's
+ground profile) gives both the same reach (asr_common.ground_reach). Two episodes run side by side
+through the headless runner, as a user runs them; the bags are checked against the scene itself:
+each camera 1.2 m above the floor under it, pitched within the range, its base clear, the budget
+spent without refused goals in a row, and the robot up the stairs on the upper floor before the
+budget is spent.
 """
 
 from __future__ import annotations
@@ -28,12 +28,9 @@ from asr_sim_bridge.sim.robot import ground_checker
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from bag_messages import decoded  # noqa: E402
 
-BUDGET = 250  # the expert climbs after about 160 frames (frames 157 and 159 here, on the README's VM)
-SEEDS = (0, 1000620)  # a training scene and the held-out one of issue 16's report
+BUDGET = 250  # the expert climbs after about 160 frames (frames 157 and 159 here when it was measured)
+SEEDS = (0, 1000620)  # a training scene and a test-family one whose robot once never reached the stairs
 REACH = GroundReach()
-REDUCED = ['sim_bridge:width:=64', 'sim_bridge:height:=64', 'sim_bridge:publish_points:=false',
-           'mapping:iterations:=1', 'mapping:scoring_width:=16', 'mapping:scoring_height:=16']
-GROUND = ['sim_bridge:mode:=ground', 'skeleton:profile:=ground']
 
 
 @pytest.fixture(scope='module')
@@ -43,7 +40,7 @@ def episodes(tmp_path_factory) -> dict[int, tuple[dict, dict]]:
     for seed in SEEDS:
         command = ['asr_headless', '--scene', 'two_storey', '--seed', str(seed), '--budget', str(BUDGET),
                    '--threads', '1', '--output', str(folder / f'seed{seed}'), '--json', str(folder / f'{seed}.json')]
-        command += [word for p in (*REDUCED, *GROUND) for word in ('--param', p)]
+        command += ['--profile', 'reduced', '--mode', 'ground']
         runs[seed] = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     result = {}
     for seed, process in runs.items():

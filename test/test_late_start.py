@@ -1,8 +1,8 @@
 """Half of the node set starts late: the others wait for it, nobody crashes, and the episode is the one a launch
 of all the nodes at once takes (the headless runner's, which test_closed_loop.py shows is that one).
 
-The halves are explore_robot.yaml (bridge and recorder) and explore_workstation.yaml (mapping,
-skeleton, policy); the late one starts only once the early one has said it is up and waiting.
+The halves are two_hosts_robot.launch.yaml (bridge and recorder) and two_hosts_workstation.launch.yaml
+(mapping, skeleton, policy); the late one starts only once the early one has said it is up and waiting.
 """
 
 from __future__ import annotations
@@ -15,16 +15,13 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, command_words, half_argv, positions, read_bag  # noqa: E402
 from processes import start, stop, wait_for_text  # noqa: E402
 
 BUDGET = 8
 EPISODE = [*SMALL, f'sim_bridge:frame_budget:={BUDGET}']
 ROBOT_NODES = ('sim_bridge', 'episode_recorder')
-
-
-def words(overrides: list[str], *, robot: bool) -> list[str]:
-    return [w for o in overrides if (o.split(':')[0] in ROBOT_NODES) == robot for w in ('--param', o)]
+WORKSTATION_NODES = ('mapping', 'skeleton', 'policy')
 
 
 @pytest.mark.faults
@@ -33,8 +30,8 @@ def words(overrides: list[str], *, robot: bool) -> list[str]:
 def test_when_one_half_starts_late_the_other_waits_and_the_episode_is_the_same(late: str, tmp_path: Path) -> None:
     bag = tmp_path / 'episode'
     overrides = [*EPISODE, *PATIENT, f'episode_recorder:output:={bag}']
-    robot_argv = ['asr_launch', 'asr_sim_bridge', 'explore_robot.yaml', *words(overrides, robot=True)]
-    workstation_argv = ['asr_launch', 'asr_sim_bridge', 'explore_workstation.yaml', *words(overrides, robot=False)]
+    robot_argv = half_argv('two_hosts_robot.launch.yaml', overrides, nodes=ROBOT_NODES)
+    workstation_argv = half_argv('two_hosts_workstation.launch.yaml', overrides, nodes=WORKSTATION_NODES)
     if late == 'workstation':
         robot = start(robot_argv, log=tmp_path / 'robot.log')
         wait_for_text(robot, 'Recording', timeout=120)
@@ -54,7 +51,7 @@ def test_when_one_half_starts_late_the_other_waits_and_the_episode_is_the_same(l
     topics = read_bag(bag)
     assert len(topics['/camera_pose']) == BUDGET
     headless = tmp_path / 'headless'
-    alone = subprocess.run(['asr_headless', *[w for o in EPISODE for w in ('--param', o)], '--output', str(headless)],
+    alone = subprocess.run(['asr_headless', *command_words(*EPISODE), '--output', str(headless)],
                            capture_output=True, text=True, timeout=1200, check=False)
     assert alone.returncode == 0, alone.stderr[-3000:]
     assert np.allclose(positions(topics), positions(read_bag(headless)), atol=1e-9)

@@ -15,17 +15,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from processes import SUPPORT, start, stop, wait_for_text, wait_for_written  # noqa: E402
 
 RECORDER = """
-  - name: episode_recorder
-    package: asr_common
-    executable: episode_recorder
-    parameters: [package://asr_common/config/recorder.yaml]
-    arguments: ["-p", "output:={bag}"]
+  - node:
+      pkg: asr_common
+      exec: episode_recorder
+      name: episode_recorder
+      param: [{{name: output, value: {bag}}}]
 """
 
 
 def write_launch(tmp_path: Path, body: str) -> Path:
-    path = tmp_path / 'test_launch.yaml'
-    path.write_text('nodes:\n' + body)
+    path = tmp_path / 'test.launch.yaml'
+    path.write_text('launch:\n' + body)
     return path
 
 
@@ -40,8 +40,7 @@ def gone(pid: int) -> bool:
 def test_crashing_node_is_named_and_the_launch_fails(tmp_path: Path) -> None:
     bag = tmp_path / 'crash_bag'
     launch = write_launch(tmp_path, RECORDER.format(bag=bag) + f"""
-  - name: crashing_node
-    command: ["{sys.executable}", "{SUPPORT / 'crashing_node.py'}"]
+  - executable: {{cmd: "{sys.executable} {SUPPORT / 'crashing_node.py'}", name: crashing_node}}
 """)
     result = subprocess.run(['asr_launch', str(launch)], capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode != 0
@@ -54,11 +53,12 @@ def test_crashing_node_is_named_and_the_launch_fails(tmp_path: Path) -> None:
 def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path: Path) -> None:
     bag = tmp_path / 'ctrl_c_bag'
     launch = write_launch(tmp_path, RECORDER.format(bag=bag) + """
-  - name: demo_publisher
-    package: asr_sim_bridge
-    executable: demo_publisher
-    arguments: ["-p", "frames:=100000", "-p", "width:=64", "-p", "height:=64"]
-    required: true
+  - node:
+      pkg: asr_sim_bridge
+      exec: demo_publisher
+      name: demo_publisher
+      param: [{name: frames, value: 100000}, {name: width, value: 64}, {name: height, value: 64}]
+      on_exit: shutdown
 """)
     launcher = start(['asr_launch', str(launch)], log=tmp_path / 'launch.log')
     wait_for_text(launcher, "Recording '/rgb/image_raw'")
@@ -76,9 +76,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path: Path) -> None:
 
 def test_bad_launch_file_is_one_sentence(tmp_path: Path) -> None:
     launch = write_launch(tmp_path, """
-  - name: ghost
-    package: asr_sim_bridge
-    executable: no_such_node
+  - node: {pkg: asr_sim_bridge, exec: no_such_node, name: ghost}
 """)
     result = subprocess.run(['asr_launch', str(launch)], capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 2
@@ -89,7 +87,7 @@ def test_bad_launch_file_is_one_sentence(tmp_path: Path) -> None:
 def test_demo_launch_records_every_frame_of_every_topic(tmp_path: Path) -> None:
     bag = tmp_path / 'demo'
     result = subprocess.run(
-        ['asr_launch', 'asr_sim_bridge', 'demo.yaml', '--param', f'episode_recorder:output:={bag}',
+        ['asr_launch', 'asr_bringup', 'demo.launch.yaml', '--param', f'episode_recorder:output:={bag}',
          '--param', 'demo_publisher:frames:=60'],
         capture_output=True, text=True, timeout=120, check=False,
     )

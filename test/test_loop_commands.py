@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from asr_policy.evaluation import EpisodeRow, table, write_tables
+from asr_experiments.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import COLLECTION, EVALUATION, positions, read_bag, run, run_into  # noqa: E402

@@ -17,7 +17,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from asr_common.geometry import camera_pose, quaternion_xyzw
 from asr_common.ros_convert import pose_msg
-from asr_mapping.evaluation import blank_surfels, evaluate
+from asr_experiments.novel_views import blank_surfels, evaluate
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.episode import SimRobot

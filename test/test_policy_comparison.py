@@ -5,9 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from asr_mapping.metrics import completeness_accuracy
-from asr_policy.episode_bag import NoBag
-from asr_policy.headless import load_settings, run_episode
+from asr_experiments.episode_bag import NoBag
+from asr_experiments.headless import load_settings, run_episode
+from asr_experiments.map_quality import completeness_accuracy
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
@@ -26,7 +26,7 @@ def completeness(policy: str, seed: int) -> float:
 
 
 def test_activegs_reconstructs_more_than_random_for_the_same_budget() -> None:
-    # Over five scenes of the family. Measured on seeds 0-6 (the README's VM): the expert 0.871-0.940
+    # Over five scenes of the family. Measured on seeds 0-6: the expert 0.871-0.940
     # (it often ends the episode as complete before the budget), random 0.802-0.914, the expert ahead
     # by 0.054 on average and on 6 of 7 seeds. The 0.1 margin over three seeds that this test asked
     # before held only while random happened to score 0.603 on seed 1.

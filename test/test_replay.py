@@ -1,4 +1,4 @@
-"""replay.yaml: the committed sample episode played into mapping, skeleton and an advisory policy over DDS."""
+"""replay.launch.yaml: the committed sample episode played into mapping, skeleton and an advisory policy over DDS."""
 
 from __future__ import annotations
 
@@ -15,10 +15,9 @@ from processes import ROOT  # noqa: E402
 
 SAMPLE = ROOT / 'bags' / 'sample_episode'
 SAMPLE_MAP = ROOT / 'bags' / 'sample_episode_map' / 'map.ply'
-# The sample's own settings (bags/README.md): one Adam step per frame, 16x16 scoring, Gaussians every 10 frames.
-SAMPLE_SETTINGS = ['--param', 'mapping:iterations:=1', '--param', 'mapping:scoring_width:=16',
-                   '--param', 'mapping:scoring_height:=16', '--param', 'mapping:gaussians_every:=10']
-# How far the rebuilt map may lie from the recorded one (measured: see the README's "Replay").
+# The sample's own settings (bags/README.md): the reduced profile, the Gaussians cloud every 10 frames.
+SAMPLE_SETTINGS = ['profile:=reduced', '--param', 'mapping:gaussians_every:=10']
+# How far the rebuilt map may lie from the recorded one (another CPU's floating point gives another map).
 TOLERANCE = {'completeness': 0.03, 'psnr': 1.0, 'depth_mae': 0.05}
 
 
@@ -34,7 +33,7 @@ def metrics(map_file: Path, tmp_path: Path) -> dict:
 def test_a_replayed_episode_rebuilds_its_map_and_graphs_and_nothing_moves(tmp_path: Path) -> None:
     bag, map_dir = tmp_path / 'replay', tmp_path / 'replay_map'
     launch = subprocess.run(
-        ['asr_launch', 'asr_policy', 'replay.yaml', '--param', f'player:bag:={SAMPLE}', '--param', 'player:rate:=1.0',
+        ['asr_launch', 'asr_bringup', 'replay.launch.yaml', f'bag:={SAMPLE}', '--param', 'player:rate:=1.0',
          '--param', f'episode_recorder:output:={bag}', '--param', f'policy:map_directory:={map_dir}',
          *SAMPLE_SETTINGS], capture_output=True, text=True, timeout=900)
     assert launch.returncode == 0, launch.stdout[-4000:] + launch.stderr[-4000:]

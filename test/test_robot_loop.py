@@ -1,4 +1,4 @@
-"""robot.yaml over DDS, closed loop through the real robot's interface: driver-layout frames, odometry plus
+"""robot.launch.yaml over DDS, closed loop through the real robot's interface: driver-layout frames, odometry plus
 mount instead of camera_pose, goals to a Nav2 stand-in, the episode status from Nav2's action status."""
 
 from __future__ import annotations
@@ -11,22 +11,19 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from bag_messages import decoded  # noqa: E402
-from processes import ROOT, SUPPORT, start, stop, wait_for_text  # noqa: E402
+from processes import SUPPORT, robot_environment, start, stop, wait_for_text  # noqa: E402
 
 BUDGET = 6
 DEPTH_DELAY_NS = 4_000_000
 # The simulator in the Azure Kinect driver's layout; its own status, pose, goal and path topics moved
 # aside, so that only the stand-in's forwarded goals move it and the policy hears only nav_monitor.
 SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=base_link', 'mode:=ground',
-              'pitch_min:=0.0', 'pitch_max:=0.0',  # a wheeled base with robot.yaml's level mount
+              'pitch_min:=0.0', 'pitch_max:=0.0',  # a wheeled base with config/robot.yaml's level mount
               f'depth_delay:={DEPTH_DELAY_NS / 1e9}', 'distortion_model:=rational_polynomial',
               'status_topic:=sim/episode_status', 'pose_topic:=sim/camera_pose', 'goal_topic:=sim/goal_pose',
               'path_topic:=sim/plan', 'frame_budget:=100', 'publish_points:=false', 'wait_for_subscribers:=2',
               'wait_for_odom_subscribers:=3']  # camera_pose, nav_monitor and the recorder
-# node-scoped, so that they beat the parameter file's entries
-BRIDGE = ['sim_bridge', '--ros-args', '--params-file', str(ROOT / 'src/asr_common/config/ground_robot.yaml'),
-          '--params-file', str(ROOT / 'src/asr_sim_bridge/config/sim_bridge.yaml'),
-          *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
+BRIDGE = ['sim_bridge', '--ros-args', *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
 
 
 def stamp(msg) -> int:
@@ -41,10 +38,10 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     bag = tmp_path / 'robot'
     try:
         launch = subprocess.run(
-            ['asr_launch', 'asr_policy', 'robot.yaml', '--param', f'nav_monitor:frame_budget:={BUDGET}',
-             '--param', f'episode_recorder:output:={bag}', '--param', 'mapping:iterations:=1',
-             '--param', 'mapping:scoring_width:=16', '--param', 'mapping:scoring_height:=16',
-             '--param', 'mapping:gaussians_every:=10'], capture_output=True, text=True, timeout=900)
+            ['asr_launch', 'asr_bringup', 'robot.launch.yaml', 'profile:=reduced',
+             '--param', f'nav_monitor:frame_budget:={BUDGET}', '--param', f'episode_recorder:output:={bag}',
+             '--param', 'mapping:gaussians_every:=10'], capture_output=True, text=True, timeout=900,
+            env=robot_environment())  # the robot's install: no simulator, experiments or open3d in the launch
     finally:
         stop(standin)
         stop(bridge)
@@ -64,7 +61,7 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     assert updates[-1].frames_integrated >= BUDGET
     assert updates[-1].frames_dropped == 0 and not drops, drops
     assert len(got['/camera_pose']) >= len(colour)
-    # robot.yaml's ground profile offered only poses a level camera on a base takes, 1.2 m up
+    # the robot launch's ground mode offered only poses a level camera on a base takes, 1.2 m up
     heights = {round(p.pose.position.z, 6) for p in got['/camera_pose']}
     assert heights == {1.2}
     # goals went to Nav2, and nav_monitor's status ended the episode at the keyframe budget

@@ -30,8 +30,8 @@ SIZE = 96
 def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> None:
     bag = tmp_path / 'tour'
     result = subprocess.run(
-        ['asr_launch', 'asr_sim_bridge', 'tour.yaml', '--param', f'episode_recorder:output:={bag}',
-         '--param', 'sim_bridge:scene:=two_room', '--param', 'scripted_tour:scene:=two_room',
+        ['asr_launch', 'asr_bringup', 'tour.launch.yaml', '--param', f'episode_recorder:output:={bag}',
+         '--param', 'sim_bridge:scene:=two_room',
          '--param', f'sim_bridge:width:={SIZE}', '--param', f'sim_bridge:height:={SIZE}',
          '--param', f'scripted_tour:map_directory:={tmp_path / "tour_map"}', '--param', 'mapping:iterations:=1'],
         capture_output=True, text=True, timeout=600, check=False,

@@ -1,5 +1,5 @@
 """The robot and the workstation on two hosts: the bridge and the recorder in one network namespace, mapping,
-skeleton and policy in another, joined by a veth pair, as explore_robot.yaml and explore_workstation.yaml run
+skeleton and policy in another, joined by a veth pair, as two_hosts_robot.launch.yaml and two_hosts_workstation.launch.yaml run
 them on two machines.
 
 The link has link-local addresses (169.254.77.1 and .2) that exist only in these two
@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, positions, read_bag  # noqa: E402
+from loop import PATIENT, SMALL, command_words, half_argv, positions, read_bag  # noqa: E402
 from processes import start, stop, wait_for_text  # noqa: E402
 
 BUDGET = 12
@@ -109,12 +109,6 @@ def lossy_link(tmp_path: Path):
             stop(wire, signal.SIGTERM, timeout=30)
 
 
-def _words(*overrides: str, nodes: tuple[str, ...] = ()) -> list[str]:
-    """``--param`` words for the overrides of ``nodes`` (all of them when none are named)."""
-    return [word for override in overrides if not nodes or override.split(':')[0] in nodes
-            for word in ('--param', override)]
-
-
 def sent_bytes(namespace: str) -> int:
     """Bytes the namespace's end of the link has sent."""
     out = subprocess.run(['ip', '-n', namespace, '-j', '-s', 'link', 'show', 'dev', namespace], check=True,
@@ -126,13 +120,14 @@ def two_host_episode(link: Link, tmp_path: Path) -> tuple[subprocess.CompletedPr
     """The episode with the robot's half in one namespace and the workstation's in the other; its bag."""
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
     bag = tmp_path / 'episode'
-    robot = start(['ip', 'netns', 'exec', link.robot, 'asr_launch', 'asr_sim_bridge', 'explore_robot.yaml',
-                   *_words(*EPISODE, f'episode_recorder:output:={bag}', nodes=ROBOT_NODES)],
+    robot = start(['ip', 'netns', 'exec', link.robot,
+                   *half_argv('two_hosts_robot.launch.yaml', [*EPISODE, f'episode_recorder:output:={bag}'],
+                              nodes=ROBOT_NODES)],
                   log=tmp_path / 'robot.log', env=env)
     try:
         workstation = subprocess.run(
-            ['ip', 'netns', 'exec', link.workstation, 'asr_launch', 'asr_sim_bridge', 'explore_workstation.yaml',
-             *_words(*EPISODE, *PATIENT, nodes=WORKSTATION_NODES)],
+            ['ip', 'netns', 'exec', link.workstation,
+             *half_argv('two_hosts_workstation.launch.yaml', [*EPISODE, *PATIENT], nodes=WORKSTATION_NODES)],
             env=env, capture_output=True, text=True, timeout=1200, check=False)
     finally:
         robot_exit = stop(robot, timeout=60)
@@ -142,7 +137,7 @@ def two_host_episode(link: Link, tmp_path: Path) -> tuple[subprocess.CompletedPr
 
 def headless_positions(tmp_path: Path) -> np.ndarray:
     bag = tmp_path / 'headless'
-    result = subprocess.run(['asr_headless', *_words(*EPISODE), '--budget', str(BUDGET), '--output', str(bag)],
+    result = subprocess.run(['asr_headless', *command_words(*EPISODE), '--budget', str(BUDGET), '--output', str(bag)],
                             capture_output=True, text=True, timeout=1200, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     return positions(read_bag(bag))

@@ -15,22 +15,22 @@ import open3d as o3d
 import pytest
 
 from asr_common.errors import SceneError
-from asr_policy.episode_bag import NoBag
-from asr_policy.headless import load_settings, run_episode
+from asr_experiments.episode_bag import NoBag
+from asr_experiments.headless import load_settings, run_episode
 from asr_sim_bridge.sim.free_space_estimate import MAX_VOXELS, OPEN_MARGIN
 from asr_sim_bridge.sim.mesh_colours import VertexColours
 from asr_sim_bridge.sim.mesh_files import MeshOptions, load_mesh_scene, mesh_options
 from asr_sim_bridge.sim.scene import Scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from loop import PATIENT, SMALL, positions, read_bag, run  # noqa: E402
+from loop import PATIENT, SMALL, command_words, launch_argv, positions, read_bag, run  # noqa: E402
 from scene_meshes import Quad, box_quads, building_site, write_obj  # noqa: E402
 
 ROOM = ((0.0, 0.0, 0.0), (4.0, 4.0, 2.4))
-# 32x32 frames, one optimisation step per frame, 8x8 scoring: an episode of a few frames in seconds.
-TINY = ['sim_bridge:width:=32', 'sim_bridge:height:=32', 'sim_bridge:publish_points:=false', 'mapping:iterations:=1',
-        'mapping:scoring_width:=8', 'mapping:scoring_height:=8']
-TINY_WORDS = [word for override in TINY for word in ('--param', override)]
+# The reduced profile at 32x32 frames and 8x8 scoring: an episode of a few frames in seconds.
+TINY = ['profile:=reduced', 'sim_bridge:width:=32', 'sim_bridge:height:=32', 'mapping:scoring_width:=8',
+        'mapping:scoring_height:=8']
+TINY_WORDS = command_words(*TINY)
 
 
 def room(path: Path, *extra_lines: str, quads: list[Quad] | None = None, y_up: bool = False) -> Path:
@@ -276,9 +276,8 @@ def test_a_closed_loop_episode_over_dds_runs_on_a_mesh_scene_as_the_headless_run
             'sim_bridge:bounds:=[0.0, 0.0, 0.0, 4.0, 4.0, 2.4]', 'sim_bridge:frame_budget:=8']
     small = [override for override in SMALL if not override.startswith('sim_bridge:scene:=')]
     bag = tmp_path / 'nodes'
-    launch = run('asr_launch', 'asr_sim_bridge', 'explore.yaml',
-                 *[word for override in [*small, *mesh, f'episode_recorder:output:={bag}', *PATIENT]
-                   for word in ('--param', override)], timeout=1500)
+    launch = run(*launch_argv('explore.launch.yaml', *small, *mesh, f'episode_recorder:output:={bag}', *PATIENT),
+                 timeout=1500)
     assert launch.returncode == 0, launch.stdout[-3000:]
     assert "room.obj': 6 polygons triangulated; 1 faces of fewer than 3 vertices skipped" in launch.stdout
     nodes = read_bag(bag)
@@ -289,8 +288,7 @@ def test_a_closed_loop_episode_over_dds_runs_on_a_mesh_scene_as_the_headless_run
     np.testing.assert_allclose(positions(nodes)[0], [1.0, 1.5, 1.0], atol=1e-6)
     assert scene.free_space.contains(positions(nodes)).all()
     headless_bag = tmp_path / 'headless'
-    alone = run('asr_headless', *[word for override in [*small, *mesh] for word in ('--param', override)],
-                '--output', str(headless_bag))
+    alone = run('asr_headless', *command_words(*small, *mesh), '--output', str(headless_bag))
     assert alone.returncode == 0, alone.stderr[-3000:]
     np.testing.assert_allclose(positions(read_bag(headless_bag)), positions(nodes), atol=1e-9)
     report = run('asr_episode_report', str(bag), '--scene', str(path), '--up-axis', 'y', '--start-position', '1', '1.5',
@@ -321,7 +319,8 @@ def test_the_main_job_runs_on_a_mesh_file_and_measures_the_map_against_the_same_
     overrides = [*small, f'sim_bridge:scene:={path}', 'sim_bridge:up_axis:=y', 'sim_bridge:frame_budget:=6',
                  *PATIENT]
     root = Path(__file__).resolve().parents[1]
-    result = run(str(root / 'scripts' / 'run_main.sh'), *[w for o in overrides for w in ('--param', o)], timeout=1500)
+    result = run(str(root / 'scripts' / 'run_main.sh'), *launch_argv('explore.launch.yaml', *overrides)[3:],
+                 timeout=1500)
     bag = next((root / line.split()[-1] for line in result.stdout.splitlines() if line.startswith('Bag:')), None)
     try:
         assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]

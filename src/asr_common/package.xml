@@ -3,7 +3,7 @@
 <package format="3">
   <name>asr_common</name>
   <version>0.1.0</version>
-  <description>Shared infrastructure of the active scene reconstruction stack that the robot needs without the simulator: camera geometry, errors, ROS conversions, node runtime and parameters, pairing of topics by stamp, thread counts, the episode recorder, bag tools and the process launcher.</description>
+  <description>Shared infrastructure of the active scene reconstruction stack that the robot needs without the simulator: camera geometry, errors, ROS conversions, node runtime and parameters, pairing of topics by stamp, thread counts, the codes of the map clouds, the episode recorder, bag tools and the process launcher.</description>
   <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 PACKAGE = 'asr_common'
@@ -11,7 +9,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -28,7 +25,6 @@ setup(
             f'asr_bag_info = {PACKAGE}.bag.info_cli:main',
             f'asr_bag_play = {PACKAGE}.bag_player_node:main',
             f'asr_bag_export = {PACKAGE}.bag.export_cli:main',
-            f'camera_pose = {PACKAGE}.camera_pose_node:main',
         ],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>asr_mapping</name>
   <version>0.1.0</version>
-  <description>RGB-D mapping of the active scene reconstruction stack: voxel occupancy, our Gaussian surfel rasteriser and map with ActiveGS confidence, ROIs, viewpoint scoring, map metrics.</description>
+  <description>RGB-D mapping of the active scene reconstruction stack: voxel occupancy, our Gaussian surfel rasteriser and map with ActiveGS confidence, ROIs, viewpoint scoring, offline refinement of a recorded map.</description>
   <maintainer email="maintainers@active-scene-recon.org">ASR maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,7 +16,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
-  <exec_depend>asr_sim_bridge</exec_depend>  <!-- only asr_map_metrics and asr_mapping.evaluation (the ground truth); the mapping node does not import it -->
   <test_depend>asr_sim_bridge</test_depend>  <!-- scenes and camera frames for the tests -->
   <test_depend>python3-pytest</test_depend>
 

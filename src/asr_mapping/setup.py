@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 PACKAGE = 'asr_mapping'
@@ -12,17 +10,15 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ASR maintainers',
     maintainer_email='maintainers@active-scene-recon.org',
-    description='Voxel occupancy and Gaussian surfel mapping, ROIs, viewpoint scoring and metrics.',
+    description='Voxel occupancy and Gaussian surfel mapping, ROIs, viewpoint scoring and offline refinement.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         f'mapping = {PACKAGE}.mapping_node:main',
-        f'asr_map_metrics = {PACKAGE}.metrics_cli:main',
         f'asr_map_refine = {PACKAGE}.refine_cli:main',
     ]},
 )

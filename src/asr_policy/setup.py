@@ -11,23 +11,17 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
-        (f'share/{PACKAGE}/launch', glob('launch/*.yaml')),
         (f'share/{PACKAGE}/checkpoints', glob('checkpoints/*.pt')),  # the shipped models of the learned policy
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ASR maintainers',
     maintainer_email='maintainers@active-scene-recon.org',
-    description='Viewpoint selection: the ActiveGS-style expert and baselines, paths on the graph, rewards.',
+    description='Viewpoint selection: the ActiveGS-style expert, baselines and the learned policy, paths on the '
+                'graph, rewards, the decision loop and the policy node; dataset and training of the learned policy.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         f'policy = {PACKAGE}.policy_node:main',
-        f'nav_monitor = {PACKAGE}.nav_monitor_node:main',
-        f'asr_headless = {PACKAGE}.headless_cli:main',
-        f'asr_evaluate = {PACKAGE}.evaluate_cli:main',
-        f'asr_collect = {PACKAGE}.collect_cli:main',
-        f'asr_episode_report = {PACKAGE}.report_cli:main',
         f'asr_dataset = {PACKAGE}.dataset_cli:main',
         f'asr_train = {PACKAGE}.train_cli:main',
     ]},

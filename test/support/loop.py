@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-# The reduced CPU setting of the loop tests: 64x64 frames, one optimisation step per frame, 16x16 scoring.
-SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:height:=64',
-         'sim_bridge:publish_points:=false', 'mapping:iterations:=1', 'mapping:scoring_width:=16',
-         'mapping:scoring_height:=16']
+# The loop tests' episodes: the reduced profile (64x64 frames, one Adam step per frame, 16x16 scoring) on
+# two_room, as launch arguments (NAME:=VALUE) and overrides (NODE:NAME:=VALUE), the headless runner's words.
+SMALL = ['profile:=reduced', 'sim_bridge:scene:=two_room']
 
 # A node graph on a loaded 2-core machine can wait long for its map or its scores: the
 # skeleton's timeouts are for dead services, not slow ones.
@@ -33,9 +32,32 @@ def positions(topics: dict[str, list]) -> np.ndarray:
     return np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
 
 
+def is_override(word: str) -> bool:
+    """``NODE:NAME:=VALUE`` (an override), not ``NAME:=VALUE`` (a launch argument)."""
+    return ':' in word.partition(':=')[0]
+
+
+def launch_argv(launch: str, *words: str) -> list[str]:
+    """asr_launch of an asr_bringup launch file with ``words``: the arguments first, each override after --param."""
+    return ['asr_launch', 'asr_bringup', launch, *(w for w in words if not is_override(w)),
+            *(w for o in words if is_override(o) for w in ('--param', o))]
+
+
+def half_argv(launch: str, words: list[str], *, nodes: tuple[str, ...]) -> list[str]:
+    """One half of a node set split across hosts: every launch argument, and the overrides of ``nodes``."""
+    return launch_argv(launch, *(w for w in words if not is_override(w) or w.split(':')[0] in nodes))
+
+
+def command_words(*words: str) -> list[str]:
+    """``words`` as the options of asr_headless, asr_collect and asr_evaluate: --profile, --mode and --param."""
+    options = {'profile': '--profile', 'mode': '--mode'}
+    return [w for word in words for w in ((options[word.partition(':=')[0]], word.partition(':=')[2])
+                                           if not is_override(word) else ('--param', word))]
+
+
 # The loop commands' tiny episodes: two_room at 32x32, 6 frames (test_loop_commands, test_scale_out).
-TINY = [word for override in [*SMALL, 'sim_bridge:width:=32', 'sim_bridge:height:=32']
-        for word in ('--param', override)]
+TINY = ['--profile', 'reduced', *(w for o in ('sim_bridge:scene:=two_room', 'sim_bridge:width:=32',
+                                              'sim_bridge:height:=32') for w in ('--param', o))]
 COLLECTION = ['asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY]
 EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1', '--seeds', '2',
               '--budget', '6', '--views', '2', *TINY]

@@ -13,6 +13,14 @@ from asr_common.bag.repair import count_written
 
 ROOT = Path(__file__).resolve().parents[2]
 SUPPORT = Path(__file__).resolve().parent
+# Stand-in packages that fail to import, first on PYTHONPATH: a robot's install, without them.
+NOT_ON_A_ROBOT = ('asr_sim_bridge', 'asr_experiments', 'open3d')
+
+
+def robot_environment() -> dict[str, str]:
+    """This environment with the simulator, the experiments package and open3d unimportable."""
+    blocked = SUPPORT / 'robot_side' / 'blocked'
+    return {**os.environ, 'PYTHONPATH': f"{blocked}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
 
 
 class Running(NamedTuple):

@@ -4,8 +4,8 @@ A ground robot's camera rides at a fixed height above the floor under it, pitche
 range (a fixed mount: one pitch) and never rolls; the floor may rise or fall by at most a
 step's height between two steps (stairs). The simulated bridge moves the camera so, the
 skeleton samples candidate viewpoints and links them so, and a real robot sets the values
-from its own mount. Every node given ``config/ground_robot.yaml`` reads them under the
-same names.
+from its own mount. Both nodes declare these parameters from this one table, so that one
+parameter file sets them for both.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""A node's parameters without starting it: defaults, its YAML file (``/**`` then its own section), overrides.
+"""A node's parameters without starting it: defaults, a launch file's parameter files and values, overrides.
 
-The headless runner configures its cores from the same files the nodes read, so an
+The headless runner configures its cores from the launch file the node graph runs, so an
 episode run either way uses the same settings.
 """
 
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from asr_common.errors import ConfigError
-from asr_common.launch_description import package_share
+from asr_common.launch_description import NodeSpec, ParamFile, ParamValue
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -41,42 +41,58 @@ def split_override(text: str) -> tuple[str, str, Any]:
     return node, name, yaml.safe_load(value) if value else ''
 
 
-def node_parameters(node: str, params: Mapping[str, Param], *, files: Sequence[Path] = (),
-                    overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """The values ``node`` would be given by ``files`` and ``overrides``.
+def _file_sections(node: str, path: Path, params: Mapping[str, Param]) -> tuple[dict, dict]:
+    """A parameter file's values for ``node``: its ``/**`` section and its own, declared parameters only."""
+    try:
+        document = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"Cannot read parameter file '{path}': {exc}") from None
+    if not isinstance(document, dict):
+        raise ConfigError(f"Parameter file '{path}' must map node names to their ros__parameters.")
+    sections = []
+    for key in ('/**', node, '/' + node):
+        values = (document.get(key) or {}).get('ros__parameters') or {}
+        sections.append({k: v for k, v in values.items() if k in params})
+    return sections[0], {**sections[1], **sections[2]}
 
-    As in ROS, a file may hold parameters the node does not declare; an override may not.
+
+def node_parameters(node: str, params: Mapping[str, Param], *, sources: Sequence[Path | ParamFile | ParamValue] = (),
+                    overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The values ``node`` would be given by parameter ``sources`` (files and launch values, in order) and
+    ``overrides`` (``NODE:NAME:=VALUE``).
+
+    As rclpy merges them: every file's ``/**`` entries first, then the entries for the node itself (its
+    sections and a launch file's values) in order, then the overrides. As in ROS, a file may hold
+    parameters the node does not declare; an override may not.
     """
-    values = {name: p.default for name, p in params.items()}
-    given: dict[str, Any] = {}
-    for path in files:
-        try:
-            document = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f"Cannot read parameter file '{path}': {exc}") from None
-        for section in ('/**', node):
-            section_values = (document.get(section) or {}).get('ros__parameters') or {}
-            given.update((k, v) for k, v in section_values.items() if k in params)
+    wildcard: dict[str, Any] = {}
+    own: dict[str, Any] = {}
+    for source in sources:
+        if isinstance(source, ParamValue):
+            if source.name in params:  # a string goes to the node as -p text, which ROS reads as YAML
+                value = source.value
+                own[source.name] = yaml.safe_load(value or "''") if isinstance(value, str) else value
+            continue
+        every, mine = _file_sections(node, source.path if isinstance(source, ParamFile) else source, params)
+        wildcard.update(every)
+        own.update(mine)
     for text in overrides:
         target, name, value = split_override(text)
         if target != node:
             continue
         if name not in params:
             raise ConfigError(f"Node '{node}' has no parameter '{name}'.")
-        given[name] = value
-    for name, value in given.items():
+        own[name] = value
+    values = {name: p.default for name, p in params.items()}
+    for name, value in {**wildcard, **own}.items():
         values[name] = _coerce(name, value, params[name].default)
     return values
 
 
-# A ground robot's camera poses, shared by the bridge and the skeleton as explore.yaml gives them.
-GROUND_ROBOT_NODES = ('sim_bridge', 'skeleton')
-
-
-def installed_parameters(node: str, params: Mapping[str, Param], *, package: str, file: str,
-                         overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """The values ``node`` runs with in explore.yaml: asr_common's ground_robot.yaml (for the nodes that read
-    it), ``package``'s installed ``config/file``, then ``overrides``."""
-    shared = [package_share('asr_common') / 'config' / 'ground_robot.yaml'] if node in GROUND_ROBOT_NODES else []
-    return node_parameters(node, params, files=[*shared, package_share(package) / 'config' / file],
-                           overrides=overrides)
+def launch_parameters(launch: Sequence[NodeSpec], node: str, params: Mapping[str, Param], *,
+                      overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The values ``node`` of a loaded launch file runs with (``asr_launch``'s ``--param`` as ``overrides``)."""
+    spec = next((s for s in launch if s.name == node), None)
+    if spec is None:
+        raise ConfigError(f"The launch starts no node '{node}'.")
+    return node_parameters(node, params, sources=spec.parameters, overrides=overrides)

@@ -22,7 +22,7 @@ from rclpy.qos import HistoryPolicy, ReliabilityPolicy
 
 from asr_common import node_runtime
 from asr_common.bag.qos import matched_subscription_qos
-from asr_common.bag.topics import TopicSpec, import_message_class, parse_topic_specs
+from asr_common.bag.topics import EPISODE_TOPICS, TopicSpec, import_message_class, parse_topic_specs
 from asr_common.bag.typestore import build_typestore
 from asr_common.bag.writer import EpisodeBagWriter
 from asr_common.errors import BagError
@@ -30,7 +30,9 @@ from asr_common.node_params import Param, declare
 
 PARAMS = {
     'output': Param('bags/episode_%Y%m%d_%H%M%S', 'bag folder to create, a strftime pattern; must not exist'),
-    'topics': Param([''], 'entries "<topic> <package>/msg/<Type>" to record'),
+    'topics': Param(list(EPISODE_TOPICS), 'entries "<topic> <package>/msg/<Type>" to record (default: every topic '
+                                          'of the node set)'),
+    'extra_topics': Param([''], 'entries recorded besides topics (a launch adds its own without restating the list)'),
     'qos_depth': Param(100, 'subscription queue depth per best-effort topic (a reliable one keeps all until written)'),
     'compress': Param(True, 'zstd-compress the MCAP chunks'),
     'flush_interval': Param(1.0, 'seconds after which an open chunk is written out'),
@@ -45,7 +47,7 @@ class EpisodeRecorder(Node):
         super().__init__('episode_recorder')
         p = declare(self, PARAMS)
         self._depth = p['qos_depth']
-        specs = parse_topic_specs([e for e in p['topics'] if e.strip()])
+        specs = parse_topic_specs([e for e in [*p['topics'], *p['extra_topics']] if e.strip()])
         self._classes = {spec.msgtype: import_message_class(spec.msgtype) for spec in specs}
         typestore = build_typestore(self._classes)
         self._pending = {self.resolve_topic_name(spec.name): spec for spec in specs}

@@ -2,21 +2,22 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
-import yaml
 
 from asr_common.errors import ConfigError
 from asr_common.ground_reach import PARAMS, GroundReach, ground_reach
-from asr_common.launch_description import package_share
 from asr_common.node_config import node_parameters
 
 
-def test_the_shared_file_gives_every_node_the_same_reach() -> None:
-    shared = package_share('asr_common') / 'config' / 'ground_robot.yaml'
-    values = yaml.safe_load(shared.read_text())['/**']['ros__parameters']
-    assert set(values) == set(PARAMS)
+def test_one_file_gives_every_node_the_same_reach(tmp_path: Path) -> None:
+    shared = tmp_path / 'reach.yaml'
+    shared.write_text('/**:\n  ros__parameters:\n    camera_height: 0.8\n    pitch_min: 0.0\n    pitch_max: 0.2\n')
     for node in ('sim_bridge', 'skeleton'):
-        assert ground_reach(node_parameters(node, PARAMS, files=[shared])) == GroundReach(**values)
+        reach = ground_reach(node_parameters(node, PARAMS, sources=[shared]))
+        assert reach == GroundReach(camera_height=0.8, pitch_min=0.0, pitch_max=0.2,
+                                    max_climb=PARAMS['max_climb'].default)
 
 
 @pytest.mark.parametrize('bad', [{'pitch_min': 0.3, 'pitch_max': 0.1}, {'camera_height': 0.0}, {'max_climb': -0.1}])

@@ -4,8 +4,9 @@ Reads the bag's frames (colour, depth, camera info, camera pose, paired as the m
 node pairs them) and the map the episode saved, runs Adam steps on every frame but the
 held-out ones at full resolution (or --size), and writes ``map_refined.ply`` and
 ``refine.json`` beside the original map: photometric PSNR and depth MAE on the held-out
-frames before and after, and for a simulated episode the novel-view metrics against the
-scene's ground truth (as asr_map_metrics computes them) for both maps.
+frames before and after. It needs nothing but the bag and the map, so a real robot's episode
+refines as a simulated one does; ``asr_map_metrics`` (asr_experiments) measures both maps on
+novel views against a simulated scene's ground truth.
 """
 
 from __future__ import annotations
@@ -22,9 +23,7 @@ from tqdm import tqdm
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
-from asr_mapping.episode import read_episode
 from asr_mapping.mapper import torch_device
-from asr_mapping.metrics import Metrics, sample_test_views
 from asr_mapping.ply import read_ply, write_ply
 from asr_mapping.refine import FrameScores, read_frames, refinement_map, score_frames
 
@@ -44,9 +43,6 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--device', default='auto', help='torch device: auto (CUDA when present), cpu or cuda[:N]')
     parser.add_argument('--threads', type=int, default=0, help='torch threads (0: every core)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the frame order (default 0)')
-    parser.add_argument('--views', type=int, default=20,
-                        help='novel test views against a simulated scene\'s ground truth (default 20; 0: none)')
-    parser.add_argument('--view-size', type=int, default=128, help='size of those test views (default 128)')
     return parser
 
 
@@ -57,28 +53,6 @@ def _check(args: argparse.Namespace) -> None:
         raise ConfigError('--size must be at least 8x8.')
     if args.holdout == 1 or args.holdout < 0:
         raise ConfigError('--holdout must be 0 (none) or at least 2 (one frame in N).')
-    if args.views < 0 or args.view_size < 8:
-        raise ConfigError('--views must be at least 0 and --view-size at least 8.')
-
-
-def _scene_metrics(args: argparse.Namespace, maps: dict[str, object]) -> dict[str, Metrics] | None:
-    """Novel-view metrics of each map against the simulated scene the bag names (None for a real robot's bag)."""
-    episode = read_episode(args.bag)
-    if args.views == 0 or episode.scene is None:
-        return None
-    from asr_mapping.evaluation import evaluate  # noqa: PLC0415 - the simulator, for simulated bags only
-    from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES  # noqa: PLC0415
-    from asr_sim_bridge.sim.world import load_scene  # noqa: PLC0415
-
-    if episode.scene not in BUILTIN_SCENES:  # the bag names a mesh file's stem only, not the file or its options
-        print(f"The bag's scene '{episode.scene}' is a mesh file's: no novel-view metrics here; asr_map_metrics "
-              'measures map_refined.ply against it with --scene FILE.')
-        return None
-    scene = load_scene(episode.scene, seed=episode.seed or 0)
-    views = sample_test_views(scene.free_space, args.views, seed=7,
-                              trajectory=episode.positions if len(episode.positions) else None)
-    return {name: evaluate(surfels, scene, views, width=args.view_size, height=args.view_size)
-            for name, surfels in maps.items()}
 
 
 def _line(name: str, scores: FrameScores) -> str:
@@ -123,15 +97,12 @@ def run(args: argparse.Namespace) -> dict:
           f'wrote {refined_path}')
     print(_line('before', before))
     print(_line('after', after))
-    scene = _scene_metrics(args, {'before': original, 'after': refined})
-    for name, m in (scene or {}).items():
-        print(f'{name:>8}: novel views PSNR {m.psnr:6.2f} dB, SSIM {m.ssim:.3f}, depth MAE {m.depth_mae:.3f} m, '
-              f'completeness {m.completeness:.3f}')
+    print(f'Novel views of both maps against a simulated scene: asr_map_metrics {map_path} {refined_path} '
+          f'--bag {args.bag}')
     result = {'bag': str(args.bag), 'map': str(map_path), 'refined': str(refined_path), 'size': list(size),
               'frames': len(surfel_map.keyframes), 'held_out': len(held_out), 'dropped': len(recorded.dropped),
               'iterations': args.iterations, 'seconds': seconds, 'device': str(surfel_map.device),
-              'held_out_before': before._asdict(), 'held_out_after': after._asdict(),
-              'novel_views': {k: m._asdict() for k, m in scene.items()} if scene else None}
+              'held_out_before': before._asdict(), 'held_out_after': after._asdict()}
     (output / 'refine.json').write_text(json.dumps(result, indent=2) + '\n')
     return result
 

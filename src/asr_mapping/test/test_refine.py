@@ -21,20 +21,14 @@ SAMPLE = Path(__file__).resolve().parents[3] / 'bags' / 'sample_episode'
 SAMPLE_MAP = SAMPLE.parent / 'sample_episode_map' / 'map.ply'
 
 
-def copy_bag(target: Path, *, topics: set[str], shift_ns: dict[str, int] | None = None,
-             scene: str | None = None) -> Path:
-    """The sample's ``topics`` alone, each message's header stamp moved by ``shift_ns`` of its topic, and the
-    episode status naming ``scene`` when given."""
+def copy_bag(target: Path, *, topics: set[str], shift_ns: dict[str, int] | None = None) -> Path:
+    """The sample's ``topics`` alone, each message's header stamp moved by ``shift_ns`` of its topic."""
     with AnyReader([SAMPLE]) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         wanted = [c for c in reader.connections if c.topic in topics]
         out = {c.topic: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
                for c in wanted}
         for connection, stamp, raw in reader.messages(connections=wanted):
             shift = (shift_ns or {}).get(connection.topic, 0)
-            if scene is not None and connection.topic == '/episode_status':
-                msg = reader.deserialize(raw, connection.msgtype)
-                msg.scene = scene
-                raw = reader.typestore.serialize_cdr(msg, connection.msgtype)
             if shift:
                 msg = reader.deserialize(raw, connection.msgtype)
                 total = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + shift
@@ -78,25 +72,24 @@ def test_refining_lowers_the_loss_on_the_frames_it_trains_on(recorded: RecordedF
 
 def test_asr_map_refine_writes_the_refined_map_and_its_metrics(tmp_path: Path, capsys) -> None:
     code = main([str(SAMPLE), '--output', str(tmp_path / 'out'), '--iterations', '4', '--size', '32', '32',
-                 '--views', '2', '--view-size', '16', '--threads', '1'])
+                 '--threads', '1'])
     assert code == 0
     result = json.loads((tmp_path / 'out' / 'refine.json').read_text())
     assert result['frames'] + result['held_out'] == 60 and result['iterations'] == 4
-    assert set(result['novel_views']) == {'before', 'after'}  # the sample is simulated: its scene is known
+    assert set(result['held_out_before']) == set(result['held_out_after']) == {'frames', 'psnr', 'depth_mae'}
     assert len(read_ply(tmp_path / 'out' / 'map_refined.ply').means) == len(read_ply(SAMPLE_MAP).means)
-    assert 'held-out frames' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'held-out frames' in out and 'asr_map_metrics' in out
 
 
-def test_a_bag_of_a_mesh_scene_is_refined_without_novel_views(tmp_path: Path, capsys) -> None:
-    """The bag names only the mesh file's stem: the refinement and refine.json are kept, the novel views left out."""
+def test_a_real_robots_bag_without_a_simulated_scene_is_refined(tmp_path: Path) -> None:
+    """Only the frames' topics: no episode status names a scene, and nothing else is needed."""
     topics = FrameTopics()
-    bag = copy_bag(tmp_path / 'scan', topics={topics.colour, topics.depth, topics.info, topics.pose,
-                                              '/episode_status'}, scene='my_scan')
+    bag = copy_bag(tmp_path / 'robot', topics={topics.colour, topics.depth, topics.info, topics.pose})
     code = main([str(bag), '--map', str(SAMPLE_MAP), '--output', str(tmp_path / 'out'), '--iterations', '2',
-                 '--size', '32', '32', '--views', '2', '--view-size', '16', '--threads', '1'])
+                 '--size', '32', '32', '--threads', '1'])
     assert code == 0
-    assert json.loads((tmp_path / 'out' / 'refine.json').read_text())['novel_views'] is None
-    assert "The bag's scene 'my_scan' is a mesh file's: no novel-view metrics" in capsys.readouterr().out
+    assert json.loads((tmp_path / 'out' / 'refine.json').read_text())['held_out'] > 0
 
 
 @pytest.mark.parametrize(('arguments', 'message'), [

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from asr_common.geometry import Pose
-from asr_policy.policies import Observation
+from asr_policy.choice import Observation
 
 Segment = tuple[np.ndarray, np.ndarray]
 

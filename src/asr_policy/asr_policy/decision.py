@@ -29,9 +29,9 @@ from asr_policy.avoidance import (
     without_places,
     without_segments,
 )
+from asr_policy.choice import Choice, Observation, Policy
 from asr_policy.observation import observation
 from asr_policy.paths import Reach, path_to, reach_from
-from asr_policy.policies import Choice, Observation, Policy
 from asr_policy.rewards import reward
 
 

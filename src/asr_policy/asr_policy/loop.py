@@ -27,9 +27,10 @@ from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg
 from asr_policy import avoidance, decision
+from asr_policy.choice import Policy
 from asr_policy.graph_check import GraphError, check_graph
 from asr_policy.params import LoopConfig
-from asr_policy.policies import Policy, check_graph_kind, make_policy
+from asr_policy.policies import check_graph_kind, make_policy
 
 MAX_RETREATS = 3  # retreats in a row without a decision before a cornered episode ends
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from asr_common.graph_layout import FEATURE_DIM, Feature
-from asr_policy.policies import Observation
+from asr_policy.choice import Observation
 
 
 def observation(*, positions, features, edges, lengths, candidate_nodes, exploration, exploitation,

@@ -18,12 +18,11 @@
 from __future__ import annotations
 
 from enum import Enum
-from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from asr_common.errors import ConfigError
-from asr_policy.paths import Reach, reach_from
+from asr_policy.choice import Choice, Observation, Policy, pick, reachable_lengths
 
 EXPLORATION_WEIGHT = 1000.0
 PATH_WEIGHT = 0.5
@@ -34,49 +33,6 @@ class PathTerm(Enum):
 
     SUM = 'sum'  # ActiveGS: U / sum(U) - 0.5 x L / sum(L)
     RATE = 'rate'  # utility per frame spent: U / (1 + L / step)
-
-
-class Observation(NamedTuple):
-    """What a policy sees of one decision step (the graph message's content)."""
-
-    positions: np.ndarray  # (N, 3)
-    features: np.ndarray  # (N, 10)
-    edges: np.ndarray  # (E, 2)
-    lengths: np.ndarray  # (E,)
-    candidate_nodes: np.ndarray  # (K,)
-    exploration: np.ndarray  # (K,) share of the candidate's rays ending in unexplored space
-    exploitation: np.ndarray  # (K,) mean (1 - confidence) x depth / d_max
-    visible_frontiers: np.ndarray  # (K,) normalised frontier counts (feature 7 of the candidate nodes)
-    robot_node: int
-    bev: np.ndarray | None = None  # (C, H, W) bird's-eye view of the same step, when it came with the graph
-    types: np.ndarray | None = None  # (N,) NodeType of each node, for policies that tell node kinds apart
-
-
-class Choice(NamedTuple):
-    """The chosen candidate (-1: none reachable), its node, path length and every candidate's score."""
-
-    candidate: int
-    node: int
-    path_length: float
-    scores: np.ndarray  # (K,), -inf for unreachable candidates
-
-
-class Policy(Protocol):
-    name: str
-
-    def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice: ...
-
-
-def _reach(observation: Observation) -> tuple[Reach, np.ndarray]:
-    reach = reach_from(observation.robot_node, len(observation.positions), observation.edges, observation.lengths)
-    return reach, reach.distances[observation.candidate_nodes]
-
-
-def _pick(observation: Observation, scores: np.ndarray, lengths: np.ndarray) -> Choice:
-    if not np.isfinite(scores).any():
-        return Choice(-1, -1, float('nan'), scores)
-    best = int(np.argmax(scores))
-    return Choice(best, int(observation.candidate_nodes[best]), float(lengths[best]), scores)
 
 
 class ActiveGsPolicy:
@@ -95,7 +51,7 @@ class ActiveGsPolicy:
         self.path_term, self.step = path_term, step
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
-        _, lengths = _reach(observation)
+        lengths = reachable_lengths(observation)
         reachable = np.isfinite(lengths)
         scores = np.full(len(lengths), -np.inf)
         if not reachable.any():
@@ -104,14 +60,14 @@ class ActiveGsPolicy:
         if not (utility[reachable] > 0).any():
             scores[reachable] = 0.0
             scores[rng.choice(np.flatnonzero(reachable))] = 1.0
-            return _pick(observation, scores, lengths)
+            return pick(observation, scores, lengths)
         if self.path_term is PathTerm.RATE:
             per_frame = utility[reachable] / (1.0 + lengths[reachable] / self.step)
             scores[reachable] = per_frame / per_frame.sum()
         else:
             total_u, total_l = utility[reachable].sum(), lengths[reachable].sum()
             scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
-        return _pick(observation, scores, lengths)
+        return pick(observation, scores, lengths)
 
 
 class NearestFrontierPolicy:
@@ -120,20 +76,20 @@ class NearestFrontierPolicy:
     name = 'nearest_frontier'
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
-        _, lengths = _reach(observation)
+        lengths = reachable_lengths(observation)
         sees = np.asarray(observation.visible_frontiers) > 0
         pool = np.isfinite(lengths) & sees if (np.isfinite(lengths) & sees).any() else np.isfinite(lengths)
         scores = np.where(pool, -lengths, -np.inf)
-        return _pick(observation, scores, lengths)
+        return pick(observation, scores, lengths)
 
 
 class RandomPolicy:
     name = 'random'
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
-        _, lengths = _reach(observation)
+        lengths = reachable_lengths(observation)
         scores = np.where(np.isfinite(lengths), rng.uniform(size=len(lengths)), -np.inf)
-        return _pick(observation, scores, lengths)
+        return pick(observation, scores, lengths)
 
 
 class WithExplorationNoise:

@@ -8,6 +8,7 @@ kinded model file stops the node or the headless run at start-up, in one sentenc
 from __future__ import annotations
 
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,39 +22,21 @@ from asr_common.errors import ConfigError
 from asr_common.geometry import camera_pose
 from asr_common.graph_layout import FEATURE_DIM, NodeType
 from asr_common.ros_convert import pose_msg
-from asr_policy.episode_bag import NoBag
-from asr_policy.evaluate_cli import main as evaluate_main
-from asr_policy.evaluation import check_jobs, jobs
-from asr_policy.headless import episode_policy, load_settings, run_episode
+from asr_policy.choice import Observation
 from asr_policy.learned.batch import collate
 from asr_policy.learned.inference import LearnedPolicy
 from asr_policy.learned.model_file import CheckpointError
-from asr_policy.learned.network import Actor, NetworkConfig
-from asr_policy.learned.training import Rngs, TrainConfig, build_learner, save_checkpoint
+from asr_policy.learned.network import Actor
 from asr_policy.loop import Move, PolicyLoop
 from asr_policy.observation import observation
 from asr_policy.params import LoopConfig
 from asr_policy.paths import reach_from
-from asr_policy.policies import GraphKindError, Observation, make_policy
+from asr_policy.policies import GraphKindError, make_policy
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from learned_models import save_model  # noqa: E402
 
 SKELETON, CANDIDATES = 3, 6
-# The reduced setting of the loop tests (test/support/loop.py's SMALL) with a frame budget of 12.
-SMALL = ['sim_bridge:scene:=two_room', 'sim_bridge:width:=64', 'sim_bridge:height:=64',
-         'sim_bridge:publish_points:=false', 'mapping:iterations:=1', 'mapping:scoring_width:=16',
-         'mapping:scoring_height:=16', 'sim_bridge:frame_budget:=12']
-
-
-def save_model(path: Path, *, injection: bool, graph_kind: str = 'skeleton3d', mmd: bool = True) -> Actor:
-    """An untrained width-16 learner written by training's checkpoint writer; its actor, in eval mode."""
-    torch.set_num_threads(1)
-    config = TrainConfig(network=NetworkConfig(width=16, gcn_layers=1, heads=2, bev_injection=injection), seed=4,
-                         mmd=mmd)
-    learner = build_learner(config, device='cpu')
-    save_checkpoint(path, learner, step=0, config=config, graph_kind=graph_kind,
-                    rngs=Rngs(np.random.default_rng(0), torch.Generator().manual_seed(0)))
-    return learner.actor.eval()
-
-
 @pytest.fixture(scope='module', params=[False, True], ids=['no_injection', 'injection'])
 def model(request, tmp_path_factory) -> tuple[Path, Actor]:
     path = tmp_path_factory.mktemp('model') / 'model.pt'
@@ -164,12 +147,8 @@ def test_a_missing_damaged_or_mismatched_model_file_is_refused_where_the_policy_
         make_policy('learned', checkpoint=str(tmp_path / 'good.pt'), device='tpu')
 
 
-def test_a_model_of_another_graph_kind_is_refused_before_the_episode_and_by_the_loop(tmp_path: Path) -> None:
+def test_a_model_of_another_graph_kind_is_refused_by_the_loop(tmp_path: Path) -> None:
     save_model(tmp_path / 'model.pt', injection=False)
-    learned = ['policy:policy:=learned', f'policy:checkpoint:={tmp_path / "model.pt"}']
-    assert episode_policy(load_settings(learned)).graph_kind == 'skeleton3d'
-    with pytest.raises(GraphKindError, match='trained on skeleton3d graphs, but the skeleton makes voronoi2d'):
-        episode_policy(load_settings([*learned, 'skeleton:graph_kind:=voronoi2d']))
     config = LoopConfig(policy='learned', seed=0, epsilon=0.0, max_stalled=5, completion_share=0.01, step=0.3,
                         checkpoint=str(tmp_path / 'model.pt'))
     with pytest.raises(GraphKindError, match='trained on skeleton3d graphs'):  # the node's graph_kind, at start-up
@@ -192,62 +171,8 @@ def run(*argv: str) -> subprocess.CompletedProcess:
     return subprocess.run(list(argv), capture_output=True, text=True, timeout=300, check=False)
 
 
-def test_the_headless_runner_exits_2_at_start_up_for_a_bad_model_file(tmp_path: Path) -> None:
-    bag = tmp_path / 'bag'
-    missing = run('asr_headless', '--param', 'policy:policy:=learned', '--param', 'policy:checkpoint:=/nonexistent',
-                  '--budget', '2', '--output', str(bag))
-    assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1, missing.stderr
-    assert "asr_headless: The model file '/nonexistent' does not exist." in missing.stderr
-    save_model(tmp_path / 'model.pt', injection=False)
-    voronoi = run('asr_headless', '--param', 'policy:policy:=learned', '--param',
-                  f'policy:checkpoint:={tmp_path / "model.pt"}', '--param', 'skeleton:graph_kind:=voronoi2d',
-                  '--budget', '2', '--output', str(bag))
-    assert voronoi.returncode == 2 and len(voronoi.stderr.strip().splitlines()) == 1, voronoi.stderr
-    assert 'was trained on skeleton3d graphs' in voronoi.stderr
-    assert not bag.exists()  # refused before the bag was made
-
-
 def test_the_policy_node_exits_2_at_start_up_for_a_missing_model_file() -> None:
     result = run('policy', '--ros-args', '-p', 'policy:=learned', '-p', 'checkpoint:=/nonexistent')
     assert result.returncode == 2, result.stderr
     fatal = [line for line in (result.stdout + result.stderr).splitlines() if 'FATAL' in line]
     assert len(fatal) == 1 and "The model file '/nonexistent' does not exist." in fatal[0]
-
-
-def test_a_short_headless_episode_with_the_learned_policy_records_its_decisions(tmp_path: Path) -> None:
-    save_model(tmp_path / 'model.pt', injection=True)
-    settings = load_settings([*SMALL, 'policy:policy:=learned', f'policy:checkpoint:={tmp_path / "model.pt"}'])
-    summary = run_episode(settings, sink=NoBag())
-    assert summary.policy == 'learned' and 'frame budget' in summary.ending and summary.frames <= 12
-    assert summary.steps >= 2 and len(summary.records) >= 1
-    for record in summary.records:
-        assert record.policy == 'learned' and record.chosen_candidate >= 0
-        assert np.isfinite(record.candidate_scores[record.chosen_candidate])
-        assert record.candidate_scores[record.chosen_candidate] == max(record.candidate_scores)
-
-
-def test_the_evaluation_refuses_a_learned_method_whose_model_file_is_missing_or_does_not_fit(
-        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    fitting = {'learned': {}, 'learned_no_injection': {'injection': False},
-               'learned_no_topology': {'graph_kind': 'voronoi2d'}, 'learned_no_mmd': {'mmd': False}}
-    (tmp_path / 'good').mkdir()
-    (tmp_path / 'swapped').mkdir()
-    for method, kind in fitting.items():
-        save_model(tmp_path / 'good' / f'{method}.pt', injection=kind.get('injection', True),
-                   graph_kind=kind.get('graph_kind', 'skeleton3d'), mmd=kind.get('mmd', True))
-    work = jobs([*fitting, 'activegs'], scene='two_room', scene_seeds=[1_000_000], run_seeds=[0],
-                checkpoints=tmp_path / 'good')
-    check_jobs(work)  # every file fits its method
-    assert any('skeleton:graph_kind:=voronoi2d' in j.overrides for j in work if j.method == 'learned_no_topology')
-    for method in fitting:  # each method given the full model instead
-        save_model(tmp_path / 'swapped' / f'{method}.pt', injection=True)
-    cases = [('learned', tmp_path / 'none', "needs the model file '"),
-             ('learned_no_injection', tmp_path / 'swapped', 'needs a model trained without BEV injection'),
-             ('learned_no_topology', tmp_path / 'swapped', 'was trained on skeleton3d graphs'),
-             ('learned_no_mmd', tmp_path / 'swapped', 'needs a model trained without the MMD term')]
-    for method, folder, phrase in cases:
-        assert evaluate_main(['--methods', method, '--checkpoints', str(folder), '--scenes', '1', '--seeds', '1',
-                              '--output', str(tmp_path / 'results')]) == 2
-        error = capsys.readouterr().err
-        assert phrase in error and len(error.strip().splitlines()) == 1, error
-    assert not (tmp_path / 'results').exists()  # refused before any episode

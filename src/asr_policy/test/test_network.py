@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from asr_common.graph_layout import NodeType
+from asr_policy.choice import Observation
 from asr_policy.learned.batch import BEV_SIZE, collate
 from asr_policy.learned.network import (
     MASKED_LOGIT,
@@ -18,7 +19,6 @@ from asr_policy.learned.network import (
     normalised_adjacency,
     parameter_count,
 )
-from asr_policy.policies import Observation
 
 TOLERANCE = 1e-5
 

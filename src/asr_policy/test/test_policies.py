@@ -7,15 +7,9 @@ import subprocess
 import numpy as np
 import pytest
 
+from asr_policy.choice import Observation
 from asr_policy.paths import path_to, reach_from
-from asr_policy.policies import (
-    ActiveGsPolicy,
-    NearestFrontierPolicy,
-    Observation,
-    PathTerm,
-    RandomPolicy,
-    make_policy,
-)
+from asr_policy.policies import ActiveGsPolicy, NearestFrontierPolicy, PathTerm, RandomPolicy, make_policy
 from asr_policy.rewards import reward
 
 

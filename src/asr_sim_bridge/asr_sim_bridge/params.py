@@ -30,7 +30,7 @@ PARAMS = {
     'depth_noise': Param(False, 'add axial depth noise and dropouts'),
     'motion_profile': Param('sim', 'sim (1 m/s) or real (0.5 m/s, 0.2 m/s^2, limited height and pitch)'),
     'mode': Param('free_flying', 'free_flying or ground (the camera poses of camera_height, pitch_min/max and '
-                                 'max_climb: config/ground_robot.yaml of asr_common)'),
+                                 'max_climb, which the skeleton reads too; asr_bringup config/modes/ground.yaml)'),
     **ground_reach.PARAMS,
     'step': Param(0.3, 'metres per step; one frame per step'),
     'turn_step': Param(0.0, 'radians per frame when a goal asks only for a turn on the spot '

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from asr_common.errors import ConfigError
-from asr_common.node_config import installed_parameters
+from asr_common.node_config import node_parameters
 from asr_sim_bridge.params import PARAMS, bridge_config
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
 from asr_sim_bridge.sim.mesh_files import SUPPORTED_SUFFIXES, MeshOptions
@@ -63,10 +63,10 @@ def add_bridge_params_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def bridge_values(args: argparse.Namespace) -> dict:
-    """The bridge's parameter values: its installed YAML files, ``--param`` and the mesh options given."""
+    """The bridge's parameter values: its defaults, ``--param`` and the mesh options given (no launch file or
+    profile sets a mesh option, so these are the values the episode ran with)."""
     overrides = [o for o in getattr(args, 'param', []) if o.startswith('sim_bridge:')] + mesh_overrides(args)
-    return installed_parameters('sim_bridge', PARAMS, package='asr_sim_bridge', file='sim_bridge.yaml',
-                                overrides=overrides)
+    return node_parameters('sim_bridge', PARAMS, overrides=overrides)
 
 
 def scene_of(args: argparse.Namespace, *, recorded: str | None) -> str | None:

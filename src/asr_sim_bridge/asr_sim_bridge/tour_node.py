@@ -1,6 +1,6 @@
 """Scripted tour: sends the bridge a path through every room of a built-in scene and waits for the outcome.
 
-Stands in for the planner in the main job until the closed loop exists. With a
+The scene and seed are the bridge's, from its first episode status, so that the two cannot disagree. With a
 ``map_directory`` it then waits until the mapping node has taken every frame the
 bridge sent (by frame count, from map_updated) and has it save the map there. Exits 0
 when the path was reached (and the map saved), 1 otherwise.
@@ -17,15 +17,14 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from asr_common import node_runtime
+from asr_common.errors import SceneError
 from asr_common.map_saver import MapSaver
 from asr_common.node_params import Param, declare
 from asr_common.ros_convert import pose_msg
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, builtin_scene
 from asr_sim_bridge.sim.tour import scripted_tour
-from asr_sim_bridge.sim.world import load_scene
 
 PARAMS = {
-    'scene': Param('apartment', 'built-in scene the bridge simulates'),
-    'seed': Param(0, 'its seed'),
     'map_frame': Param('map', 'frame of the path'),
     'path_topic': Param('plan', 'where the bridge takes paths'),
     'status_topic': Param('episode_status', 'where the bridge reports the episode'),
@@ -46,8 +45,7 @@ class ScriptedTour(Node):
     def __init__(self) -> None:
         super().__init__('scripted_tour')
         self.p = p = declare(self, PARAMS)
-        scene = load_scene(p['scene'], seed=p['seed'])
-        self._poses = scripted_tour(scene)
+        self._poses: list | None = None  # planned on the bridge's first status, which names the scene
         latched = node_runtime.reliable_latched(1)
         self._path_pub = self.create_publisher(Path, p['path_topic'], latched)
         status_qos = node_runtime.reliable_latched(100)
@@ -73,14 +71,23 @@ class ScriptedTour(Node):
         # Sending waits for both the bridge's first status and enough subscribers, which
         # can come in either order: a timer looks, not only the status callback.
         self._timer = self.create_timer(0.1, self._send_when_ready)
-        self.get_logger().info(f"Tour of '{scene.name}' seed {p['seed']}: {len(self._poses)} waypoints")
 
     def _send_when_ready(self) -> None:
         if not self._sent and self._bridge_up and \
                 self._path_pub.get_subscription_count() >= self.p['wait_for_subscribers']:
             self._send()
 
+    def _plan(self, status: EpisodeStatus) -> None:
+        """The tour of the scene the bridge names; a scene that is not built in ends the node (exit code 2)."""
+        if status.scene not in BUILTIN_SCENES:
+            raise SceneError(f"The scripted tour walks built-in scenes only; the bridge simulates '{status.scene}'.")
+        scene = builtin_scene(status.scene, status.seed)
+        self._poses = scripted_tour(scene)
+        self.get_logger().info(f"Tour of '{scene.name}' seed {status.seed}: {len(self._poses)} waypoints")
+
     def _on_status(self, status: EpisodeStatus) -> None:
+        if self._poses is None:
+            self._plan(status)
         self._bridge_up = True
         self._episode_id = status.episode_id  # the skeleton answers requests of the bridge's episode
         if not self._sent:

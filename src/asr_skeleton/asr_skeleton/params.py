@@ -13,8 +13,8 @@ PARAMS = {
     'resolution': Param(0.3, "voxel size of the mapping node's grid, metres"),
     'graph_kind': Param('skeleton3d', 'skeleton3d (the paper) or voronoi2d (the ablation)'),
     'profile': Param('free_flying', 'free_flying: the whole free space; ground: a wheeled robot, its camera poses '
-                                    'those of camera_height, pitch_min/max and max_climb (asr_common '
-                                    'config/ground_robot.yaml)'),
+                                    'those of camera_height, pitch_min/max and max_climb, which the bridge reads '
+                                    'too (asr_bringup config/modes/ground.yaml)'),
     'height_min': Param(0.3, 'ground profile: lowest node above the floor, metres'),
     'height_max': Param(1.8, 'ground profile: the top of the space the robot moves in, and of its nodes, metres above '
                              'the floor (above camera_height)'),

@@ -12,6 +12,36 @@ _TOPIC = re.compile(r'^~?/?[A-Za-z_{][A-Za-z0-9_/{}~]*$')
 _MSGTYPE = re.compile(r'^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Z][A-Za-z0-9]*)$')
 
 
+# Every topic of the node set, relative names resolved in the recorder's namespace. A listed topic that
+# never gets a publisher is simply not in the bag.
+EPISODE_TOPICS = (
+    'rgb/image_raw sensor_msgs/msg/Image',
+    'rgb/camera_info sensor_msgs/msg/CameraInfo',
+    'depth_to_rgb/image_raw sensor_msgs/msg/Image',
+    'depth_to_rgb/camera_info sensor_msgs/msg/CameraInfo',
+    'points2 sensor_msgs/msg/PointCloud2',
+    'camera_pose geometry_msgs/msg/PoseStamped',
+    'odom nav_msgs/msg/Odometry',
+    '/clock rosgraph_msgs/msg/Clock',
+    'episode_status asr_msgs/msg/EpisodeStatus',
+    'map_updated asr_msgs/msg/MapUpdated',
+    'occupancy sensor_msgs/msg/PointCloud2',
+    'free_space sensor_msgs/msg/PointCloud2',
+    'frontiers sensor_msgs/msg/PointCloud2',
+    'rois sensor_msgs/msg/PointCloud2',
+    'gaussians sensor_msgs/msg/PointCloud2',
+    'decision_request asr_msgs/msg/DecisionRequest',
+    'graph asr_msgs/msg/TopoGraph',
+    'bev asr_msgs/msg/BevImage',
+    'graph_markers visualization_msgs/msg/MarkerArray',
+    'goal_pose geometry_msgs/msg/PoseStamped',
+    'goal geometry_msgs/msg/PoseStamped',
+    'plan nav_msgs/msg/Path',
+    'decision_record asr_msgs/msg/DecisionRecord',
+    'episode_result asr_msgs/msg/EpisodeResult',
+)
+
+
 class TopicSpec(NamedTuple):
     """One topic to record and the message type it carries."""
 

@@ -23,8 +23,8 @@ import torch
 import torch.nn.functional as F
 
 from asr_common.graph_layout import FEATURE_DIM, NodeType
+from asr_policy.choice import Observation
 from asr_policy.paths import reach_from
-from asr_policy.policies import Observation
 
 BEV_CHANNELS = 10
 BEV_SIZE = 32  # pixels per side the network sees (the skeleton publishes 128; see the module docstring)

@@ -21,9 +21,9 @@ from rosbags.highlevel import AnyReader
 from tqdm import tqdm
 
 from asr_common.errors import DataFileError
+from asr_policy.choice import Observation
 from asr_policy.decision import bev_array, graph_observation
 from asr_policy.learned.batch import BEV_CHANNELS, GraphBatch, bev_tensor, collate
-from asr_policy.policies import Observation
 
 GRAPH_KINDS = ('skeleton3d', 'voronoi2d')
 TOPICS = ('/graph', '/bev', '/decision_record')

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from asr_common.graph_layout import FEATURE_DIM
+from asr_policy.choice import Observation
 from asr_policy.learned.batch import BEV_CHANNELS, BEV_SIZE
 from asr_policy.learned.dataset import DatasetError, Transition, TransitionSet, small_bev
 from asr_policy.observation import observation
-from asr_policy.policies import Observation
 
 FORMAT_VERSION = 2
 # The saved observation fields: (name, dtype on disk, the counts that split them per graph, row shape).

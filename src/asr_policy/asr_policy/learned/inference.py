@@ -22,10 +22,10 @@ import numpy as np
 import torch
 
 from asr_common.errors import ConfigError
+from asr_policy.choice import Choice, Observation, pick, reachable_lengths
 from asr_policy.learned.batch import collate
 from asr_policy.learned.model_file import Checkpoint, load_actor
 from asr_policy.learned.network import Actor
-from asr_policy.policies import Choice, Observation, _pick, _reach
 
 DEVICES = ('cpu', 'cuda', 'auto')
 
@@ -84,9 +84,9 @@ class LearnedPolicy:
         return logits[:len(observation.candidate_nodes)].double().cpu().numpy()
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
-        _, lengths = _reach(observation)
+        lengths = reachable_lengths(observation)
         reachable = np.isfinite(lengths)
         if not reachable.any():
             return Choice(-1, -1, float('nan'), np.full(len(lengths), -np.inf))
         scores = np.where(reachable, self.logits(observation), -np.inf)
-        return _pick(observation, scores, lengths)
+        return pick(observation, scores, lengths)

@@ -1,0 +1,1 @@
+"""Experiments on the simulated world: whole episodes headless, evaluation, data collection, reports, map metrics."""

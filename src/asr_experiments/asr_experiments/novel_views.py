@@ -1,0 +1,77 @@
+"""Evaluate a surfel map against a simulated scene's ground truth (the bridge's renderer and mesh)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import open3d as o3d
+import torch
+from tqdm import tqdm
+
+from asr_common.geometry import Pose
+from asr_experiments.lpips import Lpips
+from asr_experiments.map_quality import Metrics, completeness_accuracy
+from asr_mapping.metrics import depth_mae, psnr, ssim
+from asr_mapping.rasterizer import Camera, Surfels, rasterize
+from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
+from asr_sim_bridge.sim.scene import Scene
+
+
+def evaluate(surfels: Surfels, scene: Scene, views: list[Pose], *, width: int = 64, height: int = 64,
+             surface_points: int = 100_000, threshold: float = 0.05, supersample: int = 4,
+             lpips: Lpips | None = None, progress: bool = False) -> Metrics:
+    """Image metrics averaged over ``views`` at width x height (sim camera, 60x60 degrees) and geometry metrics.
+
+    The true images are rendered ``supersample`` times larger and area-averaged, as a
+    camera's pixels integrate light (and as the mapper downsizes its frames); the true
+    depth is sampled at each pixel's centre, as the mapper samples its depth. LPIPS is
+    computed only with a network made from the user's weights.
+    """
+    model = sim_camera(width=width, height=height)
+    # The truth has no depth range: a real view shows colour near and far, whatever the sensor's depth range.
+    truth_model = sim_camera(width=width * supersample, height=height * supersample)._replace(
+        depth_min=0.0, depth_max=1e3)
+    truth_camera = RgbdCamera(scene, truth_model)
+    k = model.intrinsics
+    scores = []
+    distances = []
+    for pose in tqdm(views, desc='test views', unit='view', disable=not progress):
+        truth = _antialiased(truth_camera.render(pose), width, height)
+        camera = Camera(width, height, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(pose.rotation, dtype=torch.float32),
+                        torch.as_tensor(pose.position, dtype=torch.float32))
+        with torch.no_grad():
+            render = rasterize(surfels, camera) if len(surfels.means) else None
+        if render is None:
+            colour, depth = np.zeros((height, width, 3)), np.zeros((height, width))
+        else:
+            colour = render.colour.numpy()
+            depth = (render.depth / render.opacity.clamp(min=1e-6)).numpy() * (render.opacity.numpy() > 0.5)
+        reference = truth.rgb.astype(np.float64) / 255.0
+        scores.append((psnr(colour, reference), ssim(colour, reference), depth_mae(depth, truth.depth)))
+        if lpips is not None:
+            with torch.no_grad():
+                pair = [torch.as_tensor(np.ascontiguousarray(x))[None] for x in (colour, reference)]
+                distances.append(float(lpips(*pair)[0]))
+    centres = surfels.means.detach().cpu().numpy()
+    completeness, _ = completeness_accuracy(centres, scene.observable_surface_points(surface_points),
+                                            threshold=threshold)
+    # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
+    # from it wherever the samples are sparser than the threshold.
+    distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
+    accuracy = float((distance <= threshold).mean()) if len(centres) else 0.0
+    finite = np.array(scores)
+    return Metrics(float(np.mean(np.minimum(finite[:, 0], 60.0))), float(finite[:, 1].mean()),
+                   float(finite[:, 2].mean()),
+                   completeness, accuracy, float(np.mean(distances)) if distances else None)
+
+
+def _antialiased(frame, width: int, height: int):
+    factor = frame.rgb.shape[1] // width
+    rgb = cv2.resize(frame.rgb, (width, height), interpolation=cv2.INTER_AREA)
+    return frame._replace(rgb=rgb, depth=frame.depth[factor // 2::factor, factor // 2::factor])
+
+
+def blank_surfels() -> Surfels:
+    """A map with nothing in it, the baseline every map must beat."""
+    empty = torch.zeros(0, 3)
+    return Surfels(empty, torch.zeros(0, 4), torch.zeros(0, 2), empty, torch.zeros(0), torch.zeros(0))

@@ -1,0 +1,55 @@
+"""A real robot's episode status from Nav2's action status, the odometry and the mapping's keyframes."""
+
+from __future__ import annotations
+
+import numpy as np
+from asr_msgs.msg import EpisodeStatus
+from std_msgs.msg import Header
+
+from asr_robot.nav_monitor import GOAL_ABORTED, GOAL_SUCCEEDED, MonitorConfig, NavMonitor
+
+EXECUTING = 2
+
+
+def test_a_goal_moves_until_nav2_reports_it_succeeded() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10))
+    old = (b'old', GOAL_SUCCEEDED)
+    assert monitor.on_nav_status([old], now_s=0.0) is None  # over before our motion: not ours
+    monitor.on_goal(now_s=1.0)
+    status = monitor.status(Header())
+    assert (status.motion, status.motions, status.last_outcome) == (
+        EpisodeStatus.MOTION_MOVING, 1, EpisodeStatus.OUTCOME_NONE)
+    assert monitor.on_nav_status([old, (b'new', EXECUTING)], now_s=2.0) is None
+    assert 'reached' in monitor.on_nav_status([old, (b'new', GOAL_SUCCEEDED)], now_s=3.0)
+    status = monitor.status(Header())
+    assert (status.motion, status.last_outcome) == (EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_REACHED)
+    monitor.on_goal(now_s=4.0)
+    assert monitor.on_nav_status([old, (b'new', GOAL_SUCCEEDED)], now_s=4.5) is None  # the last goal's, again
+    assert 'aborted' in monitor.on_nav_status([(b'third', GOAL_ABORTED)], now_s=5.0)
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
+
+
+def test_odometry_sums_the_path_and_a_robot_without_progress_is_stuck() -> None:
+    monitor = NavMonitor(MonitorConfig(stuck_timeout_s=5.0, stuck_distance=0.1))
+    monitor.on_odom(np.zeros(3), now_s=0.0)
+    monitor.on_goal(now_s=0.0)
+    for t in range(1, 4):
+        assert monitor.on_odom(np.array([0.5 * t, 0.0, 0.0]), now_s=float(t)) is None
+    assert monitor.path_length == 1.5
+    assert monitor.on_odom(np.array([1.52, 0.0, 0.0]), now_s=7.0) is None  # 4 s since progress
+    assert 'stuck' in monitor.tick(now_s=8.5)
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
+    monitor.on_goal(now_s=10.0)  # no odometry at all while moving is no progress either
+    assert monitor.tick(now_s=14.0) is None and 'stuck' in monitor.tick(now_s=15.5)
+    assert monitor.on_odom(np.array([np.nan, 0.0, 0.0]), now_s=16.0) is None and monitor.path_length > 1.5
+
+
+def test_the_budget_counts_the_mapping_nodes_keyframes() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=3))
+    monitor.on_goal(now_s=0.0)
+    assert monitor.on_frames(0) is None and '2 keyframes of 3' in monitor.on_frames(2)
+    assert 'budget of 3 frames is spent' in monitor.on_frames(3)
+    status = monitor.status(Header())
+    assert status.done and status.done_reason == EpisodeStatus.REASON_BUDGET
+    assert (status.motion, status.last_outcome, status.frames_used) == (
+        EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_BUDGET, 3)
