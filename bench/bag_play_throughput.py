@@ -4,8 +4,8 @@ For each camera profile it writes a zstd MCAP bag as the recorder does (colour, 
 camera_info, the pose; 30 Hz for ``--seconds``), plays it with ``asr_bag_play --rate R`` for each
 rate into a raw subscriber process, and reports the frames per second and MB/s that arrived,
 the ratio to the requested frame rate, the messages lost, the gaps between colour frames as they
-arrived and the player's CPU use. Fast DDS's transports are the environment's (the README compares
-the default with ``FASTDDS_BUILTIN_TRANSPORTS=LARGE_DATA``):
+arrived and the player's CPU use. Fast DDS's transports are the environment's (give
+``FASTDDS_BUILTIN_TRANSPORTS=LARGE_DATA`` to compare with the default):
 
     source scripts/env.sh && python bench/bag_play_throughput.py --rates 1 2 4
 """

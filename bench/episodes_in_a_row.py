@@ -5,8 +5,8 @@ Each episode is `asr_launch asr_bringup explore.launch.yaml` at the main job's 5
 with a small budget (8 frames, one Adam step, 16x16 scoring by default). From each bag
 it counts the frames the bridge sent and the mapping node's last map_updated, checks
 that the first frame was integrated and that the saved map holds Gaussians, and
-prints the wall time. The start-up race of issue 11 showed here as a lost first
-frame and a 120 s wait.
+prints the wall time. A frame whose parts raced each other at start-up would show here
+as a lost first frame and a long wait.
 
     source scripts/env.sh && python bench/episodes_in_a_row.py --runs 5
     python bench/episodes_in_a_row.py --runs 3 --param mapping:threads:=2
@@ -41,8 +41,8 @@ def episode(folder: Path, overrides: list[str], timeout: float) -> dict:
              for w in (('--param', o) if ':' in o.partition(':=')[0] else (o,))]  # NODE:NAME:= or a launch argument
     started = time.perf_counter()
     try:
-        run = subprocess.run(['asr_launch', 'asr_bringup', 'explore.launch.yaml', *words], capture_output=True, text=True,
-                             timeout=timeout, check=False)
+        run = subprocess.run(['asr_launch', 'asr_bringup', 'explore.launch.yaml', *words], capture_output=True,
+                             text=True, timeout=timeout, check=False)
         code, output = run.returncode, run.stdout + run.stderr
     except subprocess.TimeoutExpired as exc:
         code, output = 'timeout', (exc.stdout or b'').decode(errors='replace')

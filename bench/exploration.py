@@ -46,7 +46,6 @@ from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.tour import tour_frames
 
 
-
 class Capture:
     """A sink that keeps the graphs and decision records an episode publishes."""
 

@@ -1,4 +1,4 @@
-"""Load time and peak memory of a building-scale mesh scene (the README's user-scene figure).
+"""Load time and peak memory of a building-scale mesh scene (docs/benchmarks.md, "Mesh scene load").
 
 Writes the test suite's building site (a ground plane and 5 x 5 hollow buildings with
 doors, open to the sky, as an OBJ of quads, y up) at the size asked, and loads it in a

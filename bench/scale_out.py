@@ -1,4 +1,4 @@
-"""Episodes per minute of asr_collect on the local engine and on Ray, side by side in one run (issue 18).
+"""Episodes per minute of asr_collect on the local engine and on Ray, side by side in one run.
 
 The same episodes on each engine (apartment training scenes, the reduced setting: 64x64
 frames, one Adam step, 16x16 scoring): ``--engine local --jobs 2`` (two worker processes

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Second-run time of the README's commands: each runs once to make sure everything is
+# Second-run time of the README's two commands: each runs once to make sure everything is
 # installed and built, then again under `time`. Usage: bench/second_run.sh
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

@@ -13,7 +13,7 @@ set +u
 source "$_asr_root/install/setup.bash"
 [ "$_asr_nounset" = "on" ] && set -u
 export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
-# DDS stays on this machine unless the user widens it (README: "Robot plus workstation").
+# DDS stays on this machine unless the user widens it (docs/dds.md).
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export PYTHONUNBUFFERED=1
 # The native rasteriser (asr_mapping/native) is compiled once per machine into the build folder.

@@ -51,7 +51,7 @@ def imported(tree: ast.Module) -> set[str]:
 
 
 def package_of(module: str) -> str:
-    return module.split('.')[0]
+    return module.split('.', maxsplit=1)[0]
 
 
 def test_each_package_imports_only_the_packages_of_its_role() -> None:
@@ -82,8 +82,8 @@ def test_no_module_imports_itself_back_through_others() -> None:
     trees = modules()
     edges = {name: {m for m in imported(tree) if m in trees and m != name} for name, tree in trees.items()}
     circles = []
-    for start in edges:
-        seen, todo = set(), list(edges[start])
+    for start, direct in edges.items():
+        seen, todo = set(), list(direct)
         while todo:
             module = todo.pop()
             if module == start:

@@ -173,7 +173,7 @@ uint32 num_free
 uint32 num_frontiers
 uint32 num_rois
 float64 update_time
-'''  # as bags recorded before issue 17 hold it: no episode_id
+'''  # an older definition, without the episode id, as older bags hold it
 
 
 def bag_with_an_old_definition(path: Path) -> Path:

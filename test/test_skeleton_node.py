@@ -19,6 +19,7 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from asr_common.geometry import camera_pose
+from asr_common.launch_substitutions import package_share
 from asr_common.ros_convert import pose_msg
 from asr_sim_bridge.sim.builtin_scenes import CAMERA_HEIGHT, builtin_scene
 from asr_sim_bridge.sim.tour import VoxelPaths, look_around, with_headings
@@ -79,11 +80,10 @@ def two_floor_path(scene) -> list:
 
 def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: GraphWatcher) -> None:
     scene = builtin_scene('two_storey', 0)
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'scoring_width:=16',
-                     '-p', 'scoring_height:=16'],
-                    log=tmp_path / 'mapping.log')
-    bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_storey', '-p', 'width:=64', '-p', 'height:=64',
-                    '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
+    reduced = str(package_share('asr_bringup') / 'config' / 'profiles' / 'reduced.yaml')  # nodes run by hand
+    mapping = start(['mapping', '--ros-args', '--params-file', reduced], log=tmp_path / 'mapping.log')
+    bridge = start(['sim_bridge', '--ros-args', '--params-file', reduced, '-p', 'scene:=two_storey',
+                    '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
     skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0', '-p', 'scoring_timeout:=600.0'],
                      log=tmp_path / 'skeleton.log')  # a slow CI machine
     try:

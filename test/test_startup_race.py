@@ -1,8 +1,8 @@
-"""The start-up race of issue 11 over real DDS: a frame's parts in any arrival order are integrated; an empty map saves.
+"""The start-up race over real DDS: a frame's parts in any arrival order are integrated; an empty map saves.
 
 The parts of a frame are published one per tick of a 30 ms timer, so every order of
 colour, depth, camera info and pose reaches the node in that order, tens of milliseconds
-apart. The old node dropped a frame whose camera info came after its pose.
+apart: a frame whose camera info comes after its pose must wait for it, not be dropped.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The robot and the workstation on two hosts: the bridge and the recorder in one network namespace, mapping,
-skeleton and policy in another, joined by a veth pair, as two_hosts_robot.launch.yaml and two_hosts_workstation.launch.yaml run
-them on two machines.
+skeleton and policy in another, joined by a veth pair, as two_hosts_robot.launch.yaml and
+two_hosts_workstation.launch.yaml run them on two machines.
 
 The link has link-local addresses (169.254.77.1 and .2) that exist only in these two
 namespaces, with no route out of them, so nothing leaves this machine. DDS discovers across
@@ -34,7 +34,7 @@ BUDGET = 12
 EPISODE = [*SMALL, f'sim_bridge:frame_budget:={BUDGET}']
 ROBOT_ADDRESS, WORKSTATION_ADDRESS = '169.254.77.1', '169.254.77.2'
 LOSS, DELAY = 0.02, 0.02  # the share of frames lost and the seconds each takes, each way
-# The README's settings for a lossy link (the ROS 2 DDS tuning guide's): a datagram that lost an IP fragment
+# The settings docs/dds.md gives for a lossy link (the ROS 2 DDS tuning guide's): a datagram that lost an IP fragment
 # holds the reassembly buffer for 3 s instead of 30, and the buffer is larger. Without them the robot's
 # recorder missed 4 of the 6 graphs under 2 % loss, and reliable DDS sent the link 1.1 M frames instead of 19 k.
 LOSSY_LINK_SYSCTLS = {'net/ipv4/ipfrag_time': 3, 'net/ipv4/ipfrag_high_thresh': 134217728}

@@ -160,8 +160,8 @@ class BagPlayer(Node):
                 return self._answer(response, success=False, message='play_next works only while paused')
             if not passing:  # before playing starts: the first message goes then
                 return self._answer(response, success=True, message='the next message goes once playing starts')
-            # answered once the message is out: a resume or pause right after it finds no step pending (before,
-            # one in 25 of "play_next, resume, pause" sent nothing)
+            # answered once the message is out, so that a resume or pause right after it finds no step pending
+            # (answered earlier, "play_next, resume, pause" would sometimes send nothing)
             sent = self._progress.wait_for(lambda: self.sent > before or not self._passing, timeout=STEP_WAIT_S)
         if not sent or self.sent == before:
             return self._answer(response, success=False, message='no message is left to play')

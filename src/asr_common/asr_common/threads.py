@@ -1,7 +1,7 @@
 """Thread counts of processes that share the cores: torch, OpenMP and BLAS pools set on purpose.
 
-Each library sizes its pool to every core by default, so two episodes side by side ran
-6x slower each than one alone (issue 11). A process calls ``limit_threads`` once,
+Each library sizes its pool to every core by default, so two episodes side by side run
+several times slower each than one alone. A process calls ``limit_threads`` once,
 before its first heavy computation: it sets torch's intra-op pool, the OpenMP and BLAS
 pools already loaded (threadpoolctl) and the environment variables that libraries
 loaded later, and child processes, read.

@@ -10,7 +10,7 @@ still caused) after ``retries`` more tries. An item that fails never stops the o
 - RAY: one task per item, declaring ``threads`` CPUs (and ``gpus``); Ray retries a task
   whose worker died or which raised. ``address`` None starts a local instance of
   ``processes`` CPUs on the loopback interface only; ``auto`` or ``HOST:PORT`` joins a
-  running cluster, whose nodes must run the same workspace (the README says how).
+  running cluster, whose nodes must run the same workspace (docs/scale-out.md says how).
 """
 
 from __future__ import annotations

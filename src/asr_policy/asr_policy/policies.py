@@ -1,6 +1,6 @@
 """Policies behind one interface: a decision graph in, the chosen candidate out.
 
-- ``activegs``: ActiveGS's utility on our maps (../shared/REFERENCES.md): U = 1000 x
+- ``activegs``: ActiveGS's utility on our maps: U = 1000 x
   the share of pixels that see unexplored space + the mean of (1 - confidence) x depth
   / d_max; score = U / sum(U) - 0.5 x L / sum(L) over the reachable candidates, L the
   path length on the graph; the argmax, or a random reachable candidate when every

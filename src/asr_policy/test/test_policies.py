@@ -75,7 +75,7 @@ def test_reward_follows_equation_one() -> None:
 
 
 def test_the_normalised_utility_weighs_the_path_less_as_far_candidates_join() -> None:
-    """The check issue 13 asks for on large maps: U / sum U - 0.5 L / sum L depends on the candidate set.
+    """ActiveGS's normalisation on large maps: U / sum U - 0.5 L / sum L depends on the candidate set.
 
     Near candidate 4 (2 m) and a better but farther one (5, 3 m): alone, the near one wins. A
     far candidate that sees nothing (6, 4 m) adds to sum L, not to sum U, and the choice turns
@@ -89,8 +89,8 @@ def test_the_normalised_utility_weighs_the_path_less_as_far_candidates_join() ->
 
 
 def test_the_rate_term_weighs_a_trip_by_the_frames_it_takes_whatever_the_other_candidates() -> None:
-    """``path_term`` RATE scores U / (1 + L / step): the far candidate that sees nothing no longer
-    turns the choice (the case above), and one that sees much is worth its frames."""
+    """``path_term`` RATE scores U / (1 + L / step): the far candidate that sees nothing does not
+    turn the choice (the case above), and one that sees much is worth its frames."""
     rng = np.random.default_rng(0)
     policy = ActiveGsPolicy(path_term=PathTerm.RATE, step=0.3)
     alone = line_graph([0.010, 0.012, 0.0], [0.0, 0.0, 0.0], [1, 1, 0], cut=True)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from asr_common.bag.playback import TopicFilter, parse_remaps
+from asr_common.node_params import Param
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -111,6 +112,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                         help='show a progress bar (default: when stderr is a terminal)')
     return parser
+
+
+def parameter_table() -> dict[str, Param]:
+    """The player's ROS parameters with the defaults and help of the options they stand for."""
+    actions = {option: action for action in build_parser()._actions for option in action.option_strings}
+    table = {'bag': Param('', 'bag folder to play (the command line\'s first argument)')}
+    for name, option in PARAMETER_OPTIONS.items():
+        if name != 'bag':
+            action = actions[option]
+            table[name] = Param(action.default if action.default is not None else '', action.help or '')
+    return table
 
 
 def parse_play_options(argv: Sequence[str], parameters: Mapping[str, object] | None = None) -> PlayOptions:

@@ -1,9 +1,9 @@
 """Decision graphs as dense padded tensors: the one batch layout the network, the dataset and training share.
 
 Dense padding with explicit masks rather than torch_geometric's sparse batches: for
-our graph sizes a measurement here (``../shared/learned-policy-notes.md``: 2 GCN layers
-and attention pooling, 32 graphs of 48 nodes, forward and backward) took 2.5 ms dense
-against 9.6 ms with PyG, and the dense form needs no scatter code at all. Masks are
+our graph sizes the dense form is about four times faster (2 GCN layers and attention
+pooling, 32 graphs of 48 nodes, forward and backward, one CPU thread: 2.5 ms dense against
+9.6 ms with PyG), and it needs no scatter code at all. Masks are
 never written in place; padded nodes and candidates are False in them.
 
 The network sees the BEV at 32 x 32 (area-averaged from the published 128 x 128): the

@@ -1,7 +1,7 @@
 """The offline-RL objective of the paper (IV.C): IQL's value, Q and actor losses plus the MMD term of eq. 20.
 
 Pure functions on tensors, so that each term can be checked by hand. The IQL terms follow
-CORL's ``iql.py`` as summarised in ``../shared/REFERENCES.md``: V regresses to the minimum of
+CORL's ``iql.py`` (and the IQL paper): V regresses to the minimum of
 the *target* twin Qs at the taken action with the expectile loss, Q1 and Q2 regress to
 r + gamma (1 - done) V(s') with V(s') detached, and the actor is advantage weighted with the
 weight exp(beta A) clipped and detached. The paper adds a behaviour-cloning term and the MMD
