@@ -3,7 +3,8 @@
 # then the unit tests of each package and the system tests across processes over DDS
 # (loopback only, a ROS domain of its own), in two pytest-xdist workers: most system tests wait on
 # nodes more than they compute, and each test file stays in one worker (its module fixtures run once).
-# Extra arguments go to pytest, e.g. -k recorder (or -n 0 for one process)
+# It prints the 15 slowest tests. Extra arguments go to pytest, e.g. -k recorder, -m 'not slow' (the fast loop)
+# or -n 0 (one process).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
@@ -12,4 +13,4 @@ source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 echo "[tests] ruff check (the lint gate)"
 ruff check .
-exec python -m pytest -n 2 --dist loadfile "$@"
+exec python -m pytest -n 2 --dist loadfile --durations=15 "$@"

@@ -40,12 +40,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--first', type=int, default=0, help='index of the first training scene')
     parser.add_argument('--policy', default='activegs', help='the expert (default activegs)')
     parser.add_argument('--epsilon', type=float, default=0.1, help='exploration noise: share of random decisions')
-    parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
+    parser.add_argument('--budget', type=int, help="frame budget (default: the bridge's frame_budget, 200)")
     add_setting_arguments(parser)
     parser.add_argument('--output', type=Path, required=True, help='folder that receives one bag per episode')
-    add_worker_arguments(parser, over_dds_help="run the episodes over DDS in one launch of explore.yaml, the bridge's "
-                                               'reset_episode between them (the launch log and the saved maps go to '
-                                               'the output folder too)')
+    add_worker_arguments(parser, over_dds_help='run the episodes over DDS in one launch of explore.launch.yaml, the '
+                                               "bridge's reset_episode between them (the launch log and the saved maps "
+                                               'go to the output folder too)')
     return parser
 
 

@@ -51,11 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--scenes', type=int, help='held-out test scenes of a built-in family (default 5; a mesh file '
                                                    'is one scene)')
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
-    parser.add_argument('--budget', type=int, help='frame budget (default: the bridge YAML, 200)')
+    parser.add_argument('--budget', type=int, help="frame budget (default: the bridge's frame_budget, 200)")
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
-    add_worker_arguments(parser, over_dds_help="run each method's episodes over DDS in one launch of explore.yaml, "
-                                               "the bridge's reset_episode between them (their bags, maps and launch "
-                                               'log under OUTPUT/over_dds)')
+    add_worker_arguments(parser, over_dds_help="run each method's episodes over DDS in one launch of "
+                                               "explore.launch.yaml, the bridge's reset_episode between them (their "
+                                               'bags, maps and launch log under OUTPUT/over_dds)')
     add_setting_arguments(parser)
     parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
     parser.add_argument('--lpips-heads', type=Path, help='LPIPS linear heads weights')

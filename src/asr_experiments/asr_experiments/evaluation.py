@@ -6,7 +6,8 @@ processes, each with its share of the cores.
 
 Methods: the three baselines, and the learned policy with its ablations, each from its own
 model file ``<method>.pt`` in a checkpoints folder (by default the package's shipped one);
-``learned_no_topology`` runs on the 2-D Voronoi graphs (skeleton:graph_kind:=voronoi2d).
+``learned_no_topology`` runs on the 2-D Voronoi graphs (skeleton:graph_kind:=voronoi2d, and the policy node's
+graph_kind with it, which the node checks its model against).
 ``check_jobs`` refuses a learned method whose model file is missing or does not fit it
 before any episode starts.
 """
@@ -48,7 +49,8 @@ BASELINES = tuple(p.value for p in PolicyName)
 LEARNED_METHODS = {
     'learned': LearnedMethod(),
     'learned_no_injection': LearnedMethod(injection=False, mmd=None),
-    'learned_no_topology': LearnedMethod(overrides=('skeleton:graph_kind:=voronoi2d',)),
+    'learned_no_topology': LearnedMethod(overrides=('skeleton:graph_kind:=voronoi2d',
+                                                    'policy:graph_kind:=voronoi2d')),
     'learned_no_mmd': LearnedMethod(mmd=False),
 }
 METHODS = (*BASELINES, *LEARNED_METHODS)

@@ -1,9 +1,10 @@
-"""``asr_map_metrics``: score a saved map (3DGS PLY) against a simulated scene's ground truth.
+"""``asr_map_metrics``: score saved maps (3DGS PLY) against a simulated scene's ground truth.
 
 Prints PSNR, SSIM and depth MAE on test views drawn uniformly in the scene's free space
 with random orientation (away from the episode's trajectory when a bag is given),
 completeness and accuracy at 5 cm, and the same for a blank map as the floor every map
-must clear. LPIPS is printed only when both weight files are given.
+must clear. Several maps (an episode's and its refinement, say) are scored on the same
+views. LPIPS is printed only when both weight files are given.
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ DEFAULT_SCENE = 'apartment'
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='asr_map_metrics', description=__doc__.strip().splitlines()[0],
-                                     epilog='Example: asr_map_metrics bags/tour_X_map/map.ply --bag bags/tour_X')
-    parser.add_argument('map', type=Path, help='map.ply written by the mapping node (save_map)')
+                                     epilog='Example: asr_map_metrics bags/X_map/map.ply bags/X_map/map_refined.ply '
+                                            '--bag bags/X')
+    parser.add_argument('maps', type=Path, nargs='+', metavar='MAP',
+                        help='map.ply written by the mapping node (save_map) or asr_map_refine; several are scored '
+                             'on the same test views')
     parser.add_argument('--bag', type=Path,
                         help="the episode's bag: names the scene and seed, and its camera poses are "
                              'kept 0.3 m from every test view')
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> dict:
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
     if args.json and not args.json.parent.is_dir():
         raise ConfigError(f'cannot write {args.json}: its folder does not exist.')
-    surfels = read_ply(args.map)
+    maps = {path: read_ply(path) for path in args.maps}
     episode = read_episode(args.bag) if args.bag else Episode(None, None, np.zeros((0, 3)))
     name = scene_of(args, recorded=episode.scene) or DEFAULT_SCENE
     seed = args.seed if args.seed is not None else (episode.seed if episode.seed is not None else 0)
@@ -72,15 +76,25 @@ def run(args: argparse.Namespace) -> dict:
     views = sample_test_views(scene.free_space, args.views, seed=args.view_seed,
                               trajectory=episode.positions if len(episode.positions) else None)
     size = dict(width=args.width, height=args.height, lpips=lpips)
-    print(f"Map '{args.map}': {len(surfels.means)} Gaussians; scene '{name}' seed {seed}; {args.views} test views at "
-          f'{args.width}x{args.height}' + (f', {len(episode.positions)} trajectory poses kept away'
-                                           if args.bag else ''))
-    mapped = evaluate(surfels, scene, views, progress=True, **size)
+    for path, surfels in maps.items():
+        print(f"Map '{path}': {len(surfels.means)} Gaussians; scene '{name}' seed {seed}; {args.views} test views at "
+              f'{args.width}x{args.height}' + (f', {len(episode.positions)} trajectory poses kept away'
+                                               if args.bag else ''))
+    scored = {path: evaluate(surfels, scene, views, progress=True, **size) for path, surfels in maps.items()}
     blank = evaluate(blank_surfels(), scene, views, **size)
-    print(_format('map', mapped))
+    labels = {path: 'map' if len(maps) == 1 else _label(path, list(maps)) for path in maps}
+    for path, metrics in scored.items():
+        print(_format(labels[path], metrics))
     print(_format('blank map', blank))
-    return {'map': str(args.map), 'scene': name, 'seed': seed, 'views': args.views, 'gaussians': len(surfels.means),
-            'metrics': mapped._asdict(), 'blank': blank._asdict()}
+    first = args.maps[0]
+    return {'map': str(first), 'scene': name, 'seed': seed, 'views': args.views, 'gaussians': len(maps[first].means),
+            'metrics': scored[first]._asdict(), 'maps': {str(p): m._asdict() for p, m in scored.items()},
+            'blank': blank._asdict()}
+
+
+def _label(path: Path, paths: list[Path]) -> str:
+    """A map's name in the printed table: its file name, or its whole path where two share a name."""
+    return path.name if [p.name for p in paths].count(path.name) == 1 else str(path)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -44,6 +44,19 @@ def test_metrics_of_a_saved_map_with_and_without_lpips(saved_map: Path, tmp_path
     assert result['metrics']['lpips'] > 0 and result['blank']['lpips'] > 0
 
 
+def test_several_maps_are_scored_on_the_same_views(saved_map: Path, tmp_path: Path, capsys) -> None:
+    (tmp_path / 'blank').mkdir()
+    blank = write_ply(SurfelMap(MapConfig()).surfels(), tmp_path / 'blank' / 'map.ply')  # an empty map, same name
+    out = tmp_path / 'metrics.json'
+    assert main([str(saved_map), str(blank), '--scene', 'two_room', '--views', '4', '--json', str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert list(result['maps']) == [str(saved_map), str(blank)] and result['metrics'] == result['maps'][str(saved_map)]
+    assert result['maps'][str(blank)] == result['blank']  # the same views: an empty map scores as the blank one
+    assert result['metrics']['completeness'] > result['blank']['completeness']
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.strip().startswith(f'{blank}: PSNR') for line in lines)  # two map.ply: labelled by path
+
+
 @pytest.mark.parametrize(('extra', 'phrase'), [
     (['--bag', '/nonexistent/bag'], "Cannot read bag '/nonexistent/bag': it is not a bag folder"),
     (['--bag', '/'], "Cannot read bag '/'"),

@@ -28,7 +28,9 @@ PARAMS = {
     'completion_share': Param(0.01, 'a candidate is a viewpoint while this share of its rays ends in unknown space; '
                               'none reachable: the reconstruction is complete'),
     'transit_heading': Param('travel', "where the camera looks on the way: 'travel' (along the path, turning to "
-                             "the goal's view on the last stretch) or 'goal' (the goal's view from the start)"),
+                             "the goal's view on the last stretch), 'goal' (the goal's view from the start) or "
+                             "'lookout' (at each node, the view of a nearby candidate that sees much unexplored "
+                             'space)'),
     'retreat_distance': Param(1.0, 'metres to back up along the trail when every viewpoint lies behind a way found '
                               'blocked (0: end the episode there)'),
     'blocked_cone': Param(30.0, "degrees around a first step found blocked within which every way from the same place "
