@@ -1,8 +1,8 @@
 """Decision time per step (graph extraction, candidate scoring, selection) and headless episode wall time.
 
-Runs closed-loop episodes in the headless runner with the installed YAML settings
-(the main job's: 512x512 frames, 64x64 surfel training, 32x32 scoring) unless
-overridden, and prints the per-step split against the paper's 0.25 s per step
+Runs closed-loop episodes in the headless runner with explore.launch.yaml's settings
+(the main job's full profile: 512x512 frames, 128x128 surfel training with 3 Adam steps,
+32x32 scoring) unless overridden, and prints the per-step split against the paper's 0.25 s per step
 (on a GPU workstation) and the wall time per episode and per frame.
 
     source scripts/env.sh && python bench/closed_loop.py --scene apartment --budget 200

@@ -9,7 +9,8 @@ from enum import IntEnum
 
 
 class VoxelState(IntEnum):
-    """What the map knows about a voxel (the ``state`` field of the occupancy cloud)."""
+    """What the map knows about a voxel: the occupancy and free-space clouds carry the centres of the occupied and the
+    free voxels, from which the skeleton rebuilds the grid of these states."""
 
     UNKNOWN = 0
     FREE = 1

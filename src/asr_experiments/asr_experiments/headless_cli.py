@@ -24,8 +24,8 @@ from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_overrides
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='asr_headless', description=__doc__,
-        epilog='Settings come from the installed YAML files of sim_bridge, mapping, skeleton and policy; '
-               'e.g. asr_headless --scene two_room --param mapping:iterations:=1 --output bags/two_room')
+        epilog="Settings are explore.launch.yaml's for sim_bridge, mapping, skeleton and policy; e.g. "
+               'asr_headless --scene two_room --profile reduced --param mapping:iterations:=3 --output bags/two_room')
     add_scene_arguments(parser, default=None, scene_help='built-in scene or mesh file (sim_bridge:scene)')
     parser.add_argument('--seed', type=int, help='scene seed (sim_bridge:seed)')
     parser.add_argument('--policy', help='activegs, nearest_frontier, random or learned (policy:policy; learned '

@@ -66,7 +66,7 @@ def jobs_of(args: argparse.Namespace) -> int:
         raise ConfigError('--jobs must be at least 1, --threads 0 or more and --retries 0 or more.')
     if args.over_dds and (jobs > 1 or args.threads):
         raise ConfigError('--over-dds runs the episodes one after another in one node graph, whose nodes take their '
-                          'threads from their YAML files; leave out --jobs and --threads.')
+                          "threads from their own parameters; leave out --jobs and --threads.")
     if args.over_dds and (args.engine is Engine.RAY or args.resume):
         raise ConfigError('--over-dds runs its episodes in one node graph; it takes neither --engine ray nor --resume.')
     if args.ray_address is not None and args.engine is not Engine.RAY:

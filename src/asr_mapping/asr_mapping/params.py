@@ -1,7 +1,7 @@
 """The mapping node's parameters and the typed configuration the core takes (no rclpy).
 
-The node declares this table; the headless runner reads the same YAML into the same
-configuration, so both map with the same settings.
+The node declares this table; the headless runner reads the same launch file's parameters into
+the same configuration, so both map with the same settings.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The ``--scene`` options every command shares: a built-in scene or a mesh file, and how a mesh becomes a scene.
 
-Given, they override the bridge's YAML (``sim_bridge:up_axis``, ``free_space_resolution``,
-``start_position``, ``bounds``); left out, the YAML's values stand.
+Given, they override the bridge's parameters (``sim_bridge:up_axis``, ``free_space_resolution``,
+``start_position``, ``bounds``); left out, the parameters' defaults stand.
 """
 
 from __future__ import annotations
@@ -80,6 +80,6 @@ def scene_of(args: argparse.Namespace, *, recorded: str | None) -> str | None:
 
 
 def mesh_options_of(args: argparse.Namespace) -> MeshOptions:
-    """How the bridge made its mesh-file scene (YAML, ``--param``, the mesh options), for the commands that load
+    """How the bridge made its mesh-file scene (defaults, ``--param``, the mesh options), for the commands that load
     the scene themselves to measure an episode against it."""
     return bridge_config(bridge_values(args)).mesh

@@ -1,9 +1,8 @@
 """From skeleton voxels to a compact graph: junctions, endpoints and nodes spaced along long branches.
 
 Skeleton voxels are linked under the 26-neighbourhood. Voxels with one or no
-neighbour are endpoints; touching voxels with three or more form one junction node
-(the member nearest their centroid); every chain of two-neighbour voxels between
-them becomes edges, with a node every ``spacing`` metres along it and edge lengths
+neighbour are endpoints; every voxel with three or more is a junction node of its own;
+every chain of two-neighbour voxels between them becomes edges, with a node every ``spacing`` metres along it and edge lengths
 the chain's length in metres. A closed loop with no junction gets a node of its own.
 """
 
@@ -60,11 +59,9 @@ class _Voxels:
 def _key_nodes(v: _Voxels, shape: tuple[int, ...]) -> tuple[np.ndarray, list[int]]:
     """Node id per voxel (-1 for chain voxels) and the voxel standing for each node.
 
-    Every junction voxel is a node of its own, numbered blob by blob. One node for a whole
-    blob of touching junction voxels crossed walls: in a 3D skeleton such a blob can run
-    through a door into the next room, and its node's straight edges went through the
-    wall (on an apartment test scene 14 of 239 edges ran through occupied voxels, and the
-    motions along them were blocked).
+    Every junction voxel is a node of its own, numbered blob by blob: in a 3D skeleton a blob
+    of touching junction voxels can run through a door into the next room, and one node for
+    the whole blob would have straight edges through the wall, which no robot can follow.
     """
     node_of = -np.full(len(v.cells), 1, dtype=np.int64)
     anchors: list[int] = []
