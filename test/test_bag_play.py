@@ -63,6 +63,7 @@ def ros() -> RawWatcher:
     rclpy.try_shutdown()
 
 
+@pytest.mark.slow
 def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) -> None:
     types = types_of(SAMPLE)
     copy = tmp_path / 'copy'
@@ -91,6 +92,7 @@ def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) ->
     assert copy_span / 1e9 > span / RATE * 0.8
 
 
+@pytest.mark.slow
 def test_a_start_offset_sends_the_latched_topics_last_messages_first(tmp_path: Path, ros: RawWatcher) -> None:
     original = recorded(SAMPLE)
     offset_s = 12.0
@@ -111,6 +113,7 @@ def test_a_start_offset_sends_the_latched_topics_last_messages_first(tmp_path: P
     assert 'latched messages recorded before the start offset first' in player.output()
 
 
+@pytest.mark.slow
 def test_pause_play_next_and_resume_steer_the_playback(tmp_path: Path, ros: RawWatcher) -> None:
     original = recorded(SAMPLE)['/goal']
     ros.subscribe('/goal', 'geometry_msgs/msg/PoseStamped')

@@ -9,10 +9,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from asr_msgs.msg import EpisodeStatus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, command_words, launch_argv, positions, read_bag  # noqa: E402
+
+pytestmark = pytest.mark.slow  # whole episodes: minutes on two cores
 
 
 def explore(bag: Path, *extra: str, timeout: int = 1500) -> subprocess.CompletedProcess:

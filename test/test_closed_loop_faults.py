@@ -25,6 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import PATIENT, SMALL, launch_argv, read_bag  # noqa: E402
 from processes import start, stop, wait_for_written  # noqa: E402
 
+pytestmark = pytest.mark.slow  # whole episodes: minutes on two cores
+
 from asr_common.bag.repair import count_written  # noqa: E402
 
 

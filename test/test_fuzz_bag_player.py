@@ -14,7 +14,9 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 from hypothesis import Phase, given, settings
@@ -27,15 +29,15 @@ from std_srvs.srv import Trigger
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from fuzz_bags import string_bag  # noqa: E402
-from fuzz_waits import fuzz_counts, print_counts, wait_for  # noqa: E402
+from fuzz_waits import FuzzCounts, fuzz_counts, print_counts, wait_for  # noqa: E402
 from graph_fuzz import FUZZ  # noqa: E402
-from node_under_test import node_and_driver  # noqa: E402
+from node_under_test import NodeFixture, Turns, node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 TOPIC, MESSAGES = '/fz_played', 400
 CALLS = ('pause', 'resume', 'toggle_paused', 'play_next', 'is_paused')
 NO_SHRINK = (Phase.explicit, Phase.generate)  # a failure leaves the player and the model apart: shrinking would mislead
-counts = fuzz_counts('calls', 'refused', 'steps_after', 'bags', 'bags_refused', 'bags_played')
 
 
 class PlayerModel:
@@ -65,20 +67,40 @@ class PlayerDriver(Watcher):
         self.clients = {name: self.node.create_client(Trigger, f'/asr_bag_play/{name}') for name in CALLS}
 
 
-@pytest.fixture(scope='module')
-def player(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('fuzz')
-    bag = string_bag(folder / 'bag', [TOPIC], count=MESSAGES, step_ns=1000 * 10**9)
+class Player(NamedTuple):
+    """A running asr_bag_play, the driver that steers it, its bag, the model of it, and what the tests counted: calls
+    (those refused apart), the steps after the fuzz, crashes and hangs."""
+
+    node: Running
+    driver: PlayerDriver
+    bag: Path
+    model: PlayerModel
+    counts: FuzzCounts
+
+
+@contextmanager
+def paused_player(folder: Path, bag: Path):
+    """A player of ``bag`` paused after its first message."""
     argv = ['asr_bag_play', str(bag), '--rate', '1', '--start-paused', '--wait-for', TOPIC]
     with node_and_driver(argv, log=folder / 'player.log', ready=f"Playing '{TOPIC}'", driver=PlayerDriver,
                          connected=lambda d: all(c.service_is_ready() for c in d.clients.values())) as (node, driver):
+        counts = fuzz_counts('calls', 'refused', 'steps_after')
         first = driver.clients['play_next'].call_async(Trigger.Request())
         wait_for(driver, node, counts, lambda: first.done() and len(driver.received) == 1, 'the first message')
-        yield node, driver, bag, PlayerModel()
-    print_counts('asr_bag_play', counts)
+        yield Player(node, driver, bag, PlayerModel(), counts)
+        print_counts('asr_bag_play steering', counts)
 
 
-def call(node, driver: PlayerDriver, name: str, *, fuzzed: bool = True) -> Trigger.Response:
+@pytest.fixture(scope='module')
+def player(tmp_path_factory) -> NodeFixture[Player]:
+    """The player of the steering fuzz; a fresh one once a test has played it to its end."""
+    bag = string_bag(tmp_path_factory.mktemp('fuzz') / 'bag', [TOPIC], count=MESSAGES, step_ns=1000 * 10**9)
+    with Turns() as turns:
+        yield NodeFixture(lambda: paused_player(tmp_path_factory.mktemp('player'), bag), turns)
+
+
+def call(steered: Player, name: str, *, fuzzed: bool = True) -> Trigger.Response:
+    node, driver, _, _, counts = steered
     future = driver.clients[name].call_async(Trigger.Request())
     wait_for(driver, node, counts, future.done, f'the answer to {name}', timeout=30)
     counts['calls' if fuzzed else 'steps_after'] += 1
@@ -89,11 +111,12 @@ def call(node, driver: PlayerDriver, name: str, *, fuzzed: bool = True) -> Trigg
 @settings(FUZZ, max_examples=60, phases=NO_SHRINK)
 @given(calls=st.lists(st.sampled_from(CALLS), min_size=1, max_size=12))
 def test_steering_calls_in_any_order_are_answered_as_the_model_says(player, calls: list[str]) -> None:
-    node, driver, _, model = player
+    steered = player.running()
+    node, driver, _, model, counts = steered
     if model.sent + calls.count('play_next') + 1 >= MESSAGES:
         return  # the rest is the last test's
     for name in calls:
-        answer = call(node, driver, name)
+        answer = call(steered, name)
         want = model.answer(name)
         counts['refused'] += not answer.success and name != 'is_paused'
         assert (answer.success, answer.message) == want, f'{name} after {calls}'
@@ -104,12 +127,15 @@ def test_steering_calls_in_any_order_are_answered_as_the_model_says(player, call
 
 @pytest.mark.fuzz
 def test_after_the_calls_the_player_plays_the_rest_once_and_exits(player) -> None:
-    node, driver, bag, model = player
-    assert counts['calls'] >= 100 and counts['refused'] > 0, counts  # the fuzz ran first, in this module
+    if not player.running().counts['calls']:
+        test_steering_calls_in_any_order_are_answered_as_the_model_says(player)
+    steered = player.running()  # the player exits at its end: the next test's is a fresh one
+    node, driver, bag, model, counts = steered
+    assert counts['calls'] >= 100 and counts['refused'] > 0, counts
     if not model.paused:
-        assert call(node, driver, 'pause', fuzzed=False).success
+        assert call(steered, 'pause', fuzzed=False).success
     for _ in range(MESSAGES - model.sent):
-        assert call(node, driver, 'play_next', fuzzed=False).message == 'next message sent'
+        assert call(steered, 'play_next', fuzzed=False).message == 'next message sent'
         model.sent += 1
     try:
         assert node.process.wait(timeout=60) == 0, node.output()[-3000:]
@@ -134,10 +160,20 @@ DAMAGE = ('truncate', 'flip_mcap', 'flip_metadata', 'cut_metadata', 'empty_mcap'
           'empty_file')
 
 
+class SmallBag(NamedTuple):
+    """A bag to damage, and what the damaged-bag fuzz counted: bags tried, refused, played, hangs."""
+
+    path: Path
+    counts: FuzzCounts
+
+
 @pytest.fixture(scope='module')
-def small_bag(tmp_path_factory) -> Path:
+def small_bag(tmp_path_factory):
     """40 messages on each of two topics, 10 ms apart, five to a zstd chunk."""
-    return string_bag(tmp_path_factory.mktemp('fuzz') / 'small', ['/fz_a', '/fz_b'], count=40, step_ns=10**7)
+    counts = fuzz_counts('bags', 'bags_refused', 'bags_played')
+    yield SmallBag(string_bag(tmp_path_factory.mktemp('fuzz') / 'small', ['/fz_a', '/fz_b'], count=40,
+                              step_ns=10**7), counts)
+    print_counts('asr_bag_play damaged bags', counts)
 
 
 def damaged_copy(bag: Path, how: str, as_file: bool, data) -> Path:
@@ -162,12 +198,14 @@ def damaged_copy(bag: Path, how: str, as_file: bool, data) -> Path:
     return mcap if as_file and target == mcap and how != 'no_mcap' else copy
 
 
+@pytest.mark.slow
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=40, phases=NO_SHRINK)
 @given(how=st.sampled_from(DAMAGE), as_file=st.booleans(), data=st.data())
-def test_a_damaged_bag_ends_the_player_with_one_sentence_that_names_it(small_bag: Path, how: str, as_file: bool,
+def test_a_damaged_bag_ends_the_player_with_one_sentence_that_names_it(small_bag: SmallBag, how: str, as_file: bool,
                                                                       data) -> None:
-    given_path = damaged_copy(small_bag, how, as_file, data)
+    counts = small_bag.counts
+    given_path = damaged_copy(small_bag.path, how, as_file, data)
     counts['bags'] += 1
     try:
         result = subprocess.run(['asr_bag_play', str(given_path), '--rate', '1000'], capture_output=True, text=True,

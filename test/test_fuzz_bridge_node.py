@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -31,12 +32,12 @@ from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from graph_fuzz import FUZZ  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 SCENE = builtin_scene('two_room', 0)
 HOME = SCENE.start_pose
 BAD = ('nan', 'inf', 'no_orientation', 'far', 'odom_frame', 'in_a_wall')
-sent = {'motions': 0, 'resets': 0}
 
 
 def bad_pose(how: str, data) -> tuple[object, str]:
@@ -78,14 +79,23 @@ class BridgeDriver(Watcher):
                                  f'{last.motion}, {last.message!r}') from None
 
 
+class Bridge(NamedTuple):
+    """A running bridge, the driver that plays the policy to it, and what the tests have sent: motions (malformed
+    goals and plans, odd plans, good goals), and bad resets."""
+
+    node: Running
+    driver: BridgeDriver
+    sent: dict[str, int]
+
+
 @pytest.fixture(scope='module')
 def bridge(tmp_path_factory):
     argv = ['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=32', '-p', 'height:=32',
             '-p', 'publish_points:=false', '-p', 'frame_budget:=100000', '-p', 'wait_for_subscribers:=0']
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'bridge.log', ready="Scene 'two_room'",
                          driver=BridgeDriver, connected=lambda d: d.goal.get_subscription_count() and
-                         d.plan.get_subscription_count() and d.statuses) as running:
-        yield running
+                         d.plan.get_subscription_count() and d.statuses) as (node, driver):
+        yield Bridge(node, driver, {'motions': 0, 'malformed': 0, 'odd_plans': 0, 'resets': 0})
 
 
 @pytest.mark.fuzz
@@ -93,7 +103,7 @@ def bridge(tmp_path_factory):
 @given(how=st.sampled_from(BAD), as_plan=st.booleans(), data=st.data())
 def test_a_malformed_goal_or_plan_is_refused_and_the_bridge_keeps_running(bridge, how: str, as_plan: bool,
                                                                         data) -> None:
-    node, driver = bridge
+    node, driver, sent = bridge
     pose, frame = bad_pose(how, data)
     before = data.draw(st.integers(0, 3))  # good waypoints before it (drawn first: a draw may end the example)
     if as_plan:
@@ -105,17 +115,20 @@ def test_a_malformed_goal_or_plan_is_refused_and_the_bridge_keeps_running(bridge
         goal.header.frame_id = frame
         driver.goal.publish(goal)
     sent['motions'] += 1
+    sent['malformed'] += 1
     driver.motions_over(sent['motions'], node)
     status = driver.statuses[-1]
     assert status.last_outcome == EpisodeStatus.OUTCOME_REJECTED, status.message
 
 
+@pytest.mark.slow
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=12)
 @given(plan=st.sampled_from(['empty', 'oversized']))
 def test_an_empty_or_oversized_plan_is_refused(bridge, plan: str) -> None:
-    node, driver = bridge
+    node, driver, sent = bridge
     sent['motions'] += 1
+    sent['odd_plans'] += 1
     count = 0 if plan == 'empty' else 100_000
     message = PathMsg(poses=[PoseStamped(pose=pose_msg(HOME))] * count)
     message.header.frame_id = 'map'
@@ -128,7 +141,7 @@ def test_an_empty_or_oversized_plan_is_refused(bridge, plan: str) -> None:
 @settings(FUZZ, max_examples=8)
 @given(scene=st.sampled_from(['no_such_scene', '/no/such/mesh.ply', '']), in_a_wall=st.booleans())
 def test_a_bad_reset_is_refused_and_leaves_the_episode_as_it_was(bridge, scene: str, in_a_wall: bool) -> None:
-    node, driver = bridge
+    node, driver, sent = bridge
     if not scene and not in_a_wall:
         return  # a valid reset
     before = driver.statuses[-1].episode_id
@@ -142,12 +155,21 @@ def test_a_bad_reset_is_refused_and_leaves_the_episode_as_it_was(bridge, scene: 
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_a_good_goal_is_followed(bridge) -> None:
-    node, driver = bridge
-    assert sent['motions'] >= 40 and sent['resets'] > 0, sent  # the fuzz ran first, in this module
-    goal = PoseStamped(pose=pose_msg(camera_pose(HOME.position + [0.3, 0.0, 0.0], yaw=0.0)))
-    goal.header.frame_id = 'map'
-    sent['motions'] += 1
-    driver.goal.publish(goal)
-    driver.motions_over(sent['motions'], node)
-    assert driver.statuses[-1].last_outcome == EpisodeStatus.OUTCOME_REACHED, driver.statuses[-1].message
-    print(f"bridge: {sent['motions'] - 1} malformed goals and plans, {sent['resets']} bad resets, each refused")
+    node, driver, sent = bridge
+    if not sent['malformed']:
+        test_a_malformed_goal_or_plan_is_refused_and_the_bridge_keeps_running(bridge)
+    if not sent['odd_plans']:
+        test_an_empty_or_oversized_plan_is_refused(bridge)
+    if not sent['resets']:
+        test_a_bad_reset_is_refused_and_leaves_the_episode_as_it_was(bridge)
+    assert sent['motions'] >= 40 and sent['resets'] > 0, sent
+    refused = sent['motions']
+    # There and back: the robot is at the start again, where the odd plans lead, so that their fuzz holds after this.
+    for pose in (camera_pose(HOME.position + [0.3, 0.0, 0.0], yaw=0.0), HOME):
+        goal = PoseStamped(pose=pose_msg(pose))
+        goal.header.frame_id = 'map'
+        sent['motions'] += 1
+        driver.goal.publish(goal)
+        driver.motions_over(sent['motions'], node)
+        assert driver.statuses[-1].last_outcome == EpisodeStatus.OUTCOME_REACHED, driver.statuses[-1].message
+    print(f"bridge: {refused} malformed goals and plans, {sent['resets']} bad resets, each refused")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 from asr_msgs.srv import SaveMap, ScoreViewpoints
@@ -20,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from frame_publisher import FramePublisher, frame_parts  # noqa: E402
 from graph_fuzz import FUZZ  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 
-tried = {'score': 0, 'refused': 0, 'save': 0}
 FLOATS = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, 0.0, 1e4, -1e9]), st.floats(-3.0, 3.0))
 
 
@@ -32,6 +33,15 @@ def poses(draw) -> Pose:
     q = pose.orientation
     q.x, q.y, q.z, q.w = (draw(FLOATS) for _ in range(4))
     return pose
+
+
+class Mapping(NamedTuple):
+    """A running mapping node with a map of one frame, the driver that calls its services, and what the tests have
+    tried: scoring requests (and how many were refused), saves."""
+
+    node: Running
+    driver: FramePublisher
+    tried: dict[str, int]
 
 
 @pytest.fixture(scope='module')
@@ -46,7 +56,7 @@ def mapping(tmp_path_factory):
         frames.spin_until(lambda: frames.frames() == 1, timeout=120)
         frames.score = frames.node.create_client(ScoreViewpoints, 'score_viewpoints')
         frames.save = frames.node.create_client(SaveMap, 'save_map')
-        yield node, frames
+        yield Mapping(node, frames, {'score': 0, 'refused': 0, 'save': 0})
 
 
 def good_pose() -> Pose:
@@ -59,7 +69,7 @@ def good_pose() -> Pose:
 @settings(FUZZ, max_examples=40)
 @given(candidates=st.lists(poses(), max_size=6), frames_required=st.sampled_from([0, 1, 2, 2**32 - 1]))
 def test_a_fuzzed_scoring_request_is_answered_or_refused_with_its_reason(mapping, candidates, frames_required) -> None:
-    node, driver = mapping
+    node, driver, tried = mapping
     answer = driver.call(driver.score, ScoreViewpoints.Request(candidate_poses=[good_pose(), *candidates],
                                                                frames_required=frames_required))
     assert node.process.poll() is None, node.output()[-3000:]
@@ -74,7 +84,7 @@ def test_a_fuzzed_scoring_request_is_answered_or_refused_with_its_reason(mapping
 
 @pytest.mark.fuzz
 def test_more_candidates_than_a_decision_scores_are_refused(mapping) -> None:
-    node, driver = mapping
+    node, driver, _ = mapping
     answer = driver.call(driver.score, ScoreViewpoints.Request(candidate_poses=[good_pose()] * 100_000))
     assert not answer.success and 'candidates' in answer.message, answer.message
     assert node.process.poll() is None
@@ -84,7 +94,7 @@ def test_more_candidates_than_a_decision_scores_are_refused(mapping) -> None:
 @settings(FUZZ, max_examples=8)
 @given(directory=st.sampled_from(['/proc/asr_map', '/dev/null/map', 'x' * 5000, '/sys/kernel', '/proc/self/fd/0/map']))
 def test_saving_where_nothing_can_be_written_is_refused_with_the_reason(mapping, directory) -> None:
-    node, driver = mapping
+    node, driver, tried = mapping
     answer = driver.call(driver.save, SaveMap.Request(directory=directory))
     tried['save'] += 1
     assert not answer.success and 'Cannot save the map' in answer.message, answer.message
@@ -93,7 +103,11 @@ def test_saving_where_nothing_can_be_written_is_refused_with_the_reason(mapping,
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_a_good_request_is_scored_and_the_map_saved(mapping, tmp_path: Path) -> None:
-    node, driver = mapping
+    node, driver, tried = mapping
+    if not tried['score']:
+        test_a_fuzzed_scoring_request_is_answered_or_refused_with_its_reason(mapping)
+    if not tried['save']:
+        test_saving_where_nothing_can_be_written_is_refused_with_the_reason(mapping)
     assert tried['score'] >= 40 and tried['save'] >= 5, tried
     answer = driver.call(driver.score, ScoreViewpoints.Request(candidate_poses=[good_pose()], frames_required=1))
     assert answer.success and len(answer.unexplored_share) == 1, answer.message

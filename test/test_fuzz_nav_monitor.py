@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -30,9 +31,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from asr_common.node_runtime import reliable_latched
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from fuzz_waits import fuzz_counts, lines, print_counts, wait_for  # noqa: E402
+from fuzz_waits import FuzzCounts, fuzz_counts, lines, print_counts, wait_for  # noqa: E402
 from graph_fuzz import BAD_FLOATS, FUZZ, STATUS_STAMPS  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 EPISODE, BUDGET = 'fuzz', 1000
@@ -41,7 +43,6 @@ BAD_GOALS = ('nan', 'inf_orientation', 'zero_quaternion', 'far')
 GOOD_GOALS = ('good', 'non_unit_quaternion', 'odd_frame')
 NO_SHRINK = (Phase.explicit, Phase.generate)  # a failure leaves the node and the model apart: shrinking would mislead
 ACTION_STATUS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-counts = fuzz_counts('goals', 'nav_statuses', 'odometry', 'map_updates', 'refused', 'dropped')
 
 
 class Model:
@@ -70,6 +71,16 @@ class MonitorDriver(Watcher):
         return self.goal, self.nav, self.odom, self.updated
 
 
+class Monitor(NamedTuple):
+    """A running nav_monitor, the driver that plays its inputs, the model of it, and what the tests counted: the
+    goals (those of the goal fuzz apart), Nav2 statuses, odometry and map updates sent, crashes and hangs."""
+
+    node: Running
+    driver: MonitorDriver
+    model: Model
+    counts: FuzzCounts
+
+
 @pytest.fixture(scope='module')
 def monitor(tmp_path_factory):
     argv = ['nav_monitor', '--ros-args', '-p', f'episode_id:={EPISODE}', '-p', f'frame_budget:={BUDGET}',
@@ -77,8 +88,9 @@ def monitor(tmp_path_factory):
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'nav_monitor.log', ready='waiting for a goal',
                          driver=MonitorDriver, connected=lambda d: d.statuses and all(
                              p.get_subscription_count() for p in d.publishers())) as (node, driver):
-        yield node, driver, Model()
-    print_counts('nav_monitor', counts)
+        counts = fuzz_counts('goals', 'fuzzed_goals', 'nav_statuses', 'odometry', 'map_updates', 'refused', 'dropped')
+        yield Monitor(node, driver, Model(), counts)
+        print_counts('nav_monitor', counts)
 
 
 def stamped(msg, data):
@@ -124,14 +136,17 @@ def status_entries(model: Model, data) -> list[tuple[bytes, int]]:
                                                       rng.integers(-128, 128, size))]
     else:
         entries = []
+        over = model.finished[-50:]
         for _ in range(size):
+            # The same draws whatever the goals over so far: hypothesis replays a case after more goals are over.
             source = data.draw(st.sampled_from(['new', 'new', 'over', 'repeat']))
-            if source == 'over' and model.finished:
-                goal = data.draw(st.sampled_from(model.finished[-50:]))
+            new, pick = data.draw(st.binary(min_size=16, max_size=16)), data.draw(st.integers(0, 49))
+            if source == 'over' and over:
+                goal = over[pick % len(over)]
             elif source == 'repeat' and entries:
-                goal = data.draw(st.sampled_from([g for g, _ in entries]))
+                goal = entries[pick % len(entries)][0]
             else:
-                goal = data.draw(st.binary(min_size=16, max_size=16))
+                goal = new
             entries.append((goal, data.draw(st.one_of(st.integers(0, 6), st.integers(-128, 127)))))
     ending = (fresh_id(model, entries), data.draw(st.sampled_from(sorted(ENDED))))
     entries.insert(data.draw(st.integers(0, len(entries))), ending)
@@ -161,7 +176,8 @@ def last_status(driver: MonitorDriver, **fields) -> bool:
     return bool(driver.statuses) and all(getattr(driver.statuses[-1], k) == v for k, v in fields.items())
 
 
-def start_motion(node, driver: MonitorDriver, model: Model, goal: PoseStamped) -> None:
+def start_motion(monitor: Monitor, goal: PoseStamped) -> None:
+    node, driver, model, counts = monitor
     driver.goal.publish(goal)
     model.motions += 1
     counts['goals'] += 1
@@ -169,8 +185,9 @@ def start_motion(node, driver: MonitorDriver, model: Model, goal: PoseStamped) -
              f'the status of goal {model.motions}')
 
 
-def end_motion(node, driver: MonitorDriver, model: Model, data) -> None:
+def end_motion(monitor: Monitor, data) -> None:
     """Send a fuzzed Nav2 status that ends the motion; check the outcome and the path length."""
+    node, driver, model, counts = monitor
     entries = status_entries(model, data)
     outcome = expected_outcome(model, entries)
     driver.nav.publish(nav_status(entries, sec=data.draw(STATUS_STAMPS['sec']),
@@ -190,8 +207,9 @@ def end_motion(node, driver: MonitorDriver, model: Model, data) -> None:
 @settings(FUZZ, max_examples=60, phases=NO_SHRINK)
 @given(how=st.sampled_from([*BAD_GOALS, *GOOD_GOALS]), data=st.data())
 def test_a_goal_starts_a_motion_or_is_refused_and_nav2_statuses_end_it(monitor, how: str, data) -> None:
-    node, driver, model = monitor
-    start_motion(node, driver, model, goal_message(how, data))
+    node, driver, model, counts = monitor
+    counts['fuzzed_goals'] += 1
+    start_motion(monitor, goal_message(how, data))
     if how in BAD_GOALS:
         model.refused += 1
         counts['refused'] += 1
@@ -203,7 +221,7 @@ def test_a_goal_starts_a_motion_or_is_refused_and_nav2_statuses_end_it(monitor, 
     wait_for(driver, node, counts, lambda: last_status(driver, motions=model.motions,
                                                         motion=EpisodeStatus.MOTION_MOVING),
              f'motion {model.motions} moving')
-    end_motion(node, driver, model, data)
+    end_motion(monitor, data)
 
 
 ODOMETRY = ('good', 'zero_quaternion', 'covariance', 'odd_frame', 'nan', 'inf', 'far')
@@ -232,7 +250,7 @@ def odometry(how: str, data) -> tuple[Odometry, np.ndarray]:
 @settings(FUZZ, max_examples=30, phases=NO_SHRINK)
 @given(kinds=st.lists(st.sampled_from(ODOMETRY), min_size=1, max_size=6), data=st.data())
 def test_odometry_it_cannot_use_is_dropped_and_the_path_length_sums_the_rest(monitor, kinds, data) -> None:
-    node, driver, model = monitor
+    node, driver, model, counts = monitor
     for how in [*kinds, 'nan']:  # the last one, dropped, says when the node has taken them all
         odom, position = odometry(how, data)
         driver.odom.publish(odom)
@@ -245,9 +263,9 @@ def test_odometry_it_cannot_use_is_dropped_and_the_path_length_sums_the_rest(mon
             model.position = position
     wait_for(driver, node, counts, lines(node, 'Dropped an odometry message', model.dropped_odometry),
              f'the error line of dropped odometry message {model.dropped_odometry}')
-    start_motion(node, driver, model, goal_message('good', data))  # its status shows the path length
+    start_motion(monitor, goal_message('good', data))  # its status shows the path length
     assert driver.statuses[-1].path_length == pytest.approx(model.path, rel=1e-9, abs=1e-9)
-    end_motion(node, driver, model, data)
+    end_motion(monitor, data)
 
 
 @pytest.mark.fuzz
@@ -255,7 +273,7 @@ def test_odometry_it_cannot_use_is_dropped_and_the_path_length_sums_the_rest(mon
 @given(episode=st.one_of(st.just(EPISODE), st.just(''), st.text(max_size=300)),
        kind=st.sampled_from(['next'] * 6 + ['same', 'fewer', 'zero', 'huge']), data=st.data())
 def test_a_map_update_of_another_episode_or_fewer_frames_is_dropped(monitor, episode: str, kind: str, data) -> None:
-    node, driver, model = monitor
+    node, driver, model, counts = monitor
     count = {'next': model.frames + data.draw(st.integers(1, 5)), 'same': model.frames,
              'fewer': model.frames - data.draw(st.integers(1, 3)), 'zero': 0, 'huge': 2**32 - 1}[kind]
     if count < 0 or count > 2**32 - 1:
@@ -280,12 +298,19 @@ def test_a_map_update_of_another_episode_or_fewer_frames_is_dropped(monitor, epi
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_a_goal_and_its_nav2_status_give_the_expected_status(monitor) -> None:
-    node, driver, model = monitor
+    node, driver, model, counts = monitor
+    if not counts['fuzzed_goals']:
+        test_a_goal_starts_a_motion_or_is_refused_and_nav2_statuses_end_it(monitor)
+    if not counts['odometry']:
+        test_odometry_it_cannot_use_is_dropped_and_the_path_length_sums_the_rest(monitor)
+    if not counts['map_updates']:
+        test_a_map_update_of_another_episode_or_fewer_frames_is_dropped(monitor)
     assert counts['goals'] >= 60 and counts['odometry'] >= 30 and counts['map_updates'] >= 40, counts
     goal = PoseStamped()
     goal.header.frame_id, goal.pose.position.x, goal.pose.orientation.w = 'map', 1.0, 1.0
-    start_motion(node, driver, model, goal)
+    start_motion(monitor, goal)
     driver.nav.publish(nav_status([(bytes(range(16)), GoalStatus.STATUS_SUCCEEDED)]))
+    model.finished.append(bytes(range(16)))  # over, for a fuzzed status after this test that repeats it
     wait_for(driver, node, counts, lambda: last_status(driver, motions=model.motions,
                                                         motion=EpisodeStatus.MOTION_IDLE), 'the end of the last motion')
     status = driver.statuses[-1]

@@ -12,7 +12,9 @@ from __future__ import annotations
 import array
 import struct
 import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -28,10 +30,10 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Float64MultiArray, Header, Int32, MultiArrayDimension, String
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from fuzz_waits import fuzz_counts, lines, print_counts, wait_for  # noqa: E402
+from fuzz_waits import FuzzCounts, fuzz_counts, lines, print_counts, wait_for  # noqa: E402
 from graph_fuzz import FUZZ, STATUS_STAMPS  # noqa: E402
-from node_under_test import node_and_driver  # noqa: E402
-from processes import recorder_argv, stop  # noqa: E402
+from node_under_test import NodeFixture, Turns, node_and_driver  # noqa: E402
+from processes import Running, recorder_argv, stop  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 TOPICS = {'/fz_pose': PoseStamped, '/fz_text': String, '/fz_image': Image, '/fz_array': Float64MultiArray,
@@ -41,7 +43,6 @@ WRONG_TYPES = {'std_msgs/msg/Int32': Int32, 'sensor_msgs/msg/Image': Image, 'std
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 NO_SHRINK = (Phase.explicit, Phase.generate)  # the bag keeps what a failing example sent: shrinking would mislead
 TEXT = st.text(max_size=300)  # any Unicode but surrogates (which UTF-8 cannot carry)
-counts = fuzz_counts('tried', 'recorded', 'rejected')
 
 
 def type_name(cls: type) -> str:
@@ -49,37 +50,57 @@ def type_name(cls: type) -> str:
 
 
 class RecorderDriver(Watcher):
-    """Publishers of the recorded topics; keeps the CDR bytes of what it sent per topic."""
+    """Publishers of the recorded topics; keeps the CDR bytes of what it sent per topic, and counts it."""
 
-    def __init__(self) -> None:
+    def __init__(self, counts: FuzzCounts) -> None:
         super().__init__('recorder_fuzz')
         self.publishers = {topic: self.node.create_publisher(cls, topic, RELIABLE) for topic, cls in TOPICS.items()}
         self.sent: dict[str, list[bytes]] = {topic: [] for topic in [*TOPICS, EARLY_WRONG]}
+        self.counts = counts
 
     def send(self, topic: str, msg, publisher=None) -> None:
         (publisher or self.publishers[topic]).publish(msg)
         self.sent[topic].append(serialize_message(msg))
-        counts['tried'] += 1
+        self.counts['tried'] += 1
 
     def acked(self, running, topic: str, publisher=None) -> None:
         """Wait until the recorder's subscription has acknowledged everything sent on ``topic``."""
         if not (publisher or self.publishers[topic]).wait_for_all_acked(Duration(seconds=60)):
-            counts['hangs'] += 1
+            self.counts['hangs'] += 1
             raise AssertionError(f"the recorder did not acknowledge the messages on '{topic}' within 60 s:\n"
                                  f'{running.output()[-3000:]}')
         assert running.process.poll() is None, running.output()[-3000:]
 
 
-@pytest.fixture(scope='module')
-def recorder(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('fuzz')
+class Recorder(NamedTuple):
+    """A running episode recorder, the driver that publishes to it, the bag it writes, and what the tests counted:
+    the messages sent, recorded and rejected, the examples of each fuzz (fuzzed messages, bursts, publishers of
+    another type), hangs."""
+
+    node: Running
+    driver: RecorderDriver
+    bag: Path
+    counts: FuzzCounts
+
+
+@contextmanager
+def recording(folder: Path):
+    """A recorder of the fuzzed topics into a bag in ``folder``."""
     topics = [f'{t} {type_name(c)}' for t, c in TOPICS.items()] + [f'{EARLY_WRONG} std_msgs/msg/String']
+    counts = fuzz_counts('tried', 'fuzzed', 'bursts', 'other_types', 'recorded', 'rejected')
     with node_and_driver(recorder_argv(output=folder / 'bag', topics=topics), log=folder / 'recorder.log',
-                         ready='Recording 6 topics', driver=RecorderDriver,
+                         ready='Recording 6 topics', driver=lambda: RecorderDriver(counts),
                          connected=lambda d: all(p.get_subscription_count() for p in d.publishers.values())
                          ) as (node, driver):
-        yield node, driver, folder / 'bag'
-    print_counts('episode_recorder', counts)
+        yield Recorder(node, driver, folder / 'bag', counts)
+        print_counts('episode_recorder', counts)
+
+
+@pytest.fixture(scope='module')
+def recorder(tmp_path_factory) -> NodeFixture[Recorder]:
+    """The recorder of every test; a fresh one once a test has stopped it."""
+    with Turns() as turns:
+        yield NodeFixture(lambda: recording(tmp_path_factory.mktemp('fuzz')), turns)
 
 
 @st.composite
@@ -115,8 +136,9 @@ def fuzzed_message(draw) -> tuple[str, object]:
 @settings(FUZZ, max_examples=40, phases=NO_SHRINK)
 @given(sent=fuzzed_message())
 def test_a_message_of_any_content_is_recorded(recorder, sent) -> None:
-    node, driver, _ = recorder
+    node, driver, _, counts = recorder.running()
     topic, msg = sent
+    counts['fuzzed'] += 1
     driver.send(topic, msg)
     assert node.process.poll() is None, node.output()[-3000:]
 
@@ -125,7 +147,8 @@ def test_a_message_of_any_content_is_recorded(recorder, sent) -> None:
 @settings(FUZZ, max_examples=4, phases=NO_SHRINK)
 @given(size=st.integers(50, 600), frame_ids=st.lists(TEXT, min_size=1, max_size=5))
 def test_a_burst_is_recorded_whole(recorder, size: int, frame_ids: list[str]) -> None:
-    node, driver, _ = recorder
+    node, driver, _, counts = recorder.running()
+    counts['bursts'] += 1
     for k in range(size):
         header = Header(frame_id=frame_ids[k % len(frame_ids)])
         header.stamp.sec = k
@@ -152,7 +175,8 @@ def close(context, node) -> None:
        count=st.integers(1, 20))
 def test_a_publisher_of_another_type_on_a_recorded_topic_is_logged(recorder, topic: str, wrong: str,
                                                                   count: int) -> None:
-    node, driver, _ = recorder
+    node, driver, _, counts = recorder.running()
+    counts['other_types'] += 1
     context, other, publisher = wrong_type_publisher(topic, WRONG_TYPES[wrong])
     try:
         warned = f"Not recording the {wrong} messages on '{topic}'"
@@ -170,7 +194,7 @@ def test_a_publisher_of_another_type_on_a_recorded_topic_is_logged(recorder, top
 
 @pytest.mark.fuzz
 def test_a_topic_whose_first_publisher_has_another_type_is_recorded_from_the_right_one(recorder) -> None:
-    node, driver, _ = recorder
+    node, driver, _, counts = recorder.running()
     context, other, wrong = wrong_type_publisher(EARLY_WRONG, Int32)
     try:
         wait_for(driver, node, counts, lines(node, f"Not recording the std_msgs/msg/Int32 messages on '{EARLY_WRONG}'",
@@ -206,8 +230,15 @@ def values(raw: bytes, cls: type):
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_the_bag_is_readable_and_holds_every_message_sent(recorder) -> None:
-    node, driver, bag = recorder
-    assert counts['tried'] >= 40 and counts['rejected'] > 0, counts  # the fuzz ran first, in this module
+    for fuzz, kind in ((test_a_message_of_any_content_is_recorded, 'fuzzed'),
+                       (test_a_burst_is_recorded_whole, 'bursts'),
+                       (test_a_publisher_of_another_type_on_a_recorded_topic_is_logged, 'other_types')):
+        if not recorder.running().counts[kind]:
+            fuzz(recorder)
+    if not recorder.running().driver.sent[EARLY_WRONG]:
+        test_a_topic_whose_first_publisher_has_another_type_is_recorded_from_the_right_one(recorder)
+    node, driver, bag, counts = recorder.running()  # stopped below: the next test's recorder is a fresh one
+    assert counts['tried'] >= 40 and counts['rejected'] > 0, counts
     for topic in TOPICS:  # each acknowledgement may wait for the writer's next heartbeat (3 s)
         driver.acked(node, topic)
     assert stop(node, timeout=120) == 0, node.output()[-3000:]

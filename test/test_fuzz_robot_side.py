@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -29,9 +30,10 @@ from asr_common.node_runtime import reliable_latched
 from asr_common.ros_convert import pose_msg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from fuzz_waits import fuzz_counts, lines, print_counts, wait_for  # noqa: E402
+from fuzz_waits import FuzzCounts, fuzz_counts, lines, print_counts, wait_for  # noqa: E402
 from graph_fuzz import BAD_FLOATS, FUZZ, STATUS_STAMPS  # noqa: E402
 from node_under_test import node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 
 MOUNT = mount_from(xyz=[0.0, 0.0, 1.2], quaternion_xyzw=FORWARD_OPTICAL_XYZW)  # the node's defaults
@@ -40,7 +42,6 @@ DROPPED = {'nan_position': 'its position is not finite', 'bad_orientation': 'not
            'far_position': 'from the origin'}
 TAKEN = ('non_unit_quaternion', 'covariance', 'frame_ids', 'stamp', 'within_reach')
 NO_SHRINK = (Phase.explicit, Phase.generate)  # a failure leaves the node's counts behind: shrinking would mislead
-counts = fuzz_counts('tried', 'dropped', 'published')
 
 
 class PoseDriver(Watcher):
@@ -54,18 +55,28 @@ class PoseDriver(Watcher):
         self.base_pose = self.node.create_publisher(PoseStamped, 'base_pose', 50)
 
 
+class CameraPoseNode(NamedTuple):
+    """A running camera_pose node, its source (odom or pose), its driver, and the base poses the tests sent it, those
+    it dropped and those it published; crashes and hangs."""
+
+    node: Running
+    source: str
+    driver: PoseDriver
+    counts: FuzzCounts
+
+
 @pytest.fixture(scope='module', params=['odom', 'pose'])
 def camera_pose_node(request, tmp_path_factory):
-    """A camera_pose node on one source, its driver, and what it has dropped and published so far."""
+    """A camera_pose node on one source."""
     source = request.param
     argv = ['camera_pose', '--ros-args', '-p', f'source:={source}']
     log = tmp_path_factory.mktemp(f'fuzz_{source}') / 'camera_pose.log'
     with node_and_driver(argv, log=log, ready='Camera pose from', driver=PoseDriver,
                          connected=lambda d: (d.odom if source == 'odom' else d.base_pose).get_subscription_count()
                          ) as (node, driver):
-        yield node, driver, {'source': source, 'dropped': 0, 'published': 0}
-    if source == 'pose':
-        print_counts('camera_pose', counts)
+        counts = fuzz_counts('tried', 'dropped', 'published')
+        yield CameraPoseNode(node, source, driver, counts)
+        print_counts(f'camera_pose from {source}', counts)
 
 
 def base_pose(data) -> tuple[np.ndarray, np.ndarray]:
@@ -122,8 +133,9 @@ def expected_camera(position: list[float], q: list[float]):
     return pose_msg(camera_in_map(base, MOUNT))
 
 
-def send(node, driver: PoseDriver, state: dict, msg) -> None:
-    (driver.odom if state['source'] == 'odom' else driver.base_pose).publish(msg)
+def send(camera_pose_node: CameraPoseNode, msg) -> None:
+    _, source, driver, counts = camera_pose_node
+    (driver.odom if source == 'odom' else driver.base_pose).publish(msg)
     counts['tried'] += 1
 
 
@@ -131,22 +143,20 @@ def send(node, driver: PoseDriver, state: dict, msg) -> None:
 @settings(FUZZ, max_examples=100, phases=NO_SHRINK)
 @given(how=st.sampled_from([*DROPPED, *TAKEN]), data=st.data())
 def test_a_base_pose_is_dropped_with_its_reason_or_published_normalised(camera_pose_node, how: str, data) -> None:
-    node, driver, state = camera_pose_node
+    node, source, driver, counts = camera_pose_node
     position, q = break_pose(how, *base_pose(data), data)
-    msg = message(state['source'], how, position, q, data)
-    send(node, driver, state, msg)
+    msg = message(source, how, position, q, data)
+    send(camera_pose_node, msg)
     if how in DROPPED:
-        state['dropped'] += 1
         counts['dropped'] += 1
-        wait_for(driver, node, counts, lines(node, 'Dropped a base pose', state['dropped']),
-                 f"the error line of dropped pose {state['dropped']} ({how})")
+        wait_for(driver, node, counts, lines(node, 'Dropped a base pose', counts['dropped']),
+                 f"the error line of dropped pose {counts['dropped']} ({how})")
         assert node.output().count(DROPPED[how]) >= 1
         return
-    state['published'] += 1
     counts['published'] += 1
-    wait_for(driver, node, counts, lambda: len(driver.poses) >= state['published'],
-             f"camera pose {state['published']} (for a base pose with {how})")
-    assert len(driver.poses) == state['published'], 'a dropped pose was published'
+    wait_for(driver, node, counts, lambda: len(driver.poses) >= counts['published'],
+             f"camera pose {counts['published']} (for a base pose with {how})")
+    assert len(driver.poses) == counts['published'], 'a dropped pose was published'
     out, want = driver.poses[-1], expected_camera(position, q)
     assert (out.header.stamp.sec, out.header.stamp.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
     assert out.header.frame_id == 'map'
@@ -158,14 +168,14 @@ def test_a_base_pose_is_dropped_with_its_reason_or_published_normalised(camera_p
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_a_good_pose_is_published(camera_pose_node) -> None:
-    node, driver, state = camera_pose_node
-    assert state['dropped'] >= 10 and state['published'] >= 10, state  # the fuzz ran first, on this node
+    node, source, driver, counts = camera_pose_node
+    if not counts['tried']:
+        test_a_base_pose_is_dropped_with_its_reason_or_published_normalised(camera_pose_node)
+    assert counts['dropped'] >= 10 and counts['published'] >= 10, counts
     position, q = [1.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0]
-    msg = message(state['source'], 'good', position, q, None)
-    send(node, driver, state, msg)
-    state['published'] += 1
+    send(camera_pose_node, message(source, 'good', position, q, None))
     counts['published'] += 1
-    wait_for(driver, node, counts, lambda: len(driver.poses) >= state['published'], 'the camera pose of a good pose')
+    wait_for(driver, node, counts, lambda: len(driver.poses) >= counts['published'], 'the camera pose of a good pose')
     p = driver.poses[-1].pose.position
-    assert len(driver.poses) == state['published'] and (p.x, p.y, p.z) == pytest.approx((1.0, 2.0, 1.2))
-    assert node.output().count('Dropped a base pose') == state['dropped'] and 'Traceback' not in node.output()
+    assert len(driver.poses) == counts['published'] and (p.x, p.y, p.z) == pytest.approx((1.0, 2.0, 1.2))
+    assert node.output().count('Dropped a base pose') == counts['dropped'] and 'Traceback' not in node.output()

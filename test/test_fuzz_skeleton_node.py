@@ -6,14 +6,17 @@ Each example is one map update whose clouds are those of a small mapped wall wit
 cloud corrupted (hypothesis, derandomized): its data cut short, its point step or a field
 wrong, points NaN or kilometres away, dimensions far beyond its data; or a request whose
 robot pose is not finite. No scoring service runs, so a usable map gives a graph without
-candidates ("the score_viewpoints service is not up").
+candidates ("the score_viewpoints service is not up"). The fuzzed statuses go to a node of
+their own: one may begin an episode that the other tests' requests do not name.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -31,7 +34,8 @@ from asr_common.ros_convert import pose_msg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from graph_fuzz import FUZZ, STATUS_STAMPS, publish_fuzzed_status, status_at  # noqa: E402
-from node_under_test import node_and_driver  # noqa: E402
+from node_under_test import NodeFixture, Turns, node_and_driver  # noqa: E402
+from processes import Running  # noqa: E402
 from ros_watch import Watcher  # noqa: E402
 from wall_map import wall_clouds  # noqa: E402
 
@@ -39,7 +43,6 @@ ROBOT = camera_pose(np.array([0.45, 0.15, 1.05]), yaw=0.0)
 MAP_CLOUDS = ('occupancy', 'free_space', 'frontiers', 'rois')
 CORRUPTIONS = ('truncated', 'point_step', 'no_x', 'float64_x', 'offset', 'huge_width', 'nan_point', 'far_point',
                'big_endian')
-tried = {'maps': 0, 'requests': 0}
 
 
 def corrupt(cloud: PointCloud2, how: str, data) -> None:
@@ -106,14 +109,51 @@ class SkeletonDriver(Watcher):
         return self.graphs[self.step]
 
 
-@pytest.fixture(scope='module')
-def skeleton(tmp_path_factory):
+class Skeleton(NamedTuple):
+    """A running skeleton node, the driver that plays the mapping node and the policy to it, and what the tests have
+    sent it: corrupted maps, requests with a bad pose, camera poses that are not finite, map updates, statuses."""
+
+    node: Running
+    driver: SkeletonDriver
+    tried: dict[str, int]
+
+
+@contextmanager
+def skeleton_node(folder: Path):
+    """A skeleton node that has answered a request on a good map (a request waits for a map), and its driver."""
     argv = ['skeleton', '--ros-args', '-p', 'map_timeout:=60.0', '-p', 'sync_timeout:=30.0']
-    with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'skeleton.log', ready='Skeleton graphs',
+    with node_and_driver(argv, log=folder / 'skeleton.log', ready='Skeleton graphs',
                          driver=SkeletonDriver, connected=lambda d: d.requests.get_subscription_count() > 0 and
                          d.status.get_subscription_count() > 0 and d.pose.get_subscription_count() > 0 and
-                         all(p.get_subscription_count() for p in d.clouds.values())) as running:
-        yield running
+                         all(p.get_subscription_count() for p in d.clouds.values())) as (node, driver):
+        driver.publish_map(good_map())
+        assert len(driver.ask(node, pose_msg(ROBOT)).node_positions) > 1
+        yield Skeleton(node, driver, dict.fromkeys(['maps', 'requests', 'poses', 'updates', 'statuses'], 0))
+
+
+def good_map() -> dict[str, PointCloud2]:
+    """The clouds of a small mapped wall that the node takes."""
+    return {name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS}
+
+
+@pytest.fixture(scope='module')
+def turns():
+    """The module's skeleton nodes take turns: one runs at a time."""
+    with Turns() as node_turns:
+        yield node_turns
+
+
+@pytest.fixture(scope='module')
+def skeleton(tmp_path_factory, turns) -> NodeFixture[Skeleton]:
+    """The node of the map, request, pose and map update fuzz."""
+    return NodeFixture(lambda: skeleton_node(tmp_path_factory.mktemp('fuzz_maps')), turns)
+
+
+@pytest.fixture(scope='module')
+def skeleton_for_statuses(tmp_path_factory, turns) -> NodeFixture[Skeleton]:
+    """The node of the status fuzz: after a status of another episode, the requests of the other tests (episode
+    'fuzz') would wait."""
+    return NodeFixture(lambda: skeleton_node(tmp_path_factory.mktemp('fuzz_statuses')), turns)
 
 
 @pytest.mark.fuzz
@@ -121,8 +161,8 @@ def skeleton(tmp_path_factory):
 @given(cloud=st.sampled_from(MAP_CLOUDS), how=st.sampled_from(CORRUPTIONS), data=st.data())
 def test_a_corrupted_map_cloud_gets_a_partial_graph_and_the_node_keeps_running(skeleton, cloud: str, how: str,
                                                                               data) -> None:
-    node, driver = skeleton
-    clouds = {name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS}
+    node, driver, tried = skeleton.running()
+    clouds = good_map()
     corrupt(clouds[cloud], how, data)
     driver.publish_map(clouds)
     tried['maps'] += 1
@@ -134,7 +174,7 @@ def test_a_corrupted_map_cloud_gets_a_partial_graph_and_the_node_keeps_running(s
 @settings(FUZZ, max_examples=12)
 @given(value=st.sampled_from([math.nan, math.inf, -math.inf]), field=st.sampled_from(['x', 'y', 'z', 'w']))
 def test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph(skeleton, value: float, field: str) -> None:
-    node, driver = skeleton
+    node, driver, tried = skeleton.running()
     pose = pose_msg(ROBOT)
     setattr(pose.orientation if field == 'w' else pose.position, field, value)
     tried['requests'] += 1
@@ -146,11 +186,11 @@ def test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph(skeleton,
 @settings(FUZZ, max_examples=12)
 @given(value=st.sampled_from([math.nan, math.inf, -math.inf]), field=st.sampled_from(['x', 'y', 'z']))
 def test_a_camera_pose_that_is_not_finite_is_dropped_with_a_log_line(skeleton, value: float, field: str) -> None:
-    node, driver = skeleton
+    node, driver, tried = skeleton.running()
     pose = PoseStamped(pose=pose_msg(ROBOT))
     setattr(pose.pose.position, field, value)
     driver.pose.publish(pose)
-    tried['poses'] = tried.get('poses', 0) + 1
+    tried['poses'] += 1
 
     def logged() -> bool:
         assert node.process.poll() is None, f'the skeleton node died:\n{node.output()[-3000:]}'
@@ -170,20 +210,26 @@ UPDATES = st.fixed_dictionaries({
 @settings(FUZZ, max_examples=30)
 @given(fields=UPDATES)
 def test_map_updates_of_any_content_without_their_clouds_are_held_or_left_out(skeleton, fields: dict) -> None:
-    node, driver = skeleton
+    node, driver, tried = skeleton.running()
     update = MapUpdated(**{k: v for k, v in fields.items() if k != 'sec'})
     update.header.stamp.sec = fields['sec']
     driver.updated.publish(update)
-    tried['updates'] = tried.get('updates', 0) + 1
+    tried['updates'] += 1
     assert node.process.poll() is None, node.output()[-3000:]
 
 
 @pytest.mark.fuzz
 def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
-    node, driver = skeleton
-    assert tried['maps'] >= 60 and tried['requests'] > 0, tried  # the fuzz ran first, in this module
+    for fuzz, kind in ((test_a_corrupted_map_cloud_gets_a_partial_graph_and_the_node_keeps_running, 'maps'),
+                       (test_a_request_whose_robot_pose_is_not_finite_gets_a_partial_graph, 'requests'),
+                       (test_a_camera_pose_that_is_not_finite_is_dropped_with_a_log_line, 'poses'),
+                       (test_map_updates_of_any_content_without_their_clouds_are_held_or_left_out, 'updates')):
+        if not skeleton.running().tried[kind]:
+            fuzz(skeleton)
+    node, driver, tried = skeleton.running()
+    assert tried['maps'] >= 60 and tried['requests'] > 0, tried
     assert tried['poses'] >= 9 and tried['updates'] >= 30, tried  # every value in every coordinate
-    driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
+    driver.publish_map(good_map())
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1 and 'score_viewpoints service is not up' in graph.status, graph.status
     refused = node.output().count('cannot read the map or the robot pose')
@@ -194,19 +240,21 @@ def test_after_the_fuzz_a_good_map_gives_a_graph_again(skeleton) -> None:
 @pytest.mark.fuzz
 @settings(FUZZ, max_examples=30)
 @given(episode=st.text(max_size=300), **STATUS_STAMPS)
-def test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton, episode, sec, nanosec) -> None:
-    node, driver = skeleton
-    assert tried['maps'] >= 60, tried  # after the map fuzz, whose requests name no episode's status
+def test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton_for_statuses, episode, sec,
+                                                                    nanosec) -> None:
+    node, driver, tried = skeleton_for_statuses.running()
     publish_fuzzed_status(driver.status, node, tried, status_at(sec, nanosec, episode_id=episode))
 
 
 @pytest.mark.fuzz
-def test_after_the_statuses_the_episode_they_end_on_gets_its_graphs(skeleton) -> None:
-    node, driver = skeleton
-    assert tried.get('statuses', 0) >= 30, tried
+def test_after_the_statuses_the_episode_they_end_on_gets_its_graphs(skeleton_for_statuses) -> None:
+    if not skeleton_for_statuses.running().tried['statuses']:
+        test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton_for_statuses)
+    node, driver, tried = skeleton_for_statuses.running()
+    assert tried['statuses'] >= 30, tried
     # Stamped as late as a stamp can be: at or after every fuzzed one, so it opens the requests' episode.
     driver.status.publish(status_at(2**31 - 1, 10**9 - 1, episode_id='fuzz'))
-    driver.publish_map({name: cloud for name, cloud in wall_clouds().items() if name in MAP_CLOUDS})
+    driver.publish_map(good_map())
     graph = driver.ask(node, pose_msg(ROBOT))
     assert len(graph.node_positions) > 1, graph.status
     print(f"skeleton node: {tried['statuses']} fuzzed statuses, then a graph for the episode they end on")

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from asr_experiments import collect_cli, evaluate_cli, headless_cli, report_cli
 from asr_experiments.evaluation import EpisodeRow, table, write_tables
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
@@ -29,6 +30,7 @@ def evaluation(tmp_path_factory) -> Path:
     return run_into(tmp_path_factory.mktemp('evaluation') / 'eval', *EVALUATION, '--jobs', '2', '--threads', '1')
 
 
+@pytest.mark.slow
 def test_collection_writes_one_bag_per_training_episode_and_reports_them(collection: Path, tmp_path: Path) -> None:
     index = json.loads((collection / 'episodes.json').read_text())
     assert [e['bag'] for e in index] == ['episode_00000', 'episode_00001'] and [e['seed'] for e in index] == [0, 1]
@@ -72,9 +74,20 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
     (['asr_evaluate', '--resume'], '--resume goes on with the evaluation in --output'),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])
-def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str) -> None:
-    result = run(*argv, timeout=120)
-    assert result.returncode == 2 and phrase in result.stderr and len(result.stderr.strip().splitlines()) == 1
+def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str, capsys) -> None:
+    assert COMMANDS[argv[0]](argv[1:]) == 2  # each command's main, in this process: the same code as its executable
+    error = capsys.readouterr().err
+    assert phrase in error and len(error.strip().splitlines()) == 1, error
+
+
+COMMANDS = {'asr_headless': headless_cli.main, 'asr_evaluate': evaluate_cli.main, 'asr_collect': collect_cli.main,
+            'asr_episode_report': report_cli.main}
+
+
+def test_the_installed_executables_give_the_same_sentence_and_exit_code() -> None:
+    result = run('asr_evaluate', '--methods', 'greedy', timeout=120)
+    assert result.returncode == 2 and "unknown method 'greedy'" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
 
 
 def test_a_bag_that_is_not_an_episode_gets_a_clear_error(tmp_path: Path) -> None:
@@ -106,6 +119,7 @@ def test_the_table_has_one_row_per_method_with_the_means(tmp_path: Path) -> None
     assert first['completeness'] == '0.7' and float(first['coverage']) == pytest.approx(0.8)
 
 
+@pytest.mark.slow
 def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_tables(evaluation: Path) -> None:
     """asr_evaluate end to end: every episode is run, scored against the scene, and lands in the tables."""
     episodes = list(csv.DictReader((evaluation / 'episodes.csv').open()))

@@ -46,6 +46,7 @@ def ros():
     rclpy.try_shutdown()
 
 
+@pytest.mark.slow
 def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: MapWatcher) -> None:
     mapping = start(['mapping', '--ros-args', '-p', 'iterations:=2'], log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=96', '-p', 'height:=96',
@@ -104,6 +105,7 @@ def check_scoring(ros: MapWatcher, *, frames: int, seen, unseen) -> None:
     assert not refused.success and 'invalid' in refused.message
 
 
+@pytest.mark.slow
 def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: MapWatcher) -> None:
     mapping = start(['mapping', '--ros-args', '-p', 'sync_timeout:=1.0'], log=tmp_path / 'mapping.log')
     try:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
+
 from asr_experiments.episode_bag import NoBag
 from asr_experiments.headless import load_settings, run_episode
 from asr_experiments.map_quality import completeness_accuracy
@@ -12,6 +14,8 @@ from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import SMALL  # noqa: E402
+
+pytestmark = pytest.mark.slow  # whole episodes: minutes on two cores
 
 BUDGET = 100
 

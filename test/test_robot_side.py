@@ -93,6 +93,7 @@ def robot():
     rclpy.try_shutdown()
 
 
+@pytest.mark.slow
 def test_the_robot_side_nodes_map_and_answer_a_decision_without_the_simulator(tmp_path: Path,
                                                                                 robot: RobotWatcher) -> None:
     bag = tmp_path / 'robot_bag'

@@ -27,6 +27,7 @@ from processes import start, stop, wait_for_text  # noqa: E402
 SIZE = 96
 
 
+@pytest.mark.slow
 def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> None:
     bag = tmp_path / 'tour'
     result = subprocess.run(

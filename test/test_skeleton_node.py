@@ -78,6 +78,7 @@ def two_floor_path(scene) -> list:
     return poses
 
 
+@pytest.mark.slow
 def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: GraphWatcher) -> None:
     scene = builtin_scene('two_storey', 0)
     reduced = str(package_share('asr_bringup') / 'config' / 'profiles' / 'reduced.yaml')  # nodes run by hand

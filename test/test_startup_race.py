@@ -32,6 +32,7 @@ def ros():
     rclpy.try_shutdown()
 
 
+@pytest.mark.slow
 def test_a_frame_is_integrated_whatever_order_its_parts_arrive_in(tmp_path: Path, ros: FramePublisher) -> None:
     mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'train_width:=16', '-p', 'train_height:=16'],
                     log=tmp_path / 'mapping.log')
@@ -64,6 +65,7 @@ def test_a_frame_missing_its_camera_info_is_dropped_after_the_sync_timeout_and_t
         assert stop(mapping) == 0, mapping.output()
 
 
+@pytest.mark.slow
 def test_saving_an_empty_map_writes_a_valid_ply_and_the_node_keeps_mapping(tmp_path: Path, ros: FramePublisher) -> None:
     mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'train_width:=16', '-p', 'train_height:=16'],
                     log=tmp_path / 'mapping.log')

@@ -15,7 +15,9 @@ import open3d as o3d
 import pytest
 
 from asr_common.errors import SceneError
+from asr_experiments.collect_cli import main as collect_main
 from asr_experiments.episode_bag import NoBag
+from asr_experiments.evaluate_cli import main as evaluate_main
 from asr_experiments.headless import load_settings, run_episode
 from asr_sim_bridge.sim.free_space_estimate import MAX_VOXELS, OPEN_MARGIN
 from asr_sim_bridge.sim.mesh_colours import VertexColours
@@ -171,6 +173,7 @@ def test_a_mesh_of_only_degenerate_faces_is_refused_in_one_sentence(tmp_path: Pa
         load_mesh_scene(tmp_path / 'flat.obj')
 
 
+@pytest.mark.slow
 def test_a_building_site_loads_with_the_defaults_on_a_bounded_grid_open_to_the_sky(tmp_path: Path) -> None:
     path = write_obj(tmp_path / 'site.obj', building_site(extent=120.0, blocks=4, height=24.0), y_up=True)
     scene = load_mesh_scene(path, options=MeshOptions(up_axis='y'))
@@ -221,6 +224,7 @@ def test_malformed_mesh_options_are_one_sentence(options: dict, message: str) ->
         mesh_options(**options)
 
 
+@pytest.mark.slow
 def test_asr_headless_takes_the_start_position_and_bounds_and_logs_the_repairs(tmp_path: Path) -> None:
     path = room(tmp_path / 'room.obj', 'f 1 2', y_up=True)
     summary = tmp_path / 'summary.json'
@@ -234,6 +238,7 @@ def test_asr_headless_takes_the_start_position_and_bounds_and_logs_the_repairs(t
     np.testing.assert_allclose(facts['trajectory'][0], [1.0, 1.5, 1.0], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_asr_evaluate_compares_methods_on_a_mesh_file(tmp_path: Path) -> None:
     path = room(tmp_path / 'room.obj', y_up=True)
     output = tmp_path / 'eval'
@@ -256,17 +261,19 @@ def test_asr_evaluate_compares_methods_on_a_mesh_file(tmp_path: Path) -> None:
     (['--scene', 'nowhere.obj'], "--scene 'nowhere.obj': no such mesh file."),
     (['--scene', 'kitchen'], "--scene 'kitchen' is neither a built-in scene"),
 ])
-def test_a_bad_scene_file_is_one_sentence_for_each_command(tmp_path: Path, argv: list[str], phrase: str) -> None:
-    for command in (['asr_evaluate', '--output', str(tmp_path / 'e')], ['asr_collect', '--episodes', '1',
-                                                                         '--output', str(tmp_path / 'c')]):
-        result = run(*command, *argv)
-        assert result.returncode == 2 and phrase in result.stderr, (command, result.stderr)
+def test_a_bad_scene_file_is_one_sentence_for_each_command(tmp_path: Path, argv: list[str], phrase: str,
+                                                          capsys) -> None:
+    for main, words in ((evaluate_main, ['--output', str(tmp_path / 'e')]),
+                        (collect_main, ['--episodes', '1', '--output', str(tmp_path / 'c')])):
+        assert main([*words, *argv]) == 2  # the command's main in this process, as its executable runs it
+        error = capsys.readouterr().err
+        assert phrase in error and len(error.strip().splitlines()) == 1, error
 
 
-def test_a_mesh_file_is_one_scene_for_asr_evaluate(tmp_path: Path) -> None:
+def test_a_mesh_file_is_one_scene_for_asr_evaluate(tmp_path: Path, capsys) -> None:
     path = room(tmp_path / 'room.obj')
-    result = run('asr_evaluate', '--scene', str(path), '--scenes', '3', '--output', str(tmp_path / 'e'))
-    assert result.returncode == 2 and 'a mesh file is one scene: --scenes 3' in result.stderr
+    assert evaluate_main(['--scene', str(path), '--scenes', '3', '--output', str(tmp_path / 'e')]) == 2
+    assert 'a mesh file is one scene: --scenes 3' in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -298,6 +305,7 @@ def test_a_closed_loop_episode_over_dds_runs_on_a_mesh_scene_as_the_headless_run
     assert unnamed.returncode == 2 and "The bag's scene 'room' is not a built-in one" in unnamed.stderr
 
 
+@pytest.mark.slow
 def test_asr_collect_records_episodes_on_a_mesh_file(tmp_path: Path) -> None:
     path = room(tmp_path / 'room.obj', y_up=True)
     output = tmp_path / 'dataset'

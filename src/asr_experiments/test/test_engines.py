@@ -24,7 +24,7 @@ def outcomes_by_item(engine: Engine, items: list, *, processes: int = 2, retries
                                          retries=retries)}
 
 
-@pytest.mark.parametrize('engine', list(Engine))
+@pytest.mark.parametrize('engine', [pytest.param(e, marks=pytest.mark.slow) if e is Engine.RAY else e for e in Engine])
 def test_an_engine_retries_a_raise_and_a_dead_worker_and_finishes_the_rest(engine: Engine, tmp_path: Path) -> None:
     items = mixed_items(tmp_path, engine)
     outcomes = outcomes_by_item(engine, items, retries=2)
@@ -42,6 +42,7 @@ def test_an_engine_retries_a_raise_and_a_dead_worker_and_finishes_the_rest(engin
     assert address == ('127.0.0.1' if engine is Engine.RAY else None)  # a local Ray instance stays on loopback
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_on_every_try_is_reported_and_the_others_finish(tmp_path: Path) -> None:
     items = [('square', 2), ('die', None), ('square', 5), ('square', 6)]
     outcomes = outcomes_by_item(Engine.LOCAL, items, retries=1)

@@ -3,7 +3,6 @@ start-up, and a short headless episode with an untrained model records its decis
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from asr_experiments.episode_bag import NoBag
 from asr_experiments.evaluate_cli import main as evaluate_main
 from asr_experiments.evaluation import check_jobs, jobs
 from asr_experiments.headless import episode_policy, load_settings, run_episode
+from asr_experiments.headless_cli import main as headless_main
 from asr_policy.policies import GraphKindError
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'asr_policy' / 'test'))
@@ -30,22 +30,18 @@ def test_a_model_of_another_graph_kind_is_refused_before_the_episode(tmp_path: P
         episode_policy(load_settings([*learned, 'skeleton:graph_kind:=voronoi2d']))
 
 
-def run(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run(list(argv), capture_output=True, text=True, timeout=300, check=False)
-
-
-def test_the_headless_runner_exits_2_at_start_up_for_a_bad_model_file(tmp_path: Path) -> None:
+def test_the_headless_runner_exits_2_at_start_up_for_a_bad_model_file(tmp_path: Path, capsys) -> None:
     bag = tmp_path / 'bag'
-    missing = run('asr_headless', '--param', 'policy:policy:=learned', '--param', 'policy:checkpoint:=/nonexistent',
-                  '--budget', '2', '--output', str(bag))
-    assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1, missing.stderr
-    assert "asr_headless: The model file '/nonexistent' does not exist." in missing.stderr
+    assert headless_main(['--param', 'policy:policy:=learned', '--param', 'policy:checkpoint:=/nonexistent',
+                          '--budget', '2', '--output', str(bag)]) == 2
+    missing = capsys.readouterr().err
+    assert len(missing.strip().splitlines()) == 1, missing
+    assert "asr_headless: The model file '/nonexistent' does not exist." in missing
     save_model(tmp_path / 'model.pt', injection=False)
-    voronoi = run('asr_headless', '--param', 'policy:policy:=learned', '--param',
-                  f'policy:checkpoint:={tmp_path / "model.pt"}', '--param', 'skeleton:graph_kind:=voronoi2d',
-                  '--budget', '2', '--output', str(bag))
-    assert voronoi.returncode == 2 and len(voronoi.stderr.strip().splitlines()) == 1, voronoi.stderr
-    assert 'was trained on skeleton3d graphs' in voronoi.stderr
+    assert headless_main(['--param', 'policy:policy:=learned', '--param', f'policy:checkpoint:={tmp_path / "model.pt"}',
+                          '--param', 'skeleton:graph_kind:=voronoi2d', '--budget', '2', '--output', str(bag)]) == 2
+    voronoi = capsys.readouterr().err
+    assert len(voronoi.strip().splitlines()) == 1 and 'was trained on skeleton3d graphs' in voronoi, voronoi
     assert not bag.exists()  # refused before the bag was made
 
 

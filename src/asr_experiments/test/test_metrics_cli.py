@@ -31,6 +31,7 @@ def saved_map(tmp_path_factory) -> Path:
     return write_ply(surfel_map.surfels(), tmp_path_factory.mktemp('map') / 'map.ply')
 
 
+@pytest.mark.slow
 def test_metrics_of_a_saved_map_with_and_without_lpips(saved_map: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / 'metrics.json'
     assert main([str(saved_map), '--scene', 'two_room', '--views', '4', '--json', str(out)]) == 0

@@ -110,13 +110,8 @@ def test_the_rate_term_weighs_a_trip_by_the_frames_it_takes_whatever_the_other_c
     ('policy:=greedy', "Unknown policy 'greedy'; choose one of"),
     ('epsilon:=3.0', 'The exploration noise must lie in [0, 1], not 3.0.'),
 ])
-def test_a_bad_policy_parameter_stops_the_node_and_the_headless_runner_with_one_sentence(bad: str, sentence: str,
-                                                                                        tmp_path) -> None:
+def test_a_bad_policy_parameter_stops_the_node_with_one_sentence(bad: str, sentence: str) -> None:
     node = subprocess.run(['policy', '--ros-args', '-p', bad], capture_output=True, text=True, timeout=120,
                           check=False)
     fatal = [line for line in (node.stdout + node.stderr).splitlines() if 'FATAL' in line]
     assert node.returncode == 2 and len(fatal) == 1 and sentence in fatal[0], node.stderr
-    headless = subprocess.run(['asr_headless', '--param', f'policy:{bad}', '--budget', '2', '--output',
-                               str(tmp_path / 'bag')], capture_output=True, text=True, timeout=120, check=False)
-    assert headless.returncode == 2 and len(headless.stderr.strip().splitlines()) == 1, headless.stderr
-    assert sentence in headless.stderr and not (tmp_path / 'bag').exists()

@@ -71,6 +71,7 @@ def synthetic_set(episodes: int, *, seed: int, graph_kind: str = 'skeleton3d') -
 TINY = NetworkConfig(width=16, gcn_layers=1, heads=2, bev_injection=False)
 
 
+@pytest.mark.slow
 def test_training_learns_to_pick_the_best_candidate(tmp_path: Path) -> None:
     torch.set_num_threads(1)
     # a faster target critic than IQL's 0.005 (0.05), so that 120 steps suffice: the target Qs the advantages

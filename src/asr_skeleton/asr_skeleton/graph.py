@@ -2,8 +2,9 @@
 
 Skeleton voxels are linked under the 26-neighbourhood. Voxels with one or no
 neighbour are endpoints; every voxel with three or more is a junction node of its own;
-every chain of two-neighbour voxels between them becomes edges, with a node every ``spacing`` metres along it and edge lengths
-the chain's length in metres. A closed loop with no junction gets a node of its own.
+every chain of two-neighbour voxels between them becomes edges, with a node every
+``spacing`` metres along it and edge lengths the chain's length in metres. A closed loop
+with no junction gets a node of its own.
 """
 
 from __future__ import annotations
