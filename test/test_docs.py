@@ -79,7 +79,7 @@ def test_the_node_pages_parameter_tables_are_the_nodes_own() -> None:
     assert result.returncode == 0, result.stderr
 
 
-HISTORY = re.compile(r'\b[Ii]ssues? \d+|\.\./shared|\bshared/(DESIGN|REFERENCES|paper)|\(issue|[Tt]his stop\b')
+HISTORY = re.compile(r'\b[Ii]ssues? \d+|\.\./shared|\bshared/(?:DESIGN|REFERENCES|paper)|\(issue|[Tt]his stop\b')
 COMMIT = re.compile(r'\b[0-9a-f]{7,40}\b')
 
 
@@ -94,3 +94,12 @@ def test_no_page_tells_the_history_of_the_work(page: Path) -> None:
 
 def test_the_readme_is_a_front_door_not_a_notebook() -> None:
     assert len((ROOT / 'README.md').read_text(encoding='utf-8').splitlines()) <= 220
+
+
+def test_no_code_test_or_script_names_an_issue_or_the_shared_folder() -> None:
+    suffixes = {'.py', '.yaml', '.sh', '.xml', '.cfg', '.toml', '.ini', '.json', '.txt', '.msg', '.srv', '.cpp', '.h'}
+    files = [p for folder in ('src', 'test', 'bench', 'scripts', 'foxglove', '.ci') for p in (ROOT / folder).rglob('*')
+             if p.is_file() and (p.suffix in suffixes or p.parent.name in ('scripts', '.ci'))]
+    files += [ROOT / name for name in ('conftest.py', 'pytest.ini', 'ruff.toml', 'colcon.meta', 'requirements.txt')]
+    named = [f'{p.relative_to(ROOT)}: {m}' for p in files for m in HISTORY.findall(p.read_text(errors='replace'))]
+    assert named == []

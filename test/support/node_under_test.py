@@ -17,18 +17,20 @@ S = TypeVar('S')
 @contextmanager
 def node_and_driver(argv: list[str], *, log: Path, ready: str, driver: Callable[[], W],
                     connected: Callable[[W], bool]) -> Iterator[tuple[Running, W]]:
-    """Start ``argv``, wait for its ``ready`` log line and until ``connected(driver)``; stop both afterwards."""
-    node = start(argv, log=log)
-    rclpy.init()
-    watcher = driver()
-    try:
+    """Start ``argv``, wait for its ``ready`` log line and until ``connected(driver)``; stop both afterwards.
+
+    The node is stopped whatever fails on the way (the driver's start included), so that no node outlives its test.
+    """
+    with ExitStack() as cleanup:
+        node = start(argv, log=log)
+        cleanup.callback(stop, node)
+        rclpy.init()
+        cleanup.callback(rclpy.try_shutdown)
+        watcher = driver()
+        cleanup.callback(watcher.node.destroy_node)
         wait_for_text(node, ready, timeout=120)
         watcher.spin_until(lambda: connected(watcher))
         yield node, watcher
-    finally:
-        watcher.node.destroy_node()
-        rclpy.try_shutdown()
-        stop(node)
 
 
 class Turns:
