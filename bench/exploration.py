@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 from asr_msgs.msg import EpisodeStatus
+from intervals import mean_interval
 from tqdm import tqdm
 
 from asr_common.ros_convert import pose_from_msg
@@ -191,14 +192,15 @@ def main() -> None:
             tqdm.write(f"{'':>16} {tour_line([row])}")
     for policy in args.policies:
         mine = [r for r in rows if r['policy'] == policy]
-        mean = {k: np.mean([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness', 'adding',
-                                                           'far', 'revisited', 'exploiting', 'blocked', 'long')}
-        at = ' '.join(f"@{n}: {np.mean([r['at'][n] for r in mine]):.3f}" for n in args.at)
-        print(f"{policy:>16} mean of {len(mine)}: frames {mean['frames']:.0f}, path {mean['path']:.1f} m, "
-              f"coverage {mean['coverage']:.3f} ({at}), completeness {mean['completeness']:.3f}, "
-              f"frames adding {mean['adding']:.2f}, candidates >3 m {mean['far']:.2f}, revisits "
-              f"{mean['revisited']:.2f}, exploiting {mean['exploiting']:.2f}, blocked motions {mean['blocked']:.1f}, "
-              f"legs >5 m {mean['long']:.2f} of the path, "
+        mean = {k: mean_interval([r[k] for r in mine]) for k in ('frames', 'path', 'coverage', 'completeness',
+                                                                 'adding', 'far', 'revisited', 'exploiting',
+                                                                 'blocked', 'long')}
+        at = ' '.join(f"@{n}: {mean_interval([r['at'][n] for r in mine]).text(3)}" for n in args.at)
+        print(f"{policy:>16} mean of {len(mine)} (± 95 % interval): frames {mean['frames'].text(1)}, path "
+              f"{mean['path'].text(1)} m, coverage {mean['coverage'].text(3)} ({at}), completeness "
+              f"{mean['completeness'].text(3)}, frames adding {mean['adding'].text(2)}, candidates >3 m "
+              f"{mean['far'].text(2)}, revisits {mean['revisited'].text(2)}, exploiting {mean['exploiting'].text(2)}, "
+              f"blocked motions {mean['blocked'].text(1)}, legs >5 m {mean['long'].text(2)} of the path, "
               f"completed {sum(r['complete'] for r in mine)}")
         if args.tour:
             print(f"{'':>16} {tour_line(mine)}")

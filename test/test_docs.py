@@ -79,7 +79,7 @@ def test_the_node_pages_parameter_tables_are_the_nodes_own() -> None:
     assert result.returncode == 0, result.stderr
 
 
-HISTORY = re.compile(r'\b[Ii]ssues? \d+|\.\./shared|\bshared/(?:DESIGN|REFERENCES|paper)|\(issue|[Tt]his stop\b')
+HISTORY = re.compile(r'\b[Ii]ssues? \d+|\.\./shared|\bshared/(?:DESIGN|REFERENCES|paper)|[(]issue|[Tt]his stop\b')
 COMMIT = re.compile(r'\b[0-9a-f]{7,40}\b')
 
 
