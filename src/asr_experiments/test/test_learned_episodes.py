@@ -30,6 +30,11 @@ def test_a_model_of_another_graph_kind_is_refused_before_the_episode(tmp_path: P
         episode_policy(load_settings([*learned, 'skeleton:graph_kind:=voronoi2d']))
 
 
+def test_the_learned_policy_without_a_model_file_runs_the_shipped_full_model() -> None:
+    policy = episode_policy(load_settings(['policy:policy:=learned']))
+    assert Path(policy.source).name == 'learned.pt' and policy.graph_kind == 'skeleton3d'
+
+
 def test_the_headless_runner_exits_2_at_start_up_for_a_bad_model_file(tmp_path: Path, capsys) -> None:
     bag = tmp_path / 'bag'
     assert headless_main(['--param', 'policy:policy:=learned', '--param', 'policy:checkpoint:=/nonexistent',

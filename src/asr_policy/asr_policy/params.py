@@ -10,7 +10,7 @@ from asr_common.node_params import Param
 PARAMS = {
     'policy': Param('activegs', 'activegs, nearest_frontier, random or learned (the trained network of checkpoint)'),
     'checkpoint': Param('', "the learned policy's model file (asr_train's policy.pt, model.pt or a "
-                        'checkpoint_<step>.pt); read and checked at start-up'),
+                        'checkpoint_<step>.pt; empty: the shipped full model); read and checked at start-up'),
     'graph_kind': Param('skeleton3d', "the skeleton's graph_kind (skeleton3d or voronoi2d): a learned model trained "
                         'on another kind is refused at start-up'),
     'device': Param('cpu', "where the learned policy's network runs: cpu, cuda or auto (cuda when torch sees one)"),

@@ -11,8 +11,8 @@
   nearest along the graph (any nearest one when none sees a frontier).
 - ``random``: a reachable candidate, uniformly.
 - ``learned``: the paper's trained network (``learned.inference``), the argmax of its pointer
-  over the reachable candidates; it needs a model file and refuses graphs of another kind
-  than the one it was trained on (``check_graph_kind``).
+  over the reachable candidates; it runs a model file (by default the shipped full model) and refuses
+  graphs of another kind than the one it was trained on (``check_graph_kind``).
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ class WithExplorationNoise:
 
 
 class PolicyName(Enum):
-    """The policies that need nothing but the graph (the learned one, LEARNED, needs a model file too)."""
+    """The policies that need nothing but the graph (the learned one, LEARNED, a model file too)."""
 
     ACTIVEGS = 'activegs'
     NEAREST_FRONTIER = 'nearest_frontier'

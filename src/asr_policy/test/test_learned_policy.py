@@ -27,6 +27,7 @@ from asr_policy.learned.batch import collate
 from asr_policy.learned.inference import LearnedPolicy
 from asr_policy.learned.model_file import CheckpointError
 from asr_policy.learned.network import Actor
+from asr_policy.learned.shipped import shipped_checkpoints
 from asr_policy.loop import Move, PolicyLoop
 from asr_policy.observation import observation
 from asr_policy.params import LoopConfig
@@ -129,9 +130,13 @@ def test_nan_features_and_no_reachable_candidate_end_as_for_the_other_policies(m
             assert len(choice.scores) == len(graph.candidate_nodes) and np.all(choice.scores == -np.inf)
 
 
+def test_without_a_model_file_the_learned_policy_runs_the_shipped_full_model() -> None:
+    policy = make_policy('learned')
+    assert Path(policy.source) == shipped_checkpoints() / 'learned.pt'
+    assert policy.graph_kind == 'skeleton3d' and policy.checkpoint.network.bev_injection and policy.checkpoint.mmd
+
+
 def test_a_missing_damaged_or_mismatched_model_file_is_refused_where_the_policy_is_made(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match='needs a model file'):
-        make_policy('learned')
     with pytest.raises(CheckpointError, match='does not exist'):
         make_policy('learned', checkpoint=str(tmp_path / 'none.pt'))
     (tmp_path / 'damaged.pt').write_bytes(b'not a model at all')

@@ -1,7 +1,8 @@
 """The trained actor as a policy (``learned``): one decision graph in, the argmax of its pointer out.
 
-The model file is read once, when the policy is made (``LearnedPolicy.load``), so that a missing,
-damaged or mismatched file stops the node or the run at start-up, never at its first decision.
+The model file (by default the shipped full model) is read once, when the policy is made
+(``LearnedPolicy.load``), so that a missing, damaged or mismatched file stops the node or the run at
+start-up, never at its first decision.
 Each decision batches the one observation the way training did (``batch.collate``: NaN features
 become 0, the BEV is area-averaged to the network's input size) and runs the actor without
 gradients. A graph that came without its BEV (a partial graph, or one whose BEV timed out), or
@@ -26,6 +27,7 @@ from asr_policy.choice import Choice, Observation, pick, reachable_lengths
 from asr_policy.learned.batch import collate
 from asr_policy.learned.model_file import Checkpoint, load_actor
 from asr_policy.learned.network import Actor
+from asr_policy.learned.shipped import SHIPPED_MODEL, shipped_checkpoints
 
 DEVICES = ('cpu', 'cuda', 'auto')
 
@@ -55,10 +57,10 @@ class LearnedPolicy:
 
     @classmethod
     def load(cls, path: str | Path, *, device: str = 'cpu') -> LearnedPolicy:
-        """The policy of the model file ``path``; ConfigError or CheckpointError with one sentence if unusable."""
+        """The policy of the model file ``path`` (empty: the shipped full model); ConfigError or CheckpointError
+        with one sentence if unusable."""
         if not str(path).strip():
-            raise ConfigError('The learned policy needs a model file: set its checkpoint parameter '
-                              '(policy:checkpoint:=PATH).')
+            path = shipped_checkpoints() / SHIPPED_MODEL
         where = resolve_device(device)
         actor, checkpoint = load_actor(Path(path), device=where)
         return cls(actor, checkpoint, device=where)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 from asr_common.launch_substitutions import package_share
 
+SHIPPED_MODEL = 'learned.pt'  # the full model, which a learned policy without a model file runs
+
 
 def shipped_checkpoints() -> Path:
     """The package's checkpoints folder: installed in its share folder, else beside the (symlinked) sources.
