@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 from asr_msgs.msg import EpisodeStatus
-from intervals import mean_interval
 from tqdm import tqdm
 
 from asr_common.ros_convert import pose_from_msg
@@ -41,6 +40,7 @@ from asr_common.threads import limit_threads
 from asr_experiments.coverage import frames_coverage
 from asr_experiments.headless import load_settings, run_episode
 from asr_experiments.map_quality import completeness_accuracy
+from asr_experiments.paired import mean_interval
 from asr_policy.policies import EXPLORATION_WEIGHT
 from asr_sim_bridge.sim.builtin_scenes import SeedFamily, seed_for
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera

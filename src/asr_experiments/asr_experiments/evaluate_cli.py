@@ -1,6 +1,7 @@
 """asr_evaluate: methods x held-out test scenes x seeds in the headless runner (local workers or Ray tasks,
 --engine), or over DDS in one long-lived node graph per method (--over-dds); the paper's Table I as CSV and
-Markdown. An interrupted evaluation goes on with --resume and the same --output."""
+Markdown, with each method's paired differences from the expert (95 % intervals) in the tables and in
+paired.png. An interrupted evaluation goes on with --resume and the same --output."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from asr_experiments.evaluation import (
     write_tables,
 )
 from asr_experiments.evaluation_dds import run_jobs_over_dds
+from asr_experiments.paired import plot_paired
 from asr_experiments.progress import EpisodeBar, ProgressLog
 from asr_experiments.settings import add_setting_arguments, with_setting_words
 from asr_experiments.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
@@ -101,7 +103,9 @@ def evaluate(args: argparse.Namespace) -> None:
     rows.sort(key=lambda r: args.methods.index(r.method))  # the table in the order asked for, whichever ended first
     files = write_tables(rows, output)
     print(files[2].read_text(), end='')
-    print(f"Tables: {', '.join(str(f) for f in files)}")
+    plot = plot_paired(rows, output / 'paired.png')  # None without the expert's episodes beside another method's
+    print(f"Tables: {', '.join(str(f) for f in files)}" + (f'; paired differences from the expert: {plot}' if plot
+                                                           else ''))
     if failed:
         (output / 'failed.json').write_text(json.dumps(failed, indent=2) + '\n')
         raise EpisodesFailed(f"{len(failed)} of {len(work)} episodes failed ({failed[0]['id']}: {failed[0]['error']}) "

@@ -23,6 +23,7 @@ import numpy as np
 from asr_common.errors import ConfigError
 from asr_experiments.episode_bag import NoBag
 from asr_experiments.headless import Settings, episode_policy, load_settings, run_episode
+from asr_experiments.paired import REFERENCE, paired_differences
 from asr_policy.learned.shipped import shipped_checkpoints
 from asr_policy.policies import LEARNED, PolicyName
 from asr_sim_bridge.params import bridge_config
@@ -32,9 +33,13 @@ from asr_sim_bridge.sim.world import load_scene
 
 COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
            'depth_mae', 'coverage', 'completeness', 'decision_time')
+# Each method minus the expert on the same episodes (asr_experiments.paired): the mean and its 95 % half-width.
+PAIRED = {'path_length': ('path_difference', 'path_difference_ci95'),
+          'completeness': ('completeness_difference', 'completeness_difference_ci95')}
 HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed', 'frames': 'Frames',
             'path_length': 'Len. (m)', 'episode_return': 'Return', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS',
-            'depth_mae': 'DMAE (m)', 'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)'}
+            'depth_mae': 'DMAE (m)', 'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)',
+            'path_difference': f'Len. - {REFERENCE} (m)', 'completeness_difference': f'Comp. - {REFERENCE}'}
 
 
 class LearnedMethod(NamedTuple):
@@ -190,7 +195,8 @@ def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
 
 
 def table(rows: list[EpisodeRow]) -> list[dict]:
-    """One row per method: the means over its episodes (LPIPS only where computed)."""
+    """One row per method: the means over its episodes (LPIPS only where computed), and its paired differences
+    from the expert in path length and completeness (None for the expert, or without its episodes)."""
     out = []
     for method in dict.fromkeys(r.method for r in rows):
         mine = [r for r in rows if r.method == method]
@@ -198,22 +204,28 @@ def table(rows: list[EpisodeRow]) -> list[dict]:
         def mean(name: str) -> float | None:
             values = [getattr(r, name) for r in mine if getattr(r, name) is not None]
             return float(np.mean(values)) if values else None
-        out.append({'method': method, 'episodes': len(mine), 'complete': sum(r.complete for r in mine),
-                    **{name: mean(name) for name in COLUMNS[3:]}})
+        summary = {'method': method, 'episodes': len(mine), 'complete': sum(r.complete for r in mine),
+                   **{name: mean(name) for name in COLUMNS[3:]}}
+        for column, (difference, half) in PAIRED.items():
+            found = paired_differences(rows, method=method, column=column)
+            summary[difference], summary[half] = (found.mean, found.half) if found else (None, None)
+        out.append(summary)
     return out
 
 
-def _cell(name: str, value) -> str:
+def _cell(name: str, value, row: dict) -> str:
     if value is None:
         return '—'
     if name in ('method', 'episodes', 'complete'):
         return str(value)
-    digits = {'psnr': 2, 'frames': 1, 'path_length': 2, 'episode_return': 1}.get(name, 3)
-    return f'{value:.{digits}f}'
+    digits = {'psnr': 2, 'frames': 1, 'path_length': 2, 'episode_return': 1, 'path_difference': 2}.get(name, 3)
+    half = {difference: row[h] for difference, h in PAIRED.values()}
+    return f'{value:+.{digits}f} ± {half[name]:.{digits}f}' if name in half else f'{value:.{digits}f}'
 
 
 def write_tables(rows: list[EpisodeRow], folder: Path) -> tuple[Path, Path, Path]:
-    """episodes.csv (one row per episode), table.csv and table.md (one row per method)."""
+    """episodes.csv (one row per episode), table.csv and table.md (one row per method, with its paired
+    differences from the expert and their 95 % intervals)."""
     folder.mkdir(parents=True, exist_ok=True)
     episodes, summary_csv, markdown = folder / 'episodes.csv', folder / 'table.csv', folder / 'table.md'
     with episodes.open('w', newline='') as handle:
@@ -222,10 +234,11 @@ def write_tables(rows: list[EpisodeRow], folder: Path) -> tuple[Path, Path, Path
         writer.writerows(sorted(rows, key=lambda r: (r.method, r.scene_seed, r.run_seed)))
     summary = table(rows)
     with summary_csv.open('w', newline='') as handle:
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer = csv.DictWriter(handle, fieldnames=[*COLUMNS, *(c for pair in PAIRED.values() for c in pair)])
         writer.writeheader()
         writer.writerows(summary)
-    lines = ['| ' + ' | '.join(HEADINGS[c] for c in COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
-    lines += ['| ' + ' | '.join(_cell(c, row[c]) for c in COLUMNS) + ' |' for row in summary]
+    shown = [*COLUMNS, *(difference for difference, _ in PAIRED.values())]
+    lines = ['| ' + ' | '.join(HEADINGS[c] for c in shown) + ' |', '|' + '---|' * len(shown)]
+    lines += ['| ' + ' | '.join(_cell(c, row[c], row) for c in shown) + ' |' for row in summary]
     markdown.write_text('\n'.join(lines) + '\n')
     return episodes, summary_csv, markdown
