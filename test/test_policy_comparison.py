@@ -32,8 +32,7 @@ def completeness(policy: str, seed: int) -> float:
 def test_activegs_reconstructs_more_than_random_for_the_same_budget() -> None:
     # Over five scenes of the family. Measured on seeds 0-6: the expert 0.871-0.940
     # (it often ends the episode as complete before the budget), random 0.802-0.914, the expert ahead
-    # by 0.054 on average and on 6 of 7 seeds. The 0.1 margin over three seeds that this test asked
-    # before held only while random happened to score 0.603 on seed 1.
+    # by 0.054 on average and on 6 of 7 seeds: a margin of 0.03 on average and 4 of 5 seeds holds with room.
     seeds = [0, 1, 2, 3, 4]
     expert = [completeness('activegs', seed) for seed in seeds]
     chance = [completeness('random', seed) for seed in seeds]
