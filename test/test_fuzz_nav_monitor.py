@@ -84,7 +84,8 @@ class Monitor(NamedTuple):
 @pytest.fixture(scope='module')
 def monitor(tmp_path_factory):
     argv = ['nav_monitor', '--ros-args', '-p', f'episode_id:={EPISODE}', '-p', f'frame_budget:={BUDGET}',
-            '-p', 'stuck_timeout:=1000000.0']  # no motion ends by the clock: only by what the test sends
+            '-p', 'stuck_timeout:=1000000.0',  # no motion ends by the clock: only by what the test sends
+            '-p', 'settle_timeout:=0.0']  # nor waits for a keyframe (test_nav_monitor.py covers the settling)
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'nav_monitor.log', ready='waiting for a goal',
                          driver=MonitorDriver, connected=lambda d: d.statuses and all(
                              p.get_subscription_count() for p in d.publishers())) as (node, driver):

@@ -70,3 +70,5 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     assert done.frames_used == BUDGET and done.motions >= 1
     assert len(got['/goal_pose']) == done.motions and got['/decision_record']
     assert 'frame budget of 6 frames is spent' in launch.stdout
+    # each reached goal was over once its keyframe was in the map, so the policy saw every goal take a frame
+    assert 'took no frame' not in launch.stdout

@@ -124,6 +124,8 @@ class EpisodeRecorder(Node):
 
     def on_stop(self, executor: SingleThreadedExecutor, *, quiet_s: float = 0.2, limit_s: float = 10.0) -> None:
         """Write what the subscriptions still hold, until they stay quiet for ``quiet_s``."""
+        self._timer.cancel()  # a slow discovery or chunk flush must not pass for quiet subscriptions
+        self._type_check.cancel()
         deadline = time.monotonic() + limit_s
         quiet_since = time.monotonic()
         while not self._writer.failure and time.monotonic() < deadline and time.monotonic() - quiet_since < quiet_s:

@@ -5,6 +5,10 @@ goal goes to Nav2 (``goal_pose``), and this core turns what Nav2 and the robot r
 same status: a motion starts when a goal is sent, and is over when Nav2's action status says
 the goal succeeded (reached) or was aborted or canceled, or when the odometry shows the robot
 stuck for a timeout. The frame budget counts the keyframes the mapping node integrated.
+Nav2's word comes before the mapping has integrated the keyframe taken where the base
+stopped, so an ended goal waits (settles) until a map update stamped at or after the last
+odometry, or for a settle timeout when no keyframe was due there: the policy's next decision
+then sees the view from the goal, and a goal that took a frame is not counted as stalled.
 A goal Nav2 cannot follow (a position not finite or 1000 km away, no valid orientation) ends its
 motion at once as rejected, as the simulated bridge answers it; odometry at such a position and
 a map update of another episode or of fewer keyframes than counted are not taken.
@@ -51,6 +55,16 @@ class MonitorConfig(NamedTuple):
     frame_budget: int = 200
     stuck_timeout_s: float = 20.0
     stuck_distance: float = 0.1
+    settle_timeout_s: float = 2.0
+
+
+class Settling(NamedTuple):
+    """A goal Nav2 ended, waiting for the keyframe taken where the base stopped."""
+
+    outcome: int
+    why: str
+    after_ns: int  # the last odometry's stamp when Nav2 ended the goal
+    since_s: float
 
 
 class NavMonitor:
@@ -68,11 +82,14 @@ class NavMonitor:
         self._position: np.ndarray | None = None
         self._progress: tuple[np.ndarray | None, float] | None = None  # where and when the robot last made progress
         self._finished_goals: set[bytes] = set()  # Nav2 goals already over before the current motion
+        self._odom_stamp_ns = 0
+        self._settling: Settling | None = None
 
     def on_goal(self, *, now_s: float, problem: str | None = None) -> str:
         """The policy sent a goal to Nav2: a motion starts, or, with the ``problem`` Nav2 cannot follow it for, it
         is over at once (rejected)."""
         self.motions += 1
+        self._settling = None
         if problem is not None:
             return self._end_motion(EpisodeStatus.OUTCOME_REJECTED, f'goal {self.motions} refused: {problem}')
         self.motion = EpisodeStatus.MOTION_MOVING
@@ -87,13 +104,18 @@ class NavMonitor:
         if self.motion != EpisodeStatus.MOTION_MOVING or not ended:
             return None
         outcome, how = ended[-1][1]
-        return self._end_motion(outcome, f'the goal was {how}')
+        if self.config.settle_timeout_s <= 0:
+            return self._end_motion(outcome, f'the goal was {how}')
+        if self._settling is None:
+            self._settling = Settling(outcome, f'the goal was {how}', self._odom_stamp_ns, now_s)
+        return None
 
-    def on_odom(self, position: np.ndarray, *, now_s: float) -> str | None:
+    def on_odom(self, position: np.ndarray, *, now_s: float, stamp_ns: int = 0) -> str | None:
         """The base moved: path length, progress of the motion, and the stuck test."""
         position = np.asarray(position, dtype=float)
         if position_problem(position) is not None:
             return None
+        self._odom_stamp_ns = max(self._odom_stamp_ns, stamp_ns)
         if self._position is not None:
             self.path_length += float(np.linalg.norm(position - self._position))
         self._position = position
@@ -104,7 +126,12 @@ class NavMonitor:
         return self.tick(now_s=now_s)
 
     def tick(self, *, now_s: float) -> str | None:
-        """A motion without progress for the stuck timeout is over (blocked)."""
+        """A settling goal without its keyframe for the settle timeout, or a motion without progress for the
+        stuck timeout, is over."""
+        if self._settling is not None:
+            if now_s - self._settling.since_s < self.config.settle_timeout_s:
+                return None
+            return self._end_motion(self._settling.outcome, self._settling.why)
         if self.motion != EpisodeStatus.MOTION_MOVING or self._progress is None:
             return None
         if now_s - self._progress[1] < self.config.stuck_timeout_s:
@@ -121,18 +148,23 @@ class NavMonitor:
             return f'it counts {frames_integrated} keyframes, fewer than the {self.frames_used} counted before'
         return None
 
-    def on_frames(self, frames_integrated: int) -> str | None:
-        """The mapping node's keyframe count; the budget ends the episode when it is spent."""
-        if frames_integrated == self.frames_used:
-            return None
+    def on_frames(self, frames_integrated: int, *, stamp_ns: int = 0) -> str | None:
+        """The mapping node's keyframe count, of frames up to ``stamp_ns``: the budget ends the episode when it is
+        spent, and a settling goal is over once the frames reach the time Nav2 ended it."""
+        counted = frames_integrated != self.frames_used
         self.frames_used = frames_integrated
-        if self.frames_used >= self.config.frame_budget and not self.done:
+        if counted and self.frames_used >= self.config.frame_budget and not self.done:
             self.done = True
             return self._end_motion(EpisodeStatus.OUTCOME_BUDGET,
                                     f'the frame budget of {self.config.frame_budget} frames is spent')
-        return f'{self.frames_used} keyframes of {self.config.frame_budget}'
+        line = f'{self.frames_used} keyframes of {self.config.frame_budget}' if counted else None
+        if self._settling is not None and stamp_ns >= self._settling.after_ns:
+            ended = self._end_motion(self._settling.outcome, self._settling.why)
+            return ended if line is None else f'{line}; {ended}'
+        return line
 
     def _end_motion(self, outcome: int, why: str) -> str:
+        self._settling = None
         self.motion = EpisodeStatus.MOTION_IDLE
         self.last_outcome = outcome
         self._progress = None

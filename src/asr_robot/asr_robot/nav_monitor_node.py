@@ -3,7 +3,8 @@
 Follows the policy's goals (``goal_pose``, which Nav2's navigator takes), Nav2's
 ``navigate_to_pose/_action/status`` (action_msgs/GoalStatusArray), the base's odometry and
 the mapping node's ``map_updated``, and publishes ``episode_status`` whenever it changes: a
-motion is over when Nav2 reports the goal succeeded, aborted or canceled, or when the robot
+motion is over when Nav2 reports the goal succeeded, aborted or canceled and the mapping has
+integrated the frames up to the last odometry (or ``settle_timeout`` passed), or when the robot
 made no progress for ``stuck_timeout`` seconds; the budget counts the mapping's keyframes.
 It does not cancel Nav2's goal when the budget is spent: the base finishes its last motion.
 A goal Nav2 cannot follow ends its motion as rejected (an error line); odometry it cannot use,
@@ -27,6 +28,7 @@ from std_msgs.msg import Header
 
 from asr_common import node_runtime
 from asr_common.node_params import Param, declare
+from asr_common.ros_convert import stamp_ns
 from asr_robot.nav_monitor import MonitorConfig, NavMonitor, goal_problem, position_problem, unknown_codes
 
 PARAMS = {
@@ -39,6 +41,8 @@ PARAMS = {
     'frame_budget': Param(200, 'keyframes the episode may take'),
     'stuck_timeout': Param(20.0, 'seconds without progress after which a motion is over (blocked)'),
     'stuck_distance': Param(0.1, 'metres the base must move to count as progress'),
+    'settle_timeout': Param(2.0, 'seconds an ended goal waits for a map update of the frames taken where the base '
+                                 'stopped before its motion is over (0: over at Nav2\'s word)'),
     'map_frame': Param('map', 'frame of the status header'),
 }
 
@@ -50,7 +54,8 @@ class NavMonitorNode(Node):
         super().__init__('nav_monitor')
         self.p = p = declare(self, PARAMS)
         self.core = NavMonitor(MonitorConfig(episode_id=p['episode_id'], frame_budget=p['frame_budget'],
-                                             stuck_timeout_s=p['stuck_timeout'], stuck_distance=p['stuck_distance']))
+                                             stuck_timeout_s=p['stuck_timeout'], stuck_distance=p['stuck_distance'],
+                                             settle_timeout_s=p['settle_timeout']))
         deep = node_runtime.reliable_latched(100)
         # rcl_action's status QoS: reliable, transient local, the last array
         action_status = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -84,14 +89,14 @@ class NavMonitorNode(Node):
         if problem is not None:
             self.get_logger().error(f'Dropped an odometry message: {problem}')
             return
-        self._publish(self.core.on_odom(position, now_s=time.monotonic()))
+        self._publish(self.core.on_odom(position, now_s=time.monotonic(), stamp_ns=stamp_ns(odom.header)))
 
     def _on_updated(self, update: MapUpdated) -> None:
         problem = self.core.frames_problem(update.frames_integrated, update.episode_id)
         if problem is not None:
             self.get_logger().error(f'Dropped a map update: {problem}')
             return
-        self._publish(self.core.on_frames(update.frames_integrated))
+        self._publish(self.core.on_frames(update.frames_integrated, stamp_ns=stamp_ns(update.header)))
 
     def _publish(self, line: str | None, *, error: bool = False) -> None:
         if line is None:

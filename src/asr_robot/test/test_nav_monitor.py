@@ -12,7 +12,7 @@ EXECUTING = 2
 
 
 def test_a_goal_moves_until_nav2_reports_it_succeeded() -> None:
-    monitor = NavMonitor(MonitorConfig(frame_budget=10))
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=0.0))
     old = (b'old', GOAL_SUCCEEDED)
     assert monitor.on_nav_status([old], now_s=0.0) is None  # over before our motion: not ours
     monitor.on_goal(now_s=1.0)
@@ -53,3 +53,31 @@ def test_the_budget_counts_the_mapping_nodes_keyframes() -> None:
     assert status.done and status.done_reason == EpisodeStatus.REASON_BUDGET
     assert (status.motion, status.last_outcome, status.frames_used) == (
         EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_BUDGET, 3)
+
+
+def test_an_ended_goal_is_over_once_the_map_has_the_frames_taken_where_the_base_stopped() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=2.0))
+    monitor.on_goal(now_s=0.0)
+    monitor.on_odom(np.array([0.3, 0.0, 0.0]), now_s=1.0, stamp_ns=5_000)
+    assert monitor.on_nav_status([(b'a', GOAL_SUCCEEDED)], now_s=1.1) is None  # Nav2 first: still moving
+    assert monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
+    assert monitor.on_frames(1, stamp_ns=4_000) == '1 keyframes of 10'  # a frame from before the stop
+    assert monitor.tick(now_s=2.0) is None
+    assert monitor.on_frames(2, stamp_ns=5_000) == '2 keyframes of 10; Motion 1 over: the goal was reached'
+    status = monitor.status(Header())
+    assert (status.motion, status.last_outcome, status.frames_used) == (
+        EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_REACHED, 2)
+
+
+def test_an_ended_goal_without_a_keyframe_where_it_stopped_is_over_after_the_settle_timeout() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=2.0))
+    monitor.on_goal(now_s=0.0)
+    monitor.on_odom(np.zeros(3), now_s=0.5, stamp_ns=9_000)
+    assert monitor.on_nav_status([(b'a', GOAL_ABORTED)], now_s=1.0) is None
+    assert monitor.on_nav_status([(b'a', GOAL_ABORTED)], now_s=2.5) is None  # the same word again: no new wait
+    assert monitor.tick(now_s=2.9) is None and 'aborted' in monitor.tick(now_s=3.0)
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
+    monitor.on_goal(now_s=4.0)  # a new goal while one settles drops the wait
+    monitor.on_nav_status([(b'b', GOAL_SUCCEEDED)], now_s=4.5)
+    monitor.on_goal(now_s=4.6)
+    assert monitor.tick(now_s=7.0) is None and monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
