@@ -1,5 +1,5 @@
-"""Test-wide settings: DDS stays on loopback, and each test run (each pytest-xdist worker of it) has its own ROS
-domain."""
+"""Test-wide settings: DDS stays on loopback, each test run (each pytest-xdist worker of it) has its own ROS
+domain, and Table I's test scenes are held out (every process the tests start refuses them)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ def pytest_configure(config: pytest.Config) -> None:
     if 'install' not in os.environ.get('AMENT_PREFIX_PATH', ''):
         raise pytest.UsageError('Run the tests through scripts/run_tests.sh (it builds and sources the workspace).')
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ['ASR_HOLD_OUT_TEST_SCENES'] = '1'  # builtin_scenes.HOLD_OUT_VARIABLE, without importing open3d here
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     if 'ASR_TEST_DOMAIN_ID' not in os.environ:  # set once by the controller, inherited by the workers
         os.environ['ASR_TEST_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 24) * WORKERS_AT_MOST)

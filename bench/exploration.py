@@ -1,7 +1,7 @@
 """Exploration apart from mapping: frames' coverage, map completeness and where the decisions went.
 
-Runs headless episodes (no bag) of each policy on held-out test scenes of a built-in
-family and prints, per episode and on average:
+Runs headless episodes (no bag) of each policy on validation scenes of a built-in family
+(never on Table I's test scenes: they are held out here) and prints, per episode and on average:
 
 - frames' coverage: the share of the observable surface the frames' own depth points
   reach (``asr_experiments.coverage``), and the map's completeness at 5 cm;
@@ -42,7 +42,7 @@ from asr_experiments.headless import load_settings, run_episode
 from asr_experiments.map_quality import completeness_accuracy
 from asr_experiments.paired import mean_interval
 from asr_policy.policies import EXPLORATION_WEIGHT
-from asr_sim_bridge.sim.builtin_scenes import SeedFamily, seed_for
+from asr_sim_bridge.sim.builtin_scenes import HOLD_OUT_VARIABLE, SeedFamily, seed_for
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 from asr_sim_bridge.sim.tour import tour_frames
 
@@ -159,8 +159,8 @@ def episode(args, policy: str, scene_seed: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--scene', default='apartment')
-    parser.add_argument('--scenes', type=int, default=2, help='held-out test scenes (seeds from 1000000 on)')
-    parser.add_argument('--first', type=int, default=0, help='index of the first test scene')
+    parser.add_argument('--scenes', type=int, default=2, help='validation scenes (seeds from 1000000 on)')
+    parser.add_argument('--first', type=int, default=0, help='index of the first validation scene')
     parser.add_argument('--budget', type=int, default=200)
     parser.add_argument('--policies', nargs='+', default=['activegs', 'nearest_frontier', 'random'])
     parser.add_argument('--run-seed', type=int, default=0)
@@ -173,11 +173,12 @@ def main() -> None:
     parser.add_argument('--save', type=Path, help="folder for each episode's camera poses and coverage curve (.npz)")
     args = parser.parse_args()
     limit_threads(args.threads)
-    print(f'{len(os.sched_getaffinity(0))} cores; {args.scene} test scenes {args.first}..'
+    os.environ[HOLD_OUT_VARIABLE] = '1'  # the expert's defaults are tuned here: never on Table I's test scenes
+    print(f'{len(os.sched_getaffinity(0))} cores; {args.scene} validation scenes {args.first}..'
           f'{args.first + args.scenes - 1}, budget {args.budget}, {"reduced" if args.reduced else "full"} setting, '
           f'overrides {args.param or "none"}')
     rows = []
-    work = [(p, seed_for(SeedFamily.TEST, args.first + i)) for i in range(args.scenes) for p in args.policies]
+    work = [(p, seed_for(SeedFamily.VALIDATION, args.first + i)) for i in range(args.scenes) for p in args.policies]
     for policy, seed in tqdm(work, desc='episodes', unit='episode'):
         row = episode(args, policy, seed)
         rows.append(row)

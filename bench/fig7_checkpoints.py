@@ -2,18 +2,19 @@
 
 Each ``--run LABEL:METHOD:FOLDER`` is an asr_train output folder whose ``checkpoint_<step>.pt``
 files are run as ``METHOD`` (``learned`` for the run with the MMD term, ``learned_no_mmd``
-without) on held-out test scenes, with the same settings as asr_evaluate; ``--expert`` adds
-the expert on the same episodes as a reference line. ``--final-from`` takes the final models'
-episodes (and the expert's) from an asr_evaluate ``episodes.csv`` made with the same settings
-(Table I's) instead of running them again; it is read once the checkpoints' episodes are done,
-so Table I may still be running when this starts. ``--replot`` runs nothing and plots the
+without) on validation scenes (never Table I's test scenes: they are held out here), with the
+same settings as asr_evaluate; ``--expert`` adds the expert on the same episodes as a reference
+line. ``--final-from`` takes the final models' episodes (and the expert's) from the
+``episodes.csv`` of an ``asr_evaluate --family validation`` run with the same settings instead of
+running them again; it is read once the checkpoints' episodes are done, so that evaluation may
+still be running when this starts. ``--replot`` runs nothing and plots the
 ``checkpoints.csv`` of an earlier run again. Writes ``checkpoints.csv`` (the episodes run),
 ``episodes.csv`` (with the final ones) and ``fig7.png`` (means, each episode a dot) to ``--output``.
 
     source scripts/env.sh && python bench/fig7_checkpoints.py \\
         --run 'with MMD:learned:runs/checkpoints/learned' \\
         --run 'without MMD:learned_no_mmd:runs/checkpoints/learned_no_mmd' \\
-        --steps 500 1000 --final-from results/table1/episodes.csv --scenes 2 --budget 200 --views 10 \\
+        --steps 500 1000 --final-from results/validation/episodes.csv --scenes 2 --budget 200 --views 10 \\
         --expert --reduced --output results/fig7
 """
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -34,7 +36,7 @@ from asr_common.errors import ConfigError
 from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
 from asr_experiments.workers import default_threads, in_workers
 from asr_policy.learned.model_file import read_checkpoint
-from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, HOLD_OUT_VARIABLE, SeedFamily, seed_for
 
 REDUCED = ('profile:=reduced',)
 EXPERT = 'expert (activegs)'
@@ -66,9 +68,9 @@ def run_tagged(item: Tagged) -> tuple[Tagged, EpisodeRow]:
 
 
 def tagged_jobs(args: argparse.Namespace, links: Path) -> list[Tagged]:
-    """Every (run, step) checkpoint on every test scene, each through a folder holding it as <method>.pt."""
+    """Every (run, step) checkpoint on every validation scene, each through a folder holding it as <method>.pt."""
     overrides = [f'sim_bridge:frame_budget:={args.budget}', *(REDUCED if args.reduced else ()), *args.param]
-    common = dict(scene=args.scene, scene_seeds=[seed_for(SeedFamily.TEST, i) for i in range(args.scenes)],
+    common = dict(scene=args.scene, scene_seeds=[seed_for(SeedFamily.VALIDATION, i) for i in range(args.scenes)],
                   run_seeds=range(args.seeds), overrides=overrides, views=args.views)
     out = []
     for index, run in enumerate(args.run):
@@ -92,7 +94,7 @@ def final_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
         return []
     if not args.final_from.is_file():
         raise ConfigError(f"The episodes file '{args.final_from}' does not exist.")
-    scenes = {seed_for(SeedFamily.TEST, i) for i in range(args.scenes)}
+    scenes = {seed_for(SeedFamily.VALIDATION, i) for i in range(args.scenes)}
     with args.final_from.open(newline='') as handle:
         table = list(csv.DictReader(handle))
     wanted = [(run.label, run.method, read_checkpoint(run.folder / 'model.pt')[1].step) for run in args.run]
@@ -153,7 +155,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--run', type=parse_run, action='append', required=True, metavar='LABEL:METHOD:FOLDER')
     parser.add_argument('--steps', type=int, nargs='+', required=True, help='checkpoint steps to run')
     parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES)
-    parser.add_argument('--scenes', type=int, default=3, help='held-out test scenes')
+    parser.add_argument('--scenes', type=int, default=3, help='validation scenes (seeds from 1000000 on)')
     parser.add_argument('--seeds', type=int, default=1, help='run seeds per scene')
     parser.add_argument('--budget', type=int, default=160, help='frame budget')
     parser.add_argument('--views', type=int, default=10, help='test views per episode')
@@ -193,6 +195,7 @@ def run_checkpoints(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]
 
 def main() -> int:
     args = _parser().parse_args()
+    os.environ[HOLD_OUT_VARIABLE] = '1'  # checkpoints are compared here: never on Table I's test scenes
     args.output.mkdir(parents=True, exist_ok=True)
     try:
         results = run_checkpoints(args)

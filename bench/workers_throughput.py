@@ -1,6 +1,6 @@
 """Episodes per minute of asr_evaluate and asr_collect with 1 and 2 workers, side by side in one run.
 
-Each configuration runs the same episodes (two_room test scenes, a 30-frame budget, the
+Each configuration runs the same episodes (two_room validation scenes, a 30-frame budget, the
 reduced setting: 64x64 frames, one Adam step, 16x16 scoring). "2 workers x 2 threads"
 is what every library does by default (a pool as large as the machine in each
 process); the commands now give each worker its share of the cores (1 thread each on
@@ -28,8 +28,8 @@ def command(tool: str, episodes: int, output: Path, jobs: int, threads: int) -> 
     params = list(REDUCED)
     common = ['--jobs', str(jobs), '--threads', str(threads), '--budget', '30', *params]
     if tool == 'evaluate':  # methods x scenes x seeds = episodes
-        return ['asr_evaluate', '--methods', 'activegs', '--scene', 'two_room', '--scenes', str(episodes),
-                '--seeds', '1', '--views', '5', '--output', str(output), *common]
+        return ['asr_evaluate', '--methods', 'activegs', '--scene', 'two_room', '--family', 'validation',
+                '--scenes', str(episodes), '--seeds', '1', '--views', '5', '--output', str(output), *common]
     return ['asr_collect', '--episodes', str(episodes), '--scene', 'two_room', '--output', str(output), *common]
 
 

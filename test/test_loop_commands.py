@@ -13,6 +13,7 @@ import pytest
 
 from asr_experiments import collect_cli, evaluate_cli, headless_cli, report_cli
 from asr_experiments.evaluation import EpisodeRow, table, write_tables
+from asr_sim_bridge.sim.builtin_scenes import SeedFamily, family_of
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from loop import COLLECTION, EVALUATION, positions, read_bag, run, run_into  # noqa: E402
@@ -126,7 +127,7 @@ def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_table
     assert sorted((e['method'], e['run_seed']) for e in episodes) == [
         ('activegs', '0'), ('activegs', '1'), ('random', '0'), ('random', '1')]
     for episode in episodes:
-        assert episode['scene'] == 'two_room' and int(episode['scene_seed']) >= 1_000_000
+        assert episode['scene'] == 'two_room' and family_of(int(episode['scene_seed'])) is SeedFamily.VALIDATION
         assert 0 < int(episode['frames']) <= 6
         assert 0.0 < float(episode['completeness']) <= 1.0 and float(episode['psnr']) > 0
     summary = list(csv.DictReader((evaluation / 'table.csv').open()))

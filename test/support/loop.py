@@ -59,8 +59,8 @@ def command_words(*words: str) -> list[str]:
 TINY = ['--profile', 'reduced', *(w for o in ('sim_bridge:scene:=two_room', 'sim_bridge:width:=32',
                                               'sim_bridge:height:=32') for w in ('--param', o))]
 COLLECTION = ['asr_collect', '--episodes', '2', '--scene', 'two_room', '--budget', '6', *TINY]
-EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--scenes', '1', '--seeds', '2',
-              '--budget', '6', '--views', '2', *TINY]
+EVALUATION = ['asr_evaluate', '--methods', 'activegs', 'random', '--scene', 'two_room', '--family', 'validation',
+              '--scenes', '1', '--seeds', '2', '--budget', '6', '--views', '2', *TINY]
 
 
 def run(*argv: str, timeout: int = 600) -> subprocess.CompletedProcess:

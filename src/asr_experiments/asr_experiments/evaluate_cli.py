@@ -39,7 +39,8 @@ from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_f
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='asr_evaluate', description=__doc__,
-        epilog='Scenes are the held-out test family of a built-in scene (seeds from 1000000 on), or one mesh file. '
+        epilog='Scenes are the held-out test scenes of a built-in family (seeds from 2000000 on; --family validation: '
+               'the validation scenes, from 1000000 on, which tuning uses), or one mesh file. '
                'e.g. asr_evaluate --scene two_room --scenes 5 --seeds 3 --output results/two_room; '
                'asr_evaluate --scene site.obj --up-axis y --seeds 3 --output results/site')
     parser.add_argument('--methods', nargs='+', default=list(BASELINES),
@@ -50,8 +51,11 @@ def _parser() -> argparse.ArgumentParser:
                              'checkpoints folder)')
     add_scene_arguments(parser, default='two_room', scene_help=f"built-in scene family ({', '.join(BUILTIN_SCENES)}) "
                                                                'or a mesh file (.ply, .obj, .glb, .gltf)')
-    parser.add_argument('--scenes', type=int, help='held-out test scenes of a built-in family (default 5; a mesh file '
-                                                   'is one scene)')
+    parser.add_argument('--scenes', type=int, help='scenes of a built-in family, the first of --family (default 5; a '
+                                                   'mesh file is one scene)')
+    parser.add_argument('--family', choices=[SeedFamily.TEST.value, SeedFamily.VALIDATION.value],
+                        default=SeedFamily.TEST.value, help="which seeds of a built-in family: the test scenes Table I "
+                                                            "reports (default) or the validation scenes")
     parser.add_argument('--seeds', type=int, default=3, help='run seeds (policy and candidate sampling) per scene')
     parser.add_argument('--budget', type=int, help="frame budget (default: the bridge's frame_budget, 200)")
     parser.add_argument('--views', type=int, default=20, help='test views per episode')
@@ -87,7 +91,8 @@ def evaluate(args: argparse.Namespace) -> None:
     if args.resume and args.output is None:
         raise ConfigError('--resume goes on with the evaluation in --output; give its folder.')
     output = args.output or Path(time.strftime('results/eval_%Y%m%d_%H%M%S'))
-    scenes = f'{len(scene_seeds)} {args.scene} test scenes' if args.scene in BUILTIN_SCENES else f"'{args.scene}'"
+    builtin = args.scene in BUILTIN_SCENES
+    scenes = f'{len(scene_seeds)} {args.scene} {args.family} scenes' if builtin else f"'{args.scene}'"
     what = f'{len(work)} episodes ({len(args.methods)} methods x {scenes} x {args.seeds} seeds)'
     if args.over_dds:
         print(f'{what} over DDS, one node graph per method (bags, maps and logs in {output / "over_dds"})')
@@ -114,13 +119,13 @@ def evaluate(args: argparse.Namespace) -> None:
 
 
 def scene_seeds_of(args: argparse.Namespace) -> list[int]:
-    """The held-out test seeds of a built-in family (none for --scenes below 1), or the one seed (0) of a mesh file."""
+    """The first seeds of --family of a built-in scene (none for --scenes below 1), or the one seed of a mesh file."""
     check_scene(args.scene)
     if args.scene not in BUILTIN_SCENES:
         if args.scenes not in (None, 1):
             raise ConfigError(f"a mesh file is one scene: --scenes {args.scenes} applies to built-in families only.")
         return [0]
-    return [seed_for(SeedFamily.TEST, i) for i in range(5 if args.scenes is None else args.scenes)]
+    return [seed_for(SeedFamily(args.family), i) for i in range(5 if args.scenes is None else args.scenes)]
 
 
 def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path, processes: int,

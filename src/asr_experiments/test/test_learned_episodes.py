@@ -82,8 +82,8 @@ def test_the_evaluation_refuses_a_learned_method_whose_model_file_is_missing_or_
              ('learned_no_topology', tmp_path / 'swapped', 'was trained on skeleton3d graphs'),
              ('learned_no_mmd', tmp_path / 'swapped', 'needs a model trained without the MMD term')]
     for method, folder, phrase in cases:
-        assert evaluate_main(['--methods', method, '--checkpoints', str(folder), '--scenes', '1', '--seeds', '1',
-                              '--output', str(tmp_path / 'results')]) == 2
+        assert evaluate_main(['--methods', method, '--checkpoints', str(folder), '--family', 'validation',
+                              '--scenes', '1', '--seeds', '1', '--output', str(tmp_path / 'results')]) == 2
         error = capsys.readouterr().err
         assert phrase in error and len(error.strip().splitlines()) == 1, error
     assert not (tmp_path / 'results').exists()  # refused before any episode

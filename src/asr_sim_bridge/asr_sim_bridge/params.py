@@ -16,7 +16,8 @@ DEPTH_ENCODINGS = ('16UC1', '32FC1')
 
 PARAMS = {
     'scene': Param('apartment', 'built-in scene (two_room, apartment, two_storey) or a .ply/.obj/.glb file'),
-    'seed': Param(0, 'scene seed; seeds from 1000000 on are the held-out test family'),
+    'seed': Param(0, 'scene seed: training scenes below 1000000, validation scenes below 2000000, then the test '
+                     'scenes Table I reports'),
     'up_axis': Param('z', 'up axis of a mesh file: x, y, z, -x, -y or -z', dynamic_typing=True),
     'free_space_resolution': Param(0.1, "metres per free-space voxel of a mesh file (coarsened, with a log line, "
                                         'where the grid would pass 33.5 million voxels)'),

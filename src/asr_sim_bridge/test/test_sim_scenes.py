@@ -52,9 +52,11 @@ def test_free_space_is_exact_at_walls_and_furniture() -> None:
 
 
 def test_seed_families_are_disjoint() -> None:
-    assert family_of(seed_for(SeedFamily.TRAIN, 7)) is SeedFamily.TRAIN
-    assert family_of(seed_for(SeedFamily.TEST, 7)) is SeedFamily.TEST
-    assert seed_for(SeedFamily.TEST, 0) > seed_for(SeedFamily.TRAIN, 999_999)
+    for family in SeedFamily:
+        assert family_of(seed_for(family, 7)) is family and family_of(seed_for(family, 999_999)) is family
+    assert seed_for(SeedFamily.TEST, 0) > seed_for(SeedFamily.VALIDATION, 999_999) > seed_for(SeedFamily.TRAIN, 999_999)
+    with pytest.raises(ValueError, match='scene index'):
+        seed_for(SeedFamily.TRAIN, 1_000_000)  # it would be a validation scene
 
 
 def test_surfaces_carry_high_frequency_texture() -> None:

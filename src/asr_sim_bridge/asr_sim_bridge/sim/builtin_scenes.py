@@ -1,12 +1,17 @@
 """Built-in scenes: procedural apartments, deterministic by name and seed.
 
 ``two_room`` (two rooms and a door), ``apartment`` (four to six rooms) and
-``two_storey`` (two floors of four rooms joined by a stairwell). Seeds below
-TEST_SEED_BASE form the training family, seeds from it on the held-out test family.
+``two_storey`` (two floors of four rooms joined by a stairwell). Each family's seeds fall in
+three groups: training scenes (below VALIDATION_SEED_BASE), validation scenes (for choosing
+parameters, training lengths and checkpoints) and, from TEST_SEED_BASE on, the test scenes
+Table I reports, which nothing is tuned on. With ASR_HOLD_OUT_TEST_SCENES set (the test
+suite and the tuning benchmarks set it) a test scene is refused, so that no test or tuning
+run can use one.
 """
 
 from __future__ import annotations
 
+import os
 from enum import Enum
 
 import numpy as np
@@ -20,7 +25,9 @@ from asr_sim_bridge.sim.materials import Pattern, ProceduralMaterials, random_ma
 from asr_sim_bridge.sim.scene import FreeSpace, Scene
 
 BUILTIN_SCENES = ('two_room', 'apartment', 'two_storey')
-TEST_SEED_BASE = 1_000_000
+VALIDATION_SEED_BASE = 1_000_000
+TEST_SEED_BASE = 2_000_000
+HOLD_OUT_VARIABLE = 'ASR_HOLD_OUT_TEST_SCENES'
 FREE_SPACE_RESOLUTION = 0.1
 CAMERA_HEIGHT = 1.2
 # metres of floor between the wall and the flight's first step: where a ground robot turns onto it
@@ -32,19 +39,32 @@ _KIND_PATTERNS = {'floor': Pattern.NOISE, 'ceiling': Pattern.NOISE, 'stairs': Pa
 
 
 class SeedFamily(Enum):
-    """Which scenes a seed belongs to: training scenes or held-out test scenes."""
+    """Which scenes a seed belongs to: training, validation or held-out test scenes."""
 
     TRAIN = 'train'
+    VALIDATION = 'validation'
     TEST = 'test'
+
+
+_FAMILY_BASE = {SeedFamily.TRAIN: 0, SeedFamily.VALIDATION: VALIDATION_SEED_BASE, SeedFamily.TEST: TEST_SEED_BASE}
 
 
 def seed_for(family: SeedFamily, index: int) -> int:
     """The seed of the ``index``-th scene of a family."""
-    return index if family is SeedFamily.TRAIN else TEST_SEED_BASE + index
+    if not 0 <= index < VALIDATION_SEED_BASE:
+        raise ValueError(f'a scene index lies in [0, {VALIDATION_SEED_BASE}), not {index}')
+    return _FAMILY_BASE[family] + index
 
 
 def family_of(seed: int) -> SeedFamily:
-    return SeedFamily.TRAIN if seed < TEST_SEED_BASE else SeedFamily.TEST
+    if seed >= TEST_SEED_BASE:
+        return SeedFamily.TEST
+    return SeedFamily.VALIDATION if seed >= VALIDATION_SEED_BASE else SeedFamily.TRAIN
+
+
+def holding_out_test_scenes() -> bool:
+    """Whether this process refuses test scenes (ASR_HOLD_OUT_TEST_SCENES set and not 0)."""
+    return os.environ.get(HOLD_OUT_VARIABLE, '') not in ('', '0')
 
 
 def _grid(rng: np.random.Generator, count: int, low: float, high: float) -> np.ndarray:
@@ -55,6 +75,9 @@ def make_layout(name: str, seed: int) -> lay.Layout:
     """The boxes of built-in scene ``name`` for ``seed``."""
     if name not in BUILTIN_SCENES:
         raise SceneError(f"Unknown built-in scene '{name}'; choose one of {', '.join(BUILTIN_SCENES)} or a mesh file.")
+    if family_of(seed) is SeedFamily.TEST and holding_out_test_scenes():
+        raise SceneError(f'Seed {seed} is one of the test scenes Table I reports, held out while {HOLD_OUT_VARIABLE} '
+                         f'is set; tests and tuning use training or validation seeds (below {TEST_SEED_BASE}).')
     rng = np.random.default_rng([BUILTIN_SCENES.index(name), seed])
     storeys = 2 if name == 'two_storey' else 1
     cols, rows = {'two_room': (2, 1), 'apartment': (int(rng.integers(2, 4)), 2), 'two_storey': (2, 2)}[name]
