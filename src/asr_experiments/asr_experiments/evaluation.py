@@ -8,6 +8,8 @@ Methods: the three baselines, and the learned policy with its ablations, each fr
 model file ``<method>.pt`` in a checkpoints folder (by default the package's shipped one);
 ``learned_no_topology`` runs on the 2-D Voronoi graphs (skeleton:graph_kind:=voronoi2d, and the policy node's
 graph_kind with it, which the node checks its model against).
+``fisherrf`` has the skeleton ask the scoring for the information gain it scores by
+(skeleton:information_gain:=true).
 ``check_jobs`` refuses a learned method whose model file is missing or does not fit it
 before any episode starts.
 """
@@ -59,12 +61,13 @@ LEARNED_METHODS = {
     'learned_no_mmd': LearnedMethod(mmd=False),
 }
 METHODS = (*BASELINES, *LEARNED_METHODS)
+BASELINE_OVERRIDES = {PolicyName.FISHERRF.value: ('skeleton:information_gain:=true',)}
 
 
 def method_overrides(method: str, checkpoints: Path) -> tuple[str, ...]:
     """The settings that make ``method``: its policy and, for a learned one, its model file and skeleton."""
     if method not in LEARNED_METHODS:
-        return (f'policy:policy:={method}',)
+        return (f'policy:policy:={method}', *BASELINE_OVERRIDES.get(method, ()))
     model = (Path(checkpoints) / f'{method}.pt').absolute()
     return (f'policy:policy:={LEARNED}', f'policy:checkpoint:={model}', *LEARNED_METHODS[method].overrides)
 

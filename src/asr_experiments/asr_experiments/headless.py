@@ -36,6 +36,7 @@ from asr_policy.choice import Policy
 from asr_policy.loop import Action, Ask, End, Move, PolicyLoop, Record, policy_of
 from asr_policy.params import PARAMS as POLICY_PARAMS
 from asr_policy.params import loop_config
+from asr_policy.policies import check_information_gain
 from asr_sim_bridge.bridge_core import BridgeCore, Output
 from asr_sim_bridge.params import PARAMS as BRIDGE_PARAMS
 from asr_sim_bridge.params import bridge_config, frames_config
@@ -72,9 +73,12 @@ def episode_policy(settings: Settings) -> Policy:
 
     A bad name, a missing or unusable model file (ConfigError, CheckpointError) or a model trained
     on another graph kind than the skeleton's ``graph_kind`` (GraphKindError) is refused here, in
-    one sentence, before a bag or a scene exists.
+    one sentence, before a bag or a scene exists; so is the fisherrf policy when the skeleton does not ask
+    for the information gain it scores by.
     """
-    return policy_of(loop_config(settings.policy)._replace(graph_kind=settings.skeleton['graph_kind']))
+    policy = policy_of(loop_config(settings.policy)._replace(graph_kind=settings.skeleton['graph_kind']))
+    check_information_gain(policy, carried=settings.skeleton['information_gain'])
+    return policy
 
 
 class Timings(NamedTuple):

@@ -16,6 +16,7 @@ from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
 from asr_experiments.coverage import Coverage, frames_coverage
 from asr_experiments.episode_bag import EpisodeBag, NoBag
+from asr_experiments.evaluation import BASELINE_OVERRIDES
 from asr_experiments.headless import EpisodeSummary, Settings, episode_policy, load_settings, run_episode
 from asr_experiments.settings import add_setting_arguments, with_setting_words
 from asr_sim_bridge.scene_arguments import add_scene_arguments, mesh_overrides
@@ -28,8 +29,9 @@ def _parser() -> argparse.ArgumentParser:
                'asr_headless --scene two_room --profile reduced --param mapping:iterations:=3 --output bags/two_room')
     add_scene_arguments(parser, default=None, scene_help='built-in scene or mesh file (sim_bridge:scene)')
     parser.add_argument('--seed', type=int, help='scene seed (sim_bridge:seed)')
-    parser.add_argument('--policy', help='activegs, nearest_frontier, random or learned (policy:policy; learned '
-                                         'needs policy:checkpoint)')
+    parser.add_argument('--policy', help='activegs, fisherrf, nearest_frontier, random or learned (policy:policy; '
+                                         'learned runs the shipped model unless policy:checkpoint names another; '
+                                         'fisherrf sets skeleton:information_gain)')
     parser.add_argument('--policy-seed', type=int, help="seed of the policy's random choices (policy:seed)")
     parser.add_argument('--budget', type=int, help='frame budget (sim_bridge:frame_budget)')
     add_setting_arguments(parser)
@@ -46,7 +48,8 @@ def overrides_of(args: argparse.Namespace) -> list[str]:
     """The shorthand options as NODE:NAME:=VALUE overrides, before the explicit --param ones."""
     shorthands = [('sim_bridge:scene', args.scene), ('sim_bridge:seed', args.seed), ('policy:policy', args.policy),
                   ('policy:seed', args.policy_seed), ('sim_bridge:frame_budget', args.budget)]
-    return ([f'{name}:={value}' for name, value in shorthands if value is not None] + mesh_overrides(args)
+    implied = list(BASELINE_OVERRIDES.get(args.policy, ()))  # what the policy needs of the other nodes
+    return ([f'{name}:={value}' for name, value in shorthands if value is not None] + implied + mesh_overrides(args)
             + list(args.param))
 
 

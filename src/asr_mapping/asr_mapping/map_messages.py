@@ -60,6 +60,7 @@ def fill_scores(response: ScoreViewpoints.Response, scores: ViewScores, *, pixel
     response.confidence_sum = scores.confidence_sum.astype(np.float32).tolist()
     response.opacity_sum = scores.opacity_sum.astype(np.float32).tolist()
     response.exploitation = scores.exploitation.astype(np.float32).tolist()
+    response.information_gain = np.asarray(scores.information_gain, np.float32).tolist()
     response.roi_ids = np.concatenate([np.zeros(0, np.uint32), *scores.roi_ids]).astype(np.uint32).tolist()
     response.roi_offsets = np.cumsum([0] + [len(ids) for ids in scores.roi_ids]).astype(np.uint32).tolist()
     response.image_pixels = pixels

@@ -14,11 +14,13 @@ import torch
 
 from asr_common.geometry import Intrinsics, Pose
 from asr_mapping.clouds import MapClouds, map_clouds
+from asr_mapping.fisher import FisherConfig
+from asr_mapping.fisher import information_gain as fisher_information_gain
 from asr_mapping.frames import Frame
 from asr_mapping.ply import write_ply
 from asr_mapping.rois import Rois
 from asr_mapping.scoring import ScoringConfig, ViewScores, score_viewpoints
-from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_mapping.surfel_map import MapConfig, SurfelMap, training_camera
 from asr_mapping.voxels import VoxelMap
 
 
@@ -28,6 +30,7 @@ class MapperConfig(NamedTuple):
     scoring: ScoringConfig = ScoringConfig()
     device: str = 'auto'  # auto: CUDA when present
     roi_max_views: int = 5  # a low-confidence ROI that this many frames observed is retired
+    fisher: FisherConfig = FisherConfig()  # FisherRF's information gain, when a score asks for it
 
 
 def torch_device(name: str) -> str:
@@ -60,12 +63,26 @@ class Mapper:
         self.rois = maps.rois
         return maps
 
-    def score(self, poses: list[Pose]) -> ViewScores:
-        """Scores of candidate poses against the map (call ``clouds`` first, and integrate a frame)."""
+    def score(self, poses: list[Pose], *, information_gain: bool = False) -> ViewScores:
+        """Scores of candidate poses against the map (call ``clouds`` first, and integrate a frame); with
+        ``information_gain`` also FisherRF's, against the keyframes, seeded by the frame count."""
         if self.camera is None:
             raise ValueError('the map holds no frame yet')
-        return score_viewpoints(self.voxels, self.surfels.surfels(), self.rois, poses, intrinsics=self.camera,
-                                config=self.config.scoring)
+        surfels = self.surfels.surfels()
+        scores = score_viewpoints(self.voxels, surfels, self.rois, poses, intrinsics=self.camera,
+                                  config=self.config.scoring)
+        if not information_gain:
+            return scores
+        scoring = self.config.scoring
+        size, dtype = (scoring.width, scoring.height), surfels.means.dtype
+        cameras = [(p.rotation, p.position) for p in poses] + [(k.camera.rotation, k.camera.position)
+                                                               for k in self.surfels.keyframes]
+        at_scoring = [training_camera(self.camera, size, rotation, position, dtype=dtype, device=self.device)
+                      for rotation, position in cameras]
+        candidates, training = at_scoring[:len(poses)], at_scoring[len(poses):]
+        gains = fisher_information_gain(surfels, candidates, training, config=self.config.fisher, seed=self.frames,
+                                        backend=scoring.backend)
+        return scores._replace(information_gain=gains)
 
     def save(self, folder: Path) -> list[Path]:
         """map.ply (3DGS layout) and voxels.npz in ``folder``; raises OSError."""

@@ -199,7 +199,7 @@ class MappingCore:
             response.message = f'a candidate pose is invalid: {exc}'
             return response
         start = time.perf_counter()
-        scores = self.mapper.score(poses)
+        scores = self.mapper.score(poses, information_gain=request.information_gain)
         scoring = self.mapper.config.scoring
         return map_messages.fill_scores(response, scores, pixels=scoring.width * scoring.height,
                                         seconds=time.perf_counter() - start)

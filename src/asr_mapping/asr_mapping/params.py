@@ -12,6 +12,7 @@ from typing import Any, NamedTuple, TypeVar
 from asr_common import names
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param
+from asr_mapping.fisher import FisherConfig
 from asr_mapping.mapper import MapperConfig
 from asr_mapping.rasterizer import Backend
 from asr_mapping.scoring import ExplorationTerm, ScoringConfig
@@ -61,6 +62,9 @@ PARAMS = {
     'exploration_term': Param('rays', "how rays into unknown space score: 'rays' (ActiveGS: the share of rays that "
                               "end in unknown space) or 'volume' (the share of their length in unknown space)"),
     'depth_max': Param(4.0, 'depth range of the camera, metres (confidence and scoring)'),
+    'fisher_probes': Param(2, "Rademacher probes per view of FisherRF's information gain (when the skeleton asks)"),
+    'fisher_train_views': Param(16, 'keyframes that stand for all of them in the information the map already holds'),
+    'fisher_damping': Param(0.1, "FisherRF's lambda: the information a Gaussian parameter holds before any view"),
     'rasterizer': Param('auto', "the surfel compositor of training and scoring: 'native' (compiled, CPU only), "
                         "'reference' (PyTorch, any device) or 'auto' (native on the CPU when it is built)"),
 }
@@ -96,8 +100,11 @@ def mapping_config(p: dict[str, Any]) -> MappingConfig:
     scoring = ScoringConfig(width=p['scoring_width'], height=p['scoring_height'], depth_max=p['depth_max'],
                             exploration=_choice(ExplorationTerm, 'exploration_term', p['exploration_term']),
                             backend=backend)
+    fisher = FisherConfig(probes=p['fisher_probes'], train_views=p['fisher_train_views'], damping=p['fisher_damping'])
+    if min(fisher.probes, fisher.train_views) < 1 or not fisher.damping > 0:
+        raise ConfigError('fisher_probes and fisher_train_views must be at least 1 and fisher_damping positive.')
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
-                          roi_max_views=p['roi_max_views'])
+                          roi_max_views=p['roi_max_views'], fisher=fisher)
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],
                          sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'],
                          keyframe_step=p['keyframe_step'])

@@ -66,6 +66,7 @@ class ViewScores(NamedTuple):
     opacity_sum: np.ndarray  # (C,) rendered opacity summed over pixels
     exploitation: np.ndarray  # (C,) mean of (1 - confidence) x depth / d_max
     roi_ids: list[np.ndarray]  # per candidate, ids (rows of the Rois) of the ROIs it sees
+    information_gain: np.ndarray = np.zeros(0)  # (C,) FisherRF's, when asked (asr_mapping.fisher), else empty
 
 
 class _Grid(NamedTuple):

@@ -28,6 +28,7 @@ uint32[] candidate_nodes
 geometry_msgs/Pose[] candidate_poses
 float32[] candidate_exploration       # share of the candidate's scoring rays ending in unexplored space
 float32[] candidate_exploitation      # mean (1 - confidence) x depth / d_max over its scoring image
+float32[] candidate_information_gain  # FisherRF's expected information gain (empty unless the skeleton asks for it)
 uint32 robot_node                     # index of the robot's node
 
 bool partial                          # true when the graph is empty or incomplete

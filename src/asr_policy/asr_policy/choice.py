@@ -23,6 +23,7 @@ class Observation(NamedTuple):
     robot_node: int
     bev: np.ndarray | None = None  # (C, H, W) bird's-eye view of the same step, when it came with the graph
     types: np.ndarray | None = None  # (N,) NodeType of each node, for policies that tell node kinds apart
+    information_gain: np.ndarray | None = None  # (K,) FisherRF's, when the skeleton asked the scoring for it
 
 
 class Choice(NamedTuple):

@@ -86,7 +86,8 @@ def graph_observation(graph: TopoGraph, bev: np.ndarray | None = None) -> Observ
     seen = observation(positions=[(p.x, p.y, p.z) for p in graph.node_positions], features=graph.node_features,
                        edges=edges, lengths=graph.edge_lengths, candidate_nodes=graph.candidate_nodes,
                        exploration=graph.candidate_exploration, exploitation=graph.candidate_exploitation,
-                       robot_node=graph.robot_node, types=graph.node_types)
+                       robot_node=graph.robot_node, types=graph.node_types,
+                       information_gain=getattr(graph, 'candidate_information_gain', ()))  # none in older bags
     return seen._replace(bev=bev)
 
 

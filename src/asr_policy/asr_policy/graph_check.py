@@ -40,6 +40,8 @@ def _lengths(graph: TopoGraph) -> None:
         raise GraphError(f'its edge sources, targets and lengths differ in number ({sorted(edges)})')
     candidates = {len(graph.candidate_nodes), len(graph.candidate_poses), len(graph.candidate_exploration),
                   len(graph.candidate_exploitation)}
+    if len(graph.candidate_information_gain) not in (0, len(graph.candidate_nodes)):
+        candidates.add(len(graph.candidate_information_gain))
     if len(candidates) > 1:
         raise GraphError(f'its candidate nodes, poses and scores differ in number ({sorted(candidates)})')
 
@@ -60,7 +62,8 @@ def check_graph(graph: TopoGraph) -> None:
         raise GraphError('its edge lengths are negative')
     _indices('candidate nodes', graph.candidate_nodes, nodes)
     _indices('robot node', [graph.robot_node], nodes)
-    _finite('candidate scores', [*graph.candidate_exploration, *graph.candidate_exploitation])
+    _finite('candidate scores', [*graph.candidate_exploration, *graph.candidate_exploitation,
+                                 *graph.candidate_information_gain])
     poses = [(p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z,
               p.orientation.w) for p in graph.candidate_poses]
     _finite('candidate poses', poses)

@@ -30,7 +30,7 @@ from asr_policy import avoidance, decision
 from asr_policy.choice import Policy
 from asr_policy.graph_check import GraphError, check_graph
 from asr_policy.params import LoopConfig
-from asr_policy.policies import check_graph_kind, make_policy
+from asr_policy.policies import check_graph_kind, check_information_gain, make_policy
 
 MAX_RETREATS = 3  # retreats in a row without a decision before a cornered episode ends
 
@@ -185,7 +185,7 @@ class PolicyLoop:
         """Decide on the graph of the pending request (others are stale and ignored); ``bev`` as decision.bev_array.
 
         GraphKindError (a ConfigError: the node stops with exit code 2) for a graph of another kind than the one
-        a learned policy was trained on.
+        a learned policy was trained on, or without the information gain the fisherrf policy scores by.
         """
         if self.waiting is not Waiting.GRAPH or graph.step_id != self.step:
             return []
@@ -197,6 +197,8 @@ class PolicyLoop:
         except GraphError as exc:
             return [logs.error(f'Step {self.step}: dropped a malformed graph: {exc}')]
         check_graph_kind(self.policy, graph.graph_kind)  # a skeleton whose graph_kind differs from the policy's
+        check_information_gain(self.policy, carried=len(graph.candidate_information_gain) > 0
+                               or not graph.candidate_nodes)
         started = self._clock()
         chosen = decision.decide(graph, self.pose, policy=self.policy, rng=self.rng, blocked=self._blocked,
                                  completion_share=self.config.completion_share, bev=bev,

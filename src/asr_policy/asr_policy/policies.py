@@ -7,6 +7,10 @@
   utility is 0. No ground truth enters: the terms come from the mapping node's scoring.
   With ``path_term`` RATE the score is the utility per frame the trip spends instead,
   U / (1 + L / step): the robot takes a frame every ``step`` metres and one at the goal.
+- ``fisherrf``: FisherRF's view selection in the same loop and candidate set: U the candidate's expected
+  information gain about the Gaussian map's parameters (the mapping node's ``asr_mapping.fisher``,
+  asked for with the skeleton's ``information_gain``), traded against the path as the expert's
+  ``path_term`` does; space without Gaussians yet is worth nothing to it, as to FisherRF.
 - ``nearest_frontier``: the reachable candidate that sees frontier voxels and is
   nearest along the graph (any nearest one when none sees a frontier).
 - ``random``: a reachable candidate, uniformly.
@@ -56,7 +60,7 @@ class ActiveGsPolicy:
         scores = np.full(len(lengths), -np.inf)
         if not reachable.any():
             return Choice(-1, -1, float('nan'), scores)
-        utility = EXPLORATION_WEIGHT * np.asarray(observation.exploration) + np.asarray(observation.exploitation)
+        utility = self.utility(observation)
         if not (utility[reachable] > 0).any():
             scores[reachable] = 0.0
             scores[rng.choice(np.flatnonzero(reachable))] = 1.0
@@ -68,6 +72,21 @@ class ActiveGsPolicy:
             total_u, total_l = utility[reachable].sum(), lengths[reachable].sum()
             scores[reachable] = utility[reachable] / total_u - PATH_WEIGHT * lengths[reachable] / max(total_l, 1e-9)
         return pick(observation, scores, lengths)
+
+    def utility(self, observation: Observation) -> np.ndarray:
+        """ActiveGS's utility U of each candidate."""
+        return EXPLORATION_WEIGHT * np.asarray(observation.exploration) + np.asarray(observation.exploitation)
+
+
+class FisherRfPolicy(ActiveGsPolicy):
+    """FisherRF's expected information gain as the utility, with the expert's path-length trade-off."""
+
+    name = 'fisherrf'
+    needs_information_gain = True
+
+    def utility(self, observation: Observation) -> np.ndarray:
+        gain = observation.information_gain
+        return np.zeros(len(observation.candidate_nodes)) if gain is None else np.asarray(gain, float)
 
 
 class NearestFrontierPolicy:
@@ -103,6 +122,7 @@ class WithExplorationNoise:
         self.name = policy.name
         self.graph_kind: str | None = getattr(policy, 'graph_kind', None)
         self.source: str = getattr(policy, 'source', policy.name)
+        self.needs_information_gain: bool = getattr(policy, 'needs_information_gain', False)
 
     def choose(self, observation: Observation, *, rng: np.random.Generator) -> Choice:
         choice = self.inner.choose(observation, rng=rng)
@@ -115,6 +135,7 @@ class PolicyName(Enum):
     """The policies that need nothing but the graph (the learned one, LEARNED, a model file too)."""
 
     ACTIVEGS = 'activegs'
+    FISHERRF = 'fisherrf'
     NEAREST_FRONTIER = 'nearest_frontier'
     RANDOM = 'random'
 
@@ -131,7 +152,7 @@ def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device
                 path_term: str = PathTerm.SUM.value, step: float = 0.3) -> Policy:
     """The policy of that name, with exploration noise ``epsilon`` if positive; ConfigError names the choices.
 
-    ``path_term`` (sum or rate) and ``step`` (metres per frame on the way): the expert's.
+    ``path_term`` (sum or rate) and ``step`` (metres per frame on the way): the expert's, and fisherrf's.
     ``learned`` loads its network from the model file ``checkpoint`` onto ``device`` (cpu, cuda or auto) now,
     so that a missing or unusable file is refused where the policy is made (ConfigError, CheckpointError).
     """
@@ -143,10 +164,11 @@ def make_policy(name: str, *, epsilon: float = 0.0, checkpoint: str = '', device
         from asr_policy.learned.inference import LearnedPolicy  # noqa: PLC0415 - torch only for this policy
 
         policy: Policy = LearnedPolicy.load(checkpoint, device=device)
-    elif name == PolicyName.ACTIVEGS.value:
+    elif name in (PolicyName.ACTIVEGS.value, PolicyName.FISHERRF.value):
         if path_term not in {t.value for t in PathTerm}:
             raise ConfigError(f"Unknown path term '{path_term}'; choose one of {', '.join(t.value for t in PathTerm)}.")
-        policy = ActiveGsPolicy(path_term=PathTerm(path_term), step=step)
+        kind = ActiveGsPolicy if name == PolicyName.ACTIVEGS.value else FisherRfPolicy
+        policy = kind(path_term=PathTerm(path_term), step=step)
     else:
         others = {PolicyName.NEAREST_FRONTIER: NearestFrontierPolicy, PolicyName.RANDOM: RandomPolicy}
         policy = others[PolicyName(name)]()
@@ -162,3 +184,11 @@ def check_graph_kind(policy: Policy, kind: str) -> None:
     raise GraphKindError(f"The model '{source}' was trained on {trained} graphs, but the skeleton makes {kind} "
                          f"graphs; set skeleton:graph_kind:={trained} (and the policy node's graph_kind) or give a "
                          f'model trained on {kind} graphs.')
+
+
+def check_information_gain(policy: Policy, *, carried: bool) -> None:
+    """GraphKindError when ``policy`` scores by FisherRF's information gain and the graphs do not carry it."""
+    if carried or not getattr(policy, 'needs_information_gain', False):
+        return
+    raise GraphKindError(f"The {policy.name} policy scores candidates by FisherRF's information gain, but the "
+                         "skeleton's graphs carry none; set skeleton:information_gain:=true.")

@@ -9,7 +9,16 @@ import pytest
 
 from asr_policy.choice import Observation
 from asr_policy.paths import path_to, reach_from
-from asr_policy.policies import ActiveGsPolicy, NearestFrontierPolicy, PathTerm, RandomPolicy, make_policy
+from asr_policy.policies import (
+    ActiveGsPolicy,
+    FisherRfPolicy,
+    GraphKindError,
+    NearestFrontierPolicy,
+    PathTerm,
+    RandomPolicy,
+    check_information_gain,
+    make_policy,
+)
 from asr_policy.rewards import reward
 
 
@@ -115,3 +124,24 @@ def test_a_bad_policy_parameter_stops_the_node_with_one_sentence(bad: str, sente
                           check=False)
     fatal = [line for line in (node.stdout + node.stderr).splitlines() if 'FATAL' in line]
     assert node.returncode == 2 and len(fatal) == 1 and sentence in fatal[0], node.stderr
+
+
+def test_fisherrf_trades_the_information_gain_against_path_length_as_the_expert_does() -> None:
+    observation = line_graph([0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [1, 0, 0])._replace(
+        information_gain=np.array([10.0, 45.0, 45.0]))
+    choice = FisherRfPolicy().choose(observation, rng=np.random.default_rng(0))
+    lengths = np.array([2.0, 3.0, 4.0])
+    expected = observation.information_gain / 100.0 - 0.5 * lengths / lengths.sum()
+    assert choice.scores == pytest.approx(expected)
+    assert choice.candidate == 1  # the nearer of two equal gains (the expert: candidate 0, which sees unknown space)
+    cut = line_graph([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0, 0, 0], cut=True)._replace(
+        information_gain=np.array([1.0, 1.0, 99.0]))
+    assert FisherRfPolicy().choose(cut, rng=np.random.default_rng(0)).candidate in (0, 1)  # 6 is unreachable
+
+
+def test_fisherrf_refuses_graphs_without_the_information_gain_in_one_sentence() -> None:
+    policy = make_policy('fisherrf', epsilon=0.2)  # the exploration noise keeps what the policy needs
+    check_information_gain(policy, carried=True)
+    check_information_gain(make_policy('activegs'), carried=False)
+    with pytest.raises(GraphKindError, match='set skeleton:information_gain:=true'):
+        check_information_gain(policy, carried=False)

@@ -30,6 +30,7 @@ class CandidateScores(NamedTuple):
     pixels: int  # pixels of the scoring image
     unexplored_share: np.ndarray | None = None  # ActiveGS's exploration term, per candidate
     exploitation: np.ndarray | None = None  # ActiveGS's exploitation term, per candidate
+    information_gain: np.ndarray | None = None  # FisherRF's, per candidate, when the scoring was asked for it
 
 
 def node_features(positions: np.ndarray, types: np.ndarray, directions: np.ndarray, *,

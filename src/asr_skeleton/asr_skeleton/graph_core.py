@@ -164,8 +164,9 @@ class SkeletonCore:
         planning = with_surfaces(view, gaussians.means, gaussians.opacities,
                                  count=self.config.topology.surface_gaussians)
         prepared = prepare(planning, robot, config=self.config.topology, rng=self.rng)
-        scoring = ScoreViewpoints.Request(candidate_poses=[pose_msg(c) for c in prepared.candidates],
-                                          frames_required=request.frames_required) if prepared.candidates else None
+        scoring = None if not prepared.candidates else ScoreViewpoints.Request(
+            candidate_poses=[pose_msg(c) for c in prepared.candidates], frames_required=request.frames_required,
+            information_gain=self.config.information_gain)
         return Begun(request, view, prepared, scoring, planning, gaussians, problems)
 
     def finish(self, begun: Begun, answer: ScoreViewpoints.Response | None, *, header: Header, failure: str = '',

@@ -98,12 +98,15 @@ def scores_from_answer(answer: ScoreViewpoints.Response, count: int) -> tuple[Ca
     ids = np.asarray(answer.roi_ids, dtype=np.int64)
     sizes = {len(answer.visible_frontiers), len(answer.confidence_sum), len(answer.opacity_sum),
              len(answer.unexplored_share), len(answer.exploitation)}
+    if len(answer.information_gain) not in (0, count):
+        sizes.add(len(answer.information_gain))
     if sizes != {count} or len(offsets) != count + 1 or offsets[-1] != len(ids) or np.any(np.diff(offsets) < 0):
         raise ValueError(f'the scoring answer does not fit the {count} candidates')
     roi_sets = [ids[offsets[k]:offsets[k + 1]] for k in range(count)]
     scores = CandidateScores(np.asarray(answer.visible_frontiers), np.asarray(answer.confidence_sum),
                              np.asarray(answer.opacity_sum), max(answer.image_pixels, 1),
-                             np.asarray(answer.unexplored_share), np.asarray(answer.exploitation))
+                             np.asarray(answer.unexplored_share), np.asarray(answer.exploitation),
+                             np.asarray(answer.information_gain) if len(answer.information_gain) else None)
     return scores, roi_sets
 
 
@@ -136,6 +139,7 @@ def graph_msg(topology: Topology, *, header: Header, episode_id: str, step_id: i
         candidate_poses=[pose_msg(p) for p in topology.candidate_poses],
         candidate_exploration=np.asarray(topology.candidate_exploration, np.float32).tolist(),
         candidate_exploitation=np.asarray(topology.candidate_exploitation, np.float32).tolist(),
+        candidate_information_gain=np.asarray(topology.candidate_information_gain, np.float32).tolist(),
         robot_node=int(topology.robot_node),
         partial=topology.partial, status=topology.status)
 

@@ -38,6 +38,8 @@ PARAMS = {
     'min_for_merging': Param(10, 'no merging below this many candidates'),
     'bev_size': Param(128, 'BEV image width and height, pixels'),
     'scoring_timeout': Param(30.0, 'seconds to wait for the scoring service'),
+    'information_gain': Param(False, "ask the scoring for FisherRF's expected information gain too (the fisherrf "
+                                     'policy needs it; it costs backward passes of the rasteriser)'),
     'map_timeout': Param(120.0, 'seconds a request may wait for the map to hold its frames'),
     'sync_timeout': Param(10.0, 'seconds a map update waits for its clouds (any arrival order) before it is left out'),
     'threads': Param(1, 'torch, OpenMP and BLAS threads (the skeleton is light next to the mapping)'),
@@ -65,6 +67,7 @@ class SkeletonConfig(NamedTuple):
     bev_size: int
     sync_timeout: float
     seed: int
+    information_gain: bool = False
 
 
 def topology_config(p: dict[str, Any]) -> TopologyConfig:
@@ -86,4 +89,5 @@ def topology_config(p: dict[str, Any]) -> TopologyConfig:
 def skeleton_config(p: dict[str, Any]) -> SkeletonConfig:
     """The core's configuration from the node's parameter values."""
     return SkeletonConfig(topology=topology_config(p), graph_kind=p['graph_kind'], resolution=p['resolution'],
-                          bev_size=p['bev_size'], sync_timeout=p['sync_timeout'], seed=p['seed'])
+                          bev_size=p['bev_size'], sync_timeout=p['sync_timeout'], seed=p['seed'],
+                          information_gain=p['information_gain'])

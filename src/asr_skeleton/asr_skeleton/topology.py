@@ -116,6 +116,7 @@ class Topology(NamedTuple):
     candidate_rois: list[np.ndarray]  # visible ROI ids of each kept candidate
     candidate_exploration: np.ndarray  # share of each kept candidate's rays ending in unexplored space
     candidate_exploitation: np.ndarray  # ActiveGS's exploitation term of each kept candidate
+    candidate_information_gain: np.ndarray  # FisherRF's term of each kept candidate (empty when not asked for)
     robot_node: int
     partial: bool
     status: str  # why it is partial
@@ -204,12 +205,14 @@ def known_bounds(view: MapView) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scores_of(scores: CandidateScores | None, kept: list[int]) -> CandidateScores:
-    """The scores of the ``kept`` candidates (zeros for terms the scorer did not give)."""
+    """The scores of the ``kept`` candidates (zeros for ActiveGS's terms the scorer did not give, no information
+    gain unless it gave one)."""
     if scores is None:
-        return CandidateScores(np.zeros(0), np.zeros(0), np.zeros(0), 1, np.zeros(0), np.zeros(0))
+        return CandidateScores(np.zeros(0), np.zeros(0), np.zeros(0), 1, np.zeros(0), np.zeros(0), np.zeros(0))
     count = len(scores.visible_frontiers)
     terms = [np.zeros(count) if t is None else np.asarray(t) for t in (scores.unexplored_share, scores.exploitation)]
-    return CandidateScores(*(np.asarray(v)[kept] for v in scores[:3]), scores.pixels, *(t[kept] for t in terms))
+    gain = np.zeros(0) if scores.information_gain is None else np.asarray(scores.information_gain)[kept]
+    return CandidateScores(*(np.asarray(v)[kept] for v in scores[:3]), scores.pixels, *(t[kept] for t in terms), gain)
 
 
 def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, roi_sets: list[np.ndarray] | None, *,
@@ -264,5 +267,6 @@ def finish(prepared: Prepared, view: MapView, scores: CandidateScores | None, ro
         candidate_poses=[prepared.candidates[k] for k in reachable],
         candidate_rois=[roi_sets[k] for k in reachable] if roi_sets else [],
         candidate_exploration=picked.unexplored_share, candidate_exploitation=picked.exploitation,
+        candidate_information_gain=picked.information_gain,
         robot_node=robot_node, partial=bool(problems), status='; '.join(problems),
         graph_seconds=prepared.graph_seconds, candidate_seconds=prepared.sampling_seconds + time.perf_counter() - start)
