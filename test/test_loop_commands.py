@@ -57,6 +57,27 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
     assert (tmp_path / 'r.png').read_bytes()[:4] == b'\x89PNG'
 
 
+def dataset_arrays(bags: Path, output: Path) -> dict[str, np.ndarray]:
+    result = run('asr_dataset', str(bags), '--output', str(output), '--no-progress')
+    assert result.returncode == 0, result.stderr
+    with np.load(output, allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
+@pytest.mark.slow
+def test_a_dataset_only_collection_keeps_what_the_dataset_reads_and_gives_the_same_dataset(
+        collection: Path, tmp_path: Path) -> None:
+    lean = tmp_path / 'lean'
+    result = run(*COLLECTION, '--dataset-only', '--output', str(lean))
+    assert result.returncode == 0, result.stderr[-3000:]
+    for bag in ('episode_00000', 'episode_00001'):
+        assert set(read_bag(lean / bag)) == {'/graph', '/bev', '/decision_record', '/episode_status'}
+        size = sum(f.stat().st_size for f in (lean / bag).iterdir())
+        assert size < 0.5 * sum(f.stat().st_size for f in (collection / bag).iterdir())
+    full, kept = dataset_arrays(collection, tmp_path / 'full.npz'), dataset_arrays(lean, tmp_path / 'lean.npz')
+    assert full.keys() == kept.keys() and all(np.array_equal(full[k], kept[k]) for k in full)
+
+
 @pytest.mark.parametrize(('argv', 'phrase'), [
     (['asr_headless', '--param', 'mapping:no_such:=1', '--no-bag'], "has no parameter 'no_such'"),
     (['asr_headless', '--policy', 'greedy', '--no-bag'], "Unknown policy 'greedy'"),
@@ -72,6 +93,7 @@ def test_collection_writes_one_bag_per_training_episode_and_reports_them(collect
     (['asr_collect', '--episodes', '1', '--ray-address', 'auto', '--output', 'x'], '--ray-address is for --engine ray'),
     (['asr_evaluate', '--engine', 'ray', '--ray-address', 'auto', '--jobs', '2'], 'leave out --jobs with'),
     (['asr_collect', '--episodes', '1', '--over-dds', '--engine', 'ray', '--output', 'x'], 'neither --engine ray'),
+    (['asr_collect', '--episodes', '1', '--over-dds', '--dataset-only', '--output', 'x'], 'leave out one of the two'),
     (['asr_evaluate', '--resume'], '--resume goes on with the evaluation in --output'),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])

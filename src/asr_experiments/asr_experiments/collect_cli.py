@@ -1,6 +1,7 @@
 """asr_collect: offline-RL data, N episodes of the expert with a little exploration noise on training scenes,
 one bag each: in headless worker processes, as Ray tasks on a cluster (--engine ray), or over DDS in one
-long-lived node graph (--over-dds). An interrupted collection goes on with --resume."""
+long-lived node graph (--over-dds). An interrupted collection goes on with --resume. With --dataset-only a bag
+holds only the topics the training dataset reads, so that hundreds of episodes fit the disk."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from typing import NamedTuple
 
 from asr_common import names
 from asr_common.bag.reading import read_topic
+from asr_common.bag.topics import EPISODE_TOPICS, TopicSpec, parse_topic_specs
 from asr_common.bag.writer import check_new_bag_folder
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError, EpisodesFailed
@@ -24,6 +26,8 @@ from asr_experiments.over_dds import DdsEpisode, DdsOutcome, run_over_dds
 from asr_experiments.progress import EpisodeBar, ProgressLog
 from asr_experiments.settings import add_setting_arguments, with_setting_words
 from asr_experiments.workers import add_worker_arguments, engine_place, gpus_of, jobs_of, threads_of
+from asr_policy.learned.dataset import STATUS_TOPIC
+from asr_policy.learned.dataset import TOPICS as DATASET_TOPICS
 from asr_sim_bridge.scene_arguments import add_scene_arguments, check_scene, mesh_overrides
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, seed_for
 
@@ -41,6 +45,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--policy', default='activegs', help='the expert (default activegs)')
     parser.add_argument('--epsilon', type=float, default=0.1, help='exploration noise: share of random decisions')
     parser.add_argument('--budget', type=int, help="frame budget (default: the bridge's frame_budget, 200)")
+    parser.add_argument('--dataset-only', action='store_true',
+                        help='record only what asr_dataset reads (graph, bev, decision_record, episode_status): bags '
+                             'for training, not for replay or reports (not with --over-dds)')
     add_setting_arguments(parser)
     parser.add_argument('--output', type=Path, required=True, help='folder that receives one bag per episode')
     add_worker_arguments(parser, over_dds_help='run the episodes over DDS in one launch of explore.launch.yaml, the '
@@ -56,18 +63,25 @@ class Episode(NamedTuple):
     scene: str
     seed: int
     overrides: tuple[str, ...]
+    topics: tuple[TopicSpec, ...] = ()  # what the bag records (empty: every topic of the node set)
+
+
+def dataset_topics() -> tuple[TopicSpec, ...]:
+    """The recorder's entries of the topics the training dataset reads."""
+    wanted = {name.lstrip('/') for name in (*DATASET_TOPICS, STATUS_TOPIC)}
+    return tuple(spec for spec in parse_topic_specs(list(EPISODE_TOPICS)) if spec.name.lstrip('/') in wanted)
 
 
 def episodes_of(args: argparse.Namespace) -> list[Episode]:
     """Episode k on training scene ``first + k`` of the family, with that seed for the policy and the sampling."""
-    out = []
+    out, topics = [], dataset_topics() if args.dataset_only else ()
     for k in range(args.episodes):
         name, seed = f'episode_{args.first + k:05d}', seed_for(SeedFamily.TRAIN, args.first + k)
         overrides = [f'sim_bridge:scene:={args.scene}', f'sim_bridge:seed:={seed}', f'policy:policy:={args.policy}',
                      f'policy:epsilon:={args.epsilon}', f'policy:seed:={seed}', f'skeleton:seed:={seed}',
                      f'sim_bridge:episode_id:={name}']
         overrides += [f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []
-        out.append(Episode(args.output / name, args.scene, seed, (*overrides, *args.param)))
+        out.append(Episode(args.output / name, args.scene, seed, (*overrides, *args.param), topics))
     return out
 
 
@@ -79,7 +93,7 @@ def partial_folder(episode: Episode) -> Path:
 def record_episode(episode: Episode, folder: Path) -> dict:
     """Run one episode into a new bag in ``folder``; its line of the index."""
     shutil.rmtree(folder, ignore_errors=True)  # an earlier try's, cut short
-    bag = EpisodeBag(folder)
+    bag = EpisodeBag(folder, topics=list(episode.topics) or None)
     try:
         summary = run_episode(load_settings(episode.overrides), sink=bag)
     finally:
@@ -183,6 +197,9 @@ def collect(args: argparse.Namespace) -> None:
     jobs = jobs_of(args)
     if args.episodes < 1 or not 0.0 <= args.epsilon <= 1.0:
         raise ConfigError('--episodes must be at least 1 and --epsilon within [0, 1].')
+    if args.dataset_only and args.over_dds:
+        raise ConfigError('--dataset-only records in the headless workers; over DDS the recorder records every topic, '
+                          'so leave out one of the two.')
     check_scene(args.scene)
     args.param = mesh_overrides(args) + args.param
     work = episodes_of(args)
