@@ -45,7 +45,8 @@ def test_info_prints_each_topics_count_rate_and_span() -> None:
     for topic, times in stamps.items():
         count, rate, _, first, _, last, _, msgtype = rows[topic][1:]
         assert int(count) == len(times)
-        assert float(rate) == pytest.approx((len(times) - 1) / ((max(times) - min(times)) / 1e9), abs=0.006)
+        span = (max(times) - min(times)) / 1e9
+        assert float(rate) == pytest.approx((len(times) - 1) / span if span else 0.0, abs=0.006)  # one message: 0 Hz
         assert float(first) == pytest.approx((min(times) - start) / 1e9, abs=0.006)
         assert float(last) == pytest.approx((max(times) - start) / 1e9, abs=0.006)
         assert '/msg/' in msgtype

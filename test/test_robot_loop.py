@@ -68,6 +68,9 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     status = got['/episode_status']
     done = next(s for s in status if s.done)
     assert done.frames_used == BUDGET and done.motions >= 1
+    # stamped in the sensors' clock, which the mapping compares with its frames' to place the episode's start
+    odom_stamps = [stamp(o) for o in got['/odom']]
+    assert all(stamp(s) <= max(odom_stamps) for s in status) and stamp(done) >= min(odom_stamps)
     assert len(got['/goal_pose']) == done.motions and got['/decision_record']
     assert 'frame budget of 6 frames is spent' in launch.stdout
     # each reached goal was over once its keyframe was in the map, so the policy saw every goal take a frame

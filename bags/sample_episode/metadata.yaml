@@ -3,20 +3,20 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 29981914614
+    nanoseconds: 33172700045
   files:
   - duration:
-      nanoseconds: 29981914614
-    message_count: 996
+      nanoseconds: 33172700045
+    message_count: 998
     path: sample_episode.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797570645303395814
-  message_count: 996
+      nanoseconds_since_epoch: 1798085018571880661
+  message_count: 998
   relative_file_paths:
   - sample_episode.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797570645303395814
+    nanoseconds_since_epoch: 1798085018571880661
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 21
@@ -111,6 +111,167 @@ rosbag2_bagfile_information:
       type: asr_msgs/msg/DecisionRecord
       type_description_hash: 
         RIHS01_c906333aacbbbc0e7c13b9d5dca19f66a6b03bfb8eee0f99ebbeda77ff686a92
+  - message_count: 1
+    topic_metadata:
+      name: /episode_result
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/EpisodeResult
+      type_description_hash: 
+        RIHS01_35d8dcebd2199170fe9a43237f2188022e00f63d1a353db8051006e328b06582
+  - message_count: 61
+    topic_metadata:
+      name: /map_updated
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/MapUpdated
+      type_description_hash: 
+        RIHS01_b0072994de39af9ae363e38241544905de0268f4e13caae3d96f0e08abe8a3cd
+  - message_count: 61
+    topic_metadata:
+      name: /occupancy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /free_space
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /frontiers
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /rois
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 7
+    topic_metadata:
+      name: /gaussians
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   - message_count: 21
     topic_metadata:
       name: /graph
@@ -133,7 +294,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: asr_msgs/msg/TopoGraph
       type_description_hash: 
-        RIHS01_97074503c53ced5c24e02c5ac286341f8d403404883f1af89920d3f913720f73
+        RIHS01_456760c74070d8ab8bbb86c6b8fceebfeac78ab1a30830891e101b2a9fdb7c83
   - message_count: 21
     topic_metadata:
       name: /bev
@@ -387,142 +548,4 @@ rosbag2_bagfile_information:
       type: asr_msgs/msg/EpisodeStatus
       type_description_hash: 
         RIHS01_1e664492aff87321f15724d9ad000212fa290b010b4e9bbfc3a79dccde2001e9
-  - message_count: 61
-    topic_metadata:
-      name: /map_updated
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: asr_msgs/msg/MapUpdated
-      type_description_hash: 
-        RIHS01_b0072994de39af9ae363e38241544905de0268f4e13caae3d96f0e08abe8a3cd
-  - message_count: 60
-    topic_metadata:
-      name: /occupancy
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 60
-    topic_metadata:
-      name: /free_space
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 60
-    topic_metadata:
-      name: /frontiers
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 60
-    topic_metadata:
-      name: /rois
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 7
-    topic_metadata:
-      name: /gaussians
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   version: 9

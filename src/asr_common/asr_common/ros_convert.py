@@ -15,7 +15,11 @@ _NS = 1_000_000_000
 
 def stamp_at(seconds: float) -> Time:
     """A builtin_interfaces/Time of ``seconds``."""
-    nanoseconds = int(round(seconds * _NS))
+    return time_of_ns(int(round(seconds * _NS)))
+
+
+def time_of_ns(nanoseconds: int) -> Time:
+    """A builtin_interfaces/Time of ``nanoseconds``."""
     return Time(sec=nanoseconds // _NS, nanosec=nanoseconds % _NS)
 
 

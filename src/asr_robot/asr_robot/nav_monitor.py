@@ -171,6 +171,11 @@ class NavMonitor:
         self.message = why
         return f'Motion {self.motions} over: {why}'
 
+    @property
+    def odom_stamp_ns(self) -> int:
+        """The newest odometry's stamp: the robot's sensor clock (0 before any odometry)."""
+        return self._odom_stamp_ns
+
     def status(self, header: Header) -> EpisodeStatus:
         """The status message, as the simulated bridge fills it."""
         return EpisodeStatus(

@@ -5,7 +5,8 @@ Follows the policy's goals (``goal_pose``, which Nav2's navigator takes), Nav2's
 the mapping node's ``map_updated``, and publishes ``episode_status`` whenever it changes: a
 motion is over when Nav2 reports the goal succeeded, aborted or canceled and the mapping has
 integrated the frames up to the last odometry (or ``settle_timeout`` passed), or when the robot
-made no progress for ``stuck_timeout`` seconds; the budget counts the mapping's keyframes.
+made no progress for ``stuck_timeout`` seconds; the budget counts the mapping's keyframes. The status
+is stamped with the newest odometry's stamp (zero before any), the sensors' clock.
 It does not cancel Nav2's goal when the budget is spent: the base finishes its last motion.
 A goal Nav2 cannot follow ends its motion as rejected (an error line); odometry it cannot use,
 map updates of another episode or of fewer keyframes, and Nav2 status codes action_msgs does
@@ -28,7 +29,7 @@ from std_msgs.msg import Header
 
 from asr_common import node_runtime
 from asr_common.node_params import Param, declare
-from asr_common.ros_convert import stamp_ns
+from asr_common.ros_convert import stamp_ns, time_of_ns
 from asr_robot.nav_monitor import MonitorConfig, NavMonitor, goal_problem, position_problem, unknown_codes
 
 PARAMS = {
@@ -105,7 +106,9 @@ class NavMonitorNode(Node):
             self.get_logger().error(line)
         else:
             self.get_logger().info(line)
-        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.p['map_frame'])
+        # the sensors' clock, as the bridge stamps its status with its frames': the mapping places episode
+        # boundaries by comparing this stamp with its frames', and a node's own clock may be another one
+        header = Header(stamp=time_of_ns(self.core.odom_stamp_ns), frame_id=self.p['map_frame'])
         self._status.publish(self.core.status(header))
 
     def on_stop(self, _executor) -> None:
