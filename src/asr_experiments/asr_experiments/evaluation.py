@@ -4,7 +4,7 @@ Each job runs one episode without a bag and measures its final map against the
 simulated scene on test views kept away from the trajectory. Jobs run in worker
 processes, each with its share of the cores.
 
-Methods: the three baselines, and the learned policy with its ablations, each from its own
+Methods: the four baselines, and the learned policy with its ablations, each from its own
 model file ``<method>.pt`` in a checkpoints folder (by default the package's shipped one);
 ``learned_no_topology`` runs on the 2-D Voronoi graphs (skeleton:graph_kind:=voronoi2d, and the policy node's
 graph_kind with it, which the node checks its model against).

@@ -68,12 +68,9 @@ def information_gain(surfels: Surfels, candidates: list[Camera], training: list[
     if len(training) > config.train_views:
         picks = torch.randperm(len(training), generator=generator)[:config.train_views].tolist()
         sample = [training[i] for i in sorted(picks)]
-    prior = torch.zeros(0)
-    for camera in sample:
-        info = view_information(surfels, camera, probes=config.probes, generator=generator, backend=backend)
-        prior = info if not len(prior) else prior + info
-    scale = len(training) / max(len(sample), 1)
-    denominator = (prior * scale if len(prior) else 0.0) + config.damping
-    gains = [float((view_information(surfels, camera, probes=config.probes, generator=generator, backend=backend)
-                    / denominator).sum()) for camera in candidates]
-    return np.asarray(gains)
+    def information(camera: Camera) -> torch.Tensor:
+        return view_information(surfels, camera, probes=config.probes, generator=generator, backend=backend)
+
+    held = sum((information(camera) for camera in sample), start=torch.zeros((), device=surfels.means.device))
+    denominator = held * (len(training) / max(len(sample), 1)) + config.damping
+    return np.asarray([float((information(camera) / denominator).sum()) for camera in candidates])
