@@ -70,12 +70,15 @@ def test_a_played_bag_records_back_byte_for_byte_with_its_qos(tmp_path: Path) ->
     recorder = start(recorder_argv(output=copy, topics=[f'{t} {m}' for t, m in types.items()]),
                      log=tmp_path / 'recorder.log')
     wait_for_text(recorder, 'Recording')
-    player = subprocess.run(['asr_bag_play', str(SAMPLE), '--rate', str(RATE), '--wait-for', *types],
-                            capture_output=True, text=True, timeout=300)
+    try:
+        player = subprocess.run(['asr_bag_play', str(SAMPLE), '--rate', str(RATE), '--wait-for', *types],
+                                capture_output=True, text=True, timeout=300)
+    finally:  # a player that fails or times out leaves no recorder behind
+        code = stop(recorder)
     assert player.returncode == 0, player.stderr
     original = recorded(SAMPLE)
     assert f'Played {sum(len(m) for m in original.values())} messages' in player.stderr
-    assert stop(recorder) == 0, recorder.output()
+    assert code == 0, recorder.output()
     replayed = recorded(copy)
     assert {t: [raw for _, raw in m] for t, m in replayed.items()} == {t: [raw for _, raw in m]
                                                                      for t, m in original.items()}
