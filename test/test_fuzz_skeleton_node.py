@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 from asr_msgs.msg import DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -28,6 +29,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
 from asr_common import names
+from asr_common.episodes import MAX_AHEAD_NS
 from asr_common.geometry import camera_pose
 from asr_common.node_runtime import reliable_latched
 from asr_common.ros_convert import pose_msg
@@ -87,19 +89,24 @@ class SkeletonDriver(Watcher):
         self.step = 0
         self.stamp = 0
 
-    def publish_map(self, clouds: dict[str, PointCloud2]) -> None:
+    def publish_map(self, clouds: dict[str, PointCloud2], *, pose_stamp: Time | None = None) -> None:
+        """The map of one more frame, and the camera pose of that frame (stamped as the map unless ``pose_stamp``)."""
         self.stamp += 1
         header = Header(frame_id='map')
         header.stamp.sec = self.stamp
+        self.pose.publish(PoseStamped(header=Header(frame_id='map', stamp=pose_stamp or header.stamp),
+                                      pose=pose_msg(ROBOT)))
         for name, cloud in clouds.items():
             cloud.header = header
             self.clouds[name].publish(cloud)
         self.updated.publish(MapUpdated(header=header, frames_integrated=self.stamp))
 
-    def ask(self, node, robot_pose) -> TopoGraph:
-        """A request for the latest map; the graph that answers it (fails if the node dies first)."""
+    def ask(self, node, robot_pose, *, frames: int | None = None) -> TopoGraph:
+        """A request for the latest map (or for ``frames`` frames); the graph that answers it (fails if the node dies
+        first)."""
         self.step += 1
-        self.requests.publish(DecisionRequest(episode_id='fuzz', step_id=self.step, frames_required=self.stamp,
+        self.requests.publish(DecisionRequest(episode_id='fuzz', step_id=self.step,
+                                              frames_required=self.stamp if frames is None else frames,
                                               robot_pose=robot_pose))
 
         def answered() -> bool:
@@ -252,9 +259,11 @@ def test_after_the_statuses_the_episode_they_end_on_gets_its_graphs(skeleton_for
         test_statuses_of_any_episode_id_and_stamp_are_taken_or_ignored(skeleton_for_statuses)
     node, driver, tried = skeleton_for_statuses.running()
     assert tried['statuses'] >= 30, tried
-    # Stamped as late as a stamp can be: at or after every fuzzed one, so it opens the requests' episode.
-    driver.status.publish(status_at(2**31 - 1, 10**9 - 1, episode_id='fuzz'))
-    driver.publish_map(good_map())
-    graph = driver.ask(node, pose_msg(ROBOT))
+    # Stamped as late as the node takes a status (MAX_AHEAD_NS past the newest message it saw, the fixture's pose
+    # at 1 s): at or after every fuzzed one it took, so it opens the requests' episode.
+    latest = divmod(10**9 + MAX_AHEAD_NS, 10**9)
+    driver.status.publish(status_at(*latest, episode_id='fuzz'))
+    driver.publish_map(good_map(), pose_stamp=Time(sec=latest[0], nanosec=latest[1]))  # the episode's first frame
+    graph = driver.ask(node, pose_msg(ROBOT), frames=1)
     assert len(graph.node_positions) > 1, graph.status
     print(f"skeleton node: {tried['statuses']} fuzzed statuses, then a graph for the episode they end on")

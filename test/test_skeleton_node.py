@@ -11,6 +11,7 @@ import pytest
 import rclpy
 from asr_msgs.msg import BevImage, DecisionRequest, EpisodeStatus, MapUpdated, TopoGraph
 from asr_msgs.srv import ScoreViewpoints
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -156,6 +157,12 @@ def publish_map(ros: GraphWatcher) -> None:
     ros.keep[-1].publish(MapUpdated(header=header, frames_integrated=1))
 
 
+def publish_pose(ros: GraphWatcher, robot) -> None:
+    """The camera pose of the map's frame, as the bridge publishes it."""
+    ros.keep.append(ros.node.create_publisher(PoseStamped, 'camera_pose', LATCHED))
+    ros.keep[-1].publish(PoseStamped(header=Header(frame_id='map', stamp=Time(sec=7)), pose=pose_msg(robot)))
+
+
 def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Path, ros: GraphWatcher) -> None:
     skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=2.0', '-p', 'scoring_timeout:=1.0'],
                      log=tmp_path / 'skeleton.log')
@@ -166,10 +173,13 @@ def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Pat
         early = ros.ask(1, 1, robot)  # no map at all
         assert early.partial and 'the map holds 0 frames' in early.status and not early.node_positions
         publish_map(ros)
-        down = ros.ask(2, 1, robot)  # a map, but no scoring service
+        unposed = ros.ask(2, 1, robot)  # a map, but not yet the camera pose of its frame
+        assert unposed.partial and 'the trajectory holds 0 camera poses' in unposed.status
+        publish_pose(ros, robot)
+        down = ros.ask(3, 1, robot)  # a map, but no scoring service
         assert down.partial and 'score_viewpoints service is not up' in down.status and len(down.node_positions) > 1
         assert not down.candidate_nodes
-        lost = ros.ask(3, 1, camera_pose(np.array([30.0, 30.0, 1.05]), yaw=0.0))  # outside the map
+        lost = ros.ask(4, 1, camera_pose(np.array([30.0, 30.0, 1.05]), yaw=0.0))  # outside the map
         assert lost.partial and 'robot pose is not connected' in lost.status
 
         def instant(request, response):  # scores every candidate as seeing nothing
@@ -183,7 +193,7 @@ def test_missing_maps_and_scoring_give_partial_graphs_with_reasons(tmp_path: Pat
             time.sleep(2.0)  # longer than the node's scoring timeout
             response.success = False
             return response
-        step = 4
+        step = 5
         for service, wanted in ((instant, False), (slow, True)):  # a complete graph, then a partial one
             server = ros.node.create_service(ScoreViewpoints, 'score_viewpoints', service)
             for step in range(step, step + 16):  # until the node has discovered the service

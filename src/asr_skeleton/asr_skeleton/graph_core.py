@@ -133,7 +133,8 @@ class SkeletonCore:
 
     def map_ready(self, request: DecisionRequest) -> bool:
         """Whether the complete map of the request's episode has taken (integrated or dropped) the frames it asks
-        for (a map without an episode id, from a mapper that saw no status, counts as any episode's)."""
+        for (a map without an episode id, from a mapper that saw no status, counts as any episode's) and the
+        trajectory holds a camera pose for each of them."""
         return not self.not_ready(request)
 
     def not_ready(self, request: DecisionRequest) -> str:
@@ -145,6 +146,9 @@ class SkeletonCore:
         taken = self.update.frames_integrated + self.update.frames_dropped if self.update is not None else 0
         if self.update is None or taken < request.frames_required:
             return f'the map holds {self.latest_frames} frames, not the {request.frames_required} asked for'
+        if len(self._poses) < request.frames_required:  # the robot's edges and the features need its latest pose
+            return (f'the trajectory holds {len(self._poses)} camera poses, not those of the '
+                    f'{request.frames_required} frames asked for')
         return ''
 
     def begin(self, request: DecisionRequest, *, header: Header) -> Begun | GraphOutput:

@@ -4,8 +4,10 @@ Keeps the mapping node's latest complete map (map_updated and its clouds, paired
 stamp) and the camera trajectory; a status that names a new episode (episode_status)
 starts a new trajectory, with the parameters' values at that moment (another seed, set
 between episodes), and the requests of other episodes still queued are dropped.
-A decision request waits until the map of its episode holds the frames it asks for;
-then the node extracts the skeleton graph, samples candidates, has the mapping node
+A decision request waits until the map of its episode holds the frames it asks for
+and the trajectory their camera poses (callbacks run in the executor's order, not in
+the order messages came: a node that starts late gets the latched map before the
+poses); then the node extracts the skeleton graph, samples candidates, has the mapping node
 score them (score_viewpoints), clusters and links them, and publishes the graph
 (asr_msgs/TopoGraph), the BEV image and a MarkerArray. A map that never comes, a
 scoring service that is down or slow, an empty map or a robot outside free space give
@@ -80,6 +82,7 @@ class SkeletonNode(Node):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         node_runtime.write_log(self, self.core.add_pose(msg))
+        self._try_build()
 
     def _on_status(self, msg: EpisodeStatus) -> None:
         before = self.core.episodes.episode_id

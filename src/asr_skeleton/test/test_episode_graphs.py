@@ -52,9 +52,21 @@ def test_a_new_episode_starts_the_trajectory_at_its_stamp_and_waits_for_its_own_
 def test_without_episode_ids_every_map_serves() -> None:
     core = SkeletonCore(skeleton_config({name: p.default for name, p in PARAMS.items()}))
     core.update = MapUpdated(header=header(1.0), frames_integrated=1)
-    assert core.map_ready(request('', 1)) and core.map_ready(request('any', 1))
     core.add_pose(pose(1.0, 2.0))
+    assert core.map_ready(request('', 1)) and core.map_ready(request('any', 1))
     assert np.allclose(core.trajectory, [[2.0, 0.0, 0.0]])
+
+
+def test_a_request_waits_for_the_camera_pose_of_each_frame_it_asks_for() -> None:
+    core = SkeletonCore(skeleton_config({name: p.default for name, p in PARAMS.items()}))
+    core.on_status(EpisodeStatus(header=header(1.0), episode_id='first'))
+    core.update = MapUpdated(header=header(2.0), episode_id='first', frames_integrated=2)  # before the poses
+    assert core.not_ready(request('first', 1)) == ('the trajectory holds 0 camera poses, not those of the 1 frames '
+                                                   'asked for')
+    core.add_pose(pose(1.0, 0.0))
+    assert core.map_ready(request('first', 1)) and not core.map_ready(request('first', 2))
+    core.add_pose(pose(2.0, 1.0))
+    assert core.map_ready(request('first', 2))
 
 
 def test_poses_before_the_first_status_stay_in_the_trajectory() -> None:
