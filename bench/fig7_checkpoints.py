@@ -118,7 +118,7 @@ def _row(line: dict[str, str]) -> EpisodeRow:
         if text == '':
             return None
         return int(text) if name in ('scene_seed', 'run_seed', 'frames') else float(text)
-    return EpisodeRow(**{name: value(name, line[name]) for name in EpisodeRow._fields})
+    return EpisodeRow(**{name: value(name, line[name]) for name in EpisodeRow._fields if name in line})
 
 
 def write_rows(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:

@@ -35,6 +35,16 @@ class Coverage(NamedTuple):
         return float((self.added >= minimum).mean()) if len(self.added) else 0.0
 
 
+def path_to_share(coverage: Coverage, positions: np.ndarray, *, share: float) -> float | None:
+    """The distance along the frames' positions (N, 3) to the first frame whose coverage reaches ``share``; None
+    when no frame does. Where two methods' episodes both reach it, their paths compare at equal coverage."""
+    reached = np.flatnonzero(coverage.curve >= share)
+    if not len(reached):
+        return None
+    steps = np.linalg.norm(np.diff(np.asarray(positions, float).reshape(-1, 3), axis=0), axis=1)
+    return float(steps[:reached[0]].sum())
+
+
 def depth_points(depth: np.ndarray, pose: Pose, intrinsics: Intrinsics) -> np.ndarray:
     """World points (N, 3) of a depth image's valid pixels (metres along the optical axis, 0 = none)."""
     rows, cols = np.nonzero(depth > 0)

@@ -33,15 +33,21 @@ from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
 from asr_sim_bridge.sim.scene import Scene
 from asr_sim_bridge.sim.world import load_scene
 
-COLUMNS = ('method', 'episodes', 'complete', 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips',
-           'depth_mae', 'coverage', 'completeness', 'decision_time')
+COVERAGE_TARGET = 0.9  # the frames' coverage at which paths are compared (path_to_coverage)
+COUNTS = ('episodes', 'complete', 'coverage_reached')  # episodes, and those complete or reaching COVERAGE_TARGET
+COLUMNS = ('method', *COUNTS, 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips', 'depth_mae',
+           'coverage', 'path_to_coverage', 'completeness', 'decision_time')
 # Each method minus the expert on the same episodes (asr_experiments.paired): the mean and its 95 % half-width.
 PAIRED = {'path_length': ('path_difference', 'path_difference_ci95'),
-          'completeness': ('completeness_difference', 'completeness_difference_ci95')}
+          'completeness': ('completeness_difference', 'completeness_difference_ci95'),
+          'path_to_coverage': ('coverage_path_difference', 'coverage_path_difference_ci95')}
 HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed', 'frames': 'Frames',
             'path_length': 'Len. (m)', 'episode_return': 'Return', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS',
             'depth_mae': 'DMAE (m)', 'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)',
-            'path_difference': f'Len. - {REFERENCE} (m)', 'completeness_difference': f'Comp. - {REFERENCE}'}
+            'coverage_reached': f'Cov. {COVERAGE_TARGET:g} reached',
+            'path_to_coverage': f'Len. to Cov. {COVERAGE_TARGET:g} (m)',
+            'path_difference': f'Len. - {REFERENCE} (m)', 'completeness_difference': f'Comp. - {REFERENCE}',
+            'coverage_path_difference': f'Len. to Cov. {COVERAGE_TARGET:g} - {REFERENCE} (m)'}
 
 
 class LearnedMethod(NamedTuple):
@@ -99,6 +105,7 @@ class EpisodeRow(NamedTuple):
     completeness: float
     decision_time: float
     wall_seconds: float
+    path_to_coverage: float | None = None  # along the frames to coverage COVERAGE_TARGET; None if not reached
 
 
 def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
@@ -179,7 +186,7 @@ def run_job(job: Job) -> EpisodeRow:
 
 def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
     """The metrics of ``job``'s episode: its map on test views kept away from its trajectory, in ``scene``."""
-    from asr_experiments.coverage import frames_coverage  # noqa: PLC0415
+    from asr_experiments.coverage import frames_coverage, path_to_share  # noqa: PLC0415
     from asr_experiments.lpips import Lpips  # noqa: PLC0415
     from asr_experiments.map_quality import sample_test_views  # noqa: PLC0415
     from asr_experiments.novel_views import evaluate  # noqa: PLC0415
@@ -189,12 +196,14 @@ def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
     metrics = evaluate(facts.surfels, scene, views, lpips=network)
     records = facts.records
     decision = float(np.mean([r.graph_time + r.scoring_time + r.selection_time for r in records])) if records else 0.0
+    coverage = frames_coverage(scene, facts.poses)
     return EpisodeRow(method=job.method, scene=job.scene, scene_seed=job.scene_seed, run_seed=job.run_seed,
                       frames=facts.frames, complete=facts.terminal, path_length=facts.path_length,
                       episode_return=float(sum(r.reward for r in records)),
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
-                      coverage=frames_coverage(scene, facts.poses).final,
-                      completeness=metrics.completeness, decision_time=decision, wall_seconds=facts.wall_seconds)
+                      coverage=coverage.final, completeness=metrics.completeness, decision_time=decision,
+                      wall_seconds=facts.wall_seconds,
+                      path_to_coverage=path_to_share(coverage, trajectory, share=COVERAGE_TARGET))
 
 
 def table(rows: list[EpisodeRow]) -> list[dict]:
@@ -208,7 +217,8 @@ def table(rows: list[EpisodeRow]) -> list[dict]:
             values = [getattr(r, name) for r in mine if getattr(r, name) is not None]
             return float(np.mean(values)) if values else None
         summary = {'method': method, 'episodes': len(mine), 'complete': sum(r.complete for r in mine),
-                   **{name: mean(name) for name in COLUMNS[3:]}}
+                   'coverage_reached': sum(r.path_to_coverage is not None for r in mine),
+                   **{name: mean(name) for name in COLUMNS[1 + len(COUNTS):]}}
         for column, (difference, half) in PAIRED.items():
             found = paired_differences(rows, method=method, column=column)
             summary[difference], summary[half] = (found.mean, found.half) if found else (None, None)
@@ -219,9 +229,10 @@ def table(rows: list[EpisodeRow]) -> list[dict]:
 def _cell(name: str, value, row: dict) -> str:
     if value is None:
         return '—'
-    if name in ('method', 'episodes', 'complete'):
+    if name in ('method', *COUNTS):
         return str(value)
-    digits = {'psnr': 2, 'frames': 1, 'path_length': 2, 'episode_return': 1, 'path_difference': 2}.get(name, 3)
+    digits = {'psnr': 2, 'frames': 1, 'path_length': 2, 'episode_return': 1, 'path_difference': 2,
+              'path_to_coverage': 2, 'coverage_path_difference': 2}.get(name, 3)
     half = {difference: row[h] for difference, h in PAIRED.values()}
     return f'{value:+.{digits}f} ± {half[name]:.{digits}f}' if name in half else f'{value:.{digits}f}'
 

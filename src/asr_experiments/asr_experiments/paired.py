@@ -42,10 +42,12 @@ def mean_interval(values: Sequence[float]) -> Interval:
 
 
 def paired_differences(rows: Iterable, *, method: str, column: str, reference: str = REFERENCE) -> Interval | None:
-    """``method``'s mean difference from ``reference`` in ``column`` over the episodes both ran; None without one."""
+    """``method``'s mean difference from ``reference`` in ``column`` over the episodes both ran (and both have a
+    value in, for a column that may be None); None without one."""
     rows = list(rows)
-    theirs = {(r.scene, r.scene_seed, r.run_seed): getattr(r, column) for r in rows if r.method == reference}
-    pairs = [getattr(r, column) - theirs[key] for r in rows if r.method == method
+    theirs = {(r.scene, r.scene_seed, r.run_seed): getattr(r, column) for r in rows
+              if r.method == reference and getattr(r, column) is not None}
+    pairs = [getattr(r, column) - theirs[key] for r in rows if r.method == method and getattr(r, column) is not None
              and (key := (r.scene, r.scene_seed, r.run_seed)) in theirs]
     return mean_interval(pairs) if pairs and method != reference else None
 

@@ -7,7 +7,7 @@ import open3d as o3d
 import pytest
 
 from asr_common.geometry import camera_pose, yaw_pitch
-from asr_experiments.coverage import depth_points, frames_coverage
+from asr_experiments.coverage import Coverage, depth_points, frames_coverage, path_to_share
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 
@@ -45,3 +45,12 @@ def test_the_same_view_twice_adds_nothing_the_second_time(scene) -> None:
 def test_no_frames_cover_nothing(scene) -> None:
     none = frames_coverage(scene, [], size=64, surface_points=20_000)
     assert none.final == 0.0 and none.adding_share() == 0.0 and len(none.curve) == 0
+
+
+def test_the_path_to_a_coverage_runs_along_the_frames_to_the_first_that_reaches_it() -> None:
+    curve = np.array([0.2, 0.5, 0.9, 0.95])
+    positions = np.array([[0.0, 0.0, 1.0], [3.0, 4.0, 1.0], [3.0, 5.0, 1.0], [9.0, 5.0, 1.0]])
+    coverage = Coverage(curve, np.diff(curve, prepend=0.0))
+    assert path_to_share(coverage, positions, share=0.9) == pytest.approx(6.0)  # 5 m, then 1 m
+    assert path_to_share(coverage, positions, share=0.1) == 0.0  # the first frame
+    assert path_to_share(coverage, positions, share=0.96) is None

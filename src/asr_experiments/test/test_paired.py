@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from asr_experiments.evaluation import EpisodeRow, write_tables
+from asr_experiments.evaluation import EpisodeRow, table, write_tables
 from asr_experiments.paired import mean_interval, paired_differences, plot_paired
 
 
@@ -39,6 +39,16 @@ def test_differences_are_taken_episode_by_episode_so_the_spread_between_scenes_c
     assert paired_differences(rows, method='random', column='path_length') is None
 
 
+def test_paths_to_a_coverage_pair_only_the_episodes_both_methods_reached_it_in() -> None:
+    rows = [row('activegs', s, 40.0, 0.9)._replace(path_to_coverage=to) for s, to in ((1, 20.0), (2, 30.0), (3, None))]
+    rows += [row('learned', s, 40.0, 0.9)._replace(path_to_coverage=to) for s, to in ((1, 17.0), (2, None), (3, 9.0))]
+    found = paired_differences(rows, method='learned', column='path_to_coverage')
+    assert found.mean == pytest.approx(-3.0) and found.count == 1  # scene 1 alone: scene 2 and 3 lack a value
+    summary = {r['method']: r for r in table(rows)}
+    assert summary['activegs']['coverage_reached'] == summary['learned']['coverage_reached'] == 2
+    assert summary['learned']['path_to_coverage'] == pytest.approx(13.0)  # the mean over the episodes reaching it
+
+
 def test_the_tables_and_the_plot_carry_each_methods_difference_from_the_expert(tmp_path: Path) -> None:
     rows = [row('activegs', s, 30.0 + s, 0.90) for s in (1, 2, 3)]
     rows += [row('random', s, 40.0 + 2 * s, 0.92) for s in (1, 2, 3)]
@@ -49,8 +59,8 @@ def test_the_tables_and_the_plot_carry_each_methods_difference_from_the_expert(t
     assert float(summary['random']['path_difference_ci95']) == pytest.approx(mean_interval([11.0, 12.0, 13.0]).half)
     assert float(summary['random']['completeness_difference']) == pytest.approx(0.02)
     text = markdown.read_text()
-    assert text.splitlines()[0].endswith('| Len. - activegs (m) | Comp. - activegs |')
-    assert text.splitlines()[3].endswith('| +12.00 ± 2.48 | +0.020 ± 0.000 |')
+    assert text.splitlines()[0].endswith('| Len. - activegs (m) | Comp. - activegs | Len. to Cov. 0.9 - activegs (m) |')
+    assert text.splitlines()[3].endswith('| +12.00 ± 2.48 | +0.020 ± 0.000 | — |')  # no episode reached 0.9
     plot = plot_paired(rows, tmp_path / 'paired.png')
     assert plot == tmp_path / 'paired.png' and plot.read_bytes().startswith(b'\x89PNG')
     assert plot_paired([r for r in rows if r.method == 'random'], tmp_path / 'none.png') is None
