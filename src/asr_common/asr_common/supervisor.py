@@ -56,10 +56,16 @@ def describe_exit(returncode: int) -> str:
     return f'exit code {returncode}'
 
 
-def _child_setup() -> None:
-    os.setsid()
+def die_with_parent() -> None:
+    """Have the kernel send this process SIGTERM when its parent dies, even of SIGKILL (Linux), so that no child
+    of a killed driver or launcher goes on working, or writing, alone."""
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _child_setup() -> None:
+    os.setsid()
+    die_with_parent()
 
 
 class Supervisor:

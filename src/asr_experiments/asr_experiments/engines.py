@@ -28,6 +28,7 @@ from enum import StrEnum
 from typing import NamedTuple
 
 from asr_common.errors import ConfigError
+from asr_common.supervisor import die_with_parent
 from asr_common.threads import limit_threads
 
 # Without this, a local Ray instance on Linux binds its servers to the address other hosts reach it by.
@@ -80,9 +81,11 @@ _started = None  # in a worker: the queue it reports each item it starts on
 
 
 def _start_worker(threads: int, started) -> None:
-    """A worker's first act: ignore Ctrl-C (the driver stops the pool), load numpy and torch, size their pools."""
+    """A worker's first act: ignore Ctrl-C (the driver stops the pool) and end with the driver (killed, it cannot),
+    load numpy and torch, size their pools."""
     global _started
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
     import numpy  # noqa: F401, PLC0415
     import torch  # noqa: F401, PLC0415
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
+import threading
 from pathlib import Path
 
 
 def task(item: tuple[str, object]) -> object:
-    """Do what ``item`` names: square a number, die once, always raise, or report the worker's threads and IP."""
+    """Do what ``item`` names: square a number, die once, always raise, hang, or report the worker's threads and IP."""
     kind, value = item
     if kind == 'square':
         return value * value
@@ -21,6 +22,10 @@ def task(item: tuple[str, object]) -> object:
         os._exit(3)
     if kind == 'raise':
         raise ValueError(f'bad item {value}')
+    if kind == 'hang':  # says which worker runs it (its pid, a line into the FIFO ``value``), then works for ever
+        with open(value, 'w') as fifo:
+            fifo.write(f'{os.getpid()}\n')
+        threading.Event().wait()
     import torch  # noqa: F401, PLC0415 - so that its pool is among the counts
 
     from asr_common.threads import current_threads  # noqa: PLC0415

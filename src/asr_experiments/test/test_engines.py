@@ -3,6 +3,10 @@ same results, retries after a raise and after a worker's death, failures reporte
 
 from __future__ import annotations
 
+import os
+import select
+import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -55,3 +59,42 @@ def test_one_process_runs_the_items_here_and_retries_a_raise() -> None:
     outcomes = outcomes_by_item(Engine.LOCAL, [('square', 7), ('raise', 1)], processes=1, retries=1)
     assert outcomes[('square', 7)].result == 49 and outcomes[('square', 7)].tries == 1
     assert outcomes[('raise', 1)].tries == 2 and 'bad item 1' in outcomes[('raise', 1)].error
+
+
+
+def ended_within(pid: int, timeout: float) -> bool:
+    """Whether process ``pid`` (not a child of ours) ends within ``timeout`` seconds: its pidfd turns readable."""
+    try:
+        handle = os.pidfd_open(pid)
+    except ProcessLookupError:
+        return True
+    try:
+        return bool(select.select([handle], [], [], timeout)[0])
+    finally:
+        os.close(handle)
+
+
+def test_the_workers_end_with_their_driver_even_when_it_is_killed(tmp_path: Path) -> None:
+    """A driver stopped by SIGKILL (or a scheduler's SIGTERM) runs no clean-up; its workers must not work on."""
+    fifo = tmp_path / 'workers'
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDWR | os.O_NONBLOCK)  # read-write: it never blocks, and never reads an end
+    program = (f'import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); from engine_tasks import '
+               'task; from asr_experiments.engines import Engine, run_tasks; '
+               f'list(run_tasks(task, [("hang", {str(fifo)!r})] * 2, engine=Engine.LOCAL, processes=2, threads=1, '
+               'retries=0))')
+    driver = subprocess.Popen([sys.executable, '-c', program])
+    text = b''
+    try:
+        while text.count(b'\n') < 2 and select.select([reader], [], [], 120)[0]:
+            text += os.read(reader, 100)
+    finally:
+        driver.kill()
+        driver.wait()
+        os.close(reader)
+    workers = [int(line) for line in text.split()]
+    assert len(workers) == 2, f'the workers never started (the driver ended with code {driver.returncode})'
+    lasting = [pid for pid in workers if not ended_within(pid, 60)]
+    for pid in lasting:  # so that a failure leaves nothing running beside the next tests
+        os.kill(pid, signal.SIGKILL)
+    assert not lasting, 'a worker outlived its driver'
