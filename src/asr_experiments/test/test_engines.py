@@ -61,7 +61,6 @@ def test_one_process_runs_the_items_here_and_retries_a_raise() -> None:
     assert outcomes[('raise', 1)].tries == 2 and 'bad item 1' in outcomes[('raise', 1)].error
 
 
-
 def ended_within(pid: int, timeout: float) -> bool:
     """Whether process ``pid`` (not a child of ours) ends within ``timeout`` seconds: its pidfd turns readable."""
     try:
