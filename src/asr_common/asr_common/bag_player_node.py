@@ -15,7 +15,6 @@ import threading
 import time
 from contextlib import ExitStack
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -284,8 +283,7 @@ def _play(argv: list[str], ros_args: list[str]) -> None:
     finally:
         if player is not None:
             player.close()
-            player.destroy_node()
-        rclpy.try_shutdown()
+        node_runtime.destroy(player)
 
 
 def _play_and_report(player: BagPlayer, options: PlayOptions, stop: threading.Event) -> None:

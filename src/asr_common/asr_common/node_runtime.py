@@ -23,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
+from asr_common import teardown
 from asr_common.logs import LogLine, Severity
 
 if TYPE_CHECKING:
@@ -146,8 +147,17 @@ def run_node(args: list[str] | None, *, executable: str, summary: str, params: d
         rclpy.logging.get_logger(executable).fatal(str(exc))
         return 2
     finally:
+        if node is not None and hasattr(node, 'close'):
+            node.close()
+        destroy(node)
+
+
+def destroy(node: Node | None) -> None:
+    """Destroy ``node`` (if any) and shut rclpy down, in this machine's teardown turn (asr_common.teardown)."""
+    with teardown.turn() as had:
         if node is not None:
-            if hasattr(node, 'close'):
-                node.close()
+            if not had:
+                node.get_logger().warning(f'Another process held the DDS teardown turn for '
+                                          f'{teardown.TURN_WAIT_S:.0f} s; destroying the node without it')
             node.destroy_node()
         rclpy.try_shutdown()

@@ -91,8 +91,7 @@ def run_over_dds(episodes: list[DdsEpisode], *, overrides: list[str], folder: Pa
                                        time.monotonic() - began))
             on_result(result)
     finally:
-        driver.node.destroy_node()
-        rclpy.try_shutdown()
+        node_runtime.destroy(driver.node)
         _stop(launch)
         _split(folder / 'launch_bag', starts, folder=folder)
     return outcomes
