@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from asr_common.errors import ConfigError
-from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, run_job
+from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, row_of_csv, run_job
 from asr_experiments.workers import default_threads, in_workers
 from asr_policy.learned.model_file import read_checkpoint
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, HOLD_OUT_VARIABLE, SeedFamily, seed_for
@@ -105,20 +105,8 @@ def final_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
                 and int(line['run_seed']) < args.seeds]
         if not mine:
             raise ConfigError(f"'{args.final_from}' holds no episode of {method} on the figure's scenes.")
-        out += [(Tagged(label, step, None), _row(line)) for line in mine]
+        out += [(Tagged(label, step, None), row_of_csv(line)) for line in mine]
     return out
-
-
-def _row(line: dict[str, str]) -> EpisodeRow:
-    def value(name: str, text: str):
-        if name in ('method', 'scene'):
-            return text
-        if name == 'complete':
-            return text == 'True'
-        if text == '':
-            return None
-        return int(text) if name in ('scene_seed', 'run_seed', 'frames') else float(text)
-    return EpisodeRow(**{name: value(name, line[name]) for name in EpisodeRow._fields if name in line})
 
 
 def write_rows(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:
@@ -174,7 +162,7 @@ def _parser() -> argparse.ArgumentParser:
 def read_rows(path: Path) -> list[tuple[Tagged, EpisodeRow]]:
     """The rows ``write_rows`` wrote."""
     with path.open(newline='') as handle:
-        return [(Tagged(line['run'], int(line['step']), None), _row(line)) for line in csv.DictReader(handle)]
+        return [(Tagged(line['run'], int(line['step']), None), row_of_csv(line)) for line in csv.DictReader(handle)]
 
 
 def run_checkpoints(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:

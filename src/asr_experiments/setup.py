@@ -20,6 +20,7 @@ setup(
     entry_points={'console_scripts': [
         f'asr_headless = {PACKAGE}.headless_cli:main',
         f'asr_evaluate = {PACKAGE}.evaluate_cli:main',
+        f'asr_select = {PACKAGE}.select_cli:main',
         f'asr_collect = {PACKAGE}.collect_cli:main',
         f'asr_episode_report = {PACKAGE}.report_cli:main',
         f'asr_map_metrics = {PACKAGE}.metrics_cli:main',

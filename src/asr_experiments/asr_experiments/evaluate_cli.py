@@ -154,9 +154,14 @@ def evaluate_as_tasks(args: argparse.Namespace, work: list[Job], *, output: Path
     return rows, [line for line in lines if line.get('error')]
 
 
+def arguments(argv: list[str] | None = None) -> argparse.Namespace:
+    """asr_evaluate's options from ``argv`` (default: the command line), as ``evaluate`` takes them."""
+    return with_setting_words(_parser().parse_args(argv))
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    return run_command('asr_evaluate', lambda: evaluate(with_setting_words(args)))
+    args = arguments(argv)
+    return run_command('asr_evaluate', lambda: evaluate(args))
 
 
 if __name__ == '__main__':

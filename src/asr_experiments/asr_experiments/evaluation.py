@@ -256,3 +256,24 @@ def write_tables(rows: list[EpisodeRow], folder: Path) -> tuple[Path, Path, Path
     lines += ['| ' + ' | '.join(_cell(c, row[c], row) for c in shown) + ' |' for row in summary]
     markdown.write_text('\n'.join(lines) + '\n')
     return episodes, summary_csv, markdown
+
+
+def row_of_csv(line: dict[str, str]) -> EpisodeRow:
+    """An episodes.csv line as the EpisodeRow ``write_tables`` wrote (a column it lacks takes its default)."""
+    def value(name: str, text: str):
+        if name in ('method', 'scene'):
+            return text
+        if name == 'complete':
+            return text == 'True'
+        if text == '':
+            return None
+        return int(text) if name in ('scene_seed', 'run_seed', 'frames') else float(text)
+    return EpisodeRow(**{name: value(name, line[name]) for name in EpisodeRow._fields if name in line})
+
+
+def read_episodes(path: Path) -> list[EpisodeRow]:
+    """The rows of an episodes.csv; ConfigError if there is none."""
+    if not path.is_file():
+        raise ConfigError(f"The episodes file '{path}' does not exist.")
+    with path.open(newline='') as handle:
+        return [row_of_csv(line) for line in csv.DictReader(handle)]

@@ -3,8 +3,9 @@
 Both are one ``torch.save`` dict read with ``weights_only=True``. A training state
 (``model.pt``, ``checkpoint_<step>.pt``) holds the actor, both critics, both optimisers and the
 RNG states; a policy file (``policy.pt``) holds only what inference needs (the actor, its
-network configuration, graph kind, the MMD flag and the training episodes' scenes), a sixth of
-the size, which is why the shipped checkpoints are policy files. Every reader checks the format version and the feature
+network configuration, graph kind, the MMD flag, the training episodes' scenes and, once asr_select
+chose its step, the validation result and why), a sixth of the size, which is why the shipped
+checkpoints are policy files. Every reader checks the format version and the feature
 layout first, so a mismatched file fails at start-up with one sentence.
 """
 
@@ -40,6 +41,7 @@ class Checkpoint(NamedTuple):
     mmd: bool  # trained with the MMD term
     resumable: bool  # a whole training state, not a policy file
     sources: tuple[str, ...] = ()  # the scene:seed of every training episode (the dataset's, validation included)
+    selection: dict | None = None  # why this step was shipped: asr_select's validation episodes and rule
 
 
 def write_state(path: Path, state: dict) -> None:
@@ -51,7 +53,7 @@ def write_state(path: Path, state: dict) -> None:
 
 def policy_state(state: dict) -> dict:
     """The policy file's content of a training state (or of a policy file)."""
-    return {key: state[key] for key in (*POLICY_KEYS, 'mmd', 'sources') if key in state}
+    return {key: state[key] for key in (*POLICY_KEYS, 'mmd', 'sources', 'selection') if key in state}
 
 
 def read_checkpoint(path: Path, *, device: torch.device | str = 'cpu') -> tuple[dict, Checkpoint]:
@@ -77,8 +79,10 @@ def read_checkpoint(path: Path, *, device: torch.device | str = 'cpu') -> tuple[
         raise CheckpointError(f"The model file '{path}' has a network configuration this code does not know.") from None
     resumable = all(key in state for key in TRAINING_KEYS)
     sources = tuple(str(source) for source in state.get('sources', ()))
+    selection = state.get('selection')
     return state, Checkpoint(path, int(state['step']), network, str(state['graph_kind']), int(state['feature_dim']),
-                             bool(state.get('mmd', True)), resumable, sources)
+                             bool(state.get('mmd', True)), resumable, sources,
+                             selection if isinstance(selection, dict) else None)
 
 
 def load_into(module: torch.nn.Module | torch.optim.Optimizer, weights: dict, path: Path) -> None:
