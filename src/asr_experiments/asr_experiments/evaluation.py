@@ -272,7 +272,7 @@ def row_of_csv(line: dict[str, str]) -> EpisodeRow:
 
 
 def read_episodes(path: Path) -> list[EpisodeRow]:
-    """The rows of an episodes.csv; ConfigError if there is none."""
+    """The rows of an episodes.csv; ConfigError if the file does not exist."""
     if not path.is_file():
         raise ConfigError(f"The episodes file '{path}' does not exist.")
     with path.open(newline='') as handle:
