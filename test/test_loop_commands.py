@@ -153,6 +153,7 @@ def test_an_evaluation_of_two_methods_on_one_scene_and_two_seeds_fills_its_table
         assert 0 < int(episode['frames']) <= 6
         assert 0.0 < float(episode['completeness']) <= 1.0 and float(episode['psnr']) > 0
         assert episode['path_to_coverage'] == ''  # six frames do not see 0.9 of two rooms
+        assert episode['coverage_at_frames'] == episode['coverage']  # an episode shorter than 200 frames: its last
     summary = list(csv.DictReader((evaluation / 'table.csv').open()))
     assert [(s['method'], s['episodes']) for s in summary] == [('activegs', '2'), ('random', '2')]  # as asked
     assert '| activegs |' in (evaluation / 'table.md').read_text()
@@ -201,7 +202,7 @@ def test_an_evaluation_over_dds_gives_the_rows_of_the_headless_workers(evaluatio
     assert len(rows) == len(headless) == 4
     for dds, alone in zip(rows, headless):
         same = ('method', 'scene_seed', 'run_seed', 'frames', 'complete', 'path_length', 'episode_return', 'coverage',
-                'completeness', 'path_to_coverage')
+                'completeness', 'path_to_coverage', 'coverage_at_frames')
         assert {k: dds[k] for k in same} == {k: alone[k] for k in same}
         for metric in ('psnr', 'ssim', 'depth_mae'):
             assert float(dds[metric]) == pytest.approx(float(alone[metric]), rel=1e-6, abs=1e-6), metric

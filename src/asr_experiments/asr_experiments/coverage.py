@@ -30,6 +30,12 @@ class Coverage(NamedTuple):
     def final(self) -> float:
         return float(self.curve[-1]) if len(self.curve) else 0.0
 
+    def at(self, frames: int) -> float:
+        """The coverage after the first ``frames`` frames (every frame of a shorter episode)."""
+        if frames < 1:
+            raise ValueError(f'frames must be at least 1, not {frames}')
+        return float(self.curve[min(frames, len(self.curve)) - 1]) if len(self.curve) else 0.0
+
     def adding_share(self, *, minimum: float = 0.001) -> float:
         """The share of frames that added at least ``minimum`` of the observable surface."""
         return float((self.added >= minimum).mean()) if len(self.added) else 0.0

@@ -34,9 +34,10 @@ from asr_sim_bridge.sim.scene import Scene
 from asr_sim_bridge.sim.world import load_scene
 
 COVERAGE_TARGET = 0.9  # the frames' coverage at which paths are compared (path_to_coverage)
+COVERAGE_FRAMES = 200  # the frames after which coverages are compared (coverage_at_frames), beside a longer budget
 COUNTS = ('episodes', 'complete', 'coverage_reached')  # episodes, and those complete or reaching COVERAGE_TARGET
 COLUMNS = ('method', *COUNTS, 'frames', 'path_length', 'episode_return', 'psnr', 'ssim', 'lpips', 'depth_mae',
-           'coverage', 'path_to_coverage', 'completeness', 'decision_time')
+           'coverage', 'coverage_at_frames', 'path_to_coverage', 'completeness', 'decision_time')
 # Each method minus the expert on the same episodes (asr_experiments.paired): the mean and its 95 % half-width.
 PAIRED = {'path_length': ('path_difference', 'path_difference_ci95'),
           'completeness': ('completeness_difference', 'completeness_difference_ci95'),
@@ -45,6 +46,7 @@ HEADINGS = {'method': 'Method', 'episodes': 'Episodes', 'complete': 'Completed',
             'path_length': 'Len. (m)', 'episode_return': 'Return', 'psnr': 'PSNR', 'ssim': 'SSIM', 'lpips': 'LPIPS',
             'depth_mae': 'DMAE (m)', 'coverage': 'Cov.', 'completeness': 'Comp.', 'decision_time': 'Tve (s)',
             'coverage_reached': f'Cov. {COVERAGE_TARGET:g} reached',
+            'coverage_at_frames': f'Cov. at {COVERAGE_FRAMES} frames',
             'path_to_coverage': f'Len. to Cov. {COVERAGE_TARGET:g} (m)',
             'path_difference': f'Len. - {REFERENCE} (m)', 'completeness_difference': f'Comp. - {REFERENCE}',
             'coverage_path_difference': f'Len. to Cov. {COVERAGE_TARGET:g} - {REFERENCE} (m)'}
@@ -106,6 +108,7 @@ class EpisodeRow(NamedTuple):
     decision_time: float
     wall_seconds: float
     path_to_coverage: float | None = None  # along the frames to coverage COVERAGE_TARGET; None if not reached
+    coverage_at_frames: float | None = None  # after the first COVERAGE_FRAMES frames (all of a shorter episode's)
 
 
 def jobs(methods: Iterable[str], *, scene: str, scene_seeds: Iterable[int], run_seeds: Iterable[int],
@@ -203,7 +206,8 @@ def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
                       psnr=metrics.psnr, ssim=metrics.ssim, lpips=metrics.lpips, depth_mae=metrics.depth_mae,
                       coverage=coverage.final, completeness=metrics.completeness, decision_time=decision,
                       wall_seconds=facts.wall_seconds,
-                      path_to_coverage=path_to_share(coverage, trajectory, share=COVERAGE_TARGET))
+                      path_to_coverage=path_to_share(coverage, trajectory, share=COVERAGE_TARGET),
+                      coverage_at_frames=coverage.at(COVERAGE_FRAMES))
 
 
 def table(rows: list[EpisodeRow]) -> list[dict]:

@@ -54,3 +54,13 @@ def test_the_path_to_a_coverage_runs_along_the_frames_to_the_first_that_reaches_
     assert path_to_share(coverage, positions, share=0.9) == pytest.approx(6.0)  # 5 m, then 1 m
     assert path_to_share(coverage, positions, share=0.1) == 0.0  # the first frame
     assert path_to_share(coverage, positions, share=0.96) is None
+
+
+def test_the_coverage_after_some_frames_is_that_frames_point_of_the_curve_or_the_last() -> None:
+    curve = np.array([0.2, 0.5, 0.9, 0.95])
+    coverage = Coverage(curve, np.diff(curve, prepend=0.0))
+    assert coverage.at(1) == 0.2 and coverage.at(3) == 0.9
+    assert coverage.at(200) == 0.95  # an episode that ended before 200 frames keeps its last coverage
+    assert Coverage(np.zeros(0), np.zeros(0)).at(5) == 0.0
+    with pytest.raises(ValueError, match='at least 1'):
+        coverage.at(0)
