@@ -24,7 +24,7 @@ from asr_common.errors import ConfigError
 from asr_experiments import evaluate_cli
 from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, read_episodes
 from asr_experiments.selection import TOLERANCE, Selection, choose, selection_record
-from asr_experiments.settings import add_setting_arguments, setting_words
+from asr_experiments.settings import add_setting_arguments
 from asr_policy.learned.model_file import policy_state, read_checkpoint, write_state
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, HOLD_OUT_VARIABLE
 
@@ -87,16 +87,16 @@ def evaluate_step(args: argparse.Namespace, step: int) -> list[EpisodeRow]:
     argv += ['--budget', str(args.budget)] if args.budget else []
     argv += ['--threads', str(args.threads)] if args.threads else []
     argv += ['--resume'] if args.resume and (folder / 'progress.jsonl').is_file() else []
-    argv += [w for word in setting_words(args) for w in _setting_option(word)]
+    argv += [w for name in ('profile', 'mode') if getattr(args, name) for w in (f'--{name}', getattr(args, name))]
+    argv += [w for word in args.param for w in ('--param', word)]
     print(f'Step {step}: {args.method} on {args.scenes} {args.scene} validation scenes x {args.seeds} seeds',
           flush=True)
-    evaluate_cli.evaluate(evaluate_cli.arguments(argv))  # its errors are this command's
+    try:
+        evaluate_cli.evaluate(evaluate_cli.arguments(argv))  # its errors are this command's
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(f'interrupted at step {step}; the same command with --resume runs the rest of the '
+                                f'selection in {args.output}.') from exc
     return read_episodes(folder / 'episodes.csv')
-
-
-def _setting_option(word: str) -> tuple[str, str]:
-    name, _, value = word.partition(':=')
-    return (f'--{name}', value) if name in ('profile', 'mode') else ('--param', word)
 
 
 def write_selection(selection: Selection, folder: Path) -> tuple[Path, Path]:

@@ -60,3 +60,19 @@ def test_the_record_is_what_a_model_file_can_hold(tmp_path: Path) -> None:
     read = torch.load(tmp_path / 'file.pt', weights_only=True)['selection']
     assert read == record and read['step'] == 1000
     assert [r['step'] for r in read['results']] == [500, 1000]
+
+
+def test_an_interrupted_selection_says_how_to_go_on(tmp_path, monkeypatch, capsys) -> None:
+    from asr_experiments import evaluate_cli, select_cli  # noqa: PLC0415 - the command whose evaluation is stopped
+
+    def interrupted(args) -> None:
+        raise KeyboardInterrupt(f'interrupted; the same command with --resume --output {args.output} runs the rest.')
+
+    (tmp_path / 'train').mkdir()
+    (tmp_path / 'train' / 'checkpoint_100.pt').touch()
+    monkeypatch.setattr(evaluate_cli, 'evaluate', interrupted)  # a Ctrl-C during step 100's episodes
+    code = select_cli.main([str(tmp_path / 'train'), '--output', str(tmp_path / 'select')])
+    message = capsys.readouterr().err.strip()
+    assert code == 130
+    assert message == (f'asr_select: interrupted at step 100; the same command with --resume runs the rest of the '
+                       f'selection in {tmp_path / "select"}.')
