@@ -75,3 +75,13 @@ def test_no_shipped_model_learnt_from_a_test_scene() -> None:
         sources = read_checkpoint(model)[1].sources
         assert sources, model
         assert all(family_of(int(source.rpartition(':')[2])) is not SeedFamily.TEST for source in sources), model
+
+
+def test_every_shipped_model_chosen_by_validation_ran_validation_scenes_only() -> None:
+    for model in sorted(shipped_checkpoints().glob('*.pt')):
+        selection = read_checkpoint(model)[1].selection
+        if selection is None:  # a model whose step was not chosen by asr_select
+            continue
+        scene_seeds = [int(episode.split(':')[1]) for episode in selection['episodes']]  # scene:scene_seed:run_seed
+        assert scene_seeds, model
+        assert all(family_of(seed) is SeedFamily.VALIDATION for seed in scene_seeds), model
