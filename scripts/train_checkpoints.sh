@@ -1,53 +1,61 @@
 #!/usr/bin/env bash
 # Reproduces the shipped model files src/asr_policy/checkpoints/<method>.pt: collects expert
-# episodes on two_room training scenes (never a test scene), builds the two datasets
-# (skeleton3d graphs, and voronoi2d graphs for "no topology"), trains the four models and
-# copies their policy files into the package. Each stage skips what it has finished (a bag
-# folder with its episodes.json, a dataset file; training resumes), so a stopped run goes on
-# (remove the bags of an interrupted collection first: asr_collect never overwrites a bag).
-#   scripts/train_checkpoints.sh [collect|datasets|train|ship|all] [WORK_FOLDER (default runs/checkpoints)]
-# Settings: the reduced profile, 10 % exploration noise, 200-frame budget,
-# EPISODES3D (44) and EPISODES2D (12) episodes, STEPS (1500) IQL steps, one thread per process.
+# episodes on apartment and two_room training scenes (never a validation or test scene), builds the
+# two datasets (skeleton3d graphs, and voronoi2d graphs for "no topology"), trains the four models,
+# chooses each model's step by closed-loop episodes on apartment validation scenes (asr_select) and
+# copies the chosen policy files into the package. Every stage goes on where it stopped: the
+# collections and selections with --resume, the trainings from their model.pt; a finished dataset
+# file is kept.
+#   scripts/train_checkpoints.sh [collect|datasets|train|select|ship|all] [WORK_FOLDER (default runs/checkpoints)]
+# Settings: the reduced profile, 10 % exploration noise, APARTMENTS (200) apartment episodes with a
+# 300-frame budget and TWO_ROOMS (100) two_room episodes with a 200-frame budget per graph kind, STEPS
+# (8000) IQL steps, the steps SELECT_STEPS (2000 4000 6000 8000) run on SELECT_SCENES (6) apartment
+# validation scenes with a SELECT_BUDGET (300) frame budget, one thread per process.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 STAGE=${1:-all}
 WORK=${2:-runs/checkpoints}
-EPISODES3D=${EPISODES3D:-44}
-EPISODES2D=${EPISODES2D:-12}
-STEPS=${STEPS:-1500}
+APARTMENTS=${APARTMENTS:-200}
+TWO_ROOMS=${TWO_ROOMS:-100}
+STEPS=${STEPS:-8000}
+SELECT_STEPS=${SELECT_STEPS:-2000 4000 6000 8000}
+SELECT_SCENES=${SELECT_SCENES:-6}
+SELECT_BUDGET=${SELECT_BUDGET:-300}
+METHODS=(learned learned_no_mmd learned_no_topology learned_no_injection)
 case "$STAGE" in
-    collect|datasets|train|ship|all) ;;
-    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "train_checkpoints.sh: unknown stage '$STAGE'; choose collect, datasets, train, ship or all." >&2; exit 2 ;;
+    collect|datasets|train|select|ship|all) ;;
+    -h|--help) sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "train_checkpoints.sh: unknown stage '$STAGE'; choose collect, datasets, train, select, ship or all." >&2
+       exit 2 ;;
 esac
 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
-COLLECT=(--scene two_room --first 0 --epsilon 0.1 --budget 200 --jobs 2 --threads 1 --profile reduced)
+COLLECT=(--first 0 --epsilon 0.1 --dataset-only --profile reduced --jobs 2 --threads 1 --resume)
 
-collect() {  # episode k runs on training scene k of the family, with seed k
-    [ -f "$WORK/bags_skeleton3d/episodes.json" ] ||
-        asr_collect --episodes "$EPISODES3D" --output "$WORK/bags_skeleton3d" "${COLLECT[@]}"
-    [ -f "$WORK/bags_voronoi2d/episodes.json" ] ||
-        asr_collect --episodes "$EPISODES2D" --output "$WORK/bags_voronoi2d" "${COLLECT[@]}" \
-            --param skeleton:graph_kind:=voronoi2d
+collect() {  # episode k of a family runs on its training scene k, with seed k
+    for kind in skeleton3d voronoi2d; do
+        asr_collect --episodes "$APARTMENTS" --scene apartment --budget 300 "${COLLECT[@]}" \
+            --param "skeleton:graph_kind:=$kind" --output "$WORK/bags_$kind/apartment"
+        asr_collect --episodes "$TWO_ROOMS" --scene two_room --budget 200 "${COLLECT[@]}" \
+            --param "skeleton:graph_kind:=$kind" --output "$WORK/bags_$kind/two_room"
+    done
 }
 
 datasets() {
     for kind in skeleton3d voronoi2d; do
-        [ -f "$WORK/$kind.npz" ] || asr_dataset "$WORK/bags_$kind" --output "$WORK/$kind.npz"
+        [ -f "$WORK/$kind.npz" ] ||
+            asr_dataset "$WORK/bags_$kind/apartment" "$WORK/bags_$kind/two_room" --output "$WORK/$kind.npz"
     done
 }
 
 train_one() {  # METHOD DATASET FLAGS...
-    local method=$1 dataset=$2
+    local method=$1 dataset=$2 resume=()
     shift 2
-    if [ -f "$WORK/$method/model.pt" ]; then
-        asr_train "$WORK/$dataset.npz" --output "$WORK/$method" --steps "$STEPS" --threads 1 --resume "$@"
-    else
-        asr_train "$WORK/$dataset.npz" --output "$WORK/$method" --steps "$STEPS" --threads 1 "$@"
-    fi
+    [ -f "$WORK/$method/model.pt" ] && resume=(--resume)
+    asr_train "$WORK/$dataset.npz" --output "$WORK/$method" --steps "$STEPS" --checkpoint-every 1000 \
+        --threads 1 "${resume[@]}" "$@"
 }
 
 train() {
@@ -61,9 +69,19 @@ train() {
     tail -n 6 "$WORK"/learned*.log
 }
 
+select_steps() {
+    local method
+    for method in "${METHODS[@]}"; do
+        # shellcheck disable=SC2086  # SELECT_STEPS is a list of steps
+        asr_select "$WORK/$method" --method "$method" --steps $SELECT_STEPS --scene apartment \
+            --scenes "$SELECT_SCENES" --seeds 1 --budget "$SELECT_BUDGET" --profile reduced --jobs 2 --threads 1 \
+            --resume --output "$WORK/select/$method"
+    done
+}
+
 ship() {
-    for method in learned learned_no_mmd learned_no_topology learned_no_injection; do
-        cp "$WORK/$method/policy.pt" "src/asr_policy/checkpoints/$method.pt"
+    for method in "${METHODS[@]}"; do
+        cp "$WORK/select/$method/policy.pt" "src/asr_policy/checkpoints/$method.pt"
     done
     ls -l src/asr_policy/checkpoints
 }
@@ -73,6 +91,7 @@ case "$STAGE" in
     collect) collect ;;
     datasets) datasets ;;
     train) train ;;
+    select) select_steps ;;
     ship) ship ;;
-    all) collect; datasets; train; ship ;;
+    all) collect; datasets; train; select_steps; ship ;;
 esac
