@@ -151,8 +151,13 @@ def _in_processes(function: Callable, items: list, *, processes: int, threads: i
                         yield Outcome(items[index], result, '', tries[index])
                     finished.add(index)
                     left.discard(index)
-        finally:
+        except BaseException:
             _stop(pool)
+            raise
+        if broken:
+            _stop(pool)
+        else:  # idle workers exit by themselves, so that what they hold (semaphores among it) is released
+            pool.shutdown(wait=True)
         suspects = _culprits(_drain(started), workers) - finished
         for index in sorted(suspects & left):
             tries[index] += 1

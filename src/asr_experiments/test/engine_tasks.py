@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import threading
 from pathlib import Path
 
+HELD: list = []  # what a worker keeps until it exits
+
 
 def task(item: tuple[str, object]) -> object:
-    """Do what ``item`` names: square a number, die once, always raise, hang, or report the worker's threads and IP."""
+    """Do what ``item`` names: square a number, die once, always raise, hold a lock, hang, or report the worker's
+    threads and IP."""
     kind, value = item
     if kind == 'square':
         return value * value
@@ -22,6 +26,9 @@ def task(item: tuple[str, object]) -> object:
         os._exit(3)
     if kind == 'raise':
         raise ValueError(f'bad item {value}')
+    if kind == 'hold_lock':  # a process-wide lock, as libraries keep (tqdm's write lock): a semaphore of the worker
+        HELD.append(multiprocessing.get_context('spawn').Lock())
+        return value
     if kind == 'hang':  # says which worker runs it (its pid, a line into the FIFO ``value``), then works for ever
         with open(value, 'w') as fifo:
             fifo.write(f'{os.getpid()}\n')

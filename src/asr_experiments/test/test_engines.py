@@ -97,3 +97,17 @@ def test_the_workers_end_with_their_driver_even_when_it_is_killed(tmp_path: Path
     for pid in lasting:  # so that a failure leaves nothing running beside the next tests
         os.kill(pid, signal.SIGKILL)
     assert not lasting, 'a worker outlived its driver'
+
+
+def test_a_finished_run_lets_its_workers_exit_so_nothing_they_hold_is_left_behind() -> None:
+    """Idle workers terminated at the end leave their semaphores to the resource tracker, which then warns."""
+    program = ('import sys; sys.path.insert(0, sys.argv[1])\n'
+               'from engine_tasks import task\n'
+               'from asr_experiments.engines import Engine, run_tasks\n'
+               "items = [('hold_lock', 1), ('hold_lock', 2), ('hold_lock', 3), ('hold_lock', 4)]\n"
+               'outcomes = list(run_tasks(task, items, engine=Engine.LOCAL, processes=2, threads=1, retries=0))\n'
+               'assert all(not o.error for o in outcomes), outcomes\n')
+    result = subprocess.run([sys.executable, '-c', program, str(Path(__file__).resolve().parent)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 'leaked' not in result.stderr, result.stderr[-2000:]
