@@ -230,7 +230,8 @@ def table(rows: list[EpisodeRow]) -> list[dict]:
     return out
 
 
-def _cell(name: str, value, row: dict) -> str:
+def cell(name: str, value, row: dict) -> str:
+    """A table.md cell: counts as they are, a paired difference with its half-width, the rest rounded."""
     if value is None:
         return '—'
     if name in ('method', *COUNTS):
@@ -257,7 +258,7 @@ def write_tables(rows: list[EpisodeRow], folder: Path) -> tuple[Path, Path, Path
         writer.writerows(summary)
     shown = [*COLUMNS, *(difference for difference, _ in PAIRED.values())]
     lines = ['| ' + ' | '.join(HEADINGS[c] for c in shown) + ' |', '|' + '---|' * len(shown)]
-    lines += ['| ' + ' | '.join(_cell(c, row[c], row) for c in shown) + ' |' for row in summary]
+    lines += ['| ' + ' | '.join(cell(c, row[c], row) for c in shown) + ' |' for row in summary]
     markdown.write_text('\n'.join(lines) + '\n')
     return episodes, summary_csv, markdown
 
