@@ -1,21 +1,22 @@
 """The paper's Fig. 7: return and path length of the checkpoints along training, with and without MMD.
 
-Each ``--run LABEL:METHOD:FOLDER`` is an asr_train output folder whose ``checkpoint_<step>.pt``
-files are run as ``METHOD`` (``learned`` for the run with the MMD term, ``learned_no_mmd``
-without) on validation scenes (never Table I's test scenes: they are held out here), with the
-same settings as asr_evaluate; ``--expert`` adds the expert on the same episodes as a reference
-line. ``--final-from`` takes the final models' episodes (and the expert's) from the
-``episodes.csv`` of an ``asr_evaluate --family validation`` run with the same settings instead of
-running them again; it is read once the checkpoints' episodes are done, so that evaluation may
-still be running when this starts. ``--replot`` runs nothing and plots the
-``checkpoints.csv`` of an earlier run again. Writes ``checkpoints.csv`` (the episodes run),
-``episodes.csv`` (with the final ones) and ``fig7.png`` (means, each episode a dot) to ``--output``.
+Each ``--selection LABEL:FOLDER`` is an asr_select output: its steps' validation episodes
+(``step_<step>/episodes.csv``) are read, not run again. Each ``--run LABEL:METHOD:FOLDER`` is an
+asr_train output folder whose ``checkpoint_<step>.pt`` files (``--steps``) are run as ``METHOD``
+(``learned`` for the run with the MMD term, ``learned_no_mmd`` without) on validation scenes
+(never Table I's test scenes: they are held out here), with the same settings as asr_evaluate.
+``--expert`` adds the expert on the same episodes as a reference line. ``--final-from`` takes the
+final models' episodes (and the expert's) from the ``episodes.csv`` of an ``asr_evaluate --family
+validation`` run with the same settings instead of running them again; it is read once the
+checkpoints' episodes are done, so that evaluation may still be running when this starts.
+``--replot`` runs nothing and plots the ``checkpoints.csv`` of an earlier run (and the selections)
+again. Writes ``checkpoints.csv`` (the episodes run), ``episodes.csv`` (with the read ones) and
+``fig7.png`` (means, each episode a dot) to ``--output``.
 
     source scripts/env.sh && python bench/fig7_checkpoints.py \\
-        --run 'with MMD:learned:runs/checkpoints/learned' \\
-        --run 'without MMD:learned_no_mmd:runs/checkpoints/learned_no_mmd' \\
-        --steps 500 1000 --final-from results/validation/episodes.csv --scenes 2 --budget 200 --views 10 \\
-        --expert --reduced --output results/fig7
+        --selection 'with MMD:runs/checkpoints/select/learned' \\
+        --selection 'without MMD:runs/checkpoints/select/learned_no_mmd' \\
+        --scene apartment --scenes 6 --budget 300 --views 10 --expert --reduced --output results/fig7
 """
 
 from __future__ import annotations
@@ -33,7 +34,16 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from asr_common.errors import ConfigError
-from asr_experiments.evaluation import LEARNED_METHODS, EpisodeRow, Job, check_jobs, jobs, row_of_csv, run_job
+from asr_experiments.evaluation import (
+    LEARNED_METHODS,
+    EpisodeRow,
+    Job,
+    check_jobs,
+    jobs,
+    read_episodes,
+    row_of_csv,
+    run_job,
+)
 from asr_experiments.workers import default_threads, in_workers
 from asr_policy.learned.model_file import read_checkpoint
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, HOLD_OUT_VARIABLE, SeedFamily, seed_for
@@ -61,6 +71,32 @@ def parse_run(text: str) -> Run:
         raise argparse.ArgumentTypeError(f"'{text}' is not LABEL:METHOD:FOLDER with METHOD one of "
                                          f"{', '.join(LEARNED_METHODS)}")
     return Run(parts[0], parts[1], Path(parts[2]))
+
+
+def parse_selection(text: str) -> tuple[str, Path]:
+    """LABEL:FOLDER, FOLDER an asr_select output."""
+    label, _, folder = text.partition(':')
+    if not label or not folder:
+        raise argparse.ArgumentTypeError(f"'{text}' is not LABEL:FOLDER")
+    return label, Path(folder)
+
+
+def selection_rows(args: argparse.Namespace) -> list[tuple[Tagged, EpisodeRow]]:
+    """The episodes asr_select ran for each step (OUTPUT/step_<step>/episodes.csv), on the figure's scenes and seeds."""
+    scenes = {seed_for(SeedFamily.VALIDATION, i) for i in range(args.scenes)}
+    out = []
+    for label, folder in args.selection:
+        steps = sorted(int(step.name.removeprefix('step_')) for step in folder.glob('step_*')
+                       if (step / 'episodes.csv').is_file())
+        if not steps:
+            raise ConfigError(f"'{folder}' holds no step_<step>/episodes.csv of asr_select.")
+        for step in steps:
+            rows = read_episodes(folder / f'step_{step}' / 'episodes.csv')
+            if {r.scene for r in rows} != {args.scene} or {r.scene_seed for r in rows} != scenes:
+                raise ConfigError(f"'{folder}/step_{step}' ran other scenes than the figure's {args.scenes} "
+                                  f'{args.scene} validation scenes; give its --scene and --scenes.')
+            out += [(Tagged(label, step, None), row) for row in rows if row.run_seed < args.seeds]
+    return out
 
 
 def run_tagged(item: Tagged) -> tuple[Tagged, EpisodeRow]:
@@ -140,8 +176,11 @@ def plot(results: list[tuple[Tagged, EpisodeRow]], path: Path) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--run', type=parse_run, action='append', required=True, metavar='LABEL:METHOD:FOLDER')
-    parser.add_argument('--steps', type=int, nargs='+', required=True, help='checkpoint steps to run')
+    parser.add_argument('--run', type=parse_run, action='append', default=[], metavar='LABEL:METHOD:FOLDER',
+                        help="an asr_train folder whose checkpoints (--steps) are run")
+    parser.add_argument('--selection', type=parse_selection, action='append', default=[], metavar='LABEL:FOLDER',
+                        help="an asr_select folder whose steps' validation episodes are read, not run again")
+    parser.add_argument('--steps', type=int, nargs='+', default=[], help='checkpoint steps to run (with --run)')
     parser.add_argument('--scene', default='two_room', choices=BUILTIN_SCENES)
     parser.add_argument('--scenes', type=int, default=3, help='validation scenes (seeds from 1000000 on)')
     parser.add_argument('--seeds', type=int, default=1, help='run seeds per scene')
@@ -186,7 +225,12 @@ def main() -> int:
     os.environ[HOLD_OUT_VARIABLE] = '1'  # checkpoints are compared here: never on Table I's test scenes
     args.output.mkdir(parents=True, exist_ok=True)
     try:
-        results = run_checkpoints(args)
+        if not args.run and not args.selection:
+            raise ConfigError('Give a training to run (--run) or a selection to read (--selection).')
+        if bool(args.run) != bool(args.steps):
+            raise ConfigError('--run and --steps go together: the steps of each training to run.')
+        read = selection_rows(args)  # before anything runs, so that a wrong folder costs nothing
+        results = run_checkpoints(args) + read
         results += final_rows(args)  # read after the run, so that Table I may still be running when it starts
     except ConfigError as error:
         print(f'fig7_checkpoints: {error}', file=sys.stderr)
