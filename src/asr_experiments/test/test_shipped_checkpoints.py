@@ -10,7 +10,7 @@ from asr_experiments.evaluation import LEARNED_METHODS, check_jobs, job_settings
 from asr_experiments.headless import run_episode
 from asr_policy.learned.model_file import read_checkpoint
 from asr_policy.learned.shipped import shipped_checkpoints
-from asr_sim_bridge.sim.builtin_scenes import SeedFamily, family_of
+from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES, SeedFamily, family_of
 
 SHIPPED_MAX_BYTES = 4 * 1024 * 1024
 
@@ -24,7 +24,8 @@ def test_each_learned_method_ships_a_small_policy_file_that_fits_it(method: str)
     assert not checkpoint.resumable and checkpoint.step > 0
     assert checkpoint.graph_kind == ('voronoi2d' if method == 'learned_no_topology' else 'skeleton3d')
     scenes = [source.rpartition(':') for source in checkpoint.sources]
-    assert scenes and all(scene == 'two_room' and family_of(int(seed)) is SeedFamily.TRAIN for scene, _, seed in scenes)
+    assert scenes and all(scene in BUILTIN_SCENES and family_of(int(seed)) is SeedFamily.TRAIN
+                          for scene, _, seed in scenes)  # training scenes of the built-in families only
     check_jobs(jobs([method], scene='two_room', scene_seeds=[1_000_000], run_seeds=[0]))  # flags fit the method
 
 
