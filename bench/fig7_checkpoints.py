@@ -16,7 +16,7 @@ again. Writes ``checkpoints.csv`` (the episodes run), ``episodes.csv`` (with the
     source scripts/env.sh && python bench/fig7_checkpoints.py \\
         --selection 'with MMD:runs/checkpoints/select/learned' \\
         --selection 'without MMD:runs/checkpoints/select/learned_no_mmd' \\
-        --scene apartment --scenes 6 --budget 300 --views 10 --expert --reduced --output results/fig7
+        --scene apartment --scenes 6 --budget 400 --views 10 --expert --reduced --output results/fig7
 """
 
 from __future__ import annotations

@@ -42,8 +42,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--scenes', type=int, default=10, help='test scenes per group (default 10)')
     parser.add_argument('--seeds', type=int, default=3, help='run seeds per scene (default 3)')
     parser.add_argument('--two-room-budget', type=int, default=200, help='frames per two_room episode (default 200)')
-    parser.add_argument('--apartment-budget', type=int, default=300,
-                        help='frames per apartment episode (default 300)')
+    parser.add_argument('--apartment-budget', type=int, default=400,
+                        help='frames per apartment episode (default 400, within which the expert completes 8 of '
+                             '10 validation apartments)')
     parser.add_argument('--groups', nargs='+', choices=('two_room', 'apartment'), default=['two_room', 'apartment'])
     parser.add_argument('--views', type=int, default=10, help='test views per map (default 10)')
     parser.add_argument('--checkpoints', type=Path, help="the learned methods' model files (default: the shipped)")

@@ -10,7 +10,7 @@
 # Settings: the reduced profile, 10 % exploration noise, APARTMENTS (200) apartment episodes with a
 # 300-frame budget and TWO_ROOMS (100) two_room episodes with a 200-frame budget per graph kind, STEPS
 # (8000) IQL steps, the steps SELECT_STEPS (2000 4000 6000 8000) run on SELECT_SCENES (6) apartment
-# validation scenes with a SELECT_BUDGET (300) frame budget, one thread per process.
+# validation scenes with a SELECT_BUDGET (400, Table I's apartment budget) frame budget, one thread per process.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 STAGE=${1:-all}
@@ -20,7 +20,7 @@ TWO_ROOMS=${TWO_ROOMS:-100}
 STEPS=${STEPS:-8000}
 SELECT_STEPS=${SELECT_STEPS:-2000 4000 6000 8000}
 SELECT_SCENES=${SELECT_SCENES:-6}
-SELECT_BUDGET=${SELECT_BUDGET:-300}
+SELECT_BUDGET=${SELECT_BUDGET:-400}
 METHODS=(learned learned_no_mmd learned_no_topology learned_no_injection)
 case "$STAGE" in
     collect|datasets|train|select|ship|all) ;;
