@@ -51,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--threads', type=int, default=1)
     parser.add_argument('--profile', default='reduced', help='the node set\'s profile (default reduced)')
+    parser.add_argument('--lpips-trunk', type=Path, help='AlexNet trunk weights (LPIPS is left out without them)')
+    parser.add_argument('--lpips-heads', type=Path, help='LPIPS linear heads weights')
     parser.add_argument('--validation', action='store_true',
                         help="the families' validation scenes instead of Table I's test scenes (a trial run)")
     parser.add_argument('--resume', action='store_true', help='go on with the groups in --output')
@@ -71,6 +73,8 @@ def run_group(args: argparse.Namespace, group: Group) -> None:
             '--threads', str(args.threads), '--profile', args.profile, '--output', str(folder)]
     argv += ['--checkpoints', str(args.checkpoints)] if args.checkpoints else []
     argv += ['--family', 'validation'] if args.validation else []
+    argv += ['--lpips-trunk', str(args.lpips_trunk)] if args.lpips_trunk else []
+    argv += ['--lpips-heads', str(args.lpips_heads)] if args.lpips_heads else []
     argv += ['--resume'] if args.resume and (folder / 'progress.jsonl').is_file() else []
     started = time.monotonic()
     print(f'{group.name}: {len(args.methods)} methods x {args.scenes} {family_of(args)} scenes x {args.seeds} seeds, '

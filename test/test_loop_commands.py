@@ -95,6 +95,8 @@ def test_a_dataset_only_collection_keeps_what_the_dataset_reads_and_gives_the_sa
     (['asr_collect', '--episodes', '1', '--over-dds', '--engine', 'ray', '--output', 'x'], 'neither --engine ray'),
     (['asr_collect', '--episodes', '1', '--over-dds', '--dataset-only', '--output', 'x'], 'leave out one of the two'),
     (['asr_evaluate', '--resume'], '--resume goes on with the evaluation in --output'),
+    (['asr_evaluate', '--lpips-trunk', '/nonexistent/trunk.pth', '--lpips-heads', '/nonexistent/heads.pth'],
+     "LPIPS weights '/nonexistent/trunk.pth' do not exist"),
     (['asr_episode_report', '/nonexistent/bag'], 'is not a bag folder'),
 ])
 def test_bad_arguments_exit_2_with_one_sentence(argv: list[str], phrase: str, capsys) -> None:

@@ -28,6 +28,7 @@ from asr_experiments.evaluation import (
     write_tables,
 )
 from asr_experiments.evaluation_dds import run_jobs_over_dds
+from asr_experiments.lpips import Lpips
 from asr_experiments.paired import plot_paired
 from asr_experiments.progress import EpisodeBar, ProgressLog
 from asr_experiments.settings import add_setting_arguments, with_setting_words
@@ -82,6 +83,8 @@ def evaluate(args: argparse.Namespace) -> None:
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
     overrides = ([f'sim_bridge:frame_budget:={args.budget}'] if args.budget else []) + mesh_overrides(args) + args.param
     lpips = (str(args.lpips_trunk), str(args.lpips_heads)) if args.lpips_trunk else None
+    if lpips:
+        Lpips.from_files(*lpips)  # unusable weights are one sentence before any episode, not a failure after each
     work = jobs(args.methods, scene=args.scene, scene_seeds=scene_seeds,
                 run_seeds=range(args.seeds), overrides=overrides, views=args.views, lpips=lpips,
                 checkpoints=args.checkpoints)
