@@ -78,10 +78,11 @@ def test_no_shipped_model_learnt_from_a_test_scene() -> None:
 
 
 def test_every_shipped_model_chosen_by_validation_ran_validation_scenes_only() -> None:
-    for model in sorted(shipped_checkpoints().glob('*.pt')):
-        selection = read_checkpoint(model)[1].selection
-        if selection is None:  # a model whose step was not chosen by asr_select
-            continue
+    selections = {model: read_checkpoint(model)[1].selection for model in sorted(shipped_checkpoints().glob('*.pt'))}
+    chosen = {model: selection for model, selection in selections.items() if selection is not None}
+    if not chosen:
+        pytest.skip('no shipped model has its step chosen by asr_select yet')
+    for model, selection in chosen.items():
         scene_seeds = [int(episode.split(':')[1]) for episode in selection['episodes']]  # scene:scene_seed:run_seed
         assert scene_seeds, model
         assert all(family_of(seed) is SeedFamily.VALIDATION for seed in scene_seeds), model
