@@ -20,9 +20,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 from asr_common.cli import run_command
-from asr_common.errors import ConfigError
 from asr_experiments import evaluate_cli
-from asr_experiments.evaluation import METHODS, read_episodes
+from asr_experiments.evaluation import read_episodes
 from asr_experiments.table_groups import markdown, plot, write_csv
 
 TABLE_METHODS = ('activegs', 'fisherrf', 'learned', 'learned_no_injection', 'learned_no_topology', 'learned_no_mmd',
@@ -30,8 +29,7 @@ TABLE_METHODS = ('activegs', 'fisherrf', 'learned', 'learned_no_injection', 'lea
 
 
 class Group(NamedTuple):
-    name: str
-    scene: str
+    scene: str  # the built-in family, and the group's name
     budget: int
 
 
@@ -67,7 +65,7 @@ def family_of(args: argparse.Namespace) -> str:
 
 
 def run_group(args: argparse.Namespace, group: Group) -> None:
-    folder = args.output / group.name
+    folder = args.output / group.scene
     argv = ['--methods', *args.methods, '--scene', group.scene, '--scenes', str(args.scenes), '--seeds',
             str(args.seeds), '--budget', str(group.budget), '--views', str(args.views), '--jobs', str(args.jobs),
             '--threads', str(args.threads), '--profile', args.profile, '--output', str(folder)]
@@ -77,23 +75,20 @@ def run_group(args: argparse.Namespace, group: Group) -> None:
     argv += ['--lpips-heads', str(args.lpips_heads)] if args.lpips_heads else []
     argv += ['--resume'] if args.resume and (folder / 'progress.jsonl').is_file() else []
     started = time.monotonic()
-    print(f'{group.name}: {len(args.methods)} methods x {args.scenes} {family_of(args)} scenes x {args.seeds} seeds, '
+    print(f'{group.scene}: {len(args.methods)} methods x {args.scenes} {family_of(args)} scenes x {args.seeds} seeds, '
           f'{group.budget}-frame budget', flush=True)
     evaluate_cli.evaluate(evaluate_cli.arguments(argv))
-    print(f'{group.name}: {time.monotonic() - started:.0f} s', flush=True)
+    print(f'{group.scene}: {time.monotonic() - started:.0f} s', flush=True)
 
 
 def table1(args: argparse.Namespace) -> None:
-    unknown = [m for m in args.methods if m not in METHODS]
-    if unknown:
-        raise ConfigError(f"unknown method {unknown[0]!r}; choose among {', '.join(METHODS)}.")
     budgets = {'two_room': args.two_room_budget, 'apartment': args.apartment_budget}
-    groups = [Group(name, name, budgets[name]) for name in args.groups]
+    groups = [Group(name, budgets[name]) for name in args.groups]
     if not args.replot:
         for group in groups:
             run_group(args, group)
-    rows = {g.name: read_episodes(args.output / g.name / 'episodes.csv') for g in groups}
-    notes = {g.name: f'{args.scenes} {family_of(args)} scenes x {args.seeds} run seeds, a {g.budget}-frame budget'
+    rows = {g.scene: read_episodes(args.output / g.scene / 'episodes.csv') for g in groups}
+    notes = {g.scene: f'{args.scenes} {family_of(args)} scenes x {args.seeds} run seeds, a {g.budget}-frame budget'
              for g in groups}
     (args.output / 'table1.md').write_text(markdown(rows, notes=notes))
     write_csv(rows, args.output / 'table1.csv')
