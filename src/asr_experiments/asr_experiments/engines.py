@@ -231,7 +231,6 @@ def _start_ray(*, address: str | None, cpus: int, threads: int, gpus: float):
 
 
 def _on_ray(ray, function: Callable, items: list, *, threads: int, retries: int, gpus: float) -> Iterator[Outcome]:
-    running = {}
     try:
         task = ray.remote(_in_ray_worker).options(num_cpus=threads, num_gpus=gpus, max_retries=retries,
                                                   retry_exceptions=True)
@@ -245,7 +244,5 @@ def _on_ray(ray, function: Callable, items: list, *, threads: int, retries: int,
                 yield Outcome(item, None, _error_line(exc.cause or exc, text=str(exc)), retries + 1)
             except ray.exceptions.RayError as exc:  # the worker died (WorkerCrashedError) or the node left
                 yield Outcome(item, None, f'{type(exc).__name__}: {str(exc).strip().splitlines()[0]}', retries + 1)
-    finally:
-        for ref in list(running):
-            ray.cancel(ref, force=True)
-        ray.shutdown()
+    finally:  # no ray.cancel of what still runs: a forced cancel racing a task's reply can crash the driver, and
+        ray.shutdown()  # the driver's leaving ends its job, whose tasks Ray then stops on every node
