@@ -47,3 +47,18 @@ def base_in_map(camera: Pose, mount: Mount) -> Pose:
     """The base pose that puts the camera at ``camera``: camera * mount^-1 (a simulated base's odometry)."""
     rotation = camera.rotation @ mount.rotation.T
     return Pose(rotation, camera.position - rotation @ mount.translation)
+
+
+def base_goal(camera: Pose, mount: Mount, *, floor_z: float = 0.0) -> Pose:
+    """The base pose a ground robot takes to put its camera at ``camera``: yaw only, on the floor.
+
+    The yaw turns the mount's viewing heading onto the camera's, so a view whose pitch or height
+    the mount cannot give still gets the base under it, looking its way.
+    """
+    heading_in_map = np.arctan2(camera.forward[1], camera.forward[0])
+    forward_in_base = mount.rotation[:, 2]
+    yaw = heading_in_map - np.arctan2(forward_in_base[1], forward_in_base[0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    position = camera.position - rotation @ mount.translation
+    return Pose(rotation, np.array([position[0], position[1], floor_z]))
