@@ -12,14 +12,23 @@ import numpy as np
 
 from asr_common.geometry import Intrinsics
 from asr_common.images import ImageError, ImageFields, decode_colour, decode_depth
+from asr_common.lens import PINHOLE, Lens, rectify
 from asr_common.sync import Dropped, Matched, StampSync
 
 # Decoding lives with the shared infrastructure (asr_bag_export decodes too); a decoding error is a FrameError.
 FrameError = ImageError
 
 
+class CameraInfoFields(NamedTuple):
+    """What a frame takes of sensor_msgs/CameraInfo: K (row-major 3x3), the image size it is for, the lens."""
+
+    k: tuple[float, ...]
+    size: tuple[int, int]
+    lens: Lens = PINHOLE
+
+
 class Frame(NamedTuple):
-    """A checked frame: RGB uint8 (H, W, 3), depth metres float32 (H, W) with 0 invalid, intrinsics, pose."""
+    """A checked, rectified frame: RGB uint8 (H, W, 3), depth metres float32 (H, W) with 0 invalid, intrinsics, pose."""
 
     stamp_ns: int
     rgb: np.ndarray
@@ -29,14 +38,15 @@ class Frame(NamedTuple):
     position: np.ndarray
 
 
-def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tuple[float, ...],
-               info_size: tuple[int, int], rotation: np.ndarray, position: np.ndarray) -> Frame:
-    """Check and decode one frame; intrinsics from camera info ``k`` (row-major 3x3) of an image ``info_size``."""
+def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, info: CameraInfoFields,
+               rotation: np.ndarray, position: np.ndarray) -> Frame:
+    """Check, decode and rectify one frame; its intrinsics are camera info's K at the image's size."""
     if (colour.width, colour.height) != (depth.width, depth.height):
         raise FrameError(f'colour is {colour.width}x{colour.height} but depth is {depth.width}x{depth.height}')
     rgb, metres = decode_colour(colour), decode_depth(depth)
     if not np.any(metres > 0):
         raise FrameError('the depth image has no valid pixel (all NaN, inf or zero)')
+    k, info_size, lens = info
     fx, fy, cx, cy = k[0], k[4], k[2], k[5]
     if not (fx > 0 and fy > 0 and all(np.isfinite([fx, fy, cx, cy]))):
         raise FrameError('camera info has no valid intrinsics')
@@ -46,6 +56,7 @@ def make_frame(*, stamp_ns: int, colour: ImageFields, depth: ImageFields, k: tup
     intrinsics = camera.scaled(depth.width, depth.height)
     if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(position))):
         raise FrameError('the camera pose has NaN or infinite values')
+    rgb, metres = rectify(rgb, intrinsics, lens, nearest=False), rectify(metres, intrinsics, lens, nearest=True)
     return Frame(stamp_ns=stamp_ns, rgb=rgb, depth=metres, intrinsics=intrinsics, rotation=rotation, position=position)
 
 
@@ -73,7 +84,7 @@ class FrameAssembler:
         return self._sync.pending
 
     def add(self, kind: str, stamp_ns: int, value, *, now_ns: int) -> list[Frame | FrameError]:
-        """Store one part (colour, depth: ImageFields; info: (k, (width, height)); pose: (rotation, position));
+        """Store one part (colour, depth: ImageFields; info: CameraInfoFields; pose: (rotation, position));
         return the frames, or reasons to drop them, that it decides."""
         return [self._frame(r) for r in self._sync.add(kind, stamp_ns, value, now_ns=now_ns)]
 
@@ -86,9 +97,9 @@ class FrameAssembler:
         if isinstance(result, Dropped):
             return FrameError(result.reason)
         parts = result.parts
-        (k, info_size), (rotation, position) = parts['info'], parts['pose']
+        rotation, position = parts['pose']
         try:
-            return make_frame(stamp_ns=result.stamp_ns, colour=parts['colour'], depth=parts['depth'], k=k,
-                              info_size=info_size, rotation=rotation, position=position)
+            return make_frame(stamp_ns=result.stamp_ns, colour=parts['colour'], depth=parts['depth'],
+                              info=parts['info'], rotation=rotation, position=position)
         except FrameError as exc:
             return exc

@@ -19,10 +19,11 @@ from sensor_msgs.msg import PointCloud2
 
 from asr_common import logs
 from asr_common.episodes import EpisodeWatch, Recent
+from asr_common.lens import lens_from
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, stamp_ns
 from asr_mapping import map_messages
-from asr_mapping.frames import Frame, FrameAssembler, FrameError
+from asr_mapping.frames import CameraInfoFields, Frame, FrameAssembler, FrameError
 from asr_mapping.mapper import Mapper
 from asr_mapping.params import MappingConfig
 
@@ -47,11 +48,12 @@ def publish_gaussians(frames: int, every: int) -> bool:
 
 
 def part_value(kind: str, msg) -> object:
-    """What the frame assembler keeps of one message; ValueError for a pose with a degenerate orientation."""
+    """What the frame assembler keeps of one message; ValueError for a pose with a degenerate orientation or a
+    camera info whose lens cannot be undone."""
     if kind in ('colour', 'depth'):
         return map_messages.image_fields(msg)
     if kind == 'info':
-        return tuple(msg.k), (msg.width, msg.height)
+        return CameraInfoFields(tuple(msg.k), (msg.width, msg.height), lens_from(model=msg.distortion_model, d=msg.d))
     if kind == 'pose':
         return map_messages.camera_pose(msg.pose)
     raise KeyError(f'{kind!r} is not one of {", ".join(PART_KINDS)}')
@@ -106,7 +108,8 @@ class MappingCore:
     def add(self, kind: str, msg, *, now_ns: int) -> list[str]:
         """One message of a frame (colour, depth, info, pose); the reasons of the frames it drops.
 
-        Raises ValueError for a pose message that cannot be a pose (its frame waits for another).
+        Raises ValueError for a pose message that cannot be a pose (its frame waits for another) or a camera info
+        whose lens cannot be undone.
         """
         value = part_value(kind, msg)
         self.episodes.note(stamp_ns(msg.header))

@@ -4,8 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import CameraInfo
 
-from asr_mapping.frames import Frame, FrameAssembler, FrameError, ImageFields, decode_colour, decode_depth
+from asr_common.lens import lens_from, rectify
+from asr_mapping.frames import (
+    CameraInfoFields,
+    Frame,
+    FrameAssembler,
+    FrameError,
+    ImageFields,
+    decode_colour,
+    decode_depth,
+)
+from asr_mapping.mapping_core import part_value
 
 K = (50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0)
 EYE = (np.eye(3), np.zeros(3))
@@ -39,7 +50,7 @@ def test_depth_encodings_agree_and_invalid_values_become_zero() -> None:
     assert np.all(decoded[0, :3] == 0) and decoded[1, 1] == pytest.approx(1.5)
 
 
-def assemble(colour_img, depth_img, *, pose_stamp=100, info=(K, (64, 48))) -> list:
+def assemble(colour_img, depth_img, *, pose_stamp=100, info=CameraInfoFields(K, (64, 48))) -> list:
     a = FrameAssembler(max_pose_age_ns=50, slop_ns=10, hold_ns=HOLD)
     if info is not None:
         a.add('info', 100, info, now_ns=0)
@@ -84,7 +95,7 @@ def test_bad_frames_give_one_reason(case: str, phrase: str) -> None:
 
 def test_a_frame_waits_for_its_own_pose() -> None:
     a = FrameAssembler(max_pose_age_ns=50, slop_ns=10, hold_ns=HOLD)
-    a.add('info', 100, (K, (64, 48)), now_ns=0)
+    a.add('info', 100, CameraInfoFields(K, (64, 48)), now_ns=0)
     a.add('pose', 90, EYE, now_ns=0)  # before the frame: its own pose may still come
     good = depth(np.full((48, 64), 2.0, np.float32))
     assert a.add('colour', 100, colour(), now_ns=0) + a.add('depth', 100, good, now_ns=0) == []
@@ -97,5 +108,23 @@ def test_a_frame_whose_camera_info_comes_last_is_integrated() -> None:
     good = depth(np.full((48, 64), 2.0, np.float32))
     assert a.add('colour', 100, colour(), now_ns=0) + a.add('depth', 100, good, now_ns=0) == []
     assert a.add('pose', 100, EYE, now_ns=1) + a.expire(now_ns=HOLD - 1) == []
-    (frame,) = a.add('info', 100, (K, (64, 48)), now_ns=HOLD - 1)
+    (frame,) = a.add('info', 100, CameraInfoFields(K, (64, 48)), now_ns=HOLD - 1)
     assert isinstance(frame, Frame) and a.pending == 0
+
+
+def test_a_frame_through_a_distorting_lens_is_rectified_with_its_intrinsics_kept() -> None:
+    lens = lens_from(model='rational_polynomial', d=[0.58, -2.65, 0.0006, -0.0003, 1.53, 0.46, -2.48, 1.46])
+    values = np.full((48, 64), 2.0, np.float32)
+    values[:, 40:] = 1.0
+    (plain,) = assemble(colour(), depth(values))
+    (frame,) = assemble(colour(), depth(values), info=CameraInfoFields(K, (64, 48), lens))
+    assert frame.intrinsics == plain.intrinsics
+    np.testing.assert_array_equal(frame.rgb, rectify(plain.rgb, plain.intrinsics, lens, nearest=False))
+    np.testing.assert_array_equal(frame.depth, rectify(plain.depth, plain.intrinsics, lens, nearest=True))
+    assert not np.array_equal(frame.rgb, plain.rgb)
+
+
+def test_a_camera_info_whose_lens_cannot_be_undone_is_refused_with_its_model() -> None:
+    info = CameraInfo(width=64, height=48, k=list(K), distortion_model='fisheye', d=[0.1, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="distortion model 'fisheye' is not one of plumb_bob, rational_polynomial"):
+        part_value('info', info)
