@@ -159,7 +159,7 @@ def test_a_base_pose_is_dropped_with_its_reason_or_published_normalised(camera_p
     assert len(driver.poses) == counts['published'], 'a dropped pose was published'
     out, want = driver.poses[-1], expected_camera(position, q)
     assert (out.header.stamp.sec, out.header.stamp.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
-    assert out.header.frame_id == 'map'
+    assert out.header.frame_id == (msg.header.frame_id or 'map')  # the input's frame (REP-105), map if none
     got = [out.pose.position.x, out.pose.position.y, out.pose.position.z, out.pose.orientation.x,
            out.pose.orientation.y, out.pose.orientation.z, out.pose.orientation.w]
     assert got == pytest.approx([want.position.x, want.position.y, want.position.z, want.orientation.x,
