@@ -51,7 +51,8 @@ class Model:
     def __init__(self) -> None:
         self.motions, self.frames, self.done, self.path, self.ids = 0, 0, False, 0.0, 2**120
         self.position: np.ndarray | None = None
-        self.finished: list[bytes] = []  # Nav2 goals over, in order (ids to repeat)
+        self.listed: set[bytes] = set()  # the goals of Nav2's last status with codes action_msgs defines
+        self.used: set[bytes] = set()  # every goal id sent so far
         self.refused = self.dropped_odometry = self.dropped_updates = self.unknown_codes = 0
 
 
@@ -120,38 +121,43 @@ def goal_message(how: str, data) -> PoseStamped:
 
 
 def fresh_id(model: Model, entries: list[tuple[bytes, int]]) -> bytes:
-    """A goal id neither over nor in ``entries``."""
-    taken = set(model.finished) | {goal for goal, _ in entries}
+    """A goal id never sent and not in ``entries``."""
+    taken = model.used | {goal for goal, _ in entries}
     model.ids += 1
     while (goal := model.ids.to_bytes(16, 'big')) in taken:
         model.ids += 1
     return goal
 
 
-def status_entries(model: Model, data) -> list[tuple[bytes, int]]:
-    """Fuzzed (goal id, code) entries with one new goal that ends the motion among them."""
+def status_entries(model: Model, data) -> tuple[list[tuple[bytes, int]], int]:
+    """Fuzzed (goal id, code) entries around the motion's own goal, which ends it, and that goal's code.
+
+    Before the motion's goal only goals Nav2 listed last time or entries of codes action_msgs does not
+    define (both ignored); a new goal there would be the motion's. After it, anything."""
     size = data.draw(st.one_of(st.integers(0, 30), st.just(10_000)))
+    before, after = [], []
     if size == 10_000:
         rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
-        entries = [(bytes(i), int(c)) for i, c in zip(rng.integers(0, 256, (size, 16), dtype=np.uint8),
-                                                      rng.integers(-128, 128, size))]
+        after = [(bytes(i), int(c)) for i, c in zip(rng.integers(0, 256, (size, 16), dtype=np.uint8),
+                                                    rng.integers(-128, 128, size))]
     else:
-        entries = []
-        over = model.finished[-50:]
+        listed = sorted(model.listed)[-50:]
         for _ in range(size):
-            # The same draws whatever the goals over so far: hypothesis replays a case after more goals are over.
-            source = data.draw(st.sampled_from(['new', 'new', 'over', 'repeat']))
+            # The same draws whatever was listed so far: hypothesis replays a case after more statuses.
+            source = data.draw(st.sampled_from(['new', 'new', 'listed', 'repeat']))
             new, pick = data.draw(st.binary(min_size=16, max_size=16)), data.draw(st.integers(0, 49))
-            if source == 'over' and over:
-                goal = over[pick % len(over)]
-            elif source == 'repeat' and entries:
-                goal = entries[pick % len(entries)][0]
+            code, early = data.draw(st.one_of(st.integers(0, 6), st.integers(-128, 127))), data.draw(st.booleans())
+            drawn = before + after
+            if source == 'listed' and listed:
+                goal = listed[pick % len(listed)]
+            elif source == 'repeat' and drawn:
+                goal = drawn[pick % len(drawn)][0]
             else:
                 goal = new
-            entries.append((goal, data.draw(st.one_of(st.integers(0, 6), st.integers(-128, 127)))))
-    ending = (fresh_id(model, entries), data.draw(st.sampled_from(sorted(ENDED))))
-    entries.insert(data.draw(st.integers(0, len(entries))), ending)
-    return entries
+            ignored = goal in model.listed or not 0 <= code <= 6
+            (before if early and ignored else after).append((goal, code))
+    code = data.draw(st.sampled_from(sorted(ENDED)))
+    return [*before, (fresh_id(model, before + after), code), *after], code
 
 
 def nav_status(entries: list[tuple[bytes, int]], *, sec: int = 0, nanosec: int = 0) -> GoalStatusArray:
@@ -165,12 +171,10 @@ def nav_status(entries: list[tuple[bytes, int]], *, sec: int = 0, nanosec: int =
     return array
 
 
-def expected_outcome(model: Model, entries: list[tuple[bytes, int]]) -> int:
-    """The monitor's rule: the last entry of a goal not over before that ended decides the motion."""
-    over = set(model.finished)
-    ended = [(goal, code) for goal, code in entries if code in ENDED and goal not in over]
-    model.finished.extend(dict.fromkeys(goal for goal, _ in ended if goal not in over))
-    return ENDED[ended[-1][1]]
+def take_status(model: Model, entries: list[tuple[bytes, int]]) -> None:
+    """What the monitor keeps of a status: the goals it lists with codes action_msgs defines."""
+    model.listed = {goal for goal, code in entries if 0 <= code <= 6}
+    model.used |= {goal for goal, _ in entries}
 
 
 def last_status(driver: MonitorDriver, **fields) -> bool:
@@ -189,8 +193,9 @@ def start_motion(monitor: Monitor, goal: PoseStamped) -> None:
 def end_motion(monitor: Monitor, data) -> None:
     """Send a fuzzed Nav2 status that ends the motion; check the outcome and the path length."""
     node, driver, model, counts = monitor
-    entries = status_entries(model, data)
-    outcome = expected_outcome(model, entries)
+    entries, code = status_entries(model, data)
+    outcome = ENDED[code]
+    take_status(model, entries)
     driver.nav.publish(nav_status(entries, sec=data.draw(STATUS_STAMPS['sec']),
                                   nanosec=data.draw(STATUS_STAMPS['nanosec'])))
     counts['nav_statuses'] += 1
@@ -310,8 +315,9 @@ def test_after_the_fuzz_a_goal_and_its_nav2_status_give_the_expected_status(moni
     goal = PoseStamped()
     goal.header.frame_id, goal.pose.position.x, goal.pose.orientation.w = 'map', 1.0, 1.0
     start_motion(monitor, goal)
-    driver.nav.publish(nav_status([(bytes(range(16)), GoalStatus.STATUS_SUCCEEDED)]))
-    model.finished.append(bytes(range(16)))  # over, for a fuzzed status after this test that repeats it
+    last = [(fresh_id(model, []), GoalStatus.STATUS_SUCCEEDED)]
+    driver.nav.publish(nav_status(last))
+    take_status(model, last)  # listed, for a fuzzed status after this test that repeats it
     wait_for(driver, node, counts, lambda: last_status(driver, motions=model.motions,
                                                         motion=EpisodeStatus.MOTION_IDLE), 'the end of the last motion')
     status = driver.statuses[-1]

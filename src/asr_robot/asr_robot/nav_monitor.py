@@ -1,10 +1,13 @@
 """A real robot's episode status: the motions Nav2 makes toward the policy's goals, and the frames the map took.
 
 The policy node waits on an EpisodeStatus as the simulated bridge publishes it. On a robot the
-goal goes to Nav2 (``goal_pose``), and this core turns what Nav2 and the robot report into the
-same status: a motion starts when a goal is sent, and is over when Nav2's action status says
-the goal succeeded (reached) or was aborted or canceled, or when the odometry shows the robot
-stuck for a timeout. The frame budget counts the keyframes the mapping node integrated.
+goal goes to Nav2, and this core turns what Nav2 and the robot report into the same status: a
+motion starts when a goal is sent, and is over when that goal succeeded (reached), was rejected,
+aborted or canceled, or when the odometry shows the robot stuck for a timeout. Only the motion's
+own goal ends it: sent through the ``navigate_to_pose`` action, the goal is known by its id;
+sent on ``goal_pose`` (the fallback), the motion takes the first goal that Nav2's action status
+lists and did not list when the goal was sent. Nav2 aborts a goal that a newer one preempts, and
+that word ends nothing. The frame budget counts the keyframes the mapping node integrated.
 Nav2's word comes before the mapping has integrated the keyframe taken where the base
 stopped, so an ended goal waits (settles) until a map update stamped at or after the last
 odometry, or for a settle timeout when no keyframe was due there: the policy's next decision
@@ -81,15 +84,18 @@ class NavMonitor:
         self.message = 'waiting for a goal'
         self._position: np.ndarray | None = None
         self._progress: tuple[np.ndarray | None, float] | None = None  # where and when the robot last made progress
-        self._finished_goals: set[bytes] = set()  # Nav2 goals already over before the current motion
+        self._goal: bytes | None = None  # the current motion's Nav2 goal, None until known
+        self._listed: frozenset[bytes] = frozenset()  # the goals in Nav2's last action status
+        self._listed_at_goal: frozenset[bytes] = frozenset()  # those listed when the motion's goal was sent
         self._odom_stamp_ns = 0
         self._settling: Settling | None = None
 
-    def on_goal(self, *, now_s: float, problem: str | None = None) -> str:
-        """The policy sent a goal to Nav2: a motion starts, or, with the ``problem`` Nav2 cannot follow it for, it
-        is over at once (rejected)."""
+    def on_goal(self, *, now_s: float, problem: str | None = None, goal_id: bytes | None = None) -> str:
+        """The policy's goal went to Nav2 (as ``goal_id`` through the action, None on goal_pose): a motion
+        starts, or, with the ``problem`` Nav2 cannot follow it for, it is over at once (rejected)."""
         self.motions += 1
         self._settling = None
+        self._goal, self._listed_at_goal = goal_id, self._listed
         if problem is not None:
             return self._end_motion(EpisodeStatus.OUTCOME_REJECTED, f'goal {self.motions} refused: {problem}')
         self.motion = EpisodeStatus.MOTION_MOVING
@@ -97,17 +103,47 @@ class NavMonitor:
         self.message = f'goal {self.motions} sent to Nav2'
         return self.message
 
-    def on_nav_status(self, goals: list[tuple[bytes, int]], *, now_s: float) -> str | None:
-        """Nav2's (goal id, status) list: the first goal that ends during a motion ends it."""
-        ended = [(goal, _ENDED[code]) for goal, code in goals if code in _ENDED and goal not in self._finished_goals]
-        self._finished_goals.update(goal for goal, _ in ended)
-        if self.motion != EpisodeStatus.MOTION_MOVING or not ended:
+    def on_goal_response(self, goal_id: bytes, *, accepted: bool) -> str | None:
+        """Nav2's answer to a goal sent through the action: a rejected one ends its motion."""
+        if accepted or goal_id != self._goal or self.motion != EpisodeStatus.MOTION_MOVING:
             return None
-        outcome, how = ended[-1][1]
+        return self._end_motion(EpisodeStatus.OUTCOME_REJECTED, f'goal {self.motions} rejected by Nav2')
+
+    def on_goal_result(self, goal_id: bytes, code: int, *, now_s: float, error_code: int = 0,
+                       error_msg: str = '') -> str | None:
+        """The end of a goal sent through the action (its GoalStatus code and NavigateToPose's error): the
+        motion's own goal ends it; a superseded goal's end is not the motion's."""
+        if goal_id != self._goal or code not in _ENDED:
+            return None
+        detail = f' (error {error_code}: {error_msg[:200]})' if error_code or error_msg else ''
+        return self._goal_ended(code, detail, now_s=now_s)
+
+    def on_feedback(self, goal_id: bytes, *, distance_remaining: float, recoveries: int) -> None:
+        """NavigateToPose's feedback on the motion's goal, into the status message."""
+        if goal_id == self._goal and self.motion == EpisodeStatus.MOTION_MOVING and self._settling is None:
+            self.message = (f'goal {self.motions}: {distance_remaining:.2f} m to go'
+                            + (f', {recoveries} recoveries' if recoveries else ''))
+
+    def on_nav_status(self, goals: list[tuple[bytes, int]], *, now_s: float) -> str | None:
+        """Nav2's (goal id, status) list: the end of the motion's goal ends the motion. A goal sent on goal_pose
+        is the first goal listed that was not listed when it was sent."""
+        self._listed = frozenset(goal for goal, _ in goals)
+        if self.motion != EpisodeStatus.MOTION_MOVING:
+            return None
+        if self._goal is None:
+            new = [goal for goal, _ in goals if goal not in self._listed_at_goal]
+            self._goal = new[0] if new else None
+        code = next((code for goal, code in goals if goal == self._goal), None)
+        return None if code not in _ENDED else self._goal_ended(code, '', now_s=now_s)
+
+    def _goal_ended(self, code: int, detail: str, *, now_s: float) -> str | None:
+        outcome, how = _ENDED[code]
+        if self.motion != EpisodeStatus.MOTION_MOVING:
+            return None
         if self.config.settle_timeout_s <= 0:
-            return self._end_motion(outcome, f'the goal was {how}')
+            return self._end_motion(outcome, f'the goal was {how}{detail}')
         if self._settling is None:
-            self._settling = Settling(outcome, f'the goal was {how}', self._odom_stamp_ns, now_s)
+            self._settling = Settling(outcome, f'the goal was {how}{detail}', self._odom_stamp_ns, now_s)
         return None
 
     def on_odom(self, position: np.ndarray, *, now_s: float, stamp_ns: int = 0) -> str | None:

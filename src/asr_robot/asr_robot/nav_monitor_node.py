@@ -3,7 +3,8 @@
 Follows the policy's goals (``goal_pose``, which Nav2's navigator takes), Nav2's
 ``navigate_to_pose/_action/status`` (action_msgs/GoalStatusArray), the base's odometry and
 the mapping node's ``map_updated``, and publishes ``episode_status`` whenever it changes: a
-motion is over when Nav2 reports the goal succeeded, aborted or canceled and the mapping has
+motion is over when Nav2 reports its goal (the first goal the action status lists that it did not
+list when the goal was sent) succeeded, aborted or canceled and the mapping has
 integrated the frames up to the last odometry (or ``settle_timeout`` passed), or when the robot
 made no progress for ``stuck_timeout`` seconds; the budget counts the mapping's keyframes. The status
 is stamped with the newest odometry's stamp (zero before any), the sensors' clock.
@@ -30,7 +31,14 @@ from std_msgs.msg import Header
 from asr_common import node_runtime
 from asr_common.node_params import Param, declare
 from asr_common.ros_convert import stamp_ns, time_of_ns
-from asr_robot.nav_monitor import MonitorConfig, NavMonitor, goal_problem, position_problem, unknown_codes
+from asr_robot.nav_monitor import (
+    GOAL_CODES,
+    MonitorConfig,
+    NavMonitor,
+    goal_problem,
+    position_problem,
+    unknown_codes,
+)
 
 PARAMS = {
     'goal_topic': Param('goal_pose', "the policy's goals, which Nav2's bt_navigator takes"),
@@ -81,7 +89,8 @@ class NavMonitorNode(Node):
         if unknown:
             self.get_logger().error(f"Nav2's status holds unknown status codes {unknown[:8]}"
                                     f"{' and more' if len(unknown) > 8 else ''}; their goals are ignored")
-        self._publish(self.core.on_nav_status(goals, now_s=time.monotonic()))
+        known = [(goal, code) for goal, code in goals if code in GOAL_CODES]
+        self._publish(self.core.on_nav_status(known, now_s=time.monotonic()))
 
     def _on_odom(self, odom: Odometry) -> None:
         p = odom.pose.pose.position

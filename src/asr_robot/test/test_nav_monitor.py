@@ -81,3 +81,39 @@ def test_an_ended_goal_without_a_keyframe_where_it_stopped_is_over_after_the_set
     monitor.on_nav_status([(b'b', GOAL_SUCCEEDED)], now_s=4.5)
     monitor.on_goal(now_s=4.6)
     assert monitor.tick(now_s=7.0) is None and monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
+
+
+def test_a_preempted_goals_abort_does_not_end_the_motion_of_the_goal_that_preempted_it() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=0.0, stuck_timeout_s=5.0))
+    monitor.on_goal(now_s=0.0)
+    monitor.on_nav_status([(b'first', EXECUTING)], now_s=0.5)
+    assert 'stuck' in monitor.tick(now_s=6.0)  # the base made no progress; the policy sends another goal
+    monitor.on_goal(now_s=6.1)
+    assert monitor.on_nav_status([(b'first', GOAL_ABORTED), (b'second', EXECUTING)], now_s=6.2) is None
+    assert monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
+    assert 'reached' in monitor.on_nav_status([(b'first', GOAL_ABORTED), (b'second', GOAL_SUCCEEDED)], now_s=8.0)
+
+
+def test_through_the_action_only_the_motions_own_goal_ends_it_and_its_error_is_in_the_status() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=0.0))
+    monitor.on_goal(now_s=0.0, goal_id=b'one')
+    monitor.on_goal(now_s=1.0, goal_id=b'two')  # a new decision supersedes goal one
+    assert monitor.on_goal_result(b'one', GOAL_ABORTED, now_s=1.1) is None
+    monitor.on_feedback(b'two', distance_remaining=1.234, recoveries=1)
+    assert monitor.status(Header()).message == 'goal 2: 1.23 m to go, 1 recoveries'
+    monitor.on_feedback(b'one', distance_remaining=9.0, recoveries=0)  # not the motion's goal
+    assert '1.23 m' in monitor.status(Header()).message
+    line = monitor.on_goal_result(b'two', GOAL_ABORTED, now_s=2.0, error_code=104, error_msg='no valid path')
+    assert line == 'Motion 2 over: the goal was aborted by Nav2 (error 104: no valid path)'
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
+
+
+def test_a_goal_nav2_rejects_ends_its_motion_as_rejected() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10))
+    monitor.on_goal(now_s=0.0, goal_id=b'one')
+    assert monitor.on_goal_response(b'other', accepted=False) is None
+    assert monitor.on_goal_response(b'one', accepted=True) is None
+    monitor.on_goal(now_s=1.0, goal_id=b'two')
+    assert monitor.on_goal_response(b'two', accepted=False) == 'Motion 2 over: goal 2 rejected by Nav2'
+    status = monitor.status(Header())
+    assert (status.motion, status.last_outcome) == (EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_REJECTED)
