@@ -49,27 +49,6 @@ def local_evaluation(tmp_path_factory) -> Path:
     return run_into(tmp_path_factory.mktemp('local') / 'eval', *EVALUATION, '--jobs', '2', '--threads', '1')
 
 
-def test_a_collection_on_ray_gives_the_episodes_of_the_local_workers(local_collection: Path, tmp_path: Path) -> None:
-    folder = tmp_path / 'data'
-    result = run(*COLLECTION, '--episodes', '3', '--engine', 'ray', '--jobs', '2', '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert 'on a local Ray instance of 2 CPUs of 1 threads' in result.stdout
-    assert without_times(index_of(folder)) == without_times(index_of(local_collection))
-    for entry in index_of(folder):  # each bag shipped back from its Ray worker whole
-        ray_bag, local_bag = read_bag(folder / entry['bag']), read_bag(local_collection / entry['bag'])
-        assert np.array_equal(positions(ray_bag), positions(local_bag))  # to the last bit
-        assert len(ray_bag['/decision_record']) == entry['decisions']
-    assert not (folder / '.partial').exists()
-
-
-def test_an_evaluation_on_ray_gives_the_rows_of_the_local_workers(local_evaluation: Path, tmp_path: Path) -> None:
-    folder = tmp_path / 'eval'
-    result = run(*EVALUATION, '--engine', 'ray', '--jobs', '2', '--output', str(folder))
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert sorted(rows_of(folder), key=str) == sorted(rows_of(local_evaluation), key=str)
-    assert summary_of(folder) == summary_of(local_evaluation)
-
-
 def interrupted(argv: list[str], *, ended: str) -> tuple[int, str]:
     """Run ``argv`` and send it Ctrl-C once its first episode has ended (its line ``ended`` on stdout)."""
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -84,7 +63,7 @@ def interrupted(argv: list[str], *, ended: str) -> tuple[int, str]:
     return process.returncode, stderr
 
 
-def test_an_interrupted_collection_keeps_its_bags_and_resume_on_ray_runs_only_the_rest(
+def test_an_interrupted_collection_keeps_its_bags_and_resume_on_ray_runs_only_the_rest_as_the_local_workers_do(
         local_collection: Path, tmp_path: Path) -> None:
     folder = tmp_path / 'data'
     argv = [*COLLECTION, '--episodes', '3', '--jobs', '2', '--threads', '1', '--output', str(folder)]
@@ -97,17 +76,19 @@ def test_an_interrupted_collection_keeps_its_bags_and_resume_on_ray_runs_only_th
 
     again = run(*argv[:-4], '--engine', 'ray', '--jobs', '2', '--resume', '--output', str(folder))
     assert again.returncode == 0, again.stderr[-2000:]
-    assert f'{3 - len(kept)} episodes on a local Ray instance' in again.stdout
+    assert f'{3 - len(kept)} episodes on a local Ray instance of 2 CPUs of 1 threads' in again.stdout
     assert f'({len(kept)} done already)' in again.stdout
     assert without_times(index_of(folder)) == without_times(index_of(local_collection))
     assert {name: (folder / name / 'metadata.yaml').stat().st_mtime_ns for name in kept} == before  # untouched
-    for entry in index_of(folder):
-        assert np.array_equal(positions(read_bag(folder / entry['bag'])),
-                              positions(read_bag(local_collection / entry['bag'])))
+    for entry in index_of(folder):  # each bag, of the local workers or shipped back from its Ray worker, whole
+        bag, local_bag = read_bag(folder / entry['bag']), read_bag(local_collection / entry['bag'])
+        assert np.array_equal(positions(bag), positions(local_bag))  # to the last bit
+        assert len(bag['/decision_record']) == entry['decisions']
     assert not (folder / '.partial').exists()
 
 
-def test_an_interrupted_evaluation_resumes_on_the_local_workers(local_evaluation: Path, tmp_path: Path) -> None:
+def test_an_interrupted_evaluation_on_ray_resumes_on_the_local_workers_with_their_rows(
+        local_evaluation: Path, tmp_path: Path) -> None:
     folder = tmp_path / 'eval'
     argv = [*EVALUATION, '--engine', 'ray', '--jobs', '2', '--output', str(folder)]
     code, stderr = interrupted(argv, ended=r'\w+_\d+_\d: \d+ frames')
@@ -118,7 +99,9 @@ def test_an_interrupted_evaluation_resumes_on_the_local_workers(local_evaluation
     again = run(*EVALUATION, '--jobs', '2', '--threads', '1', '--resume', '--output', str(folder))
     assert again.returncode == 0, again.stderr[-2000:]
     assert f'{len(kept)} done already' in again.stdout
+    # the rows of the Ray workers (those kept) and of the local ones (the rest) are the local workers' rows
     assert sorted(rows_of(folder), key=str) == sorted(rows_of(local_evaluation), key=str)
+    assert summary_of(folder) == summary_of(local_evaluation)
 
 
 def test_episodes_that_fail_on_every_try_are_listed_with_their_error(tmp_path: Path) -> None:
