@@ -9,6 +9,13 @@ import random
 import pytest
 
 WORKERS_AT_MOST = 4  # a run takes domains base .. base + 3 (4 to 99, never the default 0)
+# The files that take longest (minutes of a worker each, measured on 2 cores), longest first: the two workers start
+# on them, so the short files fill the end and neither worker waits long for the other. Only the order of the run
+# depends on this list (scripts/run_tests.sh keeps pytest-xdist from reordering the files by their test count).
+LONGEST_FIRST = ('test_user_scenes.py', 'test_loop_commands.py', 'test_scale_out.py', 'test_policy_comparison.py',
+                 'test_closed_loop_faults.py', 'test_episodes_in_a_row.py', 'test_closed_loop.py',
+                 'test_ground_episodes.py', 'test_two_hosts.py', 'test_select_command.py', 'test_late_start.py',
+                 'test_sim_bridge.py', 'test_replay.py')
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -24,3 +31,8 @@ def pytest_configure(config: pytest.Config) -> None:
     if offset >= WORKERS_AT_MOST:
         raise pytest.UsageError(f'At most {WORKERS_AT_MOST} pytest-xdist workers: each needs a ROS domain of its own.')
     os.environ['ROS_DOMAIN_ID'] = str(int(os.environ['ASR_TEST_DOMAIN_ID']) + offset)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    rank = {name: index for index, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

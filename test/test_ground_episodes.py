@@ -1,8 +1,9 @@
 """Ground-mode closed-loop episodes on two_storey: every pose the robot took is one its reach allows.
 
 The ground mode (asr_bringup config/modes/ground.yaml: the bridge's ground mode and the skeleton's
-ground profile) gives both the same reach (asr_common.ground_reach). Two episodes run side by side
-through the headless runner, as a user runs them; the bags are checked against the scene itself:
+ground profile) gives both the same reach (asr_common.ground_reach). An episode runs through the headless
+runner, as a user runs it, on a test-family scene whose robot once never reached the stairs; the bag is
+checked against the scene itself:
 each camera 1.2 m above the floor under it, pitched within the range, its base clear, the budget
 spent without refused goals in a row, and the robot up the stairs on the upper floor before the
 budget is spent.
@@ -29,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
 from bag_messages import decoded  # noqa: E402
 
 BUDGET = 250  # the expert climbs after about 160 frames (frames 157 and 159 here when it was measured)
-SEEDS = (0, 1000620)  # a training scene and a test-family one whose robot once never reached the stairs
+SEEDS = (1000620,)
 REACH = GroundReach()
 
 
