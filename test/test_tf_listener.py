@@ -65,8 +65,8 @@ def test_a_late_listener_gets_the_latched_mount_and_interpolates_the_odometry(no
 
     dynamic = broadcaster.create_publisher(TFMessage, '/tf', TF_QOS)
     spin_until(executor, lambda: dynamic.get_subscription_count() > 0, what='the /tf subscription')
-    for second in (1, 2):
-        dynamic.publish(TFMessage(transforms=[edge('odom', 'base_link', seconds=second, xyz=(float(second), 0.0, 0.0))]))
+    for second in (1.0, 2.0):  # floats: an int in a float64 field goes out as 0
+        dynamic.publish(TFMessage(transforms=[edge('odom', 'base_link', seconds=second, xyz=(second, 0.0, 0.0))]))
     spin_until(executor, lambda: tf.buffer.newest_stamp(parent='odom', child='base_link') == 2 * S,
                what='the odometry transforms')
     camera = tf.buffer.lookup(target='odom', source='rgb_camera_link', stamp=int(1.5 * S))
