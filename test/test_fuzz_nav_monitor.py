@@ -63,7 +63,7 @@ class MonitorDriver(Watcher):
         super().__init__('nav_monitor_fuzz')
         self.statuses: list[EpisodeStatus] = []
         self.node.create_subscription(EpisodeStatus, 'episode_status', self.statuses.append, reliable_latched(100))
-        self.goal = self.node.create_publisher(PoseStamped, 'goal_pose', reliable_latched(100))
+        self.goal = self.node.create_publisher(PoseStamped, 'goal', reliable_latched(100))
         self.nav = self.node.create_publisher(GoalStatusArray, 'navigate_to_pose/_action/status', ACTION_STATUS)
         self.odom = self.node.create_publisher(Odometry, 'odom', 50)
         self.updated = self.node.create_publisher(MapUpdated, 'map_updated', reliable_latched(10))
@@ -86,7 +86,8 @@ class Monitor(NamedTuple):
 def monitor(tmp_path_factory):
     argv = ['nav_monitor', '--ros-args', '-p', f'episode_id:={EPISODE}', '-p', f'frame_budget:={BUDGET}',
             '-p', 'stuck_timeout:=1000000.0',  # no motion ends by the clock: only by what the test sends
-            '-p', 'settle_timeout:=0.0']  # nor waits for a keyframe (test_nav_monitor.py covers the settling)
+            '-p', 'settle_timeout:=0.0',  # nor waits for a keyframe (test_nav_monitor.py covers the settling)
+            '-p', 'goal_interface:=goal_pose']  # Nav2's word from its action status, which the test fuzzes
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'nav_monitor.log', ready='waiting for a goal',
                          driver=MonitorDriver, connected=lambda d: d.statuses and all(
                              p.get_subscription_count() for p in d.publishers())) as (node, driver):

@@ -71,7 +71,12 @@ def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path)
     # stamped in the sensors' clock, which the mapping compares with its frames' to place the episode's start
     odom_stamps = [stamp(o) for o in got['/odom']]
     assert all(stamp(s) <= max(odom_stamps) for s in status) and stamp(done) >= min(odom_stamps)
-    assert len(got['/goal_pose']) == done.motions and got['/decision_record']
+    # each chosen view went to Nav2 as a base goal: yaw only, on the floor, in map; the stand-in drove the base there
+    assert len(got['/goal']) == len(got['/base_goal']) == done.motions and got['/decision_record']
+    for goal in got['/base_goal']:
+        q = goal.pose.orientation
+        assert goal.header.frame_id == 'map' and goal.pose.position.z == 0.0 and abs(q.x) < 1e-12 and abs(q.y) < 1e-12
+    assert standin.output().count('base goal ') == done.motions
     assert 'frame budget of 6 frames is spent' in launch.stdout
     # each reached goal was over once its keyframe was in the map, so the policy saw every goal take a frame
     assert 'took no frame' not in launch.stdout

@@ -1,59 +1,83 @@
-"""A stand-in for Nav2 in tests: takes goal_pose, moves the simulated robot there, reports as Nav2's action does.
+"""A stand-in for Nav2 in tests: a navigate_to_pose action server that moves the simulated robot to the base goal.
 
-Each goal on ``goal_pose`` is forwarded to the bridge's own goal topic and becomes a goal of
-``navigate_to_pose/_action/status`` (action_msgs/GoalStatusArray, reliable, transient local, the
-last array): EXECUTING, then SUCCEEDED when the bridge reports the motion reached, ABORTED when
-it was blocked, refused or stopped by the budget.
+Each base goal (NavigateToPose) becomes the camera pose the mount puts at that base pose (1.2 m up,
+looking along the base's x, as config/robot.yaml's mount), sent to the bridge's own goal topic. The
+goal succeeds when the bridge reports the motion reached, and is aborted when it was blocked,
+refused or stopped by the budget; a goal that a newer one preempts is aborted, as Nav2 does, and a
+cancel request is granted. Every base goal received is printed, for the test to read.
 """
 
 from __future__ import annotations
 
 import argparse
-import uuid
 
 import rclpy
-from action_msgs.msg import GoalInfo, GoalStatus, GoalStatusArray
 from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import PoseStamped
+from nav2_msgs.action import NavigateToPose
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, camera_in_map, mount_from
+from asr_common.ros_convert import pose_from_msg, pose_msg
 
 LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-ACTION_STATUS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+MOUNT = mount_from(xyz=[0.0, 0.0, 1.2], quaternion_xyzw=FORWARD_OPTICAL_XYZW)
 
 
 class Nav2StandIn:
     def __init__(self, *, sim_goal: str, sim_status: str) -> None:
         self.node = rclpy.create_node('nav2_standin')
-        self.node.create_subscription(PoseStamped, 'goal_pose', self._on_goal, LATCHED)
         self.node.create_subscription(EpisodeStatus, sim_status, self._on_status, LATCHED)
         self._forward = self.node.create_publisher(PoseStamped, sim_goal, LATCHED)
-        self._status = self.node.create_publisher(GoalStatusArray, 'navigate_to_pose/_action/status', ACTION_STATUS)
-        self._goals: list[GoalStatus] = []
-        self._motions_at_goal = 0
+        self._server = ActionServer(self.node, NavigateToPose, 'navigate_to_pose', execute_callback=self._execute,
+                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    handle_accepted_callback=self._accepted,
+                                    cancel_callback=lambda _handle: CancelResponse.ACCEPT)
+        self._current = None
         self._last: EpisodeStatus | None = None
+        self._changed = Future()
 
-    def _on_goal(self, goal: PoseStamped) -> None:
-        self._motions_at_goal = (self._last.motions if self._last else 0) + 1
-        info = GoalInfo(stamp=self.node.get_clock().now().to_msg())
-        info.goal_id.uuid = list(uuid.uuid4().bytes)
-        self._goals = [*self._goals[-9:], GoalStatus(goal_info=info, status=GoalStatus.STATUS_EXECUTING)]
-        self._publish()
-        self._forward.publish(goal)
+    def _accepted(self, handle) -> None:
+        self._current = handle  # the goal it preempts sees it is no longer current and is aborted
+        self._wake()
+        handle.execute()
 
     def _on_status(self, status: EpisodeStatus) -> None:
         self._last = status
-        current = self._goals[-1] if self._goals else None
-        if current is None or current.status != GoalStatus.STATUS_EXECUTING:
-            return
-        over = (status.motions >= self._motions_at_goal and status.motion == EpisodeStatus.MOTION_IDLE
-                and status.last_outcome != EpisodeStatus.OUTCOME_NONE)
-        if over:
-            reached = status.last_outcome == EpisodeStatus.OUTCOME_REACHED
-            current.status = GoalStatus.STATUS_SUCCEEDED if reached else GoalStatus.STATUS_ABORTED
-            self._publish()
+        self._wake()
 
-    def _publish(self) -> None:
-        self._status.publish(GoalStatusArray(status_list=self._goals))
+    def _wake(self) -> None:
+        self._changed.set_result(None)
+        self._changed = Future()
+
+    async def _execute(self, handle) -> NavigateToPose.Result:
+        base = handle.request.pose
+        p, q = base.pose.position, base.pose.orientation
+        print(f'base goal {p.x:.6f} {p.y:.6f} {p.z:.6f} {q.x:.6f} {q.y:.6f} {q.z:.6f} {q.w:.6f}', flush=True)
+        motions_at_goal = (self._last.motions if self._last else 0) + 1
+        camera = PoseStamped(header=base.header)
+        camera.pose = pose_msg(camera_in_map(pose_from_msg(base.pose), MOUNT))
+        self._forward.publish(camera)
+        while True:
+            await self._changed
+            if handle is not self._current:
+                handle.abort()
+                return NavigateToPose.Result(error_msg='preempted by a newer goal')
+            if handle.is_cancel_requested:
+                handle.canceled()
+                return NavigateToPose.Result()
+            status = self._last
+            if (status is not None and status.motions >= motions_at_goal and status.motion == EpisodeStatus.MOTION_IDLE
+                    and status.last_outcome != EpisodeStatus.OUTCOME_NONE):
+                break
+            handle.publish_feedback(NavigateToPose.Feedback())
+        if status.last_outcome == EpisodeStatus.OUTCOME_REACHED:
+            handle.succeed()
+            return NavigateToPose.Result()
+        handle.abort()
+        return NavigateToPose.Result(error_code=104, error_msg=status.message[:200])
 
 
 def main() -> None:

@@ -1,8 +1,8 @@
 # The real robot's settings (robot.launch.yaml), over each node's defaults and the ground mode: an Azure
-# Kinect on Microsoft's ROS driver and a base driven by Nav2. Measure your mount: the translation and
-# rotation of rgb_camera_link in base_link (`ros2 run tf2_ros tf2_echo base_link rgb_camera_link` with the
-# driver's /tf_static) go into camera_pose's mount_xyz and mount_quaternion (defaults: 1.2 m up, looking
-# along the base's x), and its height and pitch into the reach below.
+# Kinect on Microsoft's ROS driver and a base driven by Nav2. camera_pose and nav_monitor take the mount
+# (base_link -> rgb_camera_link) from /tf_static; where your TF lacks it, its translation and rotation
+# (`ros2 run tf2_ros tf2_echo base_link rgb_camera_link`) go into both nodes' mount_xyz and mount_quaternion
+# (defaults: 1.2 m up, looking along the base's x). Its height and pitch go into the reach below.
 skeleton:
   ros__parameters:
     pitch_min: 0.0                 # a fixed, level mount: the skeleton offers views at the mount's pitch only
@@ -13,7 +13,6 @@ mapping:
     keyframe_step: 0.3             # one keyframe per 0.3 m or 0.3 rad of camera motion (the paper's step)
 policy:
   ros__parameters:
-    goal_topic: "goal_pose"        # Nav2's bt_navigator takes it
     device: "auto"                 # the Orin's CUDA when torch sees it
 episode_recorder:
   ros__parameters:

@@ -35,6 +35,7 @@ EPISODE_TOPICS = (
     'bev asr_msgs/msg/BevImage',
     'graph_markers visualization_msgs/msg/MarkerArray',
     'goal_pose geometry_msgs/msg/PoseStamped',
+    'base_goal geometry_msgs/msg/PoseStamped',
     'goal geometry_msgs/msg/PoseStamped',
     'plan nav_msgs/msg/Path',
     'decision_record asr_msgs/msg/DecisionRecord',
