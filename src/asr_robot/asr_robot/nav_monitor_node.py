@@ -48,6 +48,8 @@ from asr_robot.nav_monitor import (
 )
 from asr_robot.robot_frames import RobotFrames, mount_of
 
+FEEDBACK_PERIOD_S = 1.0  # the status carries Nav2's feedback at most this often
+
 PARAMS = {
     'goal_topic': Param('goal', "the policy's goals: the camera poses it chose"),
     'goal_interface': Param('action', "how goals go to Nav2: action (navigate_to_pose) or goal_pose (bt_navigator's "
@@ -90,7 +92,7 @@ class NavMonitorNode(Node):
         self._frames = RobotFrames(world=p['map_frame'], base=p['base_frame'], camera=p['camera_frame'])
         self._mount = mount_from(xyz=p['mount_xyz'], quaternion_xyzw=p['mount_quaternion'])
         self._tf = TfListener(self)
-        self._nav2 = None
+        self._nav2, self._feedback_sent_s = None, -FEEDBACK_PERIOD_S
         if p['goal_interface'] == 'action':
             events = GoalEvents(response=self._on_response, feedback=self._on_feedback, result=self._on_result)
             self._nav2 = Nav2Goals(self, action=p['navigate_action'], behavior_tree=p['behavior_tree'], events=events)
@@ -134,6 +136,10 @@ class NavMonitorNode(Node):
 
     def _on_feedback(self, goal_id: bytes, distance_remaining: float, recoveries: int) -> None:
         self.core.on_feedback(goal_id, distance_remaining=distance_remaining, recoveries=recoveries)
+        now = time.monotonic()
+        if now - self._feedback_sent_s >= FEEDBACK_PERIOD_S:  # Nav2's feedback comes at its controller's rate
+            self._feedback_sent_s = now
+            self._send_status()
 
     def _on_result(self, goal_id: bytes, code: int, error_code: int, error_msg: str) -> None:
         self._publish(self.core.on_goal_result(goal_id, code, now_s=time.monotonic(), error_code=error_code,
@@ -171,6 +177,9 @@ class NavMonitorNode(Node):
             self.get_logger().error(line)
         else:
             self.get_logger().info(line)
+        self._send_status()
+
+    def _send_status(self) -> None:
         # the sensors' clock, as the bridge stamps its status with its frames': the mapping places episode
         # boundaries by comparing this stamp with its frames', and a node's own clock may be another one
         header = Header(stamp=time_of_ns(self.core.odom_stamp_ns), frame_id=self.p['map_frame'])
