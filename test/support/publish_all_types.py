@@ -28,7 +28,7 @@ ASR_TYPES = [
 STANDARD_TYPES = [
     'sensor_msgs/msg/Image', 'sensor_msgs/msg/CameraInfo', 'sensor_msgs/msg/PointCloud2',
     'geometry_msgs/msg/PoseStamped', 'nav_msgs/msg/Odometry', 'nav_msgs/msg/Path',
-    'rosgraph_msgs/msg/Clock', 'visualization_msgs/msg/MarkerArray', 'std_msgs/msg/Header',
+    'rosgraph_msgs/msg/Clock', 'visualization_msgs/msg/MarkerArray', 'std_msgs/msg/Header', 'tf2_msgs/msg/TFMessage',
 ]
 ALL_TYPES = ASR_TYPES + STANDARD_TYPES
 

@@ -22,6 +22,8 @@ EPISODE_TOPICS = (
     'points2 sensor_msgs/msg/PointCloud2',
     'camera_pose geometry_msgs/msg/PoseStamped',
     'odom nav_msgs/msg/Odometry',
+    '/tf tf2_msgs/msg/TFMessage',
+    '/tf_static tf2_msgs/msg/TFMessage',
     '/clock rosgraph_msgs/msg/Clock',
     'episode_status asr_msgs/msg/EpisodeStatus',
     'map_updated asr_msgs/msg/MapUpdated',
