@@ -110,15 +110,20 @@ def motion_over(script: Nav2Script, motions: int):
     return lambda: any(s.motions == motions and s.motion == EpisodeStatus.MOTION_IDLE for s in script.statuses)
 
 
+def first_motion(script: Nav2Script, node) -> EpisodeStatus:
+    """Once nav_monitor is up, send it a view and wait for the end of that motion; the status that ended it."""
+    wait_for_text(node, 'goals to Nav2 by action')
+    script.wait_for(lambda: script.views.get_subscription_count() > 0 and script.statuses, 'nav_monitor')
+    script.views.publish(view(1.0, 2.0, 0.5))
+    script.wait_for(motion_over(script, 1), 'the end of motion 1')
+    return script.statuses[-1]
+
+
 def test_goals_through_the_action_are_base_poses_and_only_a_motions_own_goal_ends_it(tmp_path: Path, nav2) -> None:
     node = start(['nav_monitor', '--ros-args', '-p', 'settle_timeout:=0.0', '-p', 'stuck_timeout:=1000.0'],
                  log=tmp_path / 'nav_monitor.log')
     try:
-        wait_for_text(node, 'goals to Nav2 by action')
-        nav2.wait_for(lambda: nav2.views.get_subscription_count() > 0 and nav2.statuses, 'nav_monitor')
-        nav2.views.publish(view(1.0, 2.0, 0.5))
-        nav2.wait_for(motion_over(nav2, 1), 'the end of motion 1')
-        assert nav2.statuses[-1].last_outcome == EpisodeStatus.OUTCOME_REACHED
+        assert first_motion(nav2, node).last_outcome == EpisodeStatus.OUTCOME_REACHED
         base = pose_from_msg(nav2.goals[0].pose)
         assert nav2.goals[0].header.frame_id == 'map' and list(base.position) == pytest.approx([1.0, 2.0, 0.0])
         assert math.atan2(base.rotation[1, 0], base.rotation[0, 0]) == pytest.approx(0.5)  # the base turned, no more
@@ -147,12 +152,9 @@ def test_a_goal_without_an_action_server_ends_its_motion_as_rejected(tmp_path: P
     node = start(['nav_monitor', '--ros-args', '-p', 'navigate_action:=no_nav2_here'],
                  log=tmp_path / 'nav_monitor.log')
     try:
-        wait_for_text(node, 'goals to Nav2 by action')
-        nav2.wait_for(lambda: nav2.views.get_subscription_count() > 0 and nav2.statuses, 'nav_monitor')
-        nav2.views.publish(view(1.0, 2.0, 0.5))
-        nav2.wait_for(motion_over(nav2, 1), 'the end of motion 1')
-        assert nav2.statuses[-1].last_outcome == EpisodeStatus.OUTCOME_REJECTED
-        assert "Nav2's no_nav2_here action server is not there" in nav2.statuses[-1].message
+        status = first_motion(nav2, node)
+        assert status.last_outcome == EpisodeStatus.OUTCOME_REJECTED
+        assert "Nav2's no_nav2_here action server is not there" in status.message
     finally:
         assert stop(node) == 0, node.output()
     assert not nav2.goals
