@@ -3,6 +3,7 @@ domain, and Table I's test scenes are held out (every process the tests start re
 
 from __future__ import annotations
 
+import collections
 import os
 import random
 
@@ -34,5 +35,8 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The files of LONGEST_FIRST in its order, then the others by their number of tests, most first (what
+    pytest-xdist's own reordering does); a file's tests keep their order."""
     rank = {name: index for index, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
+    tests = collections.Counter(item.path for item in items)
+    items.sort(key=lambda item: (rank.get(item.path.name, len(rank)), -tests[item.path]))
