@@ -79,7 +79,7 @@ class Mapping(NamedTuple):
 @contextmanager
 def mapping_node(folder: Path, *, good_frame: bool = False):
     """A mapping node and its driver; with ``good_frame``, once it has integrated one good frame."""
-    argv = ['mapping', '--ros-args', '-p', 'sync_timeout:=0.5', '-p', 'iterations:=1']
+    argv = ['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '-p', 'sync_timeout:=0.5', '-p', 'iterations:=1']
     with node_and_driver(argv, log=folder / 'mapping.log', ready='Mapping at', driver=FramePublisher,
                          connected=lambda d: min(p.get_subscription_count() for p in d.publishers.values()) > 0
                          ) as (node, frames):

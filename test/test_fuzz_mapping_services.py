@@ -46,7 +46,8 @@ class Mapping(NamedTuple):
 
 @pytest.fixture(scope='module')
 def mapping(tmp_path_factory):
-    argv = ['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'scoring_width:=8', '-p', 'scoring_height:=8']
+    argv = ['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '-p', 'iterations:=1',
+            '-p', 'scoring_width:=8', '-p', 'scoring_height:=8']
     with node_and_driver(argv, log=tmp_path_factory.mktemp('fuzz') / 'mapping.log', ready='Mapping at',
                          driver=FramePublisher,
                          connected=lambda d: min(p.get_subscription_count() for p in d.publishers.values()) > 0

@@ -48,7 +48,8 @@ def ros():
 
 @pytest.mark.slow
 def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: MapWatcher) -> None:
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=2'], log=tmp_path / 'mapping.log')
+    mapping = start(['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '-p', 'iterations:=2'],
+                   log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '-p', 'scene:=two_room', '-p', 'width:=96', '-p', 'height:=96',
                     '-p', 'publish_points:=false', '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
     try:
@@ -107,7 +108,8 @@ def check_scoring(ros: MapWatcher, *, frames: int, seen, unseen) -> None:
 
 @pytest.mark.slow
 def test_bad_frames_are_dropped_with_a_reason_and_the_node_keeps_running(tmp_path: Path, ros: MapWatcher) -> None:
-    mapping = start(['mapping', '--ros-args', '-p', 'sync_timeout:=1.0'], log=tmp_path / 'mapping.log')
+    mapping = start(['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '-p', 'sync_timeout:=1.0'],
+                   log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)
         colour = ros.node.create_publisher(Image, 'rgb/image_raw', LATCHED)

@@ -83,7 +83,8 @@ def two_floor_path(scene) -> list:
 def test_a_two_storey_map_gives_a_graph_across_both_floors(tmp_path: Path, ros: GraphWatcher) -> None:
     scene = builtin_scene('two_storey', 0)
     reduced = str(package_share('asr_bringup') / 'config' / 'profiles' / 'reduced.yaml')  # nodes run by hand
-    mapping = start(['mapping', '--ros-args', '--params-file', reduced], log=tmp_path / 'mapping.log')
+    mapping = start(['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '--params-file', reduced],
+                    log=tmp_path / 'mapping.log')
     bridge = start(['sim_bridge', '--ros-args', '--params-file', reduced, '-p', 'scene:=two_storey',
                     '-p', 'wait_for_subscribers:=1'], log=tmp_path / 'bridge.log')
     skeleton = start(['skeleton', '--ros-args', '-p', 'map_timeout:=600.0', '-p', 'scoring_timeout:=600.0'],

@@ -22,6 +22,10 @@ from processes import start, stop, wait_for_text  # noqa: E402
 
 ORDERS = list(itertools.permutations(('colour', 'depth', 'info', 'pose')))
 
+# the test's publisher latches, as the simulator does
+MAPPING = ['mapping', '--ros-args', '-p', 'sensor_qos:=latched', '-p', 'iterations:=1', '-p', 'train_width:=16',
+           '-p', 'train_height:=16']
+
 
 @pytest.fixture
 def ros():
@@ -34,8 +38,7 @@ def ros():
 
 @pytest.mark.slow
 def test_a_frame_is_integrated_whatever_order_its_parts_arrive_in(tmp_path: Path, ros: FramePublisher) -> None:
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'train_width:=16', '-p', 'train_height:=16'],
-                    log=tmp_path / 'mapping.log')
+    mapping = start(MAPPING, log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)
         ros.wait_for_mapping()
@@ -50,8 +53,7 @@ def test_a_frame_is_integrated_whatever_order_its_parts_arrive_in(tmp_path: Path
 
 def test_a_frame_missing_its_camera_info_is_dropped_after_the_sync_timeout_and_the_next_one_is_kept(
         tmp_path: Path, ros: FramePublisher) -> None:
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'train_width:=16', '-p', 'train_height:=16',
-                     '-p', 'sync_timeout:=0.5'], log=tmp_path / 'mapping.log')
+    mapping = start([*MAPPING, '-p', 'sync_timeout:=0.5'], log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)
         ros.wait_for_mapping()
@@ -67,8 +69,7 @@ def test_a_frame_missing_its_camera_info_is_dropped_after_the_sync_timeout_and_t
 
 @pytest.mark.slow
 def test_saving_an_empty_map_writes_a_valid_ply_and_the_node_keeps_mapping(tmp_path: Path, ros: FramePublisher) -> None:
-    mapping = start(['mapping', '--ros-args', '-p', 'iterations:=1', '-p', 'train_width:=16', '-p', 'train_height:=16'],
-                    log=tmp_path / 'mapping.log')
+    mapping = start(MAPPING, log=tmp_path / 'mapping.log')
     try:
         wait_for_text(mapping, 'Mapping at', timeout=60)
         client = ros.node.create_client(SaveMap, 'save_map')

@@ -23,6 +23,7 @@ launch:
       param:
         - from: $(find-pkg-share asr_bringup)/config/profiles/$(var profile).yaml
         - from: $(find-pkg-share asr_bringup)/config/modes/$(var mode).yaml
+        - {name: sensor_qos, value: latched}   # the simulator and the bag player latch their frames
   - node:
       pkg: asr_skeleton
       exec: skeleton

@@ -18,6 +18,7 @@ launch:
       name: mapping
       param:
         - from: $(find-pkg-share asr_bringup)/config/profiles/$(var profile).yaml
+        - {name: sensor_qos, value: latched}   # the simulator and the bag player latch their frames
   - node:
       pkg: asr_skeleton
       exec: skeleton

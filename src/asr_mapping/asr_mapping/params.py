@@ -31,10 +31,11 @@ PARAMS = {
     'device': Param('auto', 'torch device: auto (CUDA when present), cpu or cuda[:N]'),
     'max_pose_age': Param(0.05, 'seconds a pose may be away from its frame'),
     'sync_slop': Param(0.01, 'seconds depth and camera info may be away from the colour image they pair with'),
-    'sensor_qos': Param('latched', "subscriptions of the camera topics: 'latched' (reliable, transient local, 200 "
-                        "deep: no frame of the simulator or a bag is lost), 'reliable' (volatile: a driver's default "
-                        "publishers, the Azure Kinect's) or 'best_effort' (matches any publisher, but large images "
-                        'lose fragments on the way)'),
+    'sensor_qos': Param('reliable', "subscriptions of the camera topics: 'reliable' (volatile, 30 deep: what every "
+                        "driver's publishers offer, the Azure Kinect's among them), 'latched' (reliable, transient "
+                        'local, 200 deep: where the publisher latches, as the simulator and the bag player do, no '
+                        "frame is lost to a late start) or 'best_effort' (matches any publisher, but large images lose "
+                        'fragments on the way)'),
     'pose_qos': Param('latched', "subscription of the camera pose: 'latched' (our camera_pose node and the simulator "
                       'publish it transient local, so that a pose sent before this node matched still arrives), '
                       "'reliable' or 'best_effort' (a pose publisher of your own that is volatile)"),
