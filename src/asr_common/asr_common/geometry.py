@@ -108,6 +108,11 @@ def rotation_from_quaternion(q_xyzw: np.ndarray) -> np.ndarray:
     ])
 
 
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Radians between two rotation matrices (the angle of the rotation from one to the other)."""
+    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))
+
+
 MAX_POSITION_M = 1e6  # farther from the origin is a corrupt message, not a robot's pose or goal
 
 

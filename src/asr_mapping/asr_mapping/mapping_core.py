@@ -19,6 +19,7 @@ from sensor_msgs.msg import PointCloud2
 
 from asr_common import logs
 from asr_common.episodes import EpisodeWatch, Recent
+from asr_common.geometry import rotation_angle
 from asr_common.lens import lens_from
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, stamp_ns
@@ -64,7 +65,7 @@ def is_keyframe(frame: Frame, last: Frame | None, *, step: float) -> bool:
     ``step`` radians since the ``last`` frame taken."""
     if step <= 0 or last is None:
         return True
-    turned = np.arccos(np.clip((np.trace(last.rotation.T @ frame.rotation) - 1.0) / 2.0, -1.0, 1.0))
+    turned = rotation_angle(last.rotation, frame.rotation)
     step -= 1e-6  # a simulated robot's 0.3 m step must count as 0.3 m
     return bool(np.linalg.norm(frame.position - last.position) >= step or turned >= step)
 
