@@ -17,6 +17,7 @@ from asr_msgs.srv import ResetEpisode
 
 from asr_common import logs
 from asr_common.errors import AsrError
+from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.ros_convert import pose_from_msg, stamp_at
 from asr_sim_bridge.frame_messages import Frames, frame_messages, status_message
@@ -35,13 +36,13 @@ class Output(NamedTuple):
 class BridgeCore:
     """One simulated episode at a time; ``reset`` starts the next with a /clock that never runs backwards."""
 
-    def __init__(self, config: BridgeConfig, *, frames: Frames, episode_id: str) -> None:
+    def __init__(self, config: BridgeConfig, *, frames: Frames, episode_id: str, clock_start: float = 0.0) -> None:
         self.frames = frames
         self.config = config
         self.scene, self.camera, self.robot = self._world(config)
         self.motion = Motion(self.robot)
         self.episode_id = episode_id
-        self._clock_base = 0.0  # sim time of earlier episodes
+        self._clock_base = clock_start  # the first episode's start, then the sim time of earlier episodes too
         self.outcome, self.motions, self.message = MotionOutcome.NONE, 0, 'episode started'
 
     @staticmethod
@@ -49,8 +50,9 @@ class BridgeCore:
         scene = load_scene(config.scene, seed=config.seed, mesh=config.mesh)
         return (scene, *make_world(config, scene))
 
-    def stamp(self):
-        return stamp_at(self._clock_base + self.robot.sim_time)
+    def stamp(self, sim_time: float | None = None):
+        """The stamp of the robot's time now, or of ``sim_time`` in this episode."""
+        return stamp_at(self._clock_base + (self.robot.sim_time if sim_time is None else sim_time))
 
     def status(self) -> EpisodeStatus:
         return status_message(self.robot, stamp=self.stamp(), map_frame=self.frames.map_frame,
@@ -68,20 +70,32 @@ class BridgeCore:
     def start(self, poses: list, kind: str, *, frame_id: str = '') -> Output:
         """Follow pose messages (a goal's one, a path's several) given in ``frame_id`` (empty: the map frame);
         the status alone when the motion is refused."""
-        self.motions += 1
         try:
             if frame_id not in ('', self.frames.map_frame):
                 raise ValueError(f"it is in frame '{frame_id}', not the map frame '{self.frames.map_frame}'")
-            rejected = self.motion.start([pose_from_msg(pose) for pose in poses])
+            waypoints = [pose_from_msg(pose) for pose in poses]
+        except ValueError as exc:
+            self.motions += 1
+            return self._refuse(kind, str(exc))
+        return self.follow(waypoints, kind)
+
+    def follow(self, waypoints: list[Pose], kind: str) -> Output:
+        """Follow camera poses in the map frame; the status alone when the motion is refused."""
+        self.motions += 1
+        try:
+            rejected = self.motion.start(waypoints)
         except ValueError as exc:
             rejected = str(exc)
         if rejected:
-            self.motion.steps.clear()
-            return self._stop(MotionOutcome.REJECTED, f'rejected {kind}: {rejected}',
-                              logs.error(f'Rejected {kind}: {rejected}.'))
+            return self._refuse(kind, rejected)
         steps = self.motion.steps
         self.message = f'following a {kind} of {len(steps)} steps'
         return Output({}, 0.0, [logs.info(f'Following a {kind}: {len(steps)} steps, {sum(s[1] for s in steps):.2f} m')])
+
+    def _refuse(self, kind: str, rejected: str) -> Output:
+        self.motion.steps.clear()
+        return self._stop(MotionOutcome.REJECTED, f'rejected {kind}: {rejected}',
+                          logs.error(f'Rejected {kind}: {rejected}.'))
 
     def tick(self) -> Output | None:
         """The next step of the motion and its frame; the status alone when it stops; None when idle."""

@@ -18,6 +18,7 @@ from std_msgs.msg import Header
 
 from asr_common.camera_mount import Mount, base_in_map
 from asr_common.geometry import Pose
+from asr_common.lens import PINHOLE, Lens, distort
 from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg
 from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
 from asr_sim_bridge.sim.episode import SimRobot
@@ -33,7 +34,7 @@ class Frames(NamedTuple):
     points: bool = True
     depth_delay_ns: int = 0  # the driver stamps depth apart from colour: depth and its info this much later
     odom_mount: Mount | None = None  # odometry of the base that carries the camera on this mount (else the camera's)
-    distortion_model: str = 'plumb_bob'  # the driver's camera_info says rational_polynomial (8 coefficients)
+    lens: Lens = PINHOLE  # the images go out through it, its model and coefficients in camera_info
 
 
 def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
@@ -52,9 +53,8 @@ def _later(stamp, delay_ns: int):
     return type(stamp)(sec=sec, nanosec=nanosec)
 
 
-def _with_model(info: CameraInfo, model: str) -> CameraInfo:
-    if model == 'rational_polynomial':
-        info.distortion_model, info.d = model, [0.0] * 8
+def _with_lens(info: CameraInfo, lens: Lens) -> CameraInfo:
+    info.distortion_model, info.d = lens.model, list(lens.coefficients)
     return info
 
 
@@ -64,19 +64,21 @@ def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp,
     camera = Header(stamp=stamp, frame_id=frames.camera_frame)
     depth_camera = Header(stamp=_later(stamp, frames.depth_delay_ns), frame_id=frames.camera_frame)
     world = Header(stamp=stamp, frame_id=frames.map_frame)
-    k = model.intrinsics
+    k, lens = model.intrinsics, frames.lens
+    rgb = distort(frame.rgb, k, lens, nearest=False)
+    depth = distort(frame.depth, k, lens, nearest=True)  # a ray's depth moves with it, never blends with a neighbour's
     if model.colour_encoding == 'bgra8':
-        colour = np.dstack([frame.rgb[..., ::-1], np.full(frame.depth.shape, 255, np.uint8)])
+        colour = np.dstack([rgb[..., ::-1], np.full(depth.shape, 255, np.uint8)])
     else:
-        colour = frame.rgb
+        colour = rgb
     out: dict[str, object] = {
         'clock': Clock(clock=stamp),
         'colour': image_msg(colour, model.colour_encoding, camera),
-        'colour_info': _with_model(camera_info_msg(k, camera), frames.distortion_model),
-        'depth': image_msg(depth_image(frame.depth, frames.depth_encoding), frames.depth_encoding, depth_camera),
-        'depth_info': _with_model(camera_info_msg(k, depth_camera), frames.distortion_model),
+        'colour_info': _with_lens(camera_info_msg(k, camera), lens),
+        'depth': image_msg(depth_image(depth, frames.depth_encoding), frames.depth_encoding, depth_camera),
+        'depth_info': _with_lens(camera_info_msg(k, depth_camera), lens),
     }
-    if frames.points:
+    if frames.points:  # the driver computes its cloud from calibrated rays: the true geometry
         out['points'] = cloud_msg(organised_cloud(frame.depth, frame.rgb, k), camera)
     out['pose'] = PoseStamped(header=world, pose=pose_msg(pose))
     if frames.odom_mount is None:

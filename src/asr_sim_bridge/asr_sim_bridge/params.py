@@ -7,6 +7,7 @@ from typing import Any
 from asr_common import ground_reach, names
 from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, mount_from
 from asr_common.errors import ConfigError
+from asr_common.lens import MODELS, Lens, LensError, lens_from
 from asr_common.node_params import Param
 from asr_sim_bridge.frame_messages import Frames
 from asr_sim_bridge.sim.mesh_files import mesh_options
@@ -63,7 +64,9 @@ PARAMS = {
     'depth_delay': Param(0.0, 'seconds depth (and its camera_info) is stamped after colour, as the Azure Kinect '
                          'driver stamps them apart; 0: the same stamp'),
     'distortion_model': Param('plumb_bob', "camera_info's model: plumb_bob or rational_polynomial (the Azure Kinect "
-                              "driver's; the coefficients are 0, the images are not distorted)"),
+                              "driver's)"),
+    'distortion': Param([0.0], "the model's coefficients, camera_info's d (5 for plumb_bob, 8 for rational_polynomial; "
+                               '[0.0]: none); the images go out distorted by them'),
     'status_topic': Param(names.EPISODE_STATUS, 'episode status out'),
     'goal_topic': Param(names.GOAL_POSE, 'a goal to move to (PoseStamped)'),
     'path_topic': Param(names.PLAN, 'a path to follow (nav_msgs/Path)'),
@@ -91,10 +94,21 @@ def frames_config(p: dict[str, Any]) -> Frames:
         raise ConfigError(f"depth_encoding '{p['depth_encoding']}' is not {' or '.join(DEPTH_ENCODINGS)}.")
     if p['odom_child'] not in ('camera', 'base_link'):
         raise ConfigError(f"odom_child '{p['odom_child']}' is not camera or base_link.")
-    if p['distortion_model'] not in ('plumb_bob', 'rational_polynomial'):
-        raise ConfigError(f"distortion_model '{p['distortion_model']}' is not plumb_bob or rational_polynomial.")
+    lens = lens_of(p['distortion_model'], p['distortion'])
     mount = (mount_from(xyz=p['mount_xyz'], quaternion_xyzw=p['mount_quaternion'])
              if p['odom_child'] == 'base_link' else None)
     return Frames(map_frame=p['map_frame'], camera_frame=p['camera_frame'], depth_encoding=p['depth_encoding'],
                   points=p['publish_points'], depth_delay_ns=int(p['depth_delay'] * 1e9), odom_mount=mount,
-                  distortion_model=p['distortion_model'])
+                  lens=lens)
+
+
+def lens_of(model: str, coefficients: list[float]) -> Lens:
+    """The lens of the distortion parameters; ConfigError for an unknown model or a wrong number of coefficients."""
+    if model not in MODELS:
+        raise ConfigError(f"distortion_model '{model}' is not {' or '.join(MODELS)}.")
+    if not any(coefficients):
+        return Lens(model, (0.0,) * MODELS[model])
+    try:
+        return lens_from(model=model, d=coefficients)
+    except LensError as exc:
+        raise ConfigError(f'The distortion is unusable: {exc}.') from exc
