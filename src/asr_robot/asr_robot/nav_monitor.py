@@ -34,6 +34,10 @@ GOAL_CODES = range(7)
 _ENDED = {GOAL_SUCCEEDED: (EpisodeStatus.OUTCOME_REACHED, 'reached'),
           GOAL_ABORTED: (EpisodeStatus.OUTCOME_BLOCKED, 'aborted by Nav2'),
           GOAL_CANCELED: (EpisodeStatus.OUTCOME_BLOCKED, 'canceled')}
+# NavigateToPose's error_code of a failed planner (ComputePathToPose's 200-299 in Jazzy's nav2_msgs: goal outside
+# the map or occupied, no valid path): Nav2 refused the goal itself, as the simulator refuses one it cannot reach,
+# so the policy avoids that goal rather than the way it set off on
+PLANNER_ERRORS = range(200, 300)
 
 
 def goal_problem(position, orientation_xyzw) -> str | None:
@@ -116,7 +120,8 @@ class NavMonitor:
         if goal_id != self._goal or code not in _ENDED:
             return None
         detail = f' (error {error_code}: {error_msg[:200]})' if error_code or error_msg else ''
-        return self._goal_ended(code, detail, now_s=now_s)
+        refused = code == GOAL_ABORTED and error_code in PLANNER_ERRORS
+        return self._goal_ended(code, detail, now_s=now_s, refused=refused)
 
     def on_feedback(self, goal_id: bytes, *, distance_remaining: float, recoveries: int) -> None:
         """NavigateToPose's feedback on the motion's goal, into the status message."""
@@ -136,8 +141,8 @@ class NavMonitor:
         code = next((code for goal, code in goals if goal == self._goal), None)
         return None if code not in _ENDED else self._goal_ended(code, '', now_s=now_s)
 
-    def _goal_ended(self, code: int, detail: str, *, now_s: float) -> str | None:
-        outcome, how = _ENDED[code]
+    def _goal_ended(self, code: int, detail: str, *, now_s: float, refused: bool = False) -> str | None:
+        outcome, how = (EpisodeStatus.OUTCOME_REJECTED, "refused by Nav2's planner") if refused else _ENDED[code]
         if self.motion != EpisodeStatus.MOTION_MOVING:
             return None
         if self.config.settle_timeout_s <= 0:

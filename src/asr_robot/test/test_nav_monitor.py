@@ -108,6 +108,17 @@ def test_through_the_action_only_the_motions_own_goal_ends_it_and_its_error_is_i
     assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
 
 
+def test_a_goal_nav2s_planner_fails_is_refused_and_one_its_controller_fails_is_blocked() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=0.0))
+    monitor.on_goal(now_s=0.0, goal_id=b'one')
+    line = monitor.on_goal_result(b'one', GOAL_ABORTED, now_s=1.0, error_code=206, error_msg='the goal is occupied')
+    assert line == "Motion 1 over: the goal was refused by Nav2's planner (error 206: the goal is occupied)"
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_REJECTED
+    monitor.on_goal(now_s=2.0, goal_id=b'two')
+    monitor.on_goal_result(b'two', GOAL_ABORTED, now_s=3.0, error_code=105, error_msg='no progress')
+    assert monitor.status(Header()).last_outcome == EpisodeStatus.OUTCOME_BLOCKED
+
+
 def test_a_goal_nav2_rejects_ends_its_motion_as_rejected() -> None:
     monitor = NavMonitor(MonitorConfig(frame_budget=10))
     monitor.on_goal(now_s=0.0, goal_id=b'one')
