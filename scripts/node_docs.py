@@ -34,6 +34,7 @@ NODES = (
     NodeDoc('sim_bridge', 'asr_sim_bridge', 'sim_bridge', 'asr_sim_bridge.params:PARAMS'),
     NodeDoc('scripted_tour', 'asr_sim_bridge', 'scripted_tour', 'asr_sim_bridge.tour_node:PARAMS'),
     NodeDoc('demo_publisher', 'asr_sim_bridge', 'demo_publisher', 'asr_sim_bridge.demo_publisher_node:PARAMS'),
+    NodeDoc('robot_twin', 'asr_sim_bridge', 'robot_twin', 'asr_sim_bridge.twin.params:PARAMS'),
     NodeDoc('mapping', 'asr_mapping', 'mapping', 'asr_mapping.params:PARAMS'),
     NodeDoc('skeleton', 'asr_skeleton', 'skeleton', 'asr_skeleton.params:PARAMS'),
     NodeDoc('policy', 'asr_policy', 'policy', 'asr_policy.params:PARAMS'),

@@ -21,6 +21,7 @@ setup(
             f'demo_publisher = {PACKAGE}.demo_publisher_node:main',
             f'sim_bridge = {PACKAGE}.sim_bridge_node:main',
             f'scripted_tour = {PACKAGE}.tour_node:main',
+            f'robot_twin = {PACKAGE}.robot_twin_node:main',
         ],
     },
 )
