@@ -30,7 +30,19 @@ REQUIRED_ARGUMENTS = {'replay.launch.yaml': {'bag': 'bags/sample_episode'}}
 def test_every_launch_file_of_the_node_set_is_installed() -> None:
     assert {p.name for p in LAUNCH_FILES} == {
         'explore.launch.yaml', 'tour.launch.yaml', 'demo.launch.yaml', 'replay.launch.yaml', 'robot.launch.yaml',
-        'two_hosts_robot.launch.yaml', 'two_hosts_workstation.launch.yaml'}
+        'robot_twin.launch.yaml', 'two_hosts_robot.launch.yaml', 'two_hosts_workstation.launch.yaml'}
+
+
+def test_the_twin_launch_runs_the_robot_launchs_nodes_with_the_same_settings_beside_the_twin() -> None:
+    robot = {n.name: n.argv for n in load_launch_file(SHARE / 'launch' / 'robot.launch.yaml', {})}
+    twin = {n.name: n.argv for n in load_launch_file(SHARE / 'launch' / 'robot_twin.launch.yaml', {})}
+    assert set(twin) == {*robot, 'robot_twin'}
+    for name, argv in robot.items():
+        extra = twin[name][len(argv):]
+        assert twin[name][:len(argv)] == argv, name
+        # the recorder keeps the truth besides the robot's topics; nothing else differs
+        truth = 'episode_recorder:extra_topics:=[ground_truth/camera_pose geometry_msgs/msg/PoseStamped]'
+        assert extra == (() if name != 'episode_recorder' else ('-p', truth))
 
 
 @pytest.mark.parametrize('path', LAUNCH_FILES, ids=lambda p: p.name)

@@ -1,82 +1,154 @@
-"""robot.launch.yaml over DDS, closed loop through the real robot's interface: driver-layout frames, odometry plus
-mount instead of camera_pose, goals to a Nav2 stand-in, the episode status from Nav2's action status."""
+"""robot.launch.yaml's nodes over DDS against the robot twin (robot_twin.launch.yaml), closed loop: distorted driver
+frames, TF with a drifting map -> odom, base goals through Nav2's action, and Nav2's failures."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from asr_msgs.msg import EpisodeStatus
+from geometry_msgs.msg import Pose
+from rosbags.highlevel import AnyReader
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
-from bag_messages import decoded  # noqa: E402
-from processes import SUPPORT, robot_environment, start, stop, wait_for_text  # noqa: E402
+from asr_common.geometry import rotation_from_quaternion
 
-BUDGET = 6
-DEPTH_DELAY_NS = 4_000_000
-# The simulator in the Azure Kinect driver's layout; its own status, pose, goal and path topics moved
-# aside, so that only the stand-in's forwarded goals move it and the policy hears only nav_monitor.
-SIM_PARAMS = ['scene:=two_room', 'camera_profile:=azure_kinect', 'odom_child:=base_link', 'mode:=ground',
-              'pitch_min:=0.0', 'pitch_max:=0.0',  # a wheeled base with config/robot.yaml's level mount
-              f'depth_delay:={DEPTH_DELAY_NS / 1e9}', 'distortion_model:=rational_polynomial',
-              'status_topic:=sim/episode_status', 'pose_topic:=sim/camera_pose', 'goal_topic:=sim/goal_pose',
-              'path_topic:=sim/plan', 'frame_budget:=100', 'publish_points:=false', 'wait_for_subscribers:=2',
-              'wait_for_odom_subscribers:=3']  # camera_pose, nav_monitor and the recorder
-BRIDGE = ['sim_bridge', '--ros-args', *[word for p in SIM_PARAMS for word in ('-p', f'sim_bridge:{p}')]]
+BUDGET = 7
 
 
 def stamp(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-@pytest.mark.slow
-def test_a_closed_loop_episode_runs_through_the_robots_interface(tmp_path: Path) -> None:
-    bridge = start(BRIDGE, log=tmp_path / 'bridge.log')
-    standin = start([sys.executable, str(SUPPORT / 'nav2_standin.py')], log=tmp_path / 'nav2.log')
-    wait_for_text(standin, 'nav2 stand-in ready')
+def timed(bag: Path) -> dict[str, list[tuple[int, object]]]:
+    """Every message of ``bag`` with its log time, per topic in log-time order."""
+    with AnyReader([bag]) as reader:
+        out: dict[str, list] = {}
+        for connection, log_time, raw in reader.messages():
+            out.setdefault(connection.topic, []).append((log_time, reader.deserialize(raw, connection.msgtype)))
+        return out
+
+
+def rotation(pose) -> np.ndarray:
+    q = pose.orientation
+    return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
+
+
+def position(pose) -> np.ndarray:
+    return np.array([pose.position.x, pose.position.y, pose.position.z])
+
+
+def angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def run_twin(tmp_path: Path, *twin: str, monitor: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, dict]:
     bag = tmp_path / 'robot'
-    try:
-        launch = subprocess.run(
-            ['asr_launch', 'asr_bringup', 'robot.launch.yaml', 'profile:=reduced',
-             '--param', f'nav_monitor:frame_budget:={BUDGET}', '--param', f'episode_recorder:output:={bag}',
-             '--param', 'mapping:gaussians_every:=10'], capture_output=True, text=True, timeout=900,
-            env=robot_environment())  # the robot's install: no simulator, experiments or open3d in the launch
-    finally:
-        stop(standin)
-        stop(bridge)
+    args = ['asr_launch', 'asr_bringup', 'robot_twin.launch.yaml', 'profile:=reduced', 'seed:=1000001',
+            '--param', f'nav_monitor:frame_budget:={BUDGET}', '--param', f'episode_recorder:output:={bag}',
+            '--param', 'mapping:gaussians_every:=10', '--param', 'robot_twin:real_time_factor:=0.0',
+            # Nav2's planner refuses the skeleton's views above furniture (no base stands under a table), several in
+            # a row at times, besides the failures a test injects: the episode must not end as stalled
+            '--param', 'policy:max_stalled:=20',
+            *[word for p in twin for word in ('--param', f'robot_twin:{p}')],
+            *[word for p in monitor for word in ('--param', f'nav_monitor:{p}')]]
+    launch = subprocess.run(args, capture_output=True, text=True, timeout=900)
     (tmp_path / 'launch.log').write_text(launch.stdout + launch.stderr)
     assert launch.returncode == 0, launch.stdout[-5000:] + launch.stderr[-3000:]
-    drops = [line for line in (launch.stdout + launch.stderr).splitlines() if 'Dropped a' in line]
-    got = decoded(bag)
-    # the driver's layout: depth stamped apart from colour, rational_polynomial, odometry of base_link
-    colour, depth = got['/rgb/image_raw'], got['/depth_to_rgb/image_raw']
-    assert (colour[0].width, colour[0].height, colour[0].encoding) == (1280, 720, 'bgra8')
-    assert [stamp(d) - stamp(c) for c, d in zip(colour, depth)] == [DEPTH_DELAY_NS] * len(colour)
-    assert got['/rgb/camera_info'][0].distortion_model == 'rational_polynomial'
-    assert got['/odom'][0].child_frame_id == 'base_link'
-    # the mapping took keyframes of the pose node's camera poses, all paired despite the stamps
-    updates = got['/map_updated']
-    # (at least the budget: the base finishes its last motion while the launch stops, and its keyframes count)
-    assert updates[-1].frames_integrated >= BUDGET
-    assert updates[-1].frames_dropped == 0 and not drops, drops
-    assert len(got['/camera_pose']) >= len(colour)
-    # the robot launch's ground mode offered only poses a level camera on a base takes, 1.2 m up
-    heights = {round(p.pose.position.z, 6) for p in got['/camera_pose']}
-    assert heights == {1.2}
-    # goals went to Nav2, and nav_monitor's status ended the episode at the keyframe budget
-    status = got['/episode_status']
-    done = next(s for s in status if s.done)
-    assert done.frames_used == BUDGET and done.motions >= 1
-    # stamped in the sensors' clock, which the mapping compares with its frames' to place the episode's start
-    odom_stamps = [stamp(o) for o in got['/odom']]
-    assert all(stamp(s) <= max(odom_stamps) for s in status) and stamp(done) >= min(odom_stamps)
-    # each chosen view went to Nav2 as a base goal: yaw only, on the floor, in map; the stand-in drove the base there
-    assert len(got['/goal']) == len(got['/base_goal']) == done.motions and got['/decision_record']
-    for goal in got['/base_goal']:
+    return launch, timed(bag)
+
+
+def dropped_once_under_way(output: str) -> list[str]:
+    """The drops logged from the first goal to Nav2 to the end of the episode. Before it, a camera streams while
+    the nodes still find each other (a volatile /tf subscription that has not matched yet places no frame), as on
+    a robot; after it, the base finishes its last motion while the nodes stop, and those frames count for nothing."""
+    lines = output.splitlines()
+    start = next(k for k, line in enumerate(lines) if 'goal 1 sent to Nav2' in line)
+    end = next(k for k, line in enumerate(lines) if 'Episode over' in line)
+    return [line for line in lines[start:end] if 'Dropped a' in line]
+
+
+def done_status(got: dict):
+    done = [s for _, s in got['/episode_status'] if s.done]
+    assert done, f"the episode did not end: {got['/episode_status'][-1][1].message}"
+    return done[0]
+
+
+@pytest.mark.slow
+def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places_every_frame(tmp_path: Path) -> None:
+    launch, got = run_twin(tmp_path)
+    output = launch.stdout + launch.stderr
+    assert dropped_once_under_way(output) == []
+    done = done_status(got)
+    assert done.frames_used == BUDGET and 'frame budget of 7 frames is spent' in launch.stdout
+    # the driver's frames, through its lens; the robot's frame tree, with a drifting map -> odom
+    info = got['/rgb/camera_info'][0][1]
+    assert info.distortion_model == 'rational_polynomial' and any(info.d)
+    assert {(t.header.frame_id, t.child_frame_id) for _, m in got['/tf_static'] for t in m.transforms} == {
+        ('base_link', 'camera_base'), ('camera_base', 'depth_camera_link'), ('depth_camera_link', 'rgb_camera_link')}
+    map_odom = [t for _, m in got['/tf'] for t in m.transforms if t.child_frame_id == 'odom']
+    assert angle(rotation(_pose_of(map_odom[0])), rotation(_pose_of(map_odom[-1]))) > 0.002
+    assert {o.header.frame_id for _, o in got['/odom']} == {'odom'}
+    # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
+    truth = {stamp(p): p.pose for _, p in got['/ground_truth/camera_pose']}
+    poses = [p for _, p in got['/camera_pose']]
+    assert len(poses) >= done.frames_used
+    for pose in poses:
+        assert np.linalg.norm(position(pose.pose) - position(truth[stamp(pose)])) < 0.03
+        assert angle(rotation(pose.pose), rotation(truth[stamp(pose)])) < 0.03
+    # every goal the base got is a base pose in map, and Nav2 (the twin) planned each reached one
+    goals, base_goals = got['/goal'], got['/base_goal']
+    assert len(goals) == len(base_goals) == done.motions and got['/plan'] and got['/view_plan']
+    for _, goal in base_goals:
         q = goal.pose.orientation
         assert goal.header.frame_id == 'map' and goal.pose.position.z == 0.0 and abs(q.x) < 1e-12 and abs(q.y) < 1e-12
-    assert standin.output().count('base goal ') == done.motions
-    assert 'frame budget of 6 frames is spent' in launch.stdout
-    # each reached goal was over once its keyframe was in the map, so the policy saw every goal take a frame
-    assert 'took no frame' not in launch.stdout
+    # after each motion Nav2 reported reached, the true camera stands on the view the policy chose: the last truth
+    # stamped by the status that ended it (stamped with the newest odometry, the sensors' clock)
+    reached = _reached_motions(got)
+    assert len(reached) >= 3
+    truths = sorted(((stamp(p), p.pose) for _, p in got['/ground_truth/camera_pose']), key=lambda t: t[0])
+    for number, ended in reached.items():
+        chosen = goals[number - 1][1].pose
+        there = [pose for at, pose in truths if at <= ended][-1]
+        assert np.linalg.norm(position(there) - position(chosen)) < 0.05, number
+        assert angle(rotation(there), rotation(chosen)) < 0.05, number
+
+
+def _pose_of(transform_stamped) -> Pose:
+    pose = Pose()
+    t = transform_stamped.transform.translation
+    pose.position.x, pose.position.y, pose.position.z = t.x, t.y, t.z
+    pose.orientation = transform_stamped.transform.rotation
+    return pose
+
+
+def _reached_motions(got: dict) -> dict[int, int]:
+    """Each motion Nav2 reported reached, with the stamp of the status that ended it."""
+    ended: dict[int, int] = {}
+    for _, s in got['/episode_status']:
+        if (s.motion == EpisodeStatus.MOTION_IDLE and s.last_outcome == EpisodeStatus.OUTCOME_REACHED
+                and s.motions > 0):
+            ended.setdefault(s.motions, stamp(s))
+    return ended
+
+
+@pytest.mark.slow
+def test_on_the_twin_the_episode_goes_on_through_nav2s_failures_slow_odometry_and_late_tf(tmp_path: Path) -> None:
+    launch, got = run_twin(tmp_path, 'drift:=false', 'odom_rate:=5.0', 'tf_lag:=0.2', 'reject_goals:=[2]',
+                           'abort_goals:=[3]', 'stall_goals:=[4]', monitor=('stuck_timeout:=3.0',))
+    output = launch.stdout + launch.stderr
+    assert dropped_once_under_way(output) == []  # TF came late, within tf_wait
+    done = done_status(got)
+    assert done.frames_used == BUDGET and done.motions >= 5
+    messages = [s.message for _, s in got['/episode_status']]
+    assert any('goal 2 rejected by Nav2' in m for m in messages)
+    assert any('aborted by Nav2 (error 105: the controller failed' in m for m in messages)
+    assert any('stuck' in m for m in messages)
+    assert 'Goal 4 canceled' in output or 'Goal 4 preempted' in output  # the stalled goal gave way to the next
+    # the base's odometry at 5 Hz of sim time, also while it stands
+    gaps = np.diff(sorted({stamp(o) for _, o in got['/odom']}))
+    assert np.median(gaps) == pytest.approx(200_000_000, abs=1_000)
+    map_odom = {(t.transform.translation.x, t.transform.rotation.z) for _, m in got['/tf'] for t in m.transforms
+                if t.child_frame_id == 'odom'}
+    assert map_odom == {(0.0, 0.0)}  # no drift

@@ -40,6 +40,7 @@ EPISODE_TOPICS = (
     'base_goal geometry_msgs/msg/PoseStamped',
     'goal geometry_msgs/msg/PoseStamped',
     'plan nav_msgs/msg/Path',
+    'view_plan nav_msgs/msg/Path',
     'decision_record asr_msgs/msg/DecisionRecord',
     'episode_result asr_msgs/msg/EpisodeResult',
 )
