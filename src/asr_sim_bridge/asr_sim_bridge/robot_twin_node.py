@@ -120,6 +120,8 @@ class RobotTwin(Node):
             self.get_logger().warning(f'Goal {number} accepted, the base stands still (stall_goals)')
         else:
             route = self.core.navigate(pose_from_msg(request.pose.pose))
+            if number in self._faults['abort'] and (route.error is not NavError.NONE or not route.waypoints):
+                return self._controller_fails(handle)  # nothing to drive: it fails at once
             if route.error is not NavError.NONE:
                 self._publish(self.core.stop())
                 self.get_logger().warning(f'Goal {number} failed: {route.message}')
@@ -141,11 +143,8 @@ class RobotTwin(Node):
                 self.get_logger().info(f'Goal {number} canceled')
                 handle.canceled()
                 return NavigateToPose.Result()
-            if number in self._faults['abort'] and self.core.moving:
-                self._publish(self.core.stop())
-                handle.abort()
-                return NavigateToPose.Result(error_code=NavError.FAILED_TO_MAKE_PROGRESS,
-                                             error_msg='the controller failed (abort_goals)')
+            if number in self._faults['abort']:  # after the first step
+                return self._controller_fails(handle)
             if self._last.end is not MotionEnd.MOVING:
                 break
             handle.publish_feedback(self._feedback(started))
@@ -154,6 +153,12 @@ class RobotTwin(Node):
             return NavigateToPose.Result()
         handle.abort()
         return NavigateToPose.Result(error_code=NavError.FAILED_TO_MAKE_PROGRESS, error_msg=self._last.message[:200])
+
+    def _controller_fails(self, handle) -> NavigateToPose.Result:
+        self._publish(self.core.stop())
+        handle.abort()
+        return NavigateToPose.Result(error_code=NavError.FAILED_TO_MAKE_PROGRESS,
+                                     error_msg='the controller failed (abort_goals)')
 
     def _feedback(self, started: float) -> NavigateToPose.Feedback:
         feedback = NavigateToPose.Feedback()

@@ -46,7 +46,8 @@ PARAMS = {
     'navigate_action': Param('navigate_to_pose', "Nav2's NavigateToPose action the twin serves"),
     'plan_topic': Param('plan', "the base's planned path, as Nav2's planner publishes it"),
     'reject_goals': Param([-1], 'goal numbers (1: the first) the twin rejects, as Nav2 rejects a goal it cannot take'),
-    'abort_goals': Param([-1], 'goal numbers the twin aborts after one step (a controller that fails)'),
+    'abort_goals': Param([-1], 'goal numbers the twin aborts after one step, or at once when there is nothing to '
+                               'drive (a controller that fails)'),
     'stall_goals': Param([-1], 'goal numbers the twin accepts and never moves for (a stuck base)'),
     'wait_for_subscribers': Param(0, 'hold the first frame until colour, its camera info, depth, the odometry and '
                                      '/tf each have this many subscribers'),
