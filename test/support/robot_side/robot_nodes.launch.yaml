@@ -12,6 +12,7 @@ launch:
         - {name: train_height, value: 16}
         - {name: scoring_width, value: 8}
         - {name: scoring_height, value: 8}
+        - {name: sensor_qos, value: latched}   # the test's frame publisher latches
   - node: {pkg: asr_skeleton, exec: skeleton, name: skeleton}
   - node: {pkg: asr_policy, exec: policy, name: policy}
   - node: {pkg: asr_common, exec: episode_recorder, name: episode_recorder}
