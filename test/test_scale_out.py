@@ -51,7 +51,10 @@ def local_evaluation(tmp_path_factory) -> Path:
 
 def interrupted(argv: list[str], *, ended: str) -> tuple[int, str]:
     """Run ``argv`` and send it Ctrl-C once its first episode has ended (its line ``ended`` on stdout)."""
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C's default action, also where the suite itself was started in the background (which ignores SIGINT, and
+    # a Python started so never raises KeyboardInterrupt)
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         for line in process.stdout:
             if re.match(ended, line):
