@@ -9,7 +9,7 @@ saves its map
 prints each run's completeness and PSNR, then the twin's differences from the simulator's episode at the same
 720P (aim: completeness within 0.03) and the distorted runs' from the undistorted ones (aim: PSNR within 0.5 dB).
 
-    source scripts/env.sh && python bench/robot_twin.py --scenes two_room apartment --seed 2000000 --budget 60
+    source scripts/env.sh && python bench/robot_twin.py --scenes two_room apartment --seed 1000002 --budget 40
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def run(kind: str, *, scene: str, seed: int, budget: int, folder: Path, size: in
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--scenes', nargs='+', default=['two_room', 'apartment'])
-    parser.add_argument('--seed', type=int, default=2000000, help='the scenes\' seed (default: the first test seed)')
+    parser.add_argument('--seed', type=int, default=1000002, help='the scenes\' seed (default: a validation seed)')
     parser.add_argument('--budget', type=int, default=60, help='keyframes (the simulator: frames) per episode')
     parser.add_argument('--size', type=int, default=128, help='test view size in pixels (default 128)')
     parser.add_argument('--runs', nargs='+', choices=list(RUNS), default=list(RUNS), metavar='RUN',
