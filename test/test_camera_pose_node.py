@@ -58,6 +58,8 @@ def test_odometry_becomes_the_camera_pose_and_bad_poses_are_dropped(tmp_path: Pa
         wait_for_text(node, 'its position is not finite')
         wait_for_text(node, 'orientation is not a valid quaternion')
         wait_for_text(node, "The base poses are in 'odom', not the map frame 'map'")
+        wait_for_text(node, 'The mount base_link -> rgb_camera_link comes from the YAML (TF does not connect the two): '
+                            '[0.200, 0.000, 1.000] m')
     finally:
         assert stop(node) == 0, node.output()
     # REP-105: the odometry's pose is in odom, and so is the camera pose made of it
@@ -79,12 +81,9 @@ def transform(parent: str, child: str, *, sec: int, x: float = 0.0, y: float = 0
 
 def test_with_tf_each_frame_gets_the_camera_in_map_at_its_stamp_and_waits_for_late_transforms(
         tmp_path: Path, ros: PoseWatcher) -> None:
-    static = ros.node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
-    static.publish(TFMessage(transforms=[transform('base_link', 'rgb_camera_link', sec=0, x=0.1, z=1.1,
-                                                   xyzw=(-0.5, 0.5, -0.5, 0.5))]))
     tf = ros.node.create_publisher(TFMessage, '/tf', TF_QOS)
     infos = ros.node.create_publisher(CameraInfo, 'rgb/camera_info', 10)
-    node = start(['camera_pose', '--ros-args', '-p', 'source:=tf', '-p', 'tf_wait:=3.0'], log=tmp_path / 'pose.log')
+    node = start(['camera_pose', '--ros-args', '-p', 'source:=tf', '-p', 'tf_wait:=10.0'], log=tmp_path / 'pose.log')
     try:
         wait_for_text(node, 'Camera pose from tf')
         ros.spin_until(lambda: tf.get_subscription_count() > 0 and infos.get_subscription_count() > 0, timeout=30)
@@ -93,13 +92,19 @@ def test_with_tf_each_frame_gets_the_camera_in_map_at_its_stamp_and_waits_for_la
         info = CameraInfo()
         info.header.stamp.sec = 2  # newer than the odometry: it waits for the next transform
         infos.publish(info)
+        # The driver's latched mount comes after the first frame: the frame waits for it, not on the YAML's.
+        static = ros.node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
+        static.publish(TFMessage(transforms=[transform('base_link', 'rgb_camera_link', sec=0, x=0.1, z=1.1,
+                                                       xyzw=(-0.5, 0.5, -0.5, 0.5))]))
         tf.publish(TFMessage(transforms=[transform('odom', 'base_link', sec=3, x=3.0)]))
         ros.spin_until(lambda: len(ros.poses) >= 1, timeout=30)
+        wait_for_text(node, 'The mount base_link -> rgb_camera_link comes from /tf_static: [0.100, 0.000, 1.100] m')
         info.header.stamp.sec = 9  # no transform ever comes for it
         infos.publish(info)
         wait_for_text(node, "Dropped the frame at 9.000 s: no camera pose ('odom' -> 'base_link' is known from")
     finally:
         assert stop(node) == 0, node.output()
+    assert 'comes from the YAML' not in node.output()
     assert len(ros.poses) == 1 and ros.poses[0].header.stamp.sec == 2 and ros.poses[0].header.frame_id == 'map'
     p = ros.poses[0].pose.position
     assert (p.x, p.y, p.z) == pytest.approx((2.1, 0.5, 1.1))  # odometry halfway, map -> odom, the mount from TF

@@ -9,8 +9,10 @@ With ``source`` odom (nav_msgs/Odometry), pose (geometry_msgs/PoseStamped) or po
 (geometry_msgs/PoseWithCovarianceStamped, as AMCL's ``amcl_pose`` and slam_toolbox's ``pose``),
 each base pose is composed with the mount and published in the input's own frame.
 The mount comes from /tf_static when TF connects base_frame and camera_frame, else from
-mount_xyz and mount_quaternion. A base pose with a non-finite position, one farther than 1000 km
-from the origin or a degenerate orientation is logged and dropped.
+mount_xyz and mount_quaternion; with ``source: tf`` the YAML's mount stands in only after the
+node's first ``tf_wait`` seconds, so a driver's late /tf_static still places the first frames.
+The log says where the mount comes from each time that changes. A base pose with a non-finite
+position, one farther than 1000 km from the origin or a degenerate orientation is logged and dropped.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from asr_common.node_params import Param, declare
 from asr_common.ros_convert import pose_from_msg, pose_msg, stamp_ns, time_of_ns
 from asr_common.tf_buffer import TransformError
 from asr_common.tf_listener import TfListener
-from asr_robot.robot_frames import RobotFrames, camera_at, mount_of
+from asr_robot.robot_frames import MountSource, RobotFrames, camera_at, mount_of
 
 SOURCES = {'odom': Odometry, 'pose': PoseStamped, 'pose_cov': PoseWithCovarianceStamped}
 PARAMS = {
@@ -60,7 +62,7 @@ class CameraPoseNode(Node):
     def __init__(self) -> None:
         super().__init__('camera_pose')
         self.p = p = declare(self, PARAMS)
-        self._mount = mount_from(xyz=p['mount_xyz'], quaternion_xyzw=p['mount_quaternion'])
+        self._yaml_mount = mount_from(xyz=p['mount_xyz'], quaternion_xyzw=p['mount_quaternion'])
         if p['source'] not in ('tf', *SOURCES):
             raise ConfigError(f"source '{p['source']}' is not tf, odom, pose or pose_cov.")
         if p['input_qos'] not in ('reliable', 'best_effort'):
@@ -70,6 +72,8 @@ class CameraPoseNode(Node):
         self._frames = RobotFrames(world=p['map_frame'], base=p['base_frame'], camera=p['camera_frame'])
         self._tf = TfListener(self)
         self._waiting: dict[int, int] = {}  # frame stamps waiting for their transforms: when each came
+        self._started = time.monotonic_ns()
+        self._mount_from_tf: bool | None = None  # what the last log line said
         self._warned_frame = False
         if p['source'] == 'tf':
             self.create_subscription(CameraInfo, p['frame_topic'], self._on_frame, inputs)
@@ -88,11 +92,18 @@ class CameraPoseNode(Node):
         self._retry()
 
     def _retry(self) -> None:
-        """Publish the waiting stamps TF can now place; drop those that waited ``tf_wait``."""
+        """Publish the waiting stamps TF can now place; drop those that waited ``tf_wait``.
+
+        For its first ``tf_wait`` seconds the node does not fall back on the YAML's mount: a driver's
+        latched /tf_static can arrive after the first frames.
+        """
         now = time.monotonic_ns()
+        if not self._mount(announce=False).from_tf and now - self._started < self.p['tf_wait'] * 1e9:
+            return
+        self._mount()
         for stamp, since in list(self._waiting.items()):
             try:
-                camera = camera_at(self._tf.buffer, self._frames, stamp=stamp, fallback=self._mount)
+                camera = camera_at(self._tf.buffer, self._frames, stamp=stamp, fallback=self._yaml_mount)
             except TransformError as exc:
                 if now - since >= self.p['tf_wait'] * 1e9:
                     del self._waiting[stamp]
@@ -118,8 +129,18 @@ class CameraPoseNode(Node):
             self.get_logger().warning(f"The base poses are in '{frame_id}', not the map frame "
                                       f"'{self.p['map_frame']}': goals are off by what lies between (source: tf "
                                       'composes map -> odom -> base_link)')
-        mount = mount_of(self._tf.buffer, self._frames, fallback=self._mount).mount
-        self._publish(camera_in_map(base, mount), stamp=stamp_ns(msg.header), frame_id=frame_id)
+        self._publish(camera_in_map(base, self._mount().mount), stamp=stamp_ns(msg.header), frame_id=frame_id)
+
+    def _mount(self, *, announce: bool = True) -> MountSource:
+        """base -> camera from TF, else the YAML's; ``announce``: say so in the log when the source changed."""
+        mount = mount_of(self._tf.buffer, self._frames, fallback=self._yaml_mount)
+        if announce and mount.from_tf != self._mount_from_tf:
+            self._mount_from_tf = mount.from_tf
+            origin = '/tf_static' if mount.from_tf else 'the YAML (TF does not connect the two)'
+            xyz = ', '.join(f'{v:.3f}' for v in mount.mount.translation)
+            self.get_logger().info(f"The mount {self._frames.base} -> {self._frames.camera} comes from {origin}: "
+                                   f'[{xyz}] m')
+        return mount
 
     def _publish(self, camera: Pose, *, stamp: int, frame_id: str) -> None:
         out = PoseStamped()
