@@ -39,9 +39,14 @@ def camera_info_msg(k: Intrinsics, header) -> CameraInfo:
     return msg
 
 
+def ns_of_time(time: Time) -> int:
+    """A builtin_interfaces/Time in nanoseconds."""
+    return time.sec * _NS + time.nanosec
+
+
 def stamp_ns(header) -> int:
     """A header's stamp in nanoseconds."""
-    return header.stamp.sec * _NS + header.stamp.nanosec
+    return ns_of_time(header.stamp)
 
 
 def pose_msg(pose: Pose) -> PoseMsg:

@@ -24,7 +24,7 @@ from std_msgs.msg import Header
 from asr_common.geometry import Pose
 from asr_common.logs import LogLine
 from asr_common.node_config import launch_parameters
-from asr_common.ros_convert import pose_from_msg
+from asr_common.ros_convert import ns_of_time, pose_from_msg
 from asr_experiments.episode_bag import Sink
 from asr_experiments.settings import explore_launch
 from asr_mapping.mapping_core import MappingCore
@@ -132,7 +132,7 @@ class _Episode:
         stamp = self.bridge.stamp()
         name = '/clock' if topic_param == 'clock_topic' else getattr(self.settings, node)[topic_param]
         topic = '/' + name.lstrip('/')
-        self.sink.write(topic, stamp.sec * 1_000_000_000 + stamp.nanosec, msg)
+        self.sink.write(topic, ns_of_time(stamp), msg)
 
     def run(self) -> End:
         self._bridge_output(self.bridge.frame())

@@ -19,7 +19,7 @@ from std_msgs.msg import Header
 from asr_common.camera_mount import Mount, base_in_map
 from asr_common.geometry import Pose
 from asr_common.lens import PINHOLE, Lens, distort
-from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg
+from asr_common.ros_convert import camera_info_msg, image_msg, ns_of_time, pose_msg, time_of_ns
 from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
 from asr_sim_bridge.sim.episode import SimRobot
 from asr_sim_bridge.sim.kinect import POINT_FIELDS, depth_image, organised_cloud
@@ -49,8 +49,7 @@ def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
 def _later(stamp, delay_ns: int):
     if not delay_ns:
         return stamp
-    sec, nanosec = divmod(stamp.sec * 1_000_000_000 + stamp.nanosec + delay_ns, 1_000_000_000)
-    return type(stamp)(sec=sec, nanosec=nanosec)
+    return time_of_ns(ns_of_time(stamp) + delay_ns)
 
 
 def _with_lens(info: CameraInfo, lens: Lens) -> CameraInfo:

@@ -17,7 +17,7 @@ import numpy as np
 from asr_common.camera_mount import Mount
 from asr_common.geometry import Pose, rotation_angle
 from asr_common.logs import LogLine
-from asr_common.ros_convert import time_of_ns
+from asr_common.ros_convert import ns_of_time, time_of_ns
 from asr_common.tf_buffer import Transform
 from asr_sim_bridge.bridge_core import BridgeCore
 from asr_sim_bridge.sim.episode import MotionOutcome
@@ -118,12 +118,12 @@ class TwinCore:
         the base stands, so a subscriber that matched after a frame went out still gets one."""
         rest = self.clock.at_rest(pose=self.robot.pose, seconds=self.robot.sim_time)
         shift = 0 if self._last_frame is None else (
-            _ns(self.bridge.stamp(self.robot.sim_time)) - _ns(self._last_frame['colour'].header.stamp))
+            ns_of_time(self.bridge.stamp(self.robot.sim_time)) - ns_of_time(self._last_frame['colour'].header.stamp))
         if shift <= 0:  # no time has passed: the same frame again would be a duplicate
             return self._output(rest, [], MotionEnd.REACHED, 'standing', [])
         headers = {id(msg.header): msg.header for msg in self._last_frame.values()}  # an image shares its info's
         for header in headers.values():
-            header.stamp = time_of_ns(_ns(header.stamp) + shift)
+            header.stamp = time_of_ns(ns_of_time(header.stamp) + shift)
         return self._output(rest, [self._last_frame], MotionEnd.REACHED, 'standing', [])
 
     def tick(self) -> TwinOutput | None:
@@ -180,10 +180,6 @@ class TwinCore:
             return np.zeros(3)
         moved = sample.base.position - previous.base.position
         return sample.base.rotation.T @ moved / (sample.seconds - previous.seconds)
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _same_pose(a: Pose, b: Pose, *, tolerance: float = 1e-3) -> bool:
