@@ -150,12 +150,46 @@ def ground_space(states: np.ndarray, *, origin: np.ndarray, resolution: float, r
     space = reachable_floors((states == VoxelState.FREE) & seen & (height <= top), levels, climb=climb,
                              start=floor_cell)
     floor_z = np.where(seen, origin[2] + (levels + 0.5) * resolution, np.nan)
-    floor_z[levels == floor_cell[2]] = robot_floor  # the robot's own floor, exactly
+    floor_z[_own_floor(levels, floor_cell=int(floor_cell[2]), floor_z=robot_floor, origin_z=float(origin[2]),
+                       resolution=resolution)] = robot_floor
     camera_index = np.floor((floor_z + reach.camera_height - origin[2]) / resolution)
-    layer = space & (camera_index == z)
+    layer = space & (camera_index == z) & ~beside_a_drop(floor_z, drop=reach.max_climb + resolution)
     body = max(1, int(round((reach.max_climb + radius) / resolution)))
     floors = Floors(levels, climb, states == VoxelState.OCCUPIED, body, max(radius / resolution - 1e-6, 0.0))
     return GroundSpace(floors, space, layer, floor_z)
+
+
+def beside_a_drop(floor_z: np.ndarray, *, drop: float) -> np.ndarray:
+    """The voxels with a neighbouring column (of eight) whose floor, at the same height, lies more than ``drop``
+    metres lower: the edge of a landing over a stairwell, a table's top. A view there would have the base
+    stand at the edge, or in a column that holds both the edge and the void beside it, where the floor under
+    the view's exact place is the one far below."""
+    padded = np.pad(floor_z, ((1, 1), (1, 1), (0, 0)), constant_values=np.nan)
+    lowest = np.full(floor_z.shape, np.inf)
+    nx, ny = floor_z.shape[:2]
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            if dx or dy:
+                neighbour = padded[1 + dx:1 + dx + nx, 1 + dy:1 + dy + ny]
+                lowest = np.fmin(lowest, np.where(np.isnan(neighbour), np.inf, neighbour))
+    return floor_z - lowest > drop
+
+
+def _own_floor(levels: np.ndarray, *, floor_cell: int, floor_z: float, origin_z: float,
+               resolution: float) -> np.ndarray:
+    """The voxels whose floor is the robot's own, whose height is known exactly.
+
+    A level floor lies on a voxel boundary (the grid starts at whole voxels from the first
+    camera's floor), and its points fall on either side of it: where only the voxel above the
+    boundary was seen occupied, that voxel's centre would put the floor half a voxel too high,
+    and a view there half a voxel above where the mount holds the camera. So the voxel above
+    counts as the robot's floor too; a step lower than a voxel up from it is taken for it.
+    """
+    own = levels == floor_cell
+    offset = (floor_z - origin_z) / resolution
+    if abs(offset - round(offset)) < 0.05:  # within 5 % of a voxel of a boundary
+        own |= levels == floor_cell + 1
+    return own
 
 
 def at_camera_height(points: np.ndarray, ground: GroundSpace, *, origin: np.ndarray, resolution: float,

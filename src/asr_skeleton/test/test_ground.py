@@ -42,6 +42,28 @@ def test_the_camera_layer_lies_camera_height_above_each_floor() -> None:
     assert not ground.space[1, 1, 8]  # 2.1 m above the floor: above the space it moves in
 
 
+def test_a_level_floor_on_a_voxel_boundary_is_the_robots_own_on_either_side_of_it() -> None:
+    """The floor's surface is the top face of voxel 0 (z 0.3 m); some columns saw its points in voxel 1 above."""
+    states = room()
+    states[5:, 5:, 1] = VoxelState.OCCUPIED  # the floor's points over the boundary
+    states[8, 6, 1:3] = VoxelState.OCCUPIED  # a block two voxels high: a floor of its own
+    robot = np.array([0.45, 0.45, 0.3 + 1.2])
+    ground = ground_space(states, origin=np.zeros(3), resolution=RES, robot=robot, reach=REACH, top=1.8)
+    assert ground.floor_z[1, 1, 6] == pytest.approx(0.3) and ground.floor_z[6, 6, 6] == pytest.approx(0.3)
+    assert ground.layer[6, 6, 5]  # the camera at 1.5 m, as over the rest of the floor
+    assert ground.floor_z[8, 6, 6] == pytest.approx(0.75)  # its voxel's centre
+    # off a boundary (the floor inside voxel 0) a floor seen one voxel up is another floor
+    ground = ground_space(states, origin=np.zeros(3), resolution=RES, robot=ROBOT, reach=REACH, top=1.8)
+    assert ground.floor_z[6, 6, 6] == pytest.approx(0.45)
+
+
+def test_no_camera_stands_at_the_edge_of_a_drop_but_a_stair_is_no_drop() -> None:
+    """The platform (x 5..7, floor voxel 4) ends at x 7 above the floor (voxel 0): a drop of 1.2 m."""
+    ground = ground_space(room(), origin=np.zeros(3), resolution=RES, robot=ROBOT, reach=REACH, top=1.8)
+    assert ground.space[7, 1, 8] and not ground.layer[7, 1, 8]  # the robot may go there, no view stands there
+    assert ground.layer[6, 1, 8] and ground.layer[4, 1, 7] and ground.layer[3, 1, 5]  # the treads: 0.3 and 0.6 m
+
+
 def test_a_move_keeps_its_footing_up_a_stair_but_not_onto_a_desk() -> None:
     states = room()
     ground = ground_space(states, origin=np.zeros(3), resolution=RES, robot=ROBOT, reach=REACH, top=1.8)
