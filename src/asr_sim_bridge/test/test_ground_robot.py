@@ -7,8 +7,9 @@ import pytest
 
 from asr_common.geometry import camera_pose, yaw_pitch
 from asr_common.ground_reach import GroundReach
-from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.builtin_scenes import STOREY, builtin_scene
 from asr_sim_bridge.sim.episode import SimRobot
+from asr_sim_bridge.sim.layout import SLAB, STEP_RISE, STEP_RUN
 from asr_sim_bridge.sim.robot import SIM_MOTION, CollisionChecker, Mode, ground_checker
 
 REACH = GroundReach()
@@ -31,7 +32,7 @@ def test_the_desks_top_is_a_place_to_stand_but_no_step_reaches_it() -> None:
     robot = ground_robot(TWO_ROOM)
     on_the_desk = camera_pose(np.array([6.4, 0.7, DESK[1][2] + REACH.camera_height]), yaw=0.0)
     assert robot.check_goal(on_the_desk) == ''
-    assert 'on another floor than the goal' in robot.plan([on_the_desk]).problem  # no step climbs 0.75 m
+    assert 'no floor under' in robot.plan([on_the_desk]).problem  # no step climbs 0.75 m
     outcome = robot.follow([on_the_desk])
     assert not outcome.reached  # (its base meets the desk's side before that)
     assert all(s.pose.position[2] == pytest.approx(REACH.camera_height) for s in outcome.steps)
@@ -77,3 +78,20 @@ def test_a_goal_upstairs_is_not_reached_by_walking_under_it() -> None:
     outcome = robot.follow([upstairs])  # straight up through the ceiling: no stairs on the way
     assert not outcome.reached and outcome.reason
     assert all(s.pose.position[2] == pytest.approx(1.2) for s in outcome.steps)
+
+
+def test_no_step_from_a_high_tread_goes_sideways_under_the_upper_floors_edge() -> None:
+    """From the tread whose top lies a step below the upper floor's slab (its underside within a step's reach, its
+    top beyond it), a step off the flight's side would put the base into the slab's edge."""
+    scene = builtin_scene('two_storey', 0)
+    hole = scene.doors[0]  # the stairwell opening: x0 - 0.1 to the flight's end, the flight's width
+    treads = int(np.ceil(STOREY / STEP_RISE))
+    rise = STOREY / treads
+    k = next(k for k in range(1, treads) if STOREY - SLAB < k * rise + REACH.max_climb < STOREY)
+    x = hole.low[0] + 0.1 + (k - 0.5) * STEP_RUN
+    on_the_tread = np.array([x, hole.high[1] - 0.15, k * rise + REACH.camera_height])
+    robot = ground_robot(scene)
+    robot.reset(camera_pose(on_the_tread, yaw=np.pi / 2))
+    beside = camera_pose(on_the_tread + np.array([0.0, 0.3, 0.0]), yaw=np.pi / 2)
+    back = camera_pose(on_the_tread, yaw=np.pi / 2)  # a path out and back: its goal is the tread itself
+    assert 'no floor under' in robot.plan([beside, back]).problem

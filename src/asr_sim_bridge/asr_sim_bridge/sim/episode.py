@@ -77,7 +77,7 @@ class SimRobot:
         where = np.round(pose.position, 2).tolist()
         target = pose.position
         if self.mode is Mode.GROUND:
-            target = self._on_floor(pose.position, from_height=pose.position[2])
+            target = self._on_floor(pose.position, from_height=pose.position[2], stepping=False)
             if target is None:
                 return (f'the goal {where} is not {self.reach.camera_height} m above a floor (within '
                         f'{self.reach.max_climb} m), where a ground robot carries its camera')
@@ -127,7 +127,7 @@ class SimRobot:
 
     def _off_the_goals_floor(self, last: Pose, goal: Pose) -> str:
         """Why a ground path's last step is not the goal's place (it stayed on another floor), or ''."""
-        target = self._on_floor(goal.position, from_height=goal.position[2])
+        target = self._on_floor(goal.position, from_height=goal.position[2], stepping=False)
         if target is None or abs(last.position[2] - target[2]) < 1e-6:
             return ''
         return (f'the path reaches {np.round(last.position, 2).tolist()}, on another floor than the goal '
@@ -169,17 +169,24 @@ class SimRobot:
             steps.append(Step(pose, distance, duration))
         return Outcome(steps, not plan.problem, plan.problem)
 
-    def _on_floor(self, position: np.ndarray, *, from_height: float | None = None) -> np.ndarray | None:
+    def _on_floor(self, position: np.ndarray, *, from_height: float | None = None,
+                  stepping: bool = True) -> np.ndarray | None:
         """The camera position above the floor under ``position`` that a camera at ``from_height`` steps onto.
 
         The floor must lie within ``max_climb`` of the one under the camera: None where there is
-        none, or a rise or drop no step takes (a table's top is not a floor to step onto).
+        none, or a rise or drop no step takes (a table's top is not a floor to step onto). A
+        ``stepping`` base also needs its column clear from a step's height up to the camera: a
+        probe that starts inside a solid (a slab's edge, a low box) meets its underside, which is
+        no floor.
         """
         reach = self.reach
         reference = (self.pose.position[2] if from_height is None else from_height) - reach.camera_height
         probe = np.array([position[0], position[1], reference + reach.max_climb])
         floor = self.checker.floor_below(probe, reach=2 * reach.max_climb)
         if floor is None:
+            return None
+        above = np.array([position[0], position[1], reference + reach.camera_height])
+        if stepping and self.checker.floor_below(above, reach=reach.camera_height - reach.max_climb) is not None:
             return None
         return np.array([position[0], position[1], floor + reach.camera_height])
 
