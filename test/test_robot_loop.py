@@ -8,39 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from asr_msgs.msg import EpisodeStatus
 from geometry_msgs.msg import Pose
-from rosbags.highlevel import AnyReader
 
-from asr_common.geometry import rotation_from_quaternion
+from asr_common.geometry import rotation_angle
+from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems
+from asr_experiments.twin_check import position_of as position
+from asr_experiments.twin_check import rotation_of as rotation
+from asr_experiments.twin_check import stamp_of as stamp
 
 BUDGET = 7
-
-
-def stamp(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def timed(bag: Path) -> dict[str, list[tuple[int, object]]]:
-    """Every message of ``bag`` with its log time, per topic in log-time order."""
-    with AnyReader([bag]) as reader:
-        out: dict[str, list] = {}
-        for connection, log_time, raw in reader.messages():
-            out.setdefault(connection.topic, []).append((log_time, reader.deserialize(raw, connection.msgtype)))
-        return out
-
-
-def rotation(pose) -> np.ndarray:
-    q = pose.orientation
-    return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
-
-
-def position(pose) -> np.ndarray:
-    return np.array([pose.position.x, pose.position.y, pose.position.z])
-
-
-def angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 def run_twin(tmp_path: Path, *twin: str, monitor: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, dict]:
@@ -56,7 +32,7 @@ def run_twin(tmp_path: Path, *twin: str, monitor: tuple[str, ...] = ()) -> tuple
     launch = subprocess.run(args, capture_output=True, text=True, timeout=900)
     (tmp_path / 'launch.log').write_text(launch.stdout + launch.stderr)
     assert launch.returncode == 0, launch.stdout[-5000:] + launch.stderr[-3000:]
-    return launch, timed(bag)
+    return launch, bag_messages(bag)
 
 
 def dropped_once_under_way(output: str) -> list[str]:
@@ -88,7 +64,7 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     assert {(t.header.frame_id, t.child_frame_id) for _, m in got['/tf_static'] for t in m.transforms} == {
         ('base_link', 'camera_base'), ('camera_base', 'depth_camera_link'), ('depth_camera_link', 'rgb_camera_link')}
     map_odom = [t for _, m in got['/tf'] for t in m.transforms if t.child_frame_id == 'odom']
-    assert angle(rotation(_pose_of(map_odom[0])), rotation(_pose_of(map_odom[-1]))) > 0.002
+    assert rotation_angle(rotation(_pose_of(map_odom[0])), rotation(_pose_of(map_odom[-1]))) > 0.002
     assert {o.header.frame_id for _, o in got['/odom']} == {'odom'}
     # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
     truth = {stamp(p): p.pose for _, p in got['/ground_truth/camera_pose']}
@@ -96,23 +72,15 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     assert len(poses) >= done.frames_used
     for pose in poses:
         assert np.linalg.norm(position(pose.pose) - position(truth[stamp(pose)])) < 0.03
-        assert angle(rotation(pose.pose), rotation(truth[stamp(pose)])) < 0.03
+        assert rotation_angle(rotation(pose.pose), rotation(truth[stamp(pose)])) < 0.03
     # every goal the base got is a base pose in map, and Nav2 (the twin) planned each reached one
     goals, base_goals = got['/goal'], got['/base_goal']
     assert len(goals) == len(base_goals) == done.motions and got['/plan'] and got['/view_plan']
-    for _, goal in base_goals:
-        q = goal.pose.orientation
-        assert goal.header.frame_id == 'map' and goal.pose.position.z == 0.0 and abs(q.x) < 1e-12 and abs(q.y) < 1e-12
-    # after each motion Nav2 reported reached, the true camera stands on the view the policy chose: the last truth
-    # stamped by the status that ended it (stamped with the newest odometry, the sensors' clock)
-    reached = _reached_motions(got)
+    assert base_goal_problems(got) == []
+    # after each motion Nav2 reported reached, the true camera stands on the view the policy chose
+    reached = arrivals(got)
     assert len(reached) >= 3
-    truths = sorted(((stamp(p), p.pose) for _, p in got['/ground_truth/camera_pose']), key=lambda t: t[0])
-    for number, ended in reached.items():
-        chosen = goals[number - 1][1].pose
-        there = [pose for at, pose in truths if at <= ended][-1]
-        assert np.linalg.norm(position(there) - position(chosen)) < 0.05, number
-        assert angle(rotation(there), rotation(chosen)) < 0.05, number
+    assert all(a.metres < 0.05 and a.radians < 0.05 for a in reached), reached
 
 
 def _pose_of(transform_stamped) -> Pose:
@@ -121,16 +89,6 @@ def _pose_of(transform_stamped) -> Pose:
     pose.position.x, pose.position.y, pose.position.z = t.x, t.y, t.z
     pose.orientation = transform_stamped.transform.rotation
     return pose
-
-
-def _reached_motions(got: dict) -> dict[int, int]:
-    """Each motion Nav2 reported reached, with the stamp of the status that ended it."""
-    ended: dict[int, int] = {}
-    for _, s in got['/episode_status']:
-        if (s.motion == EpisodeStatus.MOTION_IDLE and s.last_outcome == EpisodeStatus.OUTCOME_REACHED
-                and s.motions > 0):
-            ended.setdefault(s.motions, stamp(s))
-    return ended
 
 
 @pytest.mark.slow

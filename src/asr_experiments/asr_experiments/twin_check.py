@@ -1,0 +1,91 @@
+"""What a robot-twin episode's bag says of its goals: did the base get poses a base can take, and where did
+the true camera stand after each motion Nav2 reported reached?
+
+The twin records ``/ground_truth/camera_pose`` beside what a real robot records, so that the policy's
+chosen views (``/goal``) can be held against where the camera really went. No rclpy: the bag's own
+message definitions decode it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+
+from asr_common.geometry import rotation_angle, rotation_from_quaternion
+
+Messages = dict[str, list[tuple[int, object]]]
+
+
+class Arrival(NamedTuple):
+    """How far the true camera stood from the chosen view when Nav2 reported motion ``motion`` reached."""
+
+    motion: int
+    metres: float
+    radians: float
+
+
+def bag_messages(bag: Path) -> Messages:
+    """Every message of ``bag`` with its log time, per topic in log-time order."""
+    with AnyReader([bag]) as reader:
+        out: Messages = {}
+        for connection, log_time, raw in reader.messages():
+            out.setdefault(connection.topic, []).append((log_time, reader.deserialize(raw, connection.msgtype)))
+        return out
+
+
+def stamp_of(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def position_of(pose) -> np.ndarray:
+    return np.array([pose.position.x, pose.position.y, pose.position.z])
+
+
+def rotation_of(pose) -> np.ndarray:
+    q = pose.orientation
+    return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
+
+
+def base_goal_problems(messages: Messages, *, map_frame: str = 'map') -> list[str]:
+    """Why any goal on ``/base_goal`` is no pose a wheeled base takes (not in the map frame, off the floor,
+    rolled or pitched); [] when all are."""
+    problems = []
+    for number, (_, goal) in enumerate(messages.get('/base_goal', []), start=1):
+        q = goal.pose.orientation
+        if goal.header.frame_id != map_frame:
+            problems.append(f"base goal {number} is in '{goal.header.frame_id}', not '{map_frame}'")
+        if goal.pose.position.z != 0.0:
+            problems.append(f'base goal {number} is {goal.pose.position.z} m off the floor')
+        if abs(q.x) > 1e-12 or abs(q.y) > 1e-12:
+            problems.append(f'base goal {number} rolls or pitches (quaternion x {q.x}, y {q.y})')
+    return problems
+
+
+def reached_motions(messages: Messages) -> dict[int, int]:
+    """Each motion the episode status reported reached, with the stamp of the status that ended it."""
+    ended: dict[int, int] = {}
+    for _, status in messages.get('/episode_status', []):
+        if (status.motion == status.MOTION_IDLE and status.last_outcome == status.OUTCOME_REACHED
+                and status.motions > 0):
+            ended.setdefault(status.motions, stamp_of(status))
+    return ended
+
+
+def arrivals(messages: Messages) -> list[Arrival]:
+    """For each reached motion, the last true camera pose stamped by the status that ended it (the status
+    carries the newest odometry's stamp, the sensors' clock) against the view the policy chose."""
+    goals = [goal for _, goal in messages.get('/goal', [])]
+    truths = sorted(((stamp_of(p), p.pose) for _, p in messages.get('/ground_truth/camera_pose', [])),
+                    key=lambda t: t[0])
+    out = []
+    for motion, ended in sorted(reached_motions(messages).items()):
+        before = [pose for at, pose in truths if at <= ended]
+        if motion > len(goals) or not before:
+            continue
+        chosen, there = goals[motion - 1].pose, before[-1]
+        out.append(Arrival(motion, float(np.linalg.norm(position_of(there) - position_of(chosen))),
+                           rotation_angle(rotation_of(there), rotation_of(chosen))))
+    return out
