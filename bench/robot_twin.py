@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from asr_experiments.paired import mean_interval
-from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems
+from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems, tf_pose_errors
 from asr_sim_bridge.twin.params import KINECT_720P_DISTORTION
 
 LEVEL = ('sim_bridge:pitch_min:=0.0', 'sim_bridge:pitch_max:=0.0', 'skeleton:pitch_min:=0.0',
@@ -58,8 +58,11 @@ def goal_check(bag: Path) -> str:
     messages = bag_messages(bag)
     problems, reached = base_goal_problems(messages), arrivals(messages)
     worst = (max(a.metres for a in reached), max(a.radians for a in reached)) if reached else (0.0, 0.0)
+    poses = tf_pose_errors(messages)
     return (f"{len(messages.get('/base_goal', []))} base goals ({len(problems)} not a base pose), "
-            f'{len(reached)} reached: the camera at most {worst[0]:.3f} m and {worst[1]:.3f} rad from its view')
+            f'{len(reached)} reached: the camera at most {worst[0]:.3f} m and {worst[1]:.3f} rad from its view; '
+            f'{poses.count} poses from TF: {1000 * poses.mean_m:.1f} mm and {poses.mean_rad:.4f} rad from the '
+            f'truth on average, at most {1000 * poses.max_m:.1f} mm and {poses.max_rad:.3f} rad')
 
 
 def run(kind: str, *, scene: str, seed: int, budget: int, folder: Path, size: int) -> Scored:

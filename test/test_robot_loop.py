@@ -11,8 +11,7 @@ import pytest
 from geometry_msgs.msg import Pose
 
 from asr_common.geometry import rotation_angle
-from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems
-from asr_experiments.twin_check import position_of as position
+from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems, tf_pose_errors
 from asr_experiments.twin_check import rotation_of as rotation
 from asr_experiments.twin_check import stamp_of as stamp
 
@@ -67,12 +66,9 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     assert rotation_angle(rotation(_pose_of(map_odom[0])), rotation(_pose_of(map_odom[-1]))) > 0.002
     assert {o.header.frame_id for _, o in got['/odom']} == {'odom'}
     # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
-    truth = {stamp(p): p.pose for _, p in got['/ground_truth/camera_pose']}
-    poses = [p for _, p in got['/camera_pose']]
-    assert len(poses) >= done.frames_used
-    for pose in poses:
-        assert np.linalg.norm(position(pose.pose) - position(truth[stamp(pose)])) < 0.03
-        assert rotation_angle(rotation(pose.pose), rotation(truth[stamp(pose)])) < 0.03
+    errors = tf_pose_errors(got)
+    assert errors.count == len(got['/camera_pose']) >= done.frames_used  # each at the stamp of a true pose
+    assert errors.max_m < 0.03 and errors.max_rad < 0.03, errors
     # every goal the base got is a base pose in map, and Nav2 (the twin) planned each reached one
     goals, base_goals = got['/goal'], got['/base_goal']
     assert len(goals) == len(base_goals) == done.motions and got['/plan'] and got['/view_plan']

@@ -89,3 +89,25 @@ def arrivals(messages: Messages) -> list[Arrival]:
         out.append(Arrival(motion, float(np.linalg.norm(position_of(there) - position_of(chosen))),
                            rotation_angle(rotation_of(there), rotation_of(chosen))))
     return out
+
+
+class PoseErrors(NamedTuple):
+    """How far the camera poses composed from TF lay from the truth at their frames' stamps: mean and worst."""
+
+    count: int
+    mean_m: float
+    max_m: float
+    mean_rad: float
+    max_rad: float
+
+
+def tf_pose_errors(messages: Messages) -> PoseErrors:
+    """Each ``/camera_pose`` against ``/ground_truth/camera_pose`` of the same stamp (those with one)."""
+    truth = {stamp_of(p): p.pose for _, p in messages.get('/ground_truth/camera_pose', [])}
+    pairs = [(p.pose, truth[stamp_of(p)]) for _, p in messages.get('/camera_pose', []) if stamp_of(p) in truth]
+    if not pairs:
+        return PoseErrors(0, 0.0, 0.0, 0.0, 0.0)
+    metres = np.array([np.linalg.norm(position_of(a) - position_of(b)) for a, b in pairs])
+    radians = np.array([rotation_angle(rotation_of(a), rotation_of(b)) for a, b in pairs])
+    return PoseErrors(len(pairs), float(metres.mean()), float(metres.max()), float(radians.mean()),
+                      float(radians.max()))
