@@ -11,9 +11,8 @@ import pytest
 from geometry_msgs.msg import Pose
 
 from asr_common.geometry import rotation_angle
+from asr_common.ros_convert import pose_from_msg, stamp_ns
 from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problems, tf_pose_errors
-from asr_experiments.twin_check import rotation_of as rotation
-from asr_experiments.twin_check import stamp_of as stamp
 
 BUDGET = 7
 
@@ -63,7 +62,8 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     assert {(t.header.frame_id, t.child_frame_id) for _, m in got['/tf_static'] for t in m.transforms} == {
         ('base_link', 'camera_base'), ('camera_base', 'depth_camera_link'), ('depth_camera_link', 'rgb_camera_link')}
     map_odom = [t for _, m in got['/tf'] for t in m.transforms if t.child_frame_id == 'odom']
-    assert rotation_angle(rotation(_pose_of(map_odom[0])), rotation(_pose_of(map_odom[-1]))) > 0.002
+    assert rotation_angle(pose_from_msg(_pose_of(map_odom[0])).rotation,
+                          pose_from_msg(_pose_of(map_odom[-1])).rotation) > 0.002
     assert {o.header.frame_id for _, o in got['/odom']} == {'odom'}
     # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
     errors = tf_pose_errors(got)
@@ -101,7 +101,7 @@ def test_on_the_twin_the_episode_goes_on_through_nav2s_failures_slow_odometry_an
     assert any('stuck' in m for m in messages)
     assert 'Goal 4 canceled' in output or 'Goal 4 preempted' in output  # the stalled goal gave way to the next
     # the base's odometry at 5 Hz of sim time, also while it stands
-    gaps = np.diff(sorted({stamp(o) for _, o in got['/odom']}))
+    gaps = np.diff(sorted({stamp_ns(o.header) for _, o in got['/odom']}))
     assert np.median(gaps) == pytest.approx(200_000_000, abs=1_000)
     map_odom = {(t.transform.translation.x, t.transform.rotation.z) for _, m in got['/tf'] for t in m.transforms
                 if t.child_frame_id == 'odom'}

@@ -12,9 +12,10 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from rosbags.highlevel import AnyReader
 
-from asr_common.geometry import rotation_angle, rotation_from_quaternion
+from asr_common.bag.reading import open_bag
+from asr_common.geometry import rotation_angle
+from asr_common.ros_convert import pose_from_msg, stamp_ns
 
 Messages = dict[str, list[tuple[int, object]]]
 
@@ -29,24 +30,17 @@ class Arrival(NamedTuple):
 
 def bag_messages(bag: Path) -> Messages:
     """Every message of ``bag`` with its log time, per topic in log-time order."""
-    with AnyReader([bag]) as reader:
+    with open_bag(bag) as reader:
         out: Messages = {}
         for connection, log_time, raw in reader.messages():
             out.setdefault(connection.topic, []).append((log_time, reader.deserialize(raw, connection.msgtype)))
         return out
 
 
-def stamp_of(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def position_of(pose) -> np.ndarray:
-    return np.array([pose.position.x, pose.position.y, pose.position.z])
-
-
-def rotation_of(pose) -> np.ndarray:
-    q = pose.orientation
-    return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
+def _gap(a, b) -> tuple[float, float]:
+    """Metres and radians between two geometry_msgs/Pose."""
+    a, b = pose_from_msg(a), pose_from_msg(b)
+    return float(np.linalg.norm(a.position - b.position)), rotation_angle(a.rotation, b.rotation)
 
 
 def base_goal_problems(messages: Messages, *, map_frame: str = 'map') -> list[str]:
@@ -70,7 +64,7 @@ def reached_motions(messages: Messages) -> dict[int, int]:
     for _, status in messages.get('/episode_status', []):
         if (status.motion == status.MOTION_IDLE and status.last_outcome == status.OUTCOME_REACHED
                 and status.motions > 0):
-            ended.setdefault(status.motions, stamp_of(status))
+            ended.setdefault(status.motions, stamp_ns(status.header))
     return ended
 
 
@@ -78,16 +72,14 @@ def arrivals(messages: Messages) -> list[Arrival]:
     """For each reached motion, the last true camera pose stamped by the status that ended it (the status
     carries the newest odometry's stamp, the sensors' clock) against the view the policy chose."""
     goals = [goal for _, goal in messages.get('/goal', [])]
-    truths = sorted(((stamp_of(p), p.pose) for _, p in messages.get('/ground_truth/camera_pose', [])),
+    truths = sorted(((stamp_ns(p.header), p.pose) for _, p in messages.get('/ground_truth/camera_pose', [])),
                     key=lambda t: t[0])
     out = []
     for motion, ended in sorted(reached_motions(messages).items()):
         before = [pose for at, pose in truths if at <= ended]
         if motion > len(goals) or not before:
             continue
-        chosen, there = goals[motion - 1].pose, before[-1]
-        out.append(Arrival(motion, float(np.linalg.norm(position_of(there) - position_of(chosen))),
-                           rotation_angle(rotation_of(there), rotation_of(chosen))))
+        out.append(Arrival(motion, *_gap(before[-1], goals[motion - 1].pose)))
     return out
 
 
@@ -103,11 +95,11 @@ class PoseErrors(NamedTuple):
 
 def tf_pose_errors(messages: Messages) -> PoseErrors:
     """Each ``/camera_pose`` against ``/ground_truth/camera_pose`` of the same stamp (those with one)."""
-    truth = {stamp_of(p): p.pose for _, p in messages.get('/ground_truth/camera_pose', [])}
-    pairs = [(p.pose, truth[stamp_of(p)]) for _, p in messages.get('/camera_pose', []) if stamp_of(p) in truth]
-    if not pairs:
+    truth = {stamp_ns(p.header): p.pose for _, p in messages.get('/ground_truth/camera_pose', [])}
+    gaps = np.array([_gap(p.pose, truth[stamp_ns(p.header)]) for _, p in messages.get('/camera_pose', [])
+                     if stamp_ns(p.header) in truth]).reshape(-1, 2)
+    if not len(gaps):
         return PoseErrors(0, 0.0, 0.0, 0.0, 0.0)
-    metres = np.array([np.linalg.norm(position_of(a) - position_of(b)) for a, b in pairs])
-    radians = np.array([rotation_angle(rotation_of(a), rotation_of(b)) for a, b in pairs])
-    return PoseErrors(len(pairs), float(metres.mean()), float(metres.max()), float(radians.mean()),
+    metres, radians = gaps[:, 0], gaps[:, 1]
+    return PoseErrors(len(gaps), float(metres.mean()), float(metres.max()), float(radians.mean()),
                       float(radians.max()))

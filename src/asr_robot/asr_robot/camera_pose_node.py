@@ -98,9 +98,10 @@ class CameraPoseNode(Node):
         latched /tf_static can arrive after the first frames.
         """
         now = time.monotonic_ns()
-        if not self._mount(announce=False).from_tf and now - self._started < self.p['tf_wait'] * 1e9:
+        mount = mount_of(self._tf.buffer, self._frames, fallback=self._yaml_mount)
+        if not mount.from_tf and now - self._started < self.p['tf_wait'] * 1e9:
             return
-        self._mount()
+        self._announce(mount)
         for stamp, since in list(self._waiting.items()):
             try:
                 camera = camera_at(self._tf.buffer, self._frames, stamp=stamp, fallback=self._yaml_mount)
@@ -129,12 +130,12 @@ class CameraPoseNode(Node):
             self.get_logger().warning(f"The base poses are in '{frame_id}', not the map frame "
                                       f"'{self.p['map_frame']}': goals are off by what lies between (source: tf "
                                       'composes map -> odom -> base_link)')
-        self._publish(camera_in_map(base, self._mount().mount), stamp=stamp_ns(msg.header), frame_id=frame_id)
+        mount = self._announce(mount_of(self._tf.buffer, self._frames, fallback=self._yaml_mount))
+        self._publish(camera_in_map(base, mount.mount), stamp=stamp_ns(msg.header), frame_id=frame_id)
 
-    def _mount(self, *, announce: bool = True) -> MountSource:
-        """base -> camera from TF, else the YAML's; ``announce``: say so in the log when the source changed."""
-        mount = mount_of(self._tf.buffer, self._frames, fallback=self._yaml_mount)
-        if announce and mount.from_tf != self._mount_from_tf:
+    def _announce(self, mount: MountSource) -> MountSource:
+        """Say in the log where the mount comes from when that changed."""
+        if mount.from_tf != self._mount_from_tf:
             self._mount_from_tf = mount.from_tf
             origin = '/tf_static' if mount.from_tf else 'the YAML (TF does not connect the two)'
             xyz = ', '.join(f'{v:.3f}' for v in mount.mount.translation)
