@@ -17,10 +17,11 @@ from asr_experiments.twin_check import arrivals, bag_messages, base_goal_problem
 BUDGET = 7
 
 
-def run_twin(tmp_path: Path, *twin: str, monitor: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, dict]:
+def run_twin(tmp_path: Path, *twin: str, monitor: tuple[str, ...] = (),
+             budget: int = BUDGET) -> tuple[subprocess.CompletedProcess, dict]:
     bag = tmp_path / 'robot'
     args = ['asr_launch', 'asr_bringup', 'robot_twin.launch.yaml', 'profile:=reduced', 'seed:=1000001',
-            '--param', f'nav_monitor:frame_budget:={BUDGET}', '--param', f'episode_recorder:output:={bag}',
+            '--param', f'nav_monitor:frame_budget:={budget}', '--param', f'episode_recorder:output:={bag}',
             '--param', 'mapping:gaussians_every:=10', '--param', 'robot_twin:real_time_factor:=0.0',
             # Nav2's planner refuses the skeleton's views above furniture (no base stands under a table), several in
             # a row at times, besides the failures a test injects: the episode must not end as stalled
@@ -51,11 +52,11 @@ def done_status(got: dict):
 
 @pytest.mark.slow
 def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places_every_frame(tmp_path: Path) -> None:
-    launch, got = run_twin(tmp_path)
+    launch, got = run_twin(tmp_path, budget=10)  # a long motion or a turn can take 4 keyframes: room for 3 motions
     output = launch.stdout + launch.stderr
     assert dropped_once_under_way(output) == []
     done = done_status(got)
-    assert done.frames_used == BUDGET and 'frame budget of 7 frames is spent' in launch.stdout
+    assert done.frames_used == 10 and 'frame budget of 10 frames is spent' in launch.stdout
     # the driver's frames, through its lens; the robot's frame tree, with a drifting map -> odom
     info = got['/rgb/camera_info'][0][1]
     assert info.distortion_model == 'rational_polynomial' and any(info.d)

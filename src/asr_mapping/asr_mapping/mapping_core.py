@@ -22,7 +22,7 @@ from asr_common.episodes import EpisodeWatch, Recent
 from asr_common.geometry import rotation_angle
 from asr_common.lens import lens_from
 from asr_common.logs import LogLine
-from asr_common.ros_convert import pose_from_msg, stamp_ns
+from asr_common.ros_convert import pose_from_msg, stamp_ns, time_of_ns
 from asr_mapping import map_messages
 from asr_mapping.frames import CameraInfoFields, Frame, FrameAssembler, FrameError
 from asr_mapping.mapper import Mapper
@@ -91,6 +91,9 @@ class MappingCore:
         self._first_stamp: int | None = None
         self._stamp: int | None = None
         self._updated: MapUpdated | None = None
+        self._seen = 0  # the newest frame taken in with none before it queued (newest_frame)
+        self._skipped_queued = 0  # a frame skipped while keyframes before it wait: seen once they are integrated
+        self._seen_published = 0
 
     @property
     def frames(self) -> int:
@@ -155,7 +158,24 @@ class MappingCore:
                 self._queue.append(result)
             else:
                 self.skipped += 1
+                if self._queue:
+                    self._skipped_queued = max(self._skipped_queued, result.stamp_ns)
+                else:
+                    self._seen = max(self._seen, result.stamp_ns)
         return reasons
+
+    def skip_update(self) -> MapUpdated | None:
+        """map_updated once a skipped frame is the newest taken in, so that whoever waits for the frames up to a
+        moment (nav_monitor, for the view where the base stopped) knows the map has them; None when nothing new."""
+        if self._updated is None or self._seen <= self._seen_published:
+            return None
+        return self._stamped(self._updated)
+
+    def _stamped(self, updated: MapUpdated) -> MapUpdated:
+        updated.frames_skipped = self.skipped
+        updated.newest_frame = time_of_ns(self._seen)
+        self._seen_published = self._seen
+        return updated
 
     def drop_update(self) -> MapUpdated:
         """map_updated with the drops counted, at once, so that whoever waits for a frame count is not kept waiting."""
@@ -163,7 +183,7 @@ class MappingCore:
             self._updated = MapUpdated(header=map_messages.map_header(None, self.config.map_frame))
         self._updated.frames_dropped = self.dropped
         self._updated.episode_id = self.episodes.episode_id
-        return self._updated
+        return self._stamped(self._updated)
 
     def integrate_next(self) -> MapOutput:
         """Integrate the oldest complete frame; the update to publish."""
@@ -172,6 +192,7 @@ class MappingCore:
         self.mapper.integrate(frame)
         self._recent.add(frame.stamp_ns, frame)
         self._stamp = frame.stamp_ns
+        self._seen = max(self._seen, frame.stamp_ns, 0 if self._queue else self._skipped_queued)
         self._first_stamp = frame.stamp_ns if self._first_stamp is None else self._first_stamp
         return self._output(time.perf_counter() - start,
                             with_gaussians=publish_gaussians(self.frames, self.config.gaussians_every))
@@ -181,7 +202,7 @@ class MappingCore:
             self.mapper.clouds(), header=map_messages.map_header(self._stamp, self.config.map_frame),
             frames=self.frames, dropped=self.dropped, seconds=seconds, with_gaussians=with_gaussians)
         self._updated.episode_id = self.episodes.episode_id
-        return MapOutput(clouds, self._updated)
+        return MapOutput(clouds, self._stamped(self._updated))
 
     def score(self, request: ScoreViewpoints.Request) -> ScoreViewpoints.Response:
         """The score_viewpoints answer: refused (with the reason) until the map holds the frames asked for,

@@ -84,8 +84,9 @@ class MappingNode(Node):
     def _report(self, reasons: list[str]) -> None:
         for reason in reasons:
             self.get_logger().error(f'Dropped a frame: {reason}.')
-        if reasons:
-            self._updated.publish(self.core.drop_update())
+        update = self.core.drop_update() if reasons else self.core.skip_update()
+        if update is not None:
+            self._updated.publish(update)
 
     def _on_tick(self) -> None:
         if self.core.waiting:

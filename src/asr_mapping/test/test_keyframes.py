@@ -49,3 +49,21 @@ def test_the_mapping_core_queues_keyframes_only_and_counts_the_rest_as_skipped_n
     for i in range(10):
         send(every, 1.0 + i / 30, 0.05 * i)
     assert every.ready == 10 and every.skipped == 0
+
+
+def test_a_skipped_frame_counts_as_taken_in_once_no_keyframe_before_it_waits() -> None:
+    params = {name: p.default for name, p in PARAMS.items()}
+    core = MappingCore(mapping_config({**params, 'keyframe_step': 0.3, 'device': 'cpu'}))
+    send(core, 1.0, 0.0)
+    assert core.skip_update() is None  # nothing integrated yet: no map to report
+    first = core.integrate_next().updated
+    assert (first.newest_frame.sec, first.newest_frame.nanosec, first.frames_skipped) == (1, 0, 0)
+    send(core, 2.0, 0.35)  # a keyframe, queued
+    send(core, 3.0, 0.4)  # skipped while the keyframe before it waits
+    assert core.skip_update() is None
+    after = core.integrate_next().updated
+    assert (after.header.stamp.sec, after.newest_frame.sec, after.frames_skipped) == (2, 3, 1)
+    send(core, 4.0, 0.45)  # skipped, nothing queued: taken in at once
+    update = core.skip_update()
+    assert update is not None and (update.header.stamp.sec, update.newest_frame.sec) == (2, 4)
+    assert update.frames_integrated == 2 and core.skip_update() is None  # said once

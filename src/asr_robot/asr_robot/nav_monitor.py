@@ -9,9 +9,13 @@ sent on ``goal_pose`` (the fallback), the motion takes the first goal that Nav2'
 lists and did not list when the goal was sent. Nav2 aborts a goal that a newer one preempts, and
 that word ends nothing. The frame budget counts the keyframes the mapping node integrated.
 Nav2's word comes before the mapping has integrated the keyframe taken where the base
-stopped, so an ended goal waits (settles) until a map update stamped at or after the last
-odometry, or for a settle timeout when no keyframe was due there: the policy's next decision
-then sees the view from the goal, and a goal that took a frame is not counted as stalled.
+stopped, so an ended goal waits (settles) until the odometry shows the base standing after it
+moved for the goal (two messages in a row without twist or a change of pose) and the mapping
+node has taken in (integrated, or skipped as no keyframe) a frame stamped at or after the last
+odometry that showed it moving, or for a settle timeout: the policy's next decision then sees the view
+from the goal, and a goal that took a frame is not counted as stalled. The rest is the
+odometry's, not the newest odometry's stamp at Nav2's word: under load the odometry can reach
+this node after Nav2's result, and a frame from before the stop must not end the wait.
 A goal Nav2 cannot follow (a position not finite or 1000 km away, no valid orientation) ends its
 motion at once as rejected, as the simulated bridge answers it; odometry at such a position and
 a map update of another episode or of fewer keyframes than counted are not taken.
@@ -63,6 +67,8 @@ class MonitorConfig(NamedTuple):
     stuck_timeout_s: float = 20.0
     stuck_distance: float = 0.1
     settle_timeout_s: float = 2.0
+    rest_speed: float = 0.02  # m/s and rad/s of the odometry's twist below which, its pose changed by no more
+    rest_turn_rate: float = 0.05  # than 5 mm and 0.005 rad since the message before, the base stands
 
 
 class Settling(NamedTuple):
@@ -70,7 +76,6 @@ class Settling(NamedTuple):
 
     outcome: int
     why: str
-    after_ns: int  # the last odometry's stamp when Nav2 ended the goal
     since_s: float
 
 
@@ -93,12 +98,18 @@ class NavMonitor:
         self._listed_at_goal: frozenset[bytes] = frozenset()  # those listed when the motion's goal was sent
         self._odom_stamp_ns = 0
         self._settling: Settling | None = None
+        self._moved = False  # since the motion's goal was sent
+        self._last_odom: tuple[np.ndarray, float] | None = None  # position and yaw
+        self._moving_ns = 0  # the stamp of the last odometry that showed the base moving
+        self._standing = 0  # odometry messages in a row that showed it standing
+        self._frames_stamp_ns = 0  # the newest map update's
 
     def on_goal(self, *, now_s: float, problem: str | None = None, goal_id: bytes | None = None) -> str:
         """The policy's goal went to Nav2 (as ``goal_id`` through the action, None on goal_pose): a motion
         starts, or, with the ``problem`` Nav2 cannot follow it for, it is over at once (rejected)."""
         self.motions += 1
         self._settling = None
+        self._moved = False
         self._goal, self._listed_at_goal = goal_id, self._listed
         if problem is not None:
             return self._end_motion(EpisodeStatus.OUTCOME_REJECTED, f'goal {self.motions} refused: {problem}')
@@ -148,15 +159,19 @@ class NavMonitor:
         if self.config.settle_timeout_s <= 0:
             return self._end_motion(outcome, f'the goal was {how}{detail}')
         if self._settling is None:
-            self._settling = Settling(outcome, f'the goal was {how}{detail}', self._odom_stamp_ns, now_s)
-        return None
+            self._settling = Settling(outcome, f'the goal was {how}{detail}', now_s)
+        return self._settled()
 
-    def on_odom(self, position: np.ndarray, *, now_s: float, stamp_ns: int = 0) -> str | None:
-        """The base moved: path length, progress of the motion, and the stuck test."""
+    def on_odom(self, position: np.ndarray, *, now_s: float, stamp_ns: int = 0, yaw: float = 0.0, speed: float = 0.0,
+                turn_rate: float = 0.0) -> str | None:
+        """The base's odometry (its twist's ``speed`` and ``turn_rate``): path length, whether it stands, progress
+        of the motion, and the stuck test."""
         position = np.asarray(position, dtype=float)
         if position_problem(position) is not None:
             return None
         self._odom_stamp_ns = max(self._odom_stamp_ns, stamp_ns)
+        self._note_rest(position, yaw, stamp_ns=stamp_ns, moving=speed > self.config.rest_speed
+                        or abs(turn_rate) > self.config.rest_turn_rate)
         if self._position is not None:
             self.path_length += float(np.linalg.norm(position - self._position))
         self._position = position
@@ -164,7 +179,24 @@ class NavMonitor:
             start = self._progress[0] if self._progress is not None else None
             if start is None or np.linalg.norm(position - start) >= self.config.stuck_distance:
                 self._progress = (position, now_s)
-        return self.tick(now_s=now_s)
+        return self._settled() or self.tick(now_s=now_s)
+
+    def _note_rest(self, position: np.ndarray, yaw: float, *, stamp_ns: int, moving: bool) -> None:
+        """Whether the base stands: by its twist, and where a driver leaves the twist empty, by its pose."""
+        if self._last_odom is not None:
+            turned = abs((yaw - self._last_odom[1] + np.pi) % (2 * np.pi) - np.pi)
+            moving = moving or float(np.linalg.norm(position - self._last_odom[0])) > 0.005 or turned > 0.005
+        self._last_odom = (position, yaw)
+        if moving:
+            self._moved, self._moving_ns, self._standing = True, stamp_ns, 0
+        else:
+            self._standing += 1
+
+    def _settled(self) -> str | None:
+        """The settling goal is over once the map took in a frame from where the base came to stand."""
+        if self._settling is None or not self._moved or self._standing < 2 or self._frames_stamp_ns < self._moving_ns:
+            return None
+        return self._end_motion(self._settling.outcome, self._settling.why)
 
     def tick(self, *, now_s: float) -> str | None:
         """A settling goal without its keyframe for the settle timeout, or a motion without progress for the
@@ -189,18 +221,20 @@ class NavMonitor:
             return f'it counts {frames_integrated} keyframes, fewer than the {self.frames_used} counted before'
         return None
 
-    def on_frames(self, frames_integrated: int, *, stamp_ns: int = 0) -> str | None:
-        """The mapping node's keyframe count, of frames up to ``stamp_ns``: the budget ends the episode when it is
-        spent, and a settling goal is over once the frames reach the time Nav2 ended it."""
+    def on_frames(self, frames_integrated: int, *, stamp_ns: int = 0, seen_ns: int = 0) -> str | None:
+        """The mapping node's keyframe count, of frames up to ``stamp_ns`` (and taken in, integrated or skipped as
+        no keyframe, up to ``seen_ns``): the budget ends the episode when it is spent, and a settling goal is over
+        once the frames taken in reach the moment the base came to stand."""
         counted = frames_integrated != self.frames_used
         self.frames_used = frames_integrated
+        self._frames_stamp_ns = max(self._frames_stamp_ns, stamp_ns, seen_ns)
         if counted and self.frames_used >= self.config.frame_budget and not self.done:
             self.done = True
             return self._end_motion(EpisodeStatus.OUTCOME_BUDGET,
                                     f'the frame budget of {self.config.frame_budget} frames is spent')
         line = f'{self.frames_used} keyframes of {self.config.frame_budget}' if counted else None
-        if self._settling is not None and stamp_ns >= self._settling.after_ns:
-            ended = self._end_motion(self._settling.outcome, self._settling.why)
+        ended = self._settled()
+        if ended is not None:
             return ended if line is None else f'{line}; {ended}'
         return line
 

@@ -35,7 +35,7 @@ from asr_common import node_runtime
 from asr_common.camera_mount import FORWARD_OPTICAL_XYZW, base_goal, mount_from
 from asr_common.errors import ConfigError
 from asr_common.node_params import Param, declare
-from asr_common.ros_convert import pose_from_msg, pose_msg, stamp_ns, time_of_ns
+from asr_common.ros_convert import ns_of_time, pose_from_msg, pose_msg, stamp_ns, time_of_ns
 from asr_common.tf_listener import TfListener
 from asr_robot.nav2_goals import GoalEvents, Nav2Goals
 from asr_robot.nav_monitor import (
@@ -161,14 +161,19 @@ class NavMonitorNode(Node):
         if problem is not None:
             self.get_logger().error(f'Dropped an odometry message: {problem}')
             return
-        self._publish(self.core.on_odom(position, now_s=time.monotonic(), stamp_ns=stamp_ns(odom.header)))
+        q, twist = odom.pose.pose.orientation, odom.twist.twist
+        yaw = float(np.arctan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+        self._publish(self.core.on_odom(position, now_s=time.monotonic(), stamp_ns=stamp_ns(odom.header), yaw=yaw,
+                                        speed=float(np.hypot(twist.linear.x, twist.linear.y)),
+                                        turn_rate=float(twist.angular.z)))
 
     def _on_updated(self, update: MapUpdated) -> None:
         problem = self.core.frames_problem(update.frames_integrated, update.episode_id)
         if problem is not None:
             self.get_logger().error(f'Dropped a map update: {problem}')
             return
-        self._publish(self.core.on_frames(update.frames_integrated, stamp_ns=stamp_ns(update.header)))
+        self._publish(self.core.on_frames(update.frames_integrated, stamp_ns=stamp_ns(update.header),
+                                          seen_ns=ns_of_time(update.newest_frame)))
 
     def _publish(self, line: str | None, *, error: bool = False) -> None:
         if line is None:

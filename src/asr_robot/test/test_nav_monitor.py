@@ -57,16 +57,46 @@ def test_the_budget_counts_the_mapping_nodes_keyframes() -> None:
 
 def test_an_ended_goal_is_over_once_the_map_has_the_frames_taken_where_the_base_stopped() -> None:
     monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=2.0))
+    monitor.on_odom(np.zeros(3), now_s=0.0, stamp_ns=1_000)
     monitor.on_goal(now_s=0.0)
-    monitor.on_odom(np.array([0.3, 0.0, 0.0]), now_s=1.0, stamp_ns=5_000)
+    monitor.on_odom(np.array([0.1, 0.0, 0.0]), now_s=0.5, stamp_ns=3_000, speed=0.5)
     assert monitor.on_nav_status([(b'a', GOAL_SUCCEEDED)], now_s=1.1) is None  # Nav2 first: still moving
     assert monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
     assert monitor.on_frames(1, stamp_ns=4_000) == '1 keyframes of 10'  # a frame from before the stop
-    assert monitor.tick(now_s=2.0) is None
-    assert monitor.on_frames(2, stamp_ns=5_000) == '2 keyframes of 10; Motion 1 over: the goal was reached'
+    assert monitor.on_odom(np.array([0.3, 0.0, 0.0]), now_s=1.2, stamp_ns=5_000) is None  # the stop, come late
+    assert monitor.on_frames(2, stamp_ns=5_000) == '2 keyframes of 10'  # one message at the stop is no rest yet
+    assert monitor.on_odom(np.array([0.301, 0.0, 0.0]), now_s=1.3, stamp_ns=6_000) is None
+    assert monitor.on_odom(np.array([0.301, 0.0, 0.0]), now_s=1.4, stamp_ns=7_000) == (
+        'Motion 1 over: the goal was reached')
     status = monitor.status(Header())
     assert (status.motion, status.last_outcome, status.frames_used) == (
         EpisodeStatus.MOTION_IDLE, EpisodeStatus.OUTCOME_REACHED, 2)
+
+
+def test_odometry_that_lags_behind_nav2s_word_does_not_end_a_goal_on_a_frame_taken_on_the_way() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=2.0))
+    monitor.on_odom(np.zeros(3), now_s=0.0, stamp_ns=1_000)
+    monitor.on_odom(np.zeros(3), now_s=0.1, stamp_ns=2_000)  # standing before the goal
+    monitor.on_goal(now_s=0.2)
+    assert monitor.on_nav_status([(b'a', GOAL_SUCCEEDED)], now_s=1.0) is None  # no odometry of the motion yet
+    assert monitor.on_frames(1, stamp_ns=3_000) == '1 keyframes of 10'  # taken on the way
+    for stamp, x in ((3_000, 0.15), (4_000, 0.3), (5_000, 0.3), (6_000, 0.3)):  # a driver without twist
+        line = monitor.on_odom(np.array([x, 0.0, 0.0]), now_s=1.1, stamp_ns=stamp)
+    assert line is None and monitor.status(Header()).motion == EpisodeStatus.MOTION_MOVING
+    assert monitor.on_frames(2, stamp_ns=4_000) == '2 keyframes of 10; Motion 1 over: the goal was reached'
+
+
+def test_a_goal_that_stopped_where_no_keyframe_was_due_is_over_once_mapping_took_that_frame_in() -> None:
+    monitor = NavMonitor(MonitorConfig(frame_budget=10, settle_timeout_s=2.0))
+    monitor.on_odom(np.zeros(3), now_s=0.0, stamp_ns=1_000)
+    monitor.on_goal(now_s=0.0)
+    monitor.on_odom(np.array([0.1, 0.0, 0.0]), now_s=0.1, stamp_ns=2_000, speed=0.4)
+    monitor.on_odom(np.array([0.2, 0.0, 0.0]), now_s=0.2, stamp_ns=3_000)
+    monitor.on_odom(np.array([0.2, 0.0, 0.0]), now_s=0.3, stamp_ns=4_000)
+    monitor.on_odom(np.array([0.2, 0.0, 0.0]), now_s=0.4, stamp_ns=5_000)
+    assert monitor.on_nav_status([(b'a', GOAL_SUCCEEDED)], now_s=0.4) is None
+    assert monitor.on_frames(1, stamp_ns=2_000, seen_ns=2_000) == '1 keyframes of 10'  # taken on the way
+    assert monitor.on_frames(1, stamp_ns=2_000, seen_ns=3_000) == 'Motion 1 over: the goal was reached'
 
 
 def test_an_ended_goal_without_a_keyframe_where_it_stopped_is_over_after_the_settle_timeout() -> None:

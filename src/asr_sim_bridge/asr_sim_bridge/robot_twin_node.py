@@ -115,6 +115,7 @@ class RobotTwin(Node):
             handle.abort()
             return NavigateToPose.Result(error_code=NavError.GOAL_OUTSIDE_MAP,
                                          error_msg=f"the goal is in '{request.pose.header.frame_id}', not in the map")
+        motion = None  # the core's number of this goal's motion; a stalled base makes none
         if number in self._faults['stall']:
             self._publish(self.core.stop())
             self.get_logger().warning(f'Goal {number} accepted, the base stands still (stall_goals)')
@@ -131,6 +132,7 @@ class RobotTwin(Node):
             if not route.waypoints:
                 handle.succeed()
                 return NavigateToPose.Result()
+            motion = self.core.motion
         started = time.monotonic()
         while True:
             await self._changed
@@ -145,14 +147,15 @@ class RobotTwin(Node):
                 return NavigateToPose.Result()
             if number in self._faults['abort']:  # after the first step
                 return self._controller_fails(handle)
-            if self._last.end is not MotionEnd.MOVING:
+            ended = None if motion is None else self.core.ended(motion)
+            if ended is not None:
                 break
             handle.publish_feedback(self._feedback(started))
-        if self._last.end is MotionEnd.REACHED:
+        if ended.end is MotionEnd.REACHED:
             handle.succeed()
             return NavigateToPose.Result()
         handle.abort()
-        return NavigateToPose.Result(error_code=NavError.FAILED_TO_MAKE_PROGRESS, error_msg=self._last.message[:200])
+        return NavigateToPose.Result(error_code=NavError.FAILED_TO_MAKE_PROGRESS, error_msg=ended.message[:200])
 
     def _controller_fails(self, handle) -> NavigateToPose.Result:
         self._publish(self.core.stop())

@@ -138,6 +138,16 @@ def test_each_waypoint_of_a_path_sets_the_heading_of_its_segment() -> None:
     assert yaws[2:] == pytest.approx([np.pi / 4, np.pi / 2], abs=1e-9)  # the second turns toward the second's
 
 
+def test_a_short_step_that_turns_far_takes_the_turns_time() -> None:
+    scene = builtin_scene('two_room', 0)
+    robot = SimRobot(CollisionChecker(scene), profile=SIM_MOTION, mode=Mode.FREE_FLYING)
+    start = scene.start_pose.position
+    robot.reset(camera_pose(start, yaw=0.0))
+    steps = robot.follow([camera_pose(start + np.array([0.05, 0.0, 0.0]), yaw=np.pi / 2)]).steps
+    assert len(steps) == 1 and steps[0].distance == pytest.approx(0.05)
+    assert steps[0].duration == pytest.approx((np.pi / 2) / SIM_MOTION.turn_rate)  # not 0.05 m at speed
+
+
 def test_the_scripted_tour_looks_around_every_room() -> None:
     scene = builtin_scene('apartment', 0)
     tour = scripted_tour(scene)

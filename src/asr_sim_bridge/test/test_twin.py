@@ -165,6 +165,24 @@ def test_the_odometry_drifts_from_the_truth_while_map_to_odom_makes_up_for_it() 
     assert drifted[:2] == pytest.approx(true_base[:2], abs=1e-6)
 
 
+def test_a_new_motion_is_not_over_until_its_own_last_step_though_the_one_before_ended_reached() -> None:
+    core = twin()
+    core.first_frame()
+    assert core.navigate(base_goal(reachable_goal(core, distance=0.6, turn=0.0), MOUNT)).error is NavError.NONE
+    first = core.motion
+    while core.moving:
+        core.tick()
+    assert core.ended(first).end is MotionEnd.REACHED
+    assert core.navigate(base_goal(reachable_goal(core, distance=0.9, turn=0.0), MOUNT)).error is NavError.NONE
+    second = core.motion
+    assert second == first + 1 and core.ended(second) is None  # the earlier end is not the new motion's
+    ends = []
+    while core.moving:
+        output = core.tick()
+        ends.append(core.ended(second))
+    assert ends[-1] is output and output.end is MotionEnd.REACHED and all(end is None for end in ends[:-1])
+
+
 def test_the_twins_images_go_out_through_the_kinects_lens() -> None:
     core = twin()
     frame = core.first_frame().frames[0]
@@ -188,6 +206,21 @@ def test_nav2_turns_the_base_on_the_spot_and_a_goal_where_it_stands_succeeds_at_
         frames += len(core.tick().frames)
     assert frames == 3  # one per turn_step of 0.3 rad
     assert angle_between(core.robot.pose.rotation, turn.rotation) < 1e-6
+
+
+def test_the_odometrys_twist_turns_with_the_base_and_is_still_once_it_stops() -> None:
+    core = twin()
+    core.first_frame()
+    start = core.robot.pose
+    yaw, pitch = yaw_pitch(start)
+    assert core.navigate(base_goal(camera_pose(start.position, yaw=yaw + 0.9, pitch=pitch), MOUNT)).error \
+        is NavError.NONE
+    odometry = []
+    while core.moving:
+        odometry += core.tick().odometry
+    turning, stopped = odometry[:-1], odometry[-1].twist.twist
+    assert all(msg.twist.twist.angular.z > 0.1 for msg in turning if msg is not odometry[0]) and len(turning) > 2
+    assert (stopped.angular.z, stopped.linear.x, stopped.linear.y) == (0.0, 0.0, 0.0)
 
 
 def test_the_standing_cameras_frame_goes_out_again_stamped_now_with_the_base_at_rest() -> None:

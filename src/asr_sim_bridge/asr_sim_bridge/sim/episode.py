@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from asr_common.geometry import Pose, camera_pose, yaw_pitch
+from asr_common.geometry import Pose, camera_pose, rotation_angle, yaw_pitch
 from asr_common.ground_reach import GroundReach
 from asr_sim_bridge.sim.robot import (
     CollisionChecker,
@@ -123,7 +123,11 @@ class SimRobot:
             problem = self._off_the_goals_floor(poses[-1], waypoints[-1])
         distances = [_chain_length([a.position, *via, b.position])
                      for a, b, via in zip([self.pose, *poses[:-1]], poses, corners)]
-        return Plan(poses, distances, step_durations(distances, self.profile) if distances else [], problem, corners)
+        # a step that turns far in a short way (the last one, onto the goal's heading) takes the turn's time
+        turns = [rotation_angle(a.rotation, b.rotation) for a, b in zip([self.pose, *poses[:-1]], poses)]
+        durations = [max(time, turn / self.profile.turn_rate)
+                     for time, turn in zip(step_durations(distances, self.profile) if distances else [], turns)]
+        return Plan(poses, distances, durations, problem, corners)
 
     def _off_the_goals_floor(self, last: Pose, goal: Pose) -> str:
         """Why a ground path's last step is not the goal's place (it stayed on another floor), or ''."""

@@ -28,12 +28,13 @@ def static_message(edges: list[StaticEdge], *, stamp) -> TFMessage:
                                  for e in edges])
 
 
-def odometry_message(odom_base: Transform, *, velocity: np.ndarray, stamp, odom_frame: str,
+def odometry_message(odom_base: Transform, *, velocity: np.ndarray, turn_rate: float = 0.0, stamp, odom_frame: str,
                      base_frame: str) -> Odometry:
-    """The base's odometry: its pose in ``odom_frame``, its velocity in its own frame."""
+    """The base's odometry: its pose in ``odom_frame``, its velocity and yaw rate in its own frame."""
     msg = Odometry(header=Header(stamp=stamp, frame_id=odom_frame), child_frame_id=base_frame)
     msg.pose.pose = pose_msg(odom_base.as_pose())
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(v) for v in velocity)
+    msg.twist.twist.angular.z = float(turn_rate)
     return msg
 
 

@@ -24,6 +24,7 @@ class Sample(NamedTuple):
 
     seconds: float
     base: Pose
+    standing: bool = False  # a base at rest: no twist
 
 
 def along(start: Pose, end: Pose, corners: list[np.ndarray], fraction: float) -> Pose:
@@ -69,7 +70,7 @@ class OdometryClock:
 
     def standing(self, *, pose: Pose, t0: float, t1: float) -> list[Sample]:
         """Samples of a base standing at ``pose`` from ``t0`` to ``t1`` (a real base's odometry goes on at rest)."""
-        samples = [Sample(t, base_in_map(pose, self.mount)) for t in self._times(max(self.last, t0), t1)]
+        samples = [Sample(t, base_in_map(pose, self.mount), standing=True) for t in self._times(max(self.last, t0), t1)]
         if samples:
             self.last = samples[-1].seconds
         return samples
@@ -80,4 +81,4 @@ class OdometryClock:
         if seconds <= self.last:
             return []
         self.last = seconds
-        return [Sample(seconds, base_in_map(pose, self.mount))]
+        return [Sample(seconds, base_in_map(pose, self.mount), standing=True)]

@@ -58,7 +58,9 @@ class TwinOutput(NamedTuple):
 
 
 class TwinCore:
-    """One simulated robot run; ``navigate`` starts a base goal's motion, ``tick`` takes its next step."""
+    """One simulated robot run; ``navigate`` starts a base goal's motion, ``tick`` takes its next step, and
+    ``ended`` says how a given motion ended (None while it runs), so that a goal never takes an earlier
+    motion's end for its own."""
 
     def __init__(self, bridge: BridgeCore, *, mount: Mount, drift: Drift, odom_rate: float,
                  frames: TwinFrames = TwinFrames()) -> None:
@@ -71,6 +73,8 @@ class TwinCore:
         self._held: dict[str, object] | None = None
         self._last_frame: dict[str, object] | None = None
         self._previous: Sample | None = None
+        self.motion = 0  # the number of the latest motion navigate started
+        self._ended: tuple[int, TwinOutput] | None = None
 
     @property
     def robot(self):
@@ -96,7 +100,14 @@ class TwinCore:
         output = self.bridge.follow(route.waypoints, 'goal')
         if 'status' in output.messages:  # the simulator refused the planned path
             return route._replace(error=NavError.NO_VALID_PATH, message=self.bridge.message)
+        self.motion += 1
         return route
+
+    def ended(self, motion: int) -> TwinOutput | None:
+        """The last output of motion number ``motion`` once it is over; None while it runs."""
+        if self._ended is None or self._ended[0] != motion:
+            return None
+        return self._ended[1]
 
     def plan(self, route: Route) -> object:
         return plan_message(route.base_path, stamp=self.bridge.stamp(), frame=self.frames.map_frame)
@@ -144,14 +155,18 @@ class TwinCore:
         rest = self.clock.at_rest(pose=self.robot.pose, seconds=self.robot.sim_time)
         frames = [frame for frame in (held, self._held) if frame]
         self._held = None
-        return self._output(samples + rest, frames, end, self.bridge.message, output.log)._replace(
-            duration=output.duration)
+        return self._end(self._output(samples + rest, frames, end, self.bridge.message, output.log)._replace(
+            duration=output.duration))
 
     def _at_rest(self, end: MotionEnd, message: str, log: list[LogLine] = ()) -> TwinOutput:
         rest = self.clock.at_rest(pose=self.robot.pose, seconds=self.robot.sim_time)
         frames = [self._held] if self._held else []
         self._held = None
-        return self._output(rest, frames, end, message, list(log))
+        return self._end(self._output(rest, frames, end, message, list(log)))
+
+    def _end(self, output: TwinOutput) -> TwinOutput:
+        self._ended = (self.motion, output)
+        return output
 
     def _frame(self, output) -> dict[str, object]:
         messages = {name: output.messages[name] for name in FRAME_OUTPUTS if name in output.messages}
@@ -169,17 +184,20 @@ class TwinCore:
             f = self.frames
             tf += [transform_msg(map_odom, parent=f.map_frame, child=f.odom_frame, stamp=stamp),
                    transform_msg(odom_base, parent=f.odom_frame, child=f.base_frame, stamp=stamp)]
-            odometry.append(odometry_message(odom_base, velocity=self._velocity(sample), stamp=stamp,
+            velocity, turn_rate = self._velocity(sample)
+            odometry.append(odometry_message(odom_base, velocity=velocity, turn_rate=turn_rate, stamp=stamp,
                                              odom_frame=f.odom_frame, base_frame=f.base_frame))
         return TwinOutput(tf, odometry, frames, end, message, list(log))
 
-    def _velocity(self, sample: Sample) -> np.ndarray:
-        """The base's velocity in its own frame since the last sample."""
+    def _velocity(self, sample: Sample) -> tuple[np.ndarray, float]:
+        """The base's velocity in its own frame and its yaw rate since the last sample (none at rest)."""
         previous, self._previous = self._previous, sample
-        if previous is None or sample.seconds <= previous.seconds:
-            return np.zeros(3)
+        if previous is None or sample.standing or sample.seconds <= previous.seconds:
+            return np.zeros(3), 0.0
+        dt = sample.seconds - previous.seconds
         moved = sample.base.position - previous.base.position
-        return sample.base.rotation.T @ moved / (sample.seconds - previous.seconds)
+        turn = sample.base.rotation @ previous.base.rotation.T
+        return sample.base.rotation.T @ moved / dt, float(np.arctan2(turn[1, 0], turn[0, 0])) / dt
 
 
 def _same_pose(a: Pose, b: Pose, *, tolerance: float = 1e-3) -> bool:
