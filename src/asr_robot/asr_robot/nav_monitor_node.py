@@ -66,8 +66,12 @@ PARAMS = {
     'frame_budget': Param(200, 'keyframes the episode may take'),
     'stuck_timeout': Param(20.0, 'seconds without progress after which a motion is over (blocked)'),
     'stuck_distance': Param(0.1, 'metres the base must move to count as progress'),
-    'settle_timeout': Param(2.0, 'seconds an ended goal waits for a map update of the frames taken where the base '
-                                 'stopped before its motion is over (0: over at Nav2\'s word)'),
+    'settle_timeout': Param(2.0, 'seconds an ended goal waits for the odometry to show the base standing and for '
+                                 'the mapping node to take in a frame from there (0: over at Nav2\'s word)'),
+    'rest_speed': Param(0.02, "m/s of the odometry's twist under which the base stands (and its pose within 5 mm "
+                              'of the message before)'),
+    'rest_turn_rate': Param(0.05, "rad/s of the odometry's twist under which the base stands (and its yaw within "
+                                  '0.005 rad)'),
     'map_frame': Param('map', 'frame of the status header, and of goals that name none'),
     'base_frame': Param('base_link', "the base's frame"),
     'camera_frame': Param('rgb_camera_link', "the camera's optical frame"),
@@ -85,7 +89,8 @@ class NavMonitorNode(Node):
         self.p = p = declare(self, PARAMS)
         self.core = NavMonitor(MonitorConfig(episode_id=p['episode_id'], frame_budget=p['frame_budget'],
                                              stuck_timeout_s=p['stuck_timeout'], stuck_distance=p['stuck_distance'],
-                                             settle_timeout_s=p['settle_timeout']))
+                                             settle_timeout_s=p['settle_timeout'], rest_speed=p['rest_speed'],
+                                             rest_turn_rate=p['rest_turn_rate']))
         deep = node_runtime.reliable_latched(100)
         if p['goal_interface'] not in ('action', 'goal_pose'):
             raise ConfigError(f"goal_interface '{p['goal_interface']}' is not action or goal_pose.")
