@@ -69,7 +69,9 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
     errors = tf_pose_errors(got)
     assert errors.count == len(got['/camera_pose']) >= done.frames_used  # each at the stamp of a true pose
-    assert errors.max_m < 0.03 and errors.max_rad < 0.03, errors
+    # a frame where the simulated base changes its turn within an odometry period is off by up to a few hundredths of
+    # a radian: the base turns at a constant rate per step, which interpolation between 10 Hz samples cannot follow
+    assert errors.max_m < 0.03 and errors.max_rad < 0.05 and errors.mean_rad < 0.005, errors
     # every goal the base got is a base pose in map, and Nav2 (the twin) planned each reached one
     goals, base_goals = got['/goal'], got['/base_goal']
     assert len(goals) == len(base_goals) == done.motions and got['/plan'] and got['/view_plan']
