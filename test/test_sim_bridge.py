@@ -18,7 +18,9 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
+from asr_common.geometry import rotation_angle
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
+from asr_sim_bridge.sim.robot import SIM_MOTION
 from asr_sim_bridge.sim.tour import tour_frames
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / 'support'))
@@ -39,7 +41,8 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     )
     assert result.returncode == 0, result.stdout[-3000:]
     scene = builtin_scene('two_room', 0)
-    expected = [pose.position for pose in tour_frames(scene)]
+    poses = tour_frames(scene)
+    expected = [pose.position for pose in poses]
     frames = len(expected)
 
     topics: dict[str, list] = {}
@@ -61,15 +64,17 @@ def test_recorded_tour_has_every_frame_in_order_on_the_path(tmp_path: Path) -> N
     assert all(a < b for a, b in zip(stamps, stamps[1:]))
     moves = np.linalg.norm(np.diff(np.array(expected), axis=0), axis=1)
     assert np.all(moves <= 0.3 + 1e-9)  # 0.3 m steps along the path (shorter at its corners and end)
-    # Sim time at 1 m/s along the path: a step that passes a waypoint goes through it, not along the chord.
-    assert np.all(np.diff(stamps) / 1e9 >= moves - 1e-6) and np.all(np.diff(stamps) / 1e9 <= 0.3 + 1e-6)
+    # Sim time at 1 m/s along the path: a step that passes a waypoint goes through it, not along the chord; a step
+    # that turns further than it moves takes the turn's time
+    turns = np.array([rotation_angle(a.rotation, b.rotation) for a, b in zip(poses, poses[1:])]) / SIM_MOTION.turn_rate
+    gaps = np.diff(stamps) / 1e9
+    assert np.all(gaps >= moves - 1e-6) and np.all(gaps <= np.maximum(0.3, turns) + 1e-6)
     positions = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in topics['/camera_pose']])
     assert np.allclose(positions, np.array(expected), atol=1e-9)
     assert len(topics['/plan']) == 1  # the tour waited for the recorder before sending it
     status = topics['/episode_status'][-1]
     assert status.frames_used == frames and status.last_outcome == EpisodeStatus.OUTCOME_REACHED
-    assert (status.path_length == pytest.approx((stamps[-1] - stamps[0]) / 1e9)
-            and status.path_length >= moves.sum() - 1e-9)
+    assert moves.sum() - 1e-9 <= status.path_length <= (stamps[-1] - stamps[0]) / 1e9 + 1e-6  # turns take time too
     # The mapping node took every frame before the tour had it save the map beside the bag.
     assert topics['/map_updated'][-1].frames_integrated == frames and topics['/map_updated'][-1].frames_dropped == 0
     assert len(topics['/gaussians']) >= 2 and topics['/gaussians'][-1].width == topics['/map_updated'][-1].num_gaussians
