@@ -4,8 +4,11 @@ The Azure Kinect driver publishes unrectified images and a ``rational_polynomial
 p1, p2, k3, k4, k5, k6); other drivers ``plumb_bob`` (k1, k2, p1, p2, k3). Rectified images keep
 the pinhole K, as image_proc's rectification gives them when P's left block is K, so mapping,
 skeleton and scoring go on with K. Colour is resampled bilinearly; depth by the nearest pixel,
-which never blends a foreground depth with the background behind it. Maps are built once per
-lens and image size (OpenCV's initUndistortRectifyMap) and cached.
+which never blends a foreground depth with the background behind it. Where the lens saw nothing
+(a rectified image's corners, 13 % of a Kinect 720P frame), depth is 0 and colour extends the
+nearest pixel seen: a black border would darken every pixel that averages across the lens's edge
+(bilinear here, area averaging when mapping shrinks a frame) while its depth is valid. Maps are
+built once per lens and image size (OpenCV's initUndistortRectifyMap) and cached.
 """
 
 from __future__ import annotations
@@ -74,8 +77,9 @@ def _distort_maps(k: Intrinsics, lens: Lens) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _resample(image: np.ndarray, maps: tuple[np.ndarray, np.ndarray], *, nearest: bool) -> np.ndarray:
-    interpolation = cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR
-    return cv2.remap(image, maps[0], maps[1], interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    if nearest:
+        return cv2.remap(image, maps[0], maps[1], cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 def _check(image: np.ndarray, k: Intrinsics) -> None:
@@ -85,7 +89,7 @@ def _check(image: np.ndarray, k: Intrinsics) -> None:
 
 
 def rectify(image: np.ndarray, k: Intrinsics, lens: Lens, *, nearest: bool) -> np.ndarray:
-    """The image a pinhole camera with ``k`` sees, from one taken through ``lens`` (0 where the lens saw nothing)."""
+    """The image a pinhole camera with ``k`` sees, from one taken through ``lens`` (see the module for the edges)."""
     _check(image, k)
     return image if lens.is_pinhole else _resample(image, _rectify_maps(k, lens), nearest=nearest)
 

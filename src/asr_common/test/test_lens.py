@@ -53,6 +53,14 @@ def test_depth_is_resampled_by_the_nearest_pixel_and_never_blended() -> None:
     assert np.mean(rectified[20:-20, 30:70] == 4.0) > 0.99 and np.mean(rectified[20:-20, 90:130] == 1.0) > 0.99
 
 
+def test_colour_where_the_lens_saw_nothing_extends_the_edge_and_depth_there_is_zero() -> None:
+    grey = np.full((CAMERA.height, CAMERA.width, 3), 200, np.uint8)
+    depth = rectify(np.full((CAMERA.height, CAMERA.width), 2.0, np.float32), CAMERA, KINECT, nearest=True)
+    colour = rectify(grey, CAMERA, KINECT, nearest=False)
+    assert 0.05 < np.mean(depth == 0) < 0.5  # the corners
+    assert np.all(colour == 200)  # a black border would darken the pixels along the lens's edge
+
+
 def test_a_pinhole_lens_leaves_the_image_alone() -> None:
     image = smooth_image()
     assert rectify(image, CAMERA, lens_from(model='', d=[]), nearest=False) is image
