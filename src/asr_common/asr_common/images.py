@@ -28,6 +28,12 @@ class ImageFields(NamedTuple):
     is_bigendian: bool = False
 
 
+def image_fields(message) -> ImageFields:
+    """The fields of a sensor_msgs/Image, from rclpy or as rosbags decodes it from a bag."""
+    return ImageFields(message.encoding, message.width, message.height, message.step, bytes(message.data),
+                       bool(message.is_bigendian))
+
+
 def _rows(image: ImageFields, bytes_per_pixel: int) -> np.ndarray:
     row = image.width * bytes_per_pixel
     if image.step < row or len(image.data) < image.step * image.height:

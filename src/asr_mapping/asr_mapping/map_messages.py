@@ -8,24 +8,11 @@ from __future__ import annotations
 import numpy as np
 from asr_msgs.msg import MapUpdated
 from asr_msgs.srv import ScoreViewpoints
-from geometry_msgs.msg import Pose as PoseMsg
-from sensor_msgs.msg import Image, PointCloud2, PointField
+from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
-from asr_common.geometry import rotation_from_quaternion
 from asr_mapping.clouds import FLOAT32, Cloud, MapClouds
-from asr_mapping.frames import ImageFields
 from asr_mapping.scoring import ViewScores
-
-
-def image_fields(msg: Image) -> ImageFields:
-    return ImageFields(msg.encoding, msg.width, msg.height, msg.step, bytes(msg.data), bool(msg.is_bigendian))
-
-
-def camera_pose(msg: PoseMsg) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation and position of a pose message; ValueError for a degenerate quaternion."""
-    o, q = msg.position, msg.orientation
-    return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w])), np.array([o.x, o.y, o.z])
 
 
 def map_header(stamp: int | None, frame_id: str) -> Header:

@@ -13,10 +13,10 @@ import numpy as np
 import torch
 
 from asr_common.geometry import Intrinsics, Pose
+from asr_common.rgbd_frames import Frame
 from asr_mapping.clouds import MapClouds, map_clouds
 from asr_mapping.fisher import FisherConfig
 from asr_mapping.fisher import information_gain as fisher_information_gain
-from asr_mapping.frames import Frame
 from asr_mapping.ply import write_ply
 from asr_mapping.rois import Rois
 from asr_mapping.scoring import ScoringConfig, ViewScores, score_viewpoints

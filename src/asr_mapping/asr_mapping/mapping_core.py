@@ -20,15 +20,13 @@ from sensor_msgs.msg import PointCloud2
 from asr_common import logs
 from asr_common.episodes import EpisodeWatch, Recent
 from asr_common.geometry import rotation_angle
-from asr_common.lens import lens_from
 from asr_common.logs import LogLine
+from asr_common.rgbd_frames import Frame, FrameAssembler, FrameError, part_value
 from asr_common.ros_convert import pose_from_msg, stamp_ns, time_of_ns
 from asr_mapping import map_messages
-from asr_mapping.frames import CameraInfoFields, Frame, FrameAssembler, FrameError
 from asr_mapping.mapper import Mapper
 from asr_mapping.params import MappingConfig
 
-PART_KINDS = ('colour', 'depth', 'info', 'pose')
 # Frames kept after integration, for a new episode whose first frames came before its status
 # (a few at most: the status is published with the first frame).
 REPLAYED_FRAMES = 8
@@ -46,18 +44,6 @@ class MapOutput(NamedTuple):
 def publish_gaussians(frames: int, every: int) -> bool:
     """Whether the update after ``frames`` frames carries the (large) Gaussians cloud."""
     return (frames - 1) % max(every, 1) == 0
-
-
-def part_value(kind: str, msg) -> object:
-    """What the frame assembler keeps of one message; ValueError for a pose with a degenerate orientation or a
-    camera info whose lens cannot be undone."""
-    if kind in ('colour', 'depth'):
-        return map_messages.image_fields(msg)
-    if kind == 'info':
-        return CameraInfoFields(tuple(msg.k), (msg.width, msg.height), lens_from(model=msg.distortion_model, d=msg.d))
-    if kind == 'pose':
-        return map_messages.camera_pose(msg.pose)
-    raise KeyError(f'{kind!r} is not one of {", ".join(PART_KINDS)}')
 
 
 def is_keyframe(frame: Frame, last: Frame | None, *, step: float) -> bool:

@@ -20,12 +20,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from asr_common.bag.frames import read_frames
 from asr_common.cli import run_command
 from asr_common.errors import ConfigError
 from asr_common.threads import limit_threads, resolve
 from asr_mapping.mapper import torch_device
 from asr_mapping.ply import read_ply, write_ply
-from asr_mapping.refine import FrameScores, read_frames, refinement_map, score_frames
+from asr_mapping.refine import FrameScores, refinement_map, score_frames
 
 
 def _parser() -> argparse.ArgumentParser:

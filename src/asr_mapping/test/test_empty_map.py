@@ -9,8 +9,8 @@ import pytest
 
 from asr_common import names
 from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.rgbd_frames import Frame
 from asr_mapping import map_messages
-from asr_mapping.frames import Frame
 from asr_mapping.mapper import Mapper, MapperConfig
 from asr_mapping.ply import FIELDS, read_ply
 from asr_mapping.scoring import ScoringConfig

@@ -7,8 +7,8 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header
 
 from asr_common.geometry import Intrinsics, camera_pose
+from asr_common.rgbd_frames import Frame
 from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg, stamp_at
-from asr_mapping.frames import Frame
 from asr_mapping.mapping_core import MappingCore, is_keyframe
 from asr_mapping.params import PARAMS, mapping_config
 

@@ -12,8 +12,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
 
+from asr_common.bag.frames import FrameTopics, RecordedFrames, read_frames
 from asr_mapping.ply import read_ply
-from asr_mapping.refine import FrameTopics, RecordedFrames, read_frames, refinement_map, score_frames
+from asr_mapping.refine import refinement_map, score_frames
 from asr_mapping.refine_cli import main
 from asr_mapping.surfel_map import SurfelMap
 

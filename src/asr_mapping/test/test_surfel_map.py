@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import torch
 
-from asr_common.geometry import camera_pose
+from asr_common.geometry import camera_pose, pinhole
+from asr_common.lens import lens_from, rectify
 from asr_mapping.rasterizer import quaternion_matrices
 from asr_mapping.surfel_map import (
     MapConfig,
@@ -52,3 +53,15 @@ def test_three_frames_are_explained_far_better_than_by_a_blank_map() -> None:
     mae = float((render.depth[valid] / render.opacity[valid] - depth[valid]).abs().mean())
     assert mae < 0.1
     assert np.isfinite(psnr)
+
+
+def test_training_colours_at_the_lens_edge_are_the_seen_colours_not_darkened() -> None:
+    """Where the lens saw nothing depth is 0; colours averaged across that edge must not mix in black."""
+    lens = lens_from(model='rational_polynomial', d=[0.58, -2.65, 0.0006, -0.0003, 1.53, 0.46, -2.48, 1.46])
+    k = pinhole(width=64, height=48, hfov_deg=65.0, vfov_deg=51.0)
+    rgb = rectify(np.full((48, 64, 3), 200, np.uint8), k, lens, nearest=False)
+    depth = rectify(np.full((48, 64), 2.0, np.float32), k, lens, nearest=True)
+    assert 0.05 < np.mean(depth == 0) < 0.5  # the corners the lens does not see
+    keyframe = SurfelMap(MapConfig(train_width=16, train_height=12)).keyframe(rgb, depth, k, np.eye(3), np.zeros(3))
+    seen = keyframe.depth.numpy() > 0
+    np.testing.assert_allclose(keyframe.rgb.numpy()[seen], 200 / 255, atol=1 / 255)

@@ -1,7 +1,8 @@
-"""From message fields to checked RGB-D frames: decoding, pairing by stamp and the reasons a frame is dropped.
+"""From messages to checked, rectified RGB-D frames: decoding, pairing by stamp and the reasons a frame is dropped.
 
-No rclpy: the node hands over plain fields (encoding, size, step, bytes, stamps in
-nanoseconds) and gets a Frame or a FrameError saying, in one sentence, why not.
+No rclpy: the mapping node, the headless runner and the bag tools hand over messages (rclpy's
+or as rosbags decodes them) or their plain fields, with stamps in nanoseconds, and get a Frame
+or a FrameError saying, in one sentence, why not.
 """
 
 from __future__ import annotations
@@ -10,13 +11,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from asr_common.geometry import Intrinsics
-from asr_common.images import ImageError, ImageFields, decode_colour, decode_depth
-from asr_common.lens import PINHOLE, Lens, rectify
+from asr_common.geometry import Intrinsics, rotation_from_quaternion
+from asr_common.images import ImageError, ImageFields, decode_colour, decode_depth, image_fields
+from asr_common.lens import PINHOLE, Lens, lens_from, rectify
 from asr_common.sync import Dropped, Matched, StampSync
 
-# Decoding lives with the shared infrastructure (asr_bag_export decodes too); a decoding error is a FrameError.
-FrameError = ImageError
+FrameError = ImageError  # a decoding error is a reason to drop the frame like any other
+PART_KINDS = ('colour', 'depth', 'info', 'pose')
 
 
 class CameraInfoFields(NamedTuple):
@@ -103,3 +104,16 @@ class FrameAssembler:
                               info=parts['info'], rotation=rotation, position=position)
         except FrameError as exc:
             return exc
+
+
+def part_value(kind: str, msg) -> object:
+    """What the frame assembler keeps of one message (Image, CameraInfo or PoseStamped); ValueError for a pose with a
+    degenerate orientation or a camera info whose lens cannot be undone."""
+    if kind in ('colour', 'depth'):
+        return image_fields(msg)
+    if kind == 'info':
+        return CameraInfoFields(tuple(msg.k), (msg.width, msg.height), lens_from(model=msg.distortion_model, d=msg.d))
+    if kind == 'pose':
+        o, q = msg.pose.position, msg.pose.orientation
+        return rotation_from_quaternion(np.array([q.x, q.y, q.z, q.w])), np.array([o.x, o.y, o.z])
+    raise KeyError(f'{kind!r} is not one of {", ".join(PART_KINDS)}')

@@ -1,4 +1,4 @@
-"""Frame decoding and matching: every bad input is one reason, good frames decode exactly."""
+"""RGB-D frames from messages: every bad input is one reason, good frames decode and rectify exactly."""
 
 from __future__ import annotations
 
@@ -6,18 +6,9 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import CameraInfo
 
+from asr_common.images import ImageFields, decode_colour, decode_depth
 from asr_common.lens import lens_from, rectify
-from asr_mapping.frames import (
-    CameraInfoFields,
-    Frame,
-    FrameAssembler,
-    FrameError,
-    ImageFields,
-    decode_colour,
-    decode_depth,
-)
-from asr_mapping.mapping_core import part_value
-from asr_mapping.surfel_map import MapConfig, SurfelMap
+from asr_common.rgbd_frames import CameraInfoFields, Frame, FrameAssembler, FrameError, part_value
 
 K = (50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0)
 EYE = (np.eye(3), np.zeros(3))
@@ -123,18 +114,6 @@ def test_a_frame_through_a_distorting_lens_is_rectified_with_its_intrinsics_kept
     np.testing.assert_array_equal(frame.rgb, rectify(plain.rgb, plain.intrinsics, lens, nearest=False))
     np.testing.assert_array_equal(frame.depth, rectify(plain.depth, plain.intrinsics, lens, nearest=True))
     assert not np.array_equal(frame.rgb, plain.rgb)
-
-
-def test_training_colours_at_the_lens_edge_are_the_seen_colours_not_darkened() -> None:
-    """Where the lens saw nothing depth is 0; colours averaged across that edge must not mix in black."""
-    lens = lens_from(model='rational_polynomial', d=[0.58, -2.65, 0.0006, -0.0003, 1.53, 0.46, -2.48, 1.46])
-    grey = ImageFields('rgb8', 64, 48, 64 * 3, np.full((48, 64, 3), 200, np.uint8).tobytes())
-    (frame,) = assemble(grey, depth(np.full((48, 64), 2.0, np.float32)), info=CameraInfoFields(K, (64, 48), lens))
-    assert 0.05 < np.mean(frame.depth == 0) < 0.5  # the corners the lens does not see
-    keyframe = SurfelMap(MapConfig(train_width=16, train_height=12)).keyframe(frame.rgb, frame.depth,
-                                                                               frame.intrinsics, *EYE)
-    seen = keyframe.depth.numpy() > 0
-    np.testing.assert_allclose(keyframe.rgb.numpy()[seen], 200 / 255, atol=1 / 255)
 
 
 def test_a_camera_info_whose_lens_cannot_be_undone_is_refused_with_its_model() -> None:
