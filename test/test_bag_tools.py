@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import av
 import cv2
 import numpy as np
 import pytest
@@ -102,7 +103,7 @@ def gaussians_bag(path: Path) -> None:
     writer.close()
 
 
-def test_gaussians_clouds_become_3dgs_plys_and_videos_mp4(tmp_path: Path) -> None:
+def test_gaussians_clouds_become_3dgs_plys_and_videos_h264_mp4(tmp_path: Path) -> None:
     bag = tmp_path / 'gaussians'
     gaussians_bag(bag)
     result = run('asr_bag_export', str(bag), '--output', str(tmp_path / 'out'))
@@ -120,9 +121,11 @@ def test_gaussians_clouds_become_3dgs_plys_and_videos_mp4(tmp_path: Path) -> Non
     result = run('asr_bag_export', str(SAMPLE), '--output', str(video), '--images', 'mp4',
                  '--topics', '/rgb/image_raw', '/depth_to_rgb/image_raw')
     assert result.returncode == 0, result.stderr
-    capture = cv2.VideoCapture(str(video / 'rgb' / 'image_raw.mp4'))
-    assert capture.get(cv2.CAP_PROP_FRAME_COUNT) == 60 and capture.get(cv2.CAP_PROP_FRAME_WIDTH) == 64
-    assert (video / 'depth_to_rgb' / 'image_raw.mp4').stat().st_size > 0
+    for topic in ('rgb', 'depth_to_rgb'):
+        with av.open(str(video / topic / 'image_raw.mp4')) as container:
+            stream = container.streams.video[0]
+            assert (stream.codec_context.name, stream.codec_context.pix_fmt) == ('h264', 'yuv420p')  # browsers play it
+            assert sum(1 for _ in container.decode(stream)) == 60 and (stream.width, stream.height) == (64, 64)
 
 
 @pytest.mark.parametrize('tool', ['asr_bag_info', 'asr_bag_export'])

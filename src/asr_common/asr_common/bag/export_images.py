@@ -1,20 +1,28 @@
-"""Image messages as PNG files or one MP4 per topic; depth colour-mapped (turbo from 0 m, invalid black)."""
+"""Image messages as PNG files or one MP4 per topic; depth colour-mapped (turbo from 0 m, invalid black).
+
+The MP4 is H.264 (PyAV's libx264, yuv420p, the index up front) so that browsers and every player
+open it; H.264 takes even sizes, so an odd last row or column is repeated.
+"""
 
 from __future__ import annotations
 
 import errno
+from fractions import Fraction
 from pathlib import Path
 
+import av
 import cv2
 import numpy as np
 
-from asr_common.images import COLOUR_ENCODINGS, DEPTH_ENCODINGS, ImageError, ImageFields, decode_colour, decode_depth
-
-
-def image_fields(message) -> ImageFields:
-    """The fields of a decoded sensor_msgs/Image."""
-    return ImageFields(message.encoding, message.width, message.height, message.step, bytes(message.data),
-                       bool(message.is_bigendian))
+from asr_common.images import (
+    COLOUR_ENCODINGS,
+    DEPTH_ENCODINGS,
+    ImageError,
+    ImageFields,
+    decode_colour,
+    decode_depth,
+    image_fields,
+)
 
 
 def to_bgr(fields: ImageFields, *, depth_max_m: float) -> np.ndarray:
@@ -31,6 +39,26 @@ def to_bgr(fields: ImageFields, *, depth_max_m: float) -> np.ndarray:
                      f"{', '.join([*COLOUR_ENCODINGS, *DEPTH_ENCODINGS])}")
 
 
+class _H264:
+    """One H.264 MP4 file, frame by frame."""
+
+    def __init__(self, path: Path, *, fps: float, size: tuple[int, int]) -> None:
+        self.size = size
+        self._container = av.open(str(path), mode='w', options={'movflags': '+faststart'})
+        self._stream = self._container.add_stream('libx264', rate=Fraction(fps).limit_denominator(1001))
+        self._stream.width, self._stream.height = (side + side % 2 for side in size)
+        self._stream.pix_fmt = 'yuv420p'
+        self._stream.options = {'crf': '18'}
+
+    def write(self, bgr: np.ndarray) -> None:
+        even = np.pad(bgr, ((0, bgr.shape[0] % 2), (0, bgr.shape[1] % 2), (0, 0)), mode='edge')
+        self._container.mux(self._stream.encode(av.VideoFrame.from_ndarray(even, format='bgr24')))
+
+    def close(self) -> None:
+        self._container.mux(self._stream.encode(None))
+        self._container.close()
+
+
 class ImageWriter:
     """Writes one topic's images into ``folder`` (PNGs) or ``folder.mp4``."""
 
@@ -39,8 +67,7 @@ class ImageWriter:
         self.video = video
         self._fps = fps
         self._depth_max_m = depth_max_m
-        self._writer: cv2.VideoWriter | None = None
-        self._size: tuple[int, int] | None = None
+        self._video: _H264 | None = None
 
     def write(self, message, name: str) -> None:
         picture = to_bgr(image_fields(message), depth_max_m=self._depth_max_m)
@@ -50,15 +77,14 @@ class ImageWriter:
                 raise OSError(errno.EIO, 'OpenCV could not write the PNG', str(self._folder / f'{name}.png'))
             return
         size = (picture.shape[1], picture.shape[0])
-        if self._writer is None:
+        if self._video is None:
             self._folder.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = cv2.VideoWriter(str(self._folder.with_suffix('.mp4')), cv2.VideoWriter_fourcc(*'mp4v'),
-                                           self._fps, size)
-            self._size = size
-        if size != self._size:
-            raise ImageError(f'an image of {size[0]}x{size[1]} in a video of {self._size[0]}x{self._size[1]}')
-        self._writer.write(picture)
+            self._video = _H264(self._folder.with_suffix('.mp4'), fps=self._fps, size=size)
+        if size != self._video.size:
+            width, height = self._video.size
+            raise ImageError(f'an image of {size[0]}x{size[1]} in a video of {width}x{height}')
+        self._video.write(picture)
 
     def close(self) -> None:
-        if self._writer is not None:
-            self._writer.release()
+        if self._video is not None:
+            self._video.close()
