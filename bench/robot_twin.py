@@ -4,9 +4,11 @@ For each scene and seed it runs, through asr_launch and over DDS, robot_twin.lau
 profile against the twin: distorted 720P frames, TF, Nav2's action) with a drifting map -> odom and
 without, and the simulator's own ground-mode episode (explore.launch.yaml, one frame per 0.3 m step)
 with the same robot: the twin's 720P, a pinhole, the robot profile's level mount. On request also the
-twin through a pinhole, the simulator through the twin's lens, and the simulator's default ground mode
-(its 64x64 sensor, a camera that pitches). Every run saves its map (policy:map_directory) and
-asr_map_metrics scores it on the scene's test views. It prints each run's completeness and PSNR, then
+twin through a pinhole, the simulator through the twin's lens, the simulator with the lens's field
+alone (pinhole frames, depth 0 where the lens sees nothing: what the lens costs apart from
+rectification), and the simulator's default ground mode (its 64x64 sensor, a camera that
+pitches). Every run saves its map (policy:map_directory) and asr_map_metrics scores it on the
+scene's test views. It prints each run's completeness and PSNR, then
 the paired differences over the seeds with their 95 % intervals: the twin's from the simulator's
 (aim: completeness within 0.03, PSNR within 0.5 dB), and the lens's where both halves of a pair ran.
 
@@ -40,11 +42,18 @@ RUNS = {
     'simulator, 720P distorted': ('explore.launch.yaml', 'mode:=ground', 'sim_bridge', *KINECT_720P, *LEVEL,
                                   'sim_bridge:distortion_model:=rational_polynomial',
                                   f'sim_bridge:distortion:={KINECT_720P_DISTORTION}'.replace(' ', '')),
+    'simulator, 720P lens field': ('explore.launch.yaml', 'mode:=ground', 'sim_bridge', *KINECT_720P, *LEVEL,
+                                   'sim_bridge:distortion_model:=rational_polynomial',
+                                   f'sim_bridge:distortion:={KINECT_720P_DISTORTION}'.replace(' ', ''),
+                                   'sim_bridge:lens_field_only:=true'),
 }
 DEFAULT_RUNS = ('twin', 'twin, no drift', 'simulator, 720P')
 PAIRS = (('twin', 'simulator, 720P', 'completeness', 0.03), ('twin, no drift', 'simulator, 720P', 'completeness', 0.03),
          ('twin', 'simulator, 720P', 'psnr', 0.5), ('twin, no drift', 'simulator, 720P', 'psnr', 0.5),
-         ('twin', 'twin, pinhole lens', 'psnr', 0.5), ('simulator, 720P distorted', 'simulator, 720P', 'psnr', 0.5))
+         ('twin', 'twin, pinhole lens', 'psnr', 0.5), ('simulator, 720P distorted', 'simulator, 720P', 'psnr', 0.5),
+         ('simulator, 720P distorted', 'simulator, 720P lens field', 'psnr', 0.5),
+         ('simulator, 720P lens field', 'simulator, 720P', 'psnr', 0.5),
+         ('simulator, 720P lens field', 'simulator, 720P', 'completeness', 0.03))
 
 
 class Scored(NamedTuple):

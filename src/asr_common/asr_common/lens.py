@@ -94,6 +94,14 @@ def rectify(image: np.ndarray, k: Intrinsics, lens: Lens, *, nearest: bool) -> n
     return image if lens.is_pinhole else _resample(image, _rectify_maps(k, lens), nearest=nearest)
 
 
+@lru_cache(maxsize=8)
+def field(k: Intrinsics, lens: Lens) -> np.ndarray:
+    """The pixels of the rectified image that the lens sees (bool, height x width): where ``rectify`` gives depth."""
+    seen = _resample(np.ones((k.height, k.width), np.uint8), _rectify_maps(k, lens), nearest=True) > 0
+    seen.flags.writeable = False
+    return seen
+
+
 def distort(image: np.ndarray, k: Intrinsics, lens: Lens, *, nearest: bool) -> np.ndarray:
     """The image ``lens`` gives of what a pinhole camera with ``k`` sees (a simulated driver's raw image)."""
     _check(image, k)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from asr_common.geometry import pinhole
-from asr_common.lens import PINHOLE, LensError, distort, lens_from, rectify
+from asr_common.lens import PINHOLE, LensError, distort, field, lens_from, rectify
 
 # An Azure Kinect colour camera's rational_polynomial lens (coefficients of the size one reads in its camera_info).
 KINECT = lens_from(model='rational_polynomial', d=[0.58, -2.65, 0.0006, -0.0003, 1.53, 0.46, -2.48, 1.46])
@@ -77,3 +77,8 @@ def test_lenses_it_cannot_undo_are_refused_in_one_sentence() -> None:
         lens_from(model='rational_polynomial', d=[float('nan')] * 8)
     with pytest.raises(LensError, match='the image is 10x10 but the intrinsics are for 160x120'):
         rectify(np.zeros((10, 10)), CAMERA, KINECT, nearest=True)
+
+
+def test_the_lens_field_is_where_rectified_depth_is_valid() -> None:
+    depth = rectify(np.full((CAMERA.height, CAMERA.width), 2.0, np.float32), CAMERA, KINECT, nearest=True)
+    assert np.array_equal(field(CAMERA, KINECT), depth > 0)

@@ -18,7 +18,7 @@ from std_msgs.msg import Header
 
 from asr_common.camera_mount import Mount, base_in_map
 from asr_common.geometry import Pose
-from asr_common.lens import PINHOLE, Lens, distort
+from asr_common.lens import PINHOLE, Lens, distort, field
 from asr_common.ros_convert import camera_info_msg, image_msg, ns_of_time, pose_msg, time_of_ns
 from asr_sim_bridge.sim.camera import CameraModel, RgbdFrame
 from asr_sim_bridge.sim.episode import SimRobot
@@ -35,6 +35,7 @@ class Frames(NamedTuple):
     depth_delay_ns: int = 0  # the driver stamps depth apart from colour: depth and its info this much later
     odom_mount: Mount | None = None  # odometry of the base that carries the camera on this mount (else the camera's)
     lens: Lens = PINHOLE  # the images go out through it, its model and coefficients in camera_info
+    lens_field_only: bool = False  # instead: undistorted, depth 0 outside the lens's field, no lens in camera_info
 
 
 def cloud_msg(cloud: np.ndarray, header) -> PointCloud2:
@@ -64,8 +65,11 @@ def frame_messages(frame: RgbdFrame, *, pose: Pose, velocity: np.ndarray, stamp,
     depth_camera = Header(stamp=_later(stamp, frames.depth_delay_ns), frame_id=frames.camera_frame)
     world = Header(stamp=stamp, frame_id=frames.map_frame)
     k, lens = model.intrinsics, frames.lens
-    rgb = distort(frame.rgb, k, lens, nearest=False)
-    depth = distort(frame.depth, k, lens, nearest=True)  # a ray's depth moves with it, never blends with a neighbour's
+    if frames.lens_field_only:
+        rgb, depth, lens = frame.rgb, np.where(field(k, lens), frame.depth, np.float32(0.0)), PINHOLE
+    else:
+        rgb = distort(frame.rgb, k, lens, nearest=False)
+        depth = distort(frame.depth, k, lens, nearest=True)  # a ray's depth moves with it, never with a neighbour's
     if model.colour_encoding == 'bgra8':
         colour = np.dstack([rgb[..., ::-1], np.full(depth.shape, 255, np.uint8)])
     else:

@@ -67,6 +67,9 @@ PARAMS = {
                               "driver's)"),
     'distortion': Param([0.0], "the model's coefficients, camera_info's d (5 for plumb_bob, 8 for rational_polynomial; "
                                '[0.0]: none); the images go out distorted by them'),
+    'lens_field_only': Param(False, "with a distortion: send the pinhole images undistorted, their depth 0 where the "
+                                    "lens sees nothing (its field without its resampling: what rectification costs "
+                                    "apart from the lens's narrower view)"),
     'status_topic': Param(names.EPISODE_STATUS, 'episode status out'),
     'goal_topic': Param(names.GOAL_POSE, 'a goal to move to (PoseStamped)'),
     'path_topic': Param(names.PLAN, 'a path to follow (nav_msgs/Path)'),
@@ -99,7 +102,7 @@ def frames_config(p: dict[str, Any]) -> Frames:
              if p['odom_child'] == 'base_link' else None)
     return Frames(map_frame=p['map_frame'], camera_frame=p['camera_frame'], depth_encoding=p['depth_encoding'],
                   points=p['publish_points'], depth_delay_ns=int(p['depth_delay'] * 1e9), odom_mount=mount,
-                  lens=lens)
+                  lens=lens, lens_field_only=bool(p['lens_field_only']) and not lens.is_pinhole)
 
 
 def lens_of(model: str, coefficients: list[float]) -> Lens:
