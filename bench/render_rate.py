@@ -1,8 +1,9 @@
 """RGB-D render rate of the simulated camera (Open3D ray casting + texture lookup), frames per second.
 
 Renders the poses of the scripted tour of each scene and reports mean time per
-frame split into ray casting and the rest, for the sim profile (512x512) and the
-Azure Kinect 720P profile, with the ratio to the 30 frames/s aim.
+frame split into Open3D's ray cast and the rest, for the sim profile (512x512) and the
+Azure Kinect 720P profile, with the ratio to the 30 frames/s aim. The cast is timed as the
+camera runs it (Open3D's threads wake for each frame) and, for comparison, back to back.
 
     source scripts/env.sh && python bench/render_rate.py
 """
@@ -22,12 +23,15 @@ from asr_sim_bridge.sim.tour import scripted_tour
 AIM_FPS = 30.0
 
 
-def time_profile(scene, model, poses) -> tuple[float, float]:
+def time_profile(scene, model, poses) -> tuple[float, float, float]:
+    """Mean seconds a frame: the whole render, its ray cast, and the same casts back to back."""
     camera = RgbdCamera(scene, model)
     camera.render(poses[0])  # warm-up
+    casts = []
     start = time.perf_counter()
     for pose in poses:
         camera.render(pose)
+        casts.append(camera.cast_seconds)
     total = (time.perf_counter() - start) / len(poses)
     raycaster = scene.raycasting_scene()
     rays = []
@@ -37,8 +41,7 @@ def time_profile(scene, model, poses) -> tuple[float, float]:
     start = time.perf_counter()
     for r in rays:
         raycaster.cast_rays(r)
-    cast = (time.perf_counter() - start) / len(poses)
-    return total, cast
+    return total, float(np.mean(casts)), (time.perf_counter() - start) / len(poses)
 
 
 def main() -> int:
@@ -46,17 +49,17 @@ def main() -> int:
     parser.add_argument('--scenes', nargs='+', default=['two_room', 'apartment', 'two_storey'])
     parser.add_argument('--frames', type=int, default=40, help='tour poses rendered per scene')
     args = parser.parse_args()
-    print(f'{"scene":<12} {"profile":<13} {"triangles":>9} {"ms/frame":>9} '
-          f'{"cast ms":>8} {"frames/s":>9} {"vs 30/s":>8}')
+    print(f'{"scene":<12} {"profile":<22} {"triangles":>9} {"ms/frame":>9} {"cast ms":>8} '
+          f'{"back to back":>12} {"frames/s":>9} {"vs 30/s":>8}')
     for name in args.scenes:
         scene = builtin_scene(name, 0)
         poses = scripted_tour(scene)[: args.frames]
         for model in (sim_camera(), azure_kinect_720p()):
-            total, cast = time_profile(scene, model, poses)
+            total, cast, back_to_back = time_profile(scene, model, poses)
             print(f'{name:<12} '
-                  f'{model.name + " " + str(model.intrinsics.width) + "x" + str(model.intrinsics.height):<13} '
-                  f'{len(scene.mesh.triangles):>9} {1000 * total:>9.1f} {1000 * cast:>8.1f} {1 / total:>9.1f} '
-                  f'{1 / total / AIM_FPS:>8.2f}', flush=True)
+                  f'{model.name + " " + str(model.intrinsics.width) + "x" + str(model.intrinsics.height):<22} '
+                  f'{len(scene.mesh.triangles):>9} {1000 * total:>9.1f} {1000 * cast:>8.1f} '
+                  f'{1000 * back_to_back:>12.1f} {1 / total:>9.1f} {1 / total / AIM_FPS:>8.2f}', flush=True)
     return 0
 
 

@@ -188,3 +188,28 @@ def test_a_turn_on_the_spot_takes_a_frame_per_turn_step_only_when_asked_to() -> 
     assert all(np.allclose(s.pose.position, start.position) for s in outcome.steps)
     headings = [yaw_pitch(s.pose)[0] for s in outcome.steps]
     assert np.allclose(np.diff([yaw, *headings]), 0.5) and turning.sim_time == pytest.approx(2.0 / (np.pi / 2))
+
+
+def plain_render(camera: RgbdCamera, pose) -> tuple[np.ndarray, np.ndarray]:
+    """The camera's frame worked out on whole images at once, as the simplest pipeline would."""
+    model, scene = camera.model, camera.scene
+    directions = camera._rays @ pose.rotation.T.astype(np.float32)
+    rays = np.hstack([np.broadcast_to(pose.position.astype(np.float32), directions.shape), directions])
+    hits = scene.raycasting_scene().cast_rays(o3d.core.Tensor(rays))
+    depth = hits['t_hit'].numpy()
+    valid = (depth >= model.depth_min) & (depth <= model.depth_max)
+    triangles = np.where(valid, hits['primitive_ids'].numpy(), 0).astype(np.intp)
+    points = directions * np.where(valid, depth, np.float32(0.0))[:, None] + pose.position.astype(np.float32)
+    rgb = scene.colour(triangles, hits['primitive_uvs'].numpy(), points, hits['primitive_normals'].numpy())
+    rgb[~valid] = 0
+    shape = (model.intrinsics.height, model.intrinsics.width)
+    return rgb.reshape(*shape, 3), np.where(valid, depth, 0.0).astype(np.float32).reshape(shape)
+
+
+def test_frames_rendered_in_chunks_are_the_whole_image_pipelines_to_the_bit() -> None:
+    scene = builtin_scene('apartment', 0)
+    camera = RgbdCamera(scene, sim_camera(width=160, height=120))  # 19 200 pixels: two chunks
+    for pose in scripted_tour(scene)[:12:2]:  # turns on the spot among them
+        frame, (rgb, depth) = camera.render(pose), plain_render(camera, pose)
+        assert np.array_equal(frame.rgb, rgb) and np.array_equal(frame.depth, depth)
+        assert np.mean(depth > 0) > 0.5  # a room, not a miss

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -70,7 +71,13 @@ def pixel_rays(intrinsics: Intrinsics) -> np.ndarray:
 
 
 class RgbdCamera:
-    """Renders colour and depth of a scene from camera poses."""
+    """Renders colour and depth of a scene from camera poses.
+
+    After Open3D's ray cast, each pixel's colour and depth are worked out in chunks that stay in
+    the CPU's cache; every pixel's arithmetic is the same as on whole images, so the frames are too.
+    """
+
+    CHUNK = 16_384  # pixels: a chunk's arrays (points, indices, colours) fit a core's L2 cache
 
     def __init__(self, scene: Scene, model: CameraModel, *, noise: DepthNoise | None = None, seed: int = 0) -> None:
         self.scene = scene
@@ -78,6 +85,8 @@ class RgbdCamera:
         self._raycaster = scene.raycasting_scene()
         self._rays = pixel_rays(model.intrinsics)
         self._buffer = np.empty((len(self._rays), 6), dtype=np.float32)  # origins | directions, reused
+        self._origin: np.ndarray | None = None  # the origin the buffer holds
+        self.cast_seconds = 0.0  # the last frame's ray cast (benchmarks)
         self._noise = noise
         self._rng = np.random.default_rng(seed)
 
@@ -85,22 +94,36 @@ class RgbdCamera:
         """The frame seen from ``pose``; pixels outside the depth range are invalid (0, black)."""
         k = self.model.intrinsics
         origin = pose.position.astype(np.float32)
+        if self._origin is None or not np.array_equal(origin, self._origin):  # a turn on the spot keeps it
+            self._buffer[:, :3] = self._origin = origin
         directions = self._rays @ pose.rotation.T.astype(np.float32)
-        self._buffer[:, :3] = origin
         self._buffer[:, 3:] = directions
-        hits = self._raycaster.cast_rays(o3d.core.Tensor.from_numpy(self._buffer))
-        depth = hits['t_hit'].numpy()
-        valid = (depth >= self.model.depth_min) & (depth <= self.model.depth_max)
-        # Colour every pixel (misses clamped to triangle 0) rather than gather the valid ones:
-        # indoors nearly every ray hits, and the gathers cost more than they save.
-        triangles = np.where(valid, hits['primitive_ids'].numpy(), 0).astype(np.intp)
-        reach = np.where(valid, depth, np.float32(0.0))
-        points = directions * reach[:, None]
-        points += origin
-        colour = self.scene.colour(triangles, hits['primitive_uvs'].numpy(), points, hits['primitive_normals'].numpy())
-        rgb = colour if colour.dtype == np.uint8 else np.round(255.0 * colour).astype(np.uint8)
-        rgb[~valid] = 0
-        depth = np.where(valid, depth, 0.0).astype(np.float32).reshape(k.height, k.width)
+        start = time.perf_counter()
+        hits = {name: value.numpy() for name, value in
+                self._raycaster.cast_rays(o3d.core.Tensor.from_numpy(self._buffer)).items()}
+        self.cast_seconds = time.perf_counter() - start
+        rgb = np.empty((len(self._rays), 3), np.uint8)
+        depth = np.empty(len(self._rays), np.float32)
+        for start in range(0, len(self._rays), self.CHUNK):
+            self._shade(slice(start, start + self.CHUNK), hits=hits, directions=directions, origin=origin, rgb=rgb,
+                        depth=depth)
+        depth = depth.reshape(k.height, k.width)
         if self._noise is not None:
             depth = self._noise.apply(depth, self._rng)
         return RgbdFrame(rgb.reshape(k.height, k.width, 3), depth)
+
+    def _shade(self, part: slice, *, hits: dict[str, np.ndarray], directions: np.ndarray, origin: np.ndarray,
+               rgb: np.ndarray, depth: np.ndarray) -> None:
+        """Colour and depth of the pixels ``part`` from their ray-cast hits."""
+        reach = hits['t_hit'][part]
+        valid = (reach >= self.model.depth_min) & (reach <= self.model.depth_max)
+        # Colour every pixel (misses clamped to triangle 0) rather than gather the valid ones:
+        # indoors nearly every ray hits, and the gathers cost more than they save.
+        triangles = np.where(valid, hits['primitive_ids'][part], 0).astype(np.intp)
+        reach = np.where(valid, reach, np.float32(0.0))
+        points = directions[part] * reach[:, None]
+        points += origin
+        colour = self.scene.colour(triangles, hits['primitive_uvs'][part], points, hits['primitive_normals'][part])
+        rgb[part] = colour if colour.dtype == np.uint8 else np.round(255.0 * colour).astype(np.uint8)
+        rgb[part][~valid] = 0
+        depth[part] = reach
