@@ -101,3 +101,6 @@ def test_every_nth_frame_and_bad_input(tmp_path: Path) -> None:
     assert not (tmp_path / 'o').exists()  # nothing written
     result = run('asr_bag_export', str(SAMPLE), '--dataset', '--every', '0', '--output', str(tmp_path / 'o'))
     assert result.returncode == 2 and '--every must be at least 1' in result.stderr and not (tmp_path / 'o').exists()
+    result = run('asr_bag_export', str(SAMPLE), '--dataset', '--topics', '/rgb/image_raw', '-o', str(tmp_path / 'o'))
+    assert result.returncode == 2 and '--topics does not go with --dataset' in result.stderr
+    assert not (tmp_path / 'o').exists()

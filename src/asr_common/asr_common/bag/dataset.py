@@ -7,9 +7,8 @@ a pinhole with the frames' K. Written under the output folder:
 - ``depth/STAMP.png``: depth in millimetres, 16-bit, 0 where invalid (nerfstudio's default
   ``depth_unit_scale_factor`` of 1e-3 reads it as metres);
 - ``transforms.json``: nerfstudio's ``OPENCV`` camera without distortion, and per frame (in
-  stamp order) its
-  camera-to-world matrix in nerfstudio's camera axes (x right, y up, z back; OpenCV's y and z
-  flipped), world = the bag's ``map``;
+  stamp order) its camera-to-world matrix in nerfstudio's camera axes (x right, y up, z back;
+  OpenCV's y and z flipped), world = the bag's ``map``;
 - ``trajectory.tum``: one line per frame, ``stamp tx ty tz qx qy qz qw`` (TUM RGB-D's format),
   the optical frame in ``map``, the stamp in seconds.
 """

@@ -13,6 +13,7 @@ from asr_common.bag.export import ExportOptions, ImageFormat, export_bag
 from asr_common.bag.frames import FrameTopics
 from asr_common.bag.reading import open_bag
 from asr_common.cli import run_command
+from asr_common.errors import ConfigError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _export_dataset(args: argparse.Namespace, output) -> None:
+def _export_dataset(args: argparse.Namespace, output: Path) -> None:
+    if args.topics:
+        raise ConfigError('--topics does not go with --dataset; --frame-topics names the frames\' four topics.')
     topics = FrameTopics(*args.frame_topics)
     with open_bag(args.bag) as reader:
         total = sum(c.msgcount for c in reader.connections if c.topic == topics.colour)
