@@ -98,14 +98,14 @@ class RgbdCamera:
             self._buffer[:, :3] = self._origin = origin
         directions = self._rays @ pose.rotation.T.astype(np.float32)
         self._buffer[:, 3:] = directions
-        start = time.perf_counter()
+        cast_start = time.perf_counter()
         hits = {name: value.numpy() for name, value in
                 self._raycaster.cast_rays(o3d.core.Tensor.from_numpy(self._buffer)).items()}
-        self.cast_seconds = time.perf_counter() - start
+        self.cast_seconds = time.perf_counter() - cast_start
         rgb = np.empty((len(self._rays), 3), np.uint8)
         depth = np.empty(len(self._rays), np.float32)
-        for start in range(0, len(self._rays), self.CHUNK):
-            self._shade(slice(start, start + self.CHUNK), hits=hits, directions=directions, origin=origin, rgb=rgb,
+        for first in range(0, len(self._rays), self.CHUNK):
+            self._shade(slice(first, first + self.CHUNK), hits=hits, directions=directions, origin=origin, rgb=rgb,
                         depth=depth)
         depth = depth.reshape(k.height, k.width)
         if self._noise is not None:
