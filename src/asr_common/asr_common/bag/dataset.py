@@ -20,12 +20,11 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import NamedTuple
 
-import cv2
 import numpy as np
 
 from asr_common.bag.export import check_output
-from asr_common.bag.frames import FrameTopics, bag_frames, check_topics
-from asr_common.bag.reading import open_bag
+from asr_common.bag.export_images import write_png
+from asr_common.bag.frames import FrameTopics, bag_frames
 from asr_common.errors import BagError
 from asr_common.geometry import Intrinsics, quaternion_xyzw
 from asr_common.rgbd_frames import Frame, FrameError
@@ -73,11 +72,6 @@ def intrinsics_entry(k: Intrinsics) -> dict[str, object]:
             'k1': 0.0, 'k2': 0.0, 'p1': 0.0, 'p2': 0.0}
 
 
-def _imwrite(path: Path, image: np.ndarray) -> None:
-    if not cv2.imwrite(str(path), image):
-        raise BagError(f"Cannot write '{path}'.")
-
-
 class DatasetWriter:
     """Writes frames one by one; ``close`` writes transforms.json and the trajectory."""
 
@@ -89,8 +83,8 @@ class DatasetWriter:
 
     def write(self, frame: Frame) -> None:
         name = f'{frame.stamp_ns:019d}.png'
-        _imwrite(self.output / 'images' / name, np.ascontiguousarray(frame.rgb[..., ::-1]))
-        _imwrite(self.output / 'depth' / name, depth_millimetres(frame.depth))
+        write_png(self.output / 'images' / name, np.ascontiguousarray(frame.rgb[..., ::-1]))
+        write_png(self.output / 'depth' / name, depth_millimetres(frame.depth))
         entry = {'file_path': f'images/{name}', 'depth_file_path': f'depth/{name}',
                  'transform_matrix': camera_to_world(frame).tolist()}
         self._written[frame.stamp_ns] = _Written(entry, frame.intrinsics, tum_line(frame))
@@ -132,10 +126,9 @@ def export_dataset(bag: Path, output: Path, *, topics: FrameTopics = FrameTopics
     written, for a bad ``every``, output or bag, and if the bag holds no complete frame."""
     if every < 1:
         raise BagError(f'--every must be at least 1, not {every}.')
-    with open_bag(bag) as reader:
-        check_topics(bag, {c.topic for c in reader.connections}, topics)
+    frames = bag_frames(bag, topics=topics)
     check_output(output)
-    summary = write_dataset(bag_frames(bag, topics=topics), output, every=every, on_frame=on_frame)
+    summary = write_dataset(frames, output, every=every, on_frame=on_frame)
     if not summary.frames:
         reason = f' ({summary.dropped[0]})' if summary.dropped else ''
         raise BagError(f"Bag '{bag}' holds no complete frame{reason}.")

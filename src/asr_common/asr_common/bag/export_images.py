@@ -39,6 +39,12 @@ def to_bgr(fields: ImageFields, *, depth_max_m: float) -> np.ndarray:
                      f"{', '.join([*COLOUR_ENCODINGS, *DEPTH_ENCODINGS])}")
 
 
+def write_png(path: Path, image: np.ndarray) -> None:
+    """``image`` (BGR, or one channel of 8 or 16 bits) as a PNG at ``path``; OSError if OpenCV cannot write it."""
+    if not cv2.imwrite(str(path), image):
+        raise OSError(errno.EIO, 'OpenCV could not write the PNG', str(path))
+
+
 class _H264:
     """One H.264 MP4 file, frame by frame."""
 
@@ -73,8 +79,7 @@ class ImageWriter:
         picture = to_bgr(image_fields(message), depth_max_m=self._depth_max_m)
         if not self.video:
             self._folder.mkdir(parents=True, exist_ok=True)
-            if not cv2.imwrite(str(self._folder / f'{name}.png'), picture):
-                raise OSError(errno.EIO, 'OpenCV could not write the PNG', str(self._folder / f'{name}.png'))
+            write_png(self._folder / f'{name}.png', picture)
             return
         size = (picture.shape[1], picture.shape[0])
         if self._video is None:

@@ -8,6 +8,7 @@ once, so every part may wait until the end; what is still incomplete then is dro
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
 from typing import NamedTuple
 
@@ -15,6 +16,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.highlevel.anyreader import AnyReaderError
 
 from asr_common import names
+from asr_common.bag.reading import open_bag
 from asr_common.errors import BagError
 from asr_common.rgbd_frames import Frame, FrameAssembler, FrameError, part_value
 
@@ -46,15 +48,22 @@ def check_topics(bag: Path | str, present: set[str], topics: FrameTopics) -> Non
 
 def bag_frames(bag: Path | str, *, topics: FrameTopics = FrameTopics(), max_pose_age: float = 0.05,
                sync_slop: float = 0.01) -> Iterator[Frame | FrameError]:
-    """The frames of ``bag`` in the order they are decided, or the reasons some were dropped; raises BagError if it
-    cannot be read or lacks a topic."""
+    """The frames of ``bag`` in the order they are decided, or the reasons some were dropped. Raises BagError at
+    once (before the first frame is asked for) if the bag cannot be opened or lacks a topic."""
+    with ExitStack() as stack:
+        reader = stack.enter_context(open_bag(bag))
+        check_topics(bag, {c.topic for c in reader.connections}, topics)
+        assembler = FrameAssembler(max_pose_age_ns=int(max_pose_age * 1e9), slop_ns=int(sync_slop * 1e9),
+                                   hold_ns=_END_NS)
+        return _decided(reader, stack.pop_all(), assembler, bag=bag, topics=topics)
+
+
+def _decided(reader: AnyReader, owner: ExitStack, assembler: FrameAssembler, *, bag: Path | str,
+             topics: FrameTopics) -> Iterator[Frame | FrameError]:
+    """What ``assembler`` decides of the bag's frame messages; ``owner`` closes the reader at the end."""
     kinds = {topic: kind for kind, topic in zip(topics._fields, topics)}
-    assembler = FrameAssembler(max_pose_age_ns=int(max_pose_age * 1e9), slop_ns=int(sync_slop * 1e9), hold_ns=_END_NS)
-    if not Path(bag).is_dir():
-        raise BagError(f"Cannot read bag '{bag}': it is not a bag folder.")
-    try:
-        with AnyReader([Path(bag)]) as reader:
-            check_topics(bag, {c.topic for c in reader.connections}, topics)
+    with owner:
+        try:
             for connection, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in kinds]):
                 msg = reader.deserialize(raw, connection.msgtype)
                 stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -64,9 +73,9 @@ def bag_frames(bag: Path | str, *, topics: FrameTopics = FrameTopics(), max_pose
                     yield FrameError(f'a {kinds[connection.topic]} message at {stamp} ns is unusable ({exc})')
                     continue
                 yield from assembler.add(kinds[connection.topic], stamp, value, now_ns=0)
-            yield from assembler.expire(now_ns=2 * _END_NS)
-    except (AnyReaderError, OSError) as exc:
-        raise BagError(f"Cannot read bag '{bag}': {exc}.") from None
+        except (AnyReaderError, OSError) as exc:
+            raise BagError(f"Cannot read bag '{bag}': {exc}.") from None
+        yield from assembler.expire(now_ns=2 * _END_NS)
 
 
 def read_frames(bag: Path | str, *, topics: FrameTopics = FrameTopics(), max_pose_age: float = 0.05,
