@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from asr_experiments.coverage import frames_coverage
 from asr_experiments.map_quality import sample_test_views
-from asr_experiments.novel_views import blank_surfels, evaluate
+from asr_experiments.novel_views import blank_surfels, evaluate_maps
 from asr_mapping.clouds import map_clouds
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_mapping.voxels import VoxelMap
@@ -50,7 +50,7 @@ def main() -> int:
     parser.add_argument('--set', action='append', default=[], metavar='FIELD=VALUE',
                         help='a MapConfig field other than its default, e.g. train_width=128 iterations=10 '
                              '(repeatable); backend=reference maps with the PyTorch rasteriser')
-    parser.add_argument('--eval-size', type=int, default=0, help='test view size (default: the training size)')
+    parser.add_argument('--eval-size', type=int, default=0, help="test view size (default: the frames' 512)")
     args = parser.parse_args()
     try:
         config = map_config(args.set)
@@ -77,9 +77,8 @@ def main() -> int:
     times = parts.sum(1)
     bound = frames_coverage(scene, poses).final
     views = sample_test_views(scene.free_space, args.views, seed=7, trajectory=np.array([p.position for p in poses]))
-    size = dict(width=args.eval_size or config.train_width, height=args.eval_size or config.train_height)
-    mapped = evaluate(surfel_map.surfels(), scene, views, **size)
-    blank = evaluate(blank_surfels(), scene, views, **size)
+    size = dict(width=args.eval_size or k.width, height=args.eval_size or k.height)
+    scored = evaluate_maps({'map': surfel_map.surfels(), 'blank map': blank_surfels()}, scene, views, **size)
     print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, '
           f'mapped at {config.train_width}x{config.train_height}, {config.iterations} Adam steps, '
           f'{config.history} history frames, {config.backend.value} rasteriser, on {args.device}: '
@@ -91,7 +90,7 @@ def main() -> int:
     print(f'  of which voxel integration {voxel_s:.3f} s, surfel map {surfel_s:.3f} s, '
           f'map clouds and ROIs {cloud_s:.3f} s')
     print(f"completeness of the frames' own depth points: {bound:.3f} (the most a map of these frames can reach)")
-    for name, m in (('map', mapped), ('blank map', blank)):
+    for name, m in scored.items():
         print(f'{name:>9}: PSNR {m.psnr:5.2f} dB  SSIM {m.ssim:.3f}  depth MAE {m.depth_mae:.3f} m  '
               f'completeness {m.completeness:.3f}  accuracy {m.accuracy:.3f}  (LPIPS: no backbone weights given)')
     return 0

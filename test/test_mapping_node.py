@@ -17,7 +17,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from asr_common.geometry import camera_pose, quaternion_xyzw
 from asr_common.ros_convert import pose_msg
-from asr_experiments.novel_views import blank_surfels, evaluate
+from asr_experiments.novel_views import blank_surfels, evaluate_maps
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
 from asr_sim_bridge.sim.episode import SimRobot
@@ -77,8 +77,8 @@ def test_bridge_frames_map_far_better_than_a_blank_map(tmp_path: Path, ros: MapW
                  for a, b in zip(taken[:-1], taken[1:])]
         check_scoring(ros, frames=ros.updates[-1].frames_integrated, seen=turned,
                       unseen=camera_pose(turned.position, yaw=0.0, pitch=-1.2))  # back at the start, up at the ceiling
-        mapped = evaluate(surfels, scene, views, surface_points=20_000)
-        blank = evaluate(blank_surfels(), scene, views, surface_points=20_000)
+        mapped, blank = evaluate_maps({'map': surfels, 'blank': blank_surfels()}, scene, views, width=64, height=64,
+                                      surface_points=20_000).values()
         assert mapped.psnr > blank.psnr + 5 and mapped.depth_mae < 0.5 * blank.depth_mae
         assert mapped.completeness > blank.completeness and mapped.accuracy > 0.8
     finally:

@@ -31,7 +31,7 @@ from asr_policy.policies import LEARNED, PolicyName
 from asr_sim_bridge.params import bridge_config
 from asr_sim_bridge.sim.builtin_scenes import BUILTIN_SCENES
 from asr_sim_bridge.sim.scene import Scene
-from asr_sim_bridge.sim.world import load_scene
+from asr_sim_bridge.sim.world import camera_model, load_scene
 
 COVERAGE_TARGET = 0.9  # the frames' coverage at which paths are compared (path_to_coverage)
 COVERAGE_FRAMES = 200  # the frames after which coverages are compared (coverage_at_frames), beside a longer budget
@@ -156,6 +156,11 @@ def job_scene(job: Job) -> Scene:
     return load_scene(bridge['scene'], seed=bridge['seed'], mesh=bridge_config(bridge).mesh)
 
 
+def view_side(job: Job) -> int:
+    """The side of a job's square test images: its frames' height (64 in the reduced profile, else 512)."""
+    return camera_model(bridge_config(job_settings(job).sim_bridge)).intrinsics.height
+
+
 def mesh_scene_notes(job: Job) -> tuple[str, ...]:
     """Load a job's mesh-file scene once, so that an unusable file is refused before any episode; what loading
     it repaired or changed (nothing for a built-in scene)."""
@@ -196,7 +201,8 @@ def episode_row(job: Job, facts: EpisodeFacts, *, scene) -> EpisodeRow:
     trajectory = np.array([p.position for p in facts.poses]).reshape(-1, 3)
     views = sample_test_views(scene.free_space, job.views, seed=job.scene_seed, trajectory=trajectory)
     network = Lpips.from_files(*job.lpips) if job.lpips else None
-    metrics = evaluate(facts.surfels, scene, views, lpips=network)
+    side = view_side(job)
+    metrics = evaluate(facts.surfels, scene, views, width=side, height=side, lpips=network)
     records = facts.records
     decision = float(np.mean([r.graph_time + r.scoring_time + r.selection_time for r in records])) if records else 0.0
     coverage = frames_coverage(scene, facts.poses)

@@ -21,12 +21,13 @@ from asr_common.errors import ConfigError
 from asr_experiments.episode import Episode, read_episode
 from asr_experiments.lpips import Lpips
 from asr_experiments.map_quality import Metrics, sample_test_views
-from asr_experiments.novel_views import blank_surfels, evaluate
+from asr_experiments.novel_views import TEST_VIEW_SIZE, blank_surfels, evaluate_maps
 from asr_mapping.ply import read_ply
 from asr_sim_bridge.scene_arguments import add_bridge_params_argument, add_scene_arguments, mesh_options_of, scene_of
 from asr_sim_bridge.sim.world import load_scene
 
 DEFAULT_SCENE = 'apartment'
+BLANK = 'blank map'  # its key among the maps scored (theirs are paths)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -46,8 +47,11 @@ def _parser() -> argparse.ArgumentParser:
     add_bridge_params_argument(parser)
     parser.add_argument('--views', type=int, default=100, help='test views (default 100)')
     parser.add_argument('--view-seed', type=int, default=7, help='seed of the test views (default 7)')
-    parser.add_argument('--width', type=int, default=64, help='test image size (default 64x64, 60x60 degrees)')
-    parser.add_argument('--height', type=int, default=64)
+    parser.add_argument('--width', type=int,
+                        help=f"test image width (60x60 degrees; default: the height of the bag's frames, else "
+                             f'{TEST_VIEW_SIZE})')
+    parser.add_argument('--height', type=int,
+                        help=f"test image height (default: the height of the bag's frames, else {TEST_VIEW_SIZE})")
     parser.add_argument('--lpips-trunk', type=Path, help="torchvision AlexNet weights (alexnet-owt-*.pth)")
     parser.add_argument('--lpips-heads', type=Path, help="the lpips package's linear heads (weights/v0.1/alex.pth)")
     parser.add_argument('--json', type=Path, help='also write the metrics to this JSON file')
@@ -61,7 +65,7 @@ def _format(name: str, m: Metrics) -> str:
 
 
 def run(args: argparse.Namespace) -> dict:
-    if args.views < 1 or args.width < 8 or args.height < 8:
+    if args.views < 1 or any(side is not None and side < 8 for side in (args.width, args.height)):
         raise ConfigError('--views must be at least 1 and the test images at least 8x8.')
     if (args.lpips_trunk is None) != (args.lpips_heads is None):
         raise ConfigError('LPIPS needs both --lpips-trunk and --lpips-heads.')
@@ -75,21 +79,28 @@ def run(args: argparse.Namespace) -> dict:
     lpips = Lpips.from_files(args.lpips_trunk, args.lpips_heads) if args.lpips_trunk else None
     views = sample_test_views(scene.free_space, args.views, seed=args.view_seed,
                               trajectory=episode.positions if len(episode.positions) else None)
-    size = dict(width=args.width, height=args.height, lpips=lpips)
+    width, height = view_size(args, episode)
     for path, surfels in maps.items():
         print(f"Map '{path}': {len(surfels.means)} Gaussians; scene '{name}' seed {seed}; {args.views} test views at "
-              f'{args.width}x{args.height}' + (f', {len(episode.positions)} trajectory poses kept away'
-                                               if args.bag else ''))
-    scored = {path: evaluate(surfels, scene, views, progress=True, **size) for path, surfels in maps.items()}
-    blank = evaluate(blank_surfels(), scene, views, **size)
+              f'{width}x{height}' + (f', {len(episode.positions)} trajectory poses kept away' if args.bag else ''))
+    scored = evaluate_maps({**maps, BLANK: blank_surfels()}, scene, views, width=width, height=height, lpips=lpips,
+                           progress=True)
+    blank = scored.pop(BLANK)
     labels = {path: 'map' if len(maps) == 1 else _label(path, list(maps)) for path in maps}
     for path, metrics in scored.items():
         print(_format(labels[path], metrics))
     print(_format('blank map', blank))
     first = args.maps[0]
-    return {'map': str(first), 'scene': name, 'seed': seed, 'views': args.views, 'gaussians': len(maps[first].means),
+    return {'map': str(first), 'scene': name, 'seed': seed, 'views': args.views, 'width': width, 'height': height,
+            'gaussians': len(maps[first].means),
             'metrics': scored[first]._asdict(), 'maps': {str(p): m._asdict() for p, m in scored.items()},
             'blank': blank._asdict()}
+
+
+def view_size(args: argparse.Namespace, episode: Episode) -> tuple[int, int]:
+    """The test images' size: as asked, else square and as tall as the episode's frames, else 512x512."""
+    side = episode.frame_size[1] if episode.frame_size else TEST_VIEW_SIZE
+    return args.width or side, args.height or side
 
 
 def _label(path: Path, paths: list[Path]) -> str:

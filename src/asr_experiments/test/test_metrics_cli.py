@@ -7,9 +7,11 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from asr_experiments.metrics_cli import main
+from asr_experiments.episode import Episode, read_episode
+from asr_experiments.metrics_cli import _parser, main, view_size
 from asr_mapping.ply import write_ply
 from asr_mapping.surfel_map import MapConfig, SurfelMap
 from asr_sim_bridge.sim.builtin_scenes import builtin_scene
@@ -17,6 +19,8 @@ from asr_sim_bridge.sim.camera import RgbdCamera, sim_camera
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_lpips import weight_files  # noqa: E402
+
+SAMPLE = Path(__file__).resolve().parents[3] / 'bags' / 'sample_episode'  # 64x64 frames
 
 
 @pytest.fixture(scope='module')
@@ -58,11 +62,25 @@ def test_several_maps_are_scored_on_the_same_views(saved_map: Path, tmp_path: Pa
     assert any(line.strip().startswith(f'{blank}: PSNR') for line in lines)  # two map.ply: labelled by path
 
 
+def test_the_test_views_are_as_tall_as_the_bags_frames(saved_map: Path, tmp_path: Path) -> None:
+    """Maps are judged at the sensor's size: the bag's frames' height, 512 without a bag, or as asked."""
+    args = _parser().parse_args([str(saved_map)])
+    assert view_size(args, Episode('two_room', 0, np.zeros((0, 3)), (1280, 720))) == (720, 720)
+    assert view_size(args, Episode(None, None, np.zeros((0, 3)))) == (512, 512)
+    asked = _parser().parse_args([str(saved_map), '--width', '64', '--height', '48'])
+    assert view_size(asked, Episode('two_room', 0, np.zeros((0, 3)), (512, 512))) == (64, 48)
+    out = tmp_path / 'metrics.json'
+    assert main([str(saved_map), '--bag', str(SAMPLE), '--views', '1', '--json', str(out)]) == 0
+    sample = read_episode(SAMPLE)
+    assert (json.loads(out.read_text())['width'], sample.frame_size) == (sample.frame_size[1], (64, 64))
+
+
 @pytest.mark.parametrize(('extra', 'phrase'), [
     (['--bag', '/nonexistent/bag'], "Cannot read bag '/nonexistent/bag': it is not a bag folder"),
     (['--bag', '/'], "Cannot read bag '/'"),
     (['--scene', 'castle'], "Unknown built-in scene 'castle'"),
     (['--views', '0'], '--views must be at least 1'),
+    (['--width', '0'], 'the test images at least 8x8'),
     (['--lpips-trunk', 'a.pth'], 'LPIPS needs both'),
     (['--json', '/nonexistent/dir/m.json'], 'cannot write /nonexistent/dir/m.json: its folder does not exist'),
 ])
