@@ -3,22 +3,137 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 17672245474
+    nanoseconds: 19512804025
   files:
   - duration:
-      nanoseconds: 17672245474
-    message_count: 1001
+      nanoseconds: 19512804025
+    message_count: 998
     path: sample_episode.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798165906477845054
-  message_count: 1001
+      nanoseconds_since_epoch: 1798181225706867104
+  message_count: 998
   relative_file_paths:
   - sample_episode.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1798165906477845054
+    nanoseconds_since_epoch: 1798181225706867104
   storage_identifier: mcap
   topics_with_message_count:
+  - message_count: 21
+    topic_metadata:
+      name: /decision_request
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/DecisionRequest
+      type_description_hash: 
+        RIHS01_41ee1ce5011c6f6a5a1a5a29e4eb2ecf759ccda35cd464bb565bff1e2cb8d4d8
+  - message_count: 21
+    topic_metadata:
+      name: /goal
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 21
+    topic_metadata:
+      name: /plan
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
+  - message_count: 21
+    topic_metadata:
+      name: /decision_record
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/DecisionRecord
+      type_description_hash: 
+        RIHS01_c906333aacbbbc0e7c13b9d5dca19f66a6b03bfb8eee0f99ebbeda77ff686a92
+  - message_count: 1
+    topic_metadata:
+      name: /episode_result
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/EpisodeResult
+      type_description_hash: 
+        RIHS01_35d8dcebd2199170fe9a43237f2188022e00f63d1a353db8051006e328b06582
   - message_count: 60
     topic_metadata:
       name: /rgb/image_raw
@@ -226,6 +341,144 @@ rosbag2_bagfile_information:
       type: asr_msgs/msg/EpisodeStatus
       type_description_hash: 
         RIHS01_1e664492aff87321f15724d9ad000212fa290b010b4e9bbfc3a79dccde2001e9
+  - message_count: 61
+    topic_metadata:
+      name: /map_updated
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: asr_msgs/msg/MapUpdated
+      type_description_hash: 
+        RIHS01_a13b501a7544e77fa94cc85e0ac2f12f9c57f1ac6ee46c8420d34ca55be39cf7
+  - message_count: 61
+    topic_metadata:
+      name: /occupancy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /free_space
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /frontiers
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 60
+    topic_metadata:
+      name: /rois
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 7
+    topic_metadata:
+      name: /gaussians
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 2147483647
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   - message_count: 21
     topic_metadata:
       name: /graph
@@ -295,257 +548,4 @@ rosbag2_bagfile_information:
       type: visualization_msgs/msg/MarkerArray
       type_description_hash: 
         RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-  - message_count: 21
-    topic_metadata:
-      name: /goal
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: geometry_msgs/msg/PoseStamped
-      type_description_hash: 
-        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 21
-    topic_metadata:
-      name: /plan
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 21
-    topic_metadata:
-      name: /decision_record
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: asr_msgs/msg/DecisionRecord
-      type_description_hash: 
-        RIHS01_c906333aacbbbc0e7c13b9d5dca19f66a6b03bfb8eee0f99ebbeda77ff686a92
-  - message_count: 1
-    topic_metadata:
-      name: /episode_result
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: asr_msgs/msg/EpisodeResult
-      type_description_hash: 
-        RIHS01_35d8dcebd2199170fe9a43237f2188022e00f63d1a353db8051006e328b06582
-  - message_count: 61
-    topic_metadata:
-      name: /map_updated
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: asr_msgs/msg/MapUpdated
-      type_description_hash: 
-        RIHS01_92649b2335cfe380cfa579513efae1a5f1cd0df608cf852490baa4e53993c991
-  - message_count: 61
-    topic_metadata:
-      name: /occupancy
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 61
-    topic_metadata:
-      name: /free_space
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 61
-    topic_metadata:
-      name: /frontiers
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 61
-    topic_metadata:
-      name: /rois
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 7
-    topic_metadata:
-      name: /gaussians
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 21
-    topic_metadata:
-      name: /decision_request
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 2147483647
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: asr_msgs/msg/DecisionRequest
-      type_description_hash: 
-        RIHS01_41ee1ce5011c6f6a5a1a5a29e4eb2ecf759ccda35cd464bb565bff1e2cb8d4d8
   version: 9

@@ -81,7 +81,7 @@ def test_a_recorded_definition_is_compared_field_by_field_with_the_installed_one
     current = 'std_msgs/Header header\nstring episode_id\n' + ''.join(
         f'uint32 {name}\n' for name in ('frames_integrated', 'frames_dropped', 'num_gaussians', 'num_occupied',
                                         'num_free', 'num_frontiers', 'num_rois')) + (
-        'float64 update_time\nuint32 frames_skipped\nbuiltin_interfaces/Time newest_frame\n')
+        'float64 update_time\nuint32 frames_skipped\nbuiltin_interfaces/Time newest_frame\nuint32 frames_waiting\n')
     assert 'episode_id' in dict(installed['asr_msgs/msg/MapUpdated'][1])
     assert definition_mismatch('asr_msgs/msg/MapUpdated', current) == ''
     old = current.replace('string episode_id\n', '')

@@ -15,7 +15,7 @@ from asr_experiments.lpips import Lpips
 from asr_experiments.map_quality import Metrics, completeness_accuracy
 from asr_mapping.metrics import depth_mae, psnr, ssim
 from asr_mapping.rasterizer import Camera, Surfels, rasterize
-from asr_sim_bridge.sim.camera import CameraModel, RgbdCamera, sim_camera
+from asr_sim_bridge.sim.camera import CameraModel, RgbdCamera, RgbdFrame, sim_camera
 from asr_sim_bridge.sim.scene import Scene
 
 TEST_VIEW_SIZE = 512  # the simulation camera's frames: maps are judged at the sensor's size
@@ -38,13 +38,10 @@ def evaluate_maps(maps: Mapping[str, Surfels], scene: Scene, views: list[Pose], 
     computed only with a network made from the user's weights.
     """
     model = sim_camera(width=width, height=height)
-    # The truth has no depth range: a real view shows colour near and far, whatever the sensor's depth range.
-    truth_model = sim_camera(width=width * supersample, height=height * supersample)._replace(
-        depth_min=0.0, depth_max=1e3)
-    truth_camera = RgbdCamera(scene, truth_model)
+    truth_camera = TrueViews(scene, width=width, height=height, supersample=supersample)
     scores: dict[str, list[tuple[float, float, float, float | None]]] = {name: [] for name in maps}
     for pose in tqdm(views, desc='test views', unit='view', disable=not progress):
-        truth = _antialiased(truth_camera.render(pose), width, height)
+        truth = truth_camera.render(pose)
         reference = truth.rgb.astype(np.float64) / 255.0
         for name, surfels in maps.items():
             colour, depth = _rendered(surfels, model, pose)
@@ -53,6 +50,24 @@ def evaluate_maps(maps: Mapping[str, Surfels], scene: Scene, views: list[Pose], 
     surface = scene.observable_surface_points(surface_points)
     return {name: _metrics(scores[name], surfels, scene, surface, threshold=threshold)
             for name, surfels in maps.items()}
+
+
+class TrueViews:
+    """The scene seen by a camera whose pixels integrate light (sim camera, 60x60 degrees, no depth range)."""
+
+    def __init__(self, scene: Scene, *, width: int, height: int, supersample: int = 4) -> None:
+        # No depth range: a real view shows colour near and far, whatever the sensor's depth range.
+        model = sim_camera(width=width * supersample, height=height * supersample)._replace(depth_min=0.0,
+                                                                                           depth_max=1e3)
+        self._camera = RgbdCamera(scene, model)
+        self._size, self._factor = (width, height), supersample
+
+    def render(self, pose: Pose) -> RgbdFrame:
+        """Colour area-averaged from the larger image; depth at each pixel's centre, as the mapper samples it."""
+        frame = self._camera.render(pose)
+        rgb = cv2.resize(frame.rgb, self._size, interpolation=cv2.INTER_AREA)
+        first = self._factor // 2
+        return frame._replace(rgb=rgb, depth=frame.depth[first::self._factor, first::self._factor])
 
 
 def _rendered(surfels: Surfels, model: CameraModel, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -88,12 +103,6 @@ def _metrics(scores: list, surfels: Surfels, scene: Scene, surface: np.ndarray, 
     distances = [score[3] for score in scores if score[3] is not None]
     return Metrics(float(np.mean(np.minimum(image[:, 0], 60.0))), float(image[:, 1].mean()), float(image[:, 2].mean()),
                    completeness, accuracy, float(np.mean(distances)) if distances else None)
-
-
-def _antialiased(frame, width: int, height: int):
-    factor = frame.rgb.shape[1] // width
-    rgb = cv2.resize(frame.rgb, (width, height), interpolation=cv2.INTER_AREA)
-    return frame._replace(rgb=rgb, depth=frame.depth[factor // 2::factor, factor // 2::factor])
 
 
 def blank_surfels() -> Surfels:

@@ -159,6 +159,7 @@ class MappingCore:
 
     def _stamped(self, updated: MapUpdated) -> MapUpdated:
         updated.frames_skipped = self.skipped
+        updated.frames_waiting = len(self._queue)
         updated.newest_frame = time_of_ns(self._seen)
         self._seen_published = self._seen
         return updated

@@ -67,3 +67,15 @@ def test_a_skipped_frame_counts_as_taken_in_once_no_keyframe_before_it_waits() -
     update = core.skip_update()
     assert update is not None and (update.header.stamp.sec, update.newest_frame.sec) == (2, 4)
     assert update.frames_integrated == 2 and core.skip_update() is None  # said once
+
+
+def test_each_update_says_how_many_keyframes_wait_behind_it() -> None:
+    """The backlog: keyframes paired and queued while the mapper works on the one before."""
+    params = {name: p.default for name, p in PARAMS.items()}
+    core = MappingCore(mapping_config({**params, 'device': 'cpu'}))
+    for i in range(3):
+        send(core, 1.0 + i, 0.5 * i)
+    assert [core.integrate_next().updated.frames_waiting for _ in range(3)] == [2, 1, 0]
+    send(core, 5.0, 2.0)
+    send(core, 6.0, 2.5)
+    assert core.drop_update().frames_waiting == 2  # every update says it, a drop's too

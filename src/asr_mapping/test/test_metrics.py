@@ -21,7 +21,7 @@ def test_psnr_and_ssim() -> None:
     assert ssim(np.zeros_like(image), image) < 0.1
 
 
-@pytest.mark.parametrize('shape', [(64, 64), (512, 512), (45, 80)])
+@pytest.mark.parametrize('shape', [(64, 64), (160, 200), (45, 80)])
 def test_ssim_is_torchmetrics_ssim(shape: tuple[int, int]) -> None:
     """The field's SSIM (torchmetrics, as papers report it), on images near and far from each other."""
     rng = np.random.default_rng(shape[0])

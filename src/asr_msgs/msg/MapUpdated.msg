@@ -12,3 +12,4 @@ uint32 num_rois
 float64 update_time            # seconds spent integrating the newest frame
 uint32 frames_skipped          # complete frames within keyframe_step of the last keyframe, not integrated
 builtin_interfaces/Time newest_frame  # the newest frame taken in (integrated or skipped), none before it waiting
+uint32 frames_waiting          # keyframes complete and queued, not yet integrated: the mapping's backlog
