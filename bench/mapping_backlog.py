@@ -24,6 +24,8 @@ import matplotlib
 import numpy as np
 import rclpy
 from asr_msgs.msg import MapUpdated
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
 from asr_common import node_runtime
@@ -31,16 +33,20 @@ from asr_common import node_runtime
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
+Updates = list[tuple[float, MapUpdated]]  # (arrival time, message)
 FRAME_TOPICS = ('/rgb/image_raw', '/depth_to_rgb/image_raw', '/rgb/camera_info', '/camera_pose', '/episode_status')
 
 
-def play(bag: Path, rate: float, *, timeout: float) -> tuple[list[tuple[float, MapUpdated]], float]:
-    """The map updates (arrival time, message) while the bag plays and its backlog drains; when playing ended."""
+def play(bag: Path, rate: float, offered: list[float], *, timeout: float) -> tuple[Updates, float]:
+    """The map updates (arrival time, message) while the bag plays and its backlog drains, and when playing
+    ended; ``offered`` gets the arrival time of each frame's camera pose here, as the mapping node's would be."""
     mapping = subprocess.Popen(['mapping'], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     node = rclpy.create_node('mapping_backlog_bench')
-    updates: list[tuple[float, MapUpdated]] = []
+    updates: Updates = []
     node.create_subscription(MapUpdated, 'map_updated', lambda m: updates.append((time.monotonic(), m)),
                              node_runtime.reliable_latched(100))
+    node.create_subscription(PoseStamped, 'camera_pose', lambda _: offered.append(time.monotonic()),
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     player = subprocess.Popen(['asr_bag_play', str(bag), '--rate', str(rate), '--no-progress', '--topics',
                                *FRAME_TOPICS, '--wait-for', '/rgb/image_raw', '/camera_pose'],
                               stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
@@ -76,7 +82,8 @@ def main() -> int:
     args = parser.parse_args()
     rclpy.init()
     try:
-        updates, ended = play(args.bag, args.rate, timeout=args.timeout)
+        offered: list[float] = []
+        updates, ended = play(args.bag, args.rate, offered, timeout=args.timeout)
     finally:
         rclpy.shutdown()
     integrated, count = [], 0
@@ -98,12 +105,19 @@ def main() -> int:
           f'on average; {last.frames_integrated} integrated, {last.frames_skipped} skipped, {last.frames_dropped} '
           f'dropped; the last integrated {times[-1] - span:+.1f} s after the last was played')
     print(f'  time a frame: mean {np.mean([m.update_time for _, m in integrated]):.3f} s')
+    # End to end: frames whose pose has arrived (here, as at the node) and that the map has not taken in yet,
+    # wherever they wait (DDS's reader queues while the node integrates, the pairing, the node's queue).
+    taken = np.array([m.frames_integrated + m.frames_skipped + m.frames_dropped for _, m in integrated])
+    behind = np.searchsorted(np.array(offered) - first, times, side='right') - taken
     quarters = np.array_split(np.arange(len(waiting)), 4)
-    print('  frames waiting, by quarter of the episode (mean / max): ' +
-          ', '.join(f'{waiting[q].mean():.2f} / {waiting[q].max()}' for q in quarters if len(q)))
+    for label, values in (("the node's frames_waiting", waiting), ('frames arrived and not yet taken in', behind)):
+        print(f'  {label}, by quarter of the episode (mean / max): ' +
+              ', '.join(f'{values[q].mean():.2f} / {values[q].max()}' for q in quarters if len(q)))
     figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
-    top.step(times, waiting, where='post')
-    top.set_ylabel('keyframes waiting')
+    top.step(times, behind, where='post', label='arrived, not yet taken in')
+    top.step(times, waiting, where='post', label="the node's frames_waiting")
+    top.set_ylabel('frames')
+    top.legend(fontsize=8)
     top.set_title(f'mapping backlog, {args.bag.name} played at {args.rate}x')
     bottom.plot(times, counts, label='integrated')
     bottom.axvline(span, color='grey', linestyle=':', label='the last frame played')
