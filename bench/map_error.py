@@ -30,11 +30,11 @@ from asr_sim_bridge.sim.camera import pixel_rays, sim_camera
 from asr_sim_bridge.sim.world import load_scene
 
 
-def in_range_share(scene, pose, *, near: float = 0.3, far: float = 4.0, grid: int = 32) -> float:
+def in_range_share(mesh, pose, *, near: float = 0.3, far: float = 4.0, grid: int = 32) -> float:
     """The share of a view's rays (a grid x grid sample of the 60x60 degree camera) hitting within near..far."""
     rays = pixel_rays(sim_camera(width=grid, height=grid).intrinsics) @ pose.rotation.T.astype(np.float32)
     origins = np.broadcast_to(pose.position.astype(np.float32), rays.shape)
-    depth = scene.raycasting_scene().cast_rays(o3d.core.Tensor(np.hstack([origins, rays])))['t_hit'].numpy()
+    depth = mesh.cast_rays(o3d.core.Tensor(np.hstack([origins, rays])))['t_hit'].numpy()
     return float(((depth >= near) & (depth <= far)).mean())
 
 
@@ -54,6 +54,7 @@ def main() -> int:
     truth_camera = TrueViews(scene, width=side, height=side)
     k = model.intrinsics
     covered_error, empty_error, covered_pixels, shares = 0.0, 0.0, 0, []
+    mesh = scene.raycasting_scene()
     for pose in tqdm(views, desc='test views', unit='view'):
         truth = truth_camera.render(pose).rgb.astype(np.float64) / 255.0
         camera = Camera(side, side, k.fx, k.fy, k.cx, k.cy, torch.as_tensor(pose.rotation, dtype=torch.float32),
@@ -65,7 +66,7 @@ def main() -> int:
         covered_error += error[covered].sum()
         empty_error += error[~covered].sum()
         covered_pixels += int(covered.sum())
-        shares.append(in_range_share(scene, pose))
+        shares.append(in_range_share(mesh, pose))
     pixels = len(views) * side * side
     total = covered_error + empty_error
     print(f"'{args.map}' on {len(views)} test views at {side}x{side} ({episode.scene}, seed {episode.seed}):")

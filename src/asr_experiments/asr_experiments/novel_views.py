@@ -48,7 +48,8 @@ def evaluate_maps(maps: Mapping[str, Surfels], scene: Scene, views: list[Pose], 
             scores[name].append((psnr(colour, reference), ssim(colour, reference), depth_mae(depth, truth.depth),
                                  _distance(lpips, colour, reference)))
     surface = scene.observable_surface_points(surface_points)
-    return {name: _metrics(scores[name], surfels, scene, surface, threshold=threshold)
+    mesh = scene.raycasting_scene()
+    return {name: _metrics(scores[name], surfels, mesh, surface, threshold=threshold)
             for name, surfels in maps.items()}
 
 
@@ -91,13 +92,14 @@ def _distance(lpips: Lpips | None, colour: np.ndarray, reference: np.ndarray) ->
         return float(lpips(*pair)[0])
 
 
-def _metrics(scores: list, surfels: Surfels, scene: Scene, surface: np.ndarray, *, threshold: float) -> Metrics:
+def _metrics(scores: list, surfels: Surfels, mesh: o3d.t.geometry.RaycastingScene, surface: np.ndarray, *,
+             threshold: float) -> Metrics:
     """The means of a map's per-view scores (PSNR capped at 60 dB), with its completeness and accuracy."""
     centres = surfels.means.detach().cpu().numpy()
     completeness, _ = completeness_accuracy(centres, surface, threshold=threshold)
     # Accuracy against the mesh itself: sampled points would count a centre on the surface as far
     # from it wherever the samples are sparser than the threshold.
-    distance = scene.raycasting_scene().compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
+    distance = mesh.compute_distance(o3d.core.Tensor(centres.astype(np.float32))).numpy()
     accuracy = float((distance <= threshold).mean()) if len(centres) else 0.0
     image = np.array([score[:3] for score in scores])
     distances = [score[3] for score in scores if score[3] is not None]
