@@ -41,7 +41,7 @@ def dropped_once_under_way(output: str) -> list[str]:
     lines = output.splitlines()
     start = next(k for k, line in enumerate(lines) if 'goal 1 sent to Nav2' in line)
     end = next(k for k, line in enumerate(lines) if 'Episode over' in line)
-    return [line for line in lines[start:end] if 'Dropped a' in line]
+    return [line for line in lines[start:end] if 'Dropped a' in line or 'Dropped the frame' in line]
 
 
 def done_status(got: dict):
@@ -67,8 +67,9 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
                           pose_from_msg(_pose_of(map_odom[-1])).rotation) > 0.002
     assert {o.header.frame_id for _, o in got['/odom']} == {'odom'}
     # every camera pose the mapping took came from TF at its frame's stamp: the truth, drift and all
-    errors = tf_pose_errors(got)
-    assert errors.count == len(got['/camera_pose']) >= done.frames_used  # each at the stamp of a true pose
+    # (the recorder stops while the base ends its last motion: a last frame's truth may miss the bag)
+    errors, recorded = tf_pose_errors(got), truth_recorded(got)
+    assert errors.count == len(recorded) >= done.frames_used  # each at the stamp of a true pose
     # a frame where the simulated base changes its turn within an odometry period is off by up to a few hundredths of
     # a radian: the base turns at a constant rate per step, which interpolation between 10 Hz samples cannot follow
     assert errors.max_m < 0.03 and errors.max_rad < 0.05 and errors.mean_rad < 0.005, errors
@@ -80,6 +81,12 @@ def test_on_the_twin_base_goals_put_the_camera_on_the_chosen_views_and_tf_places
     reached = arrivals(got)
     assert len(reached) >= 3
     assert all(a.metres < 0.05 and a.radians < 0.05 for a in reached), reached
+
+
+def truth_recorded(got: dict) -> list:
+    """The camera poses stamped no later than the last true pose the bag holds."""
+    last = max(stamp_ns(p.header) for _, p in got['/ground_truth/camera_pose'])
+    return [p for _, p in got['/camera_pose'] if stamp_ns(p.header) <= last]
 
 
 def _pose_of(transform_stamped) -> Pose:

@@ -8,7 +8,8 @@
 camera_pose:
   ros__parameters:
     source: "tf"                   # map -> base_link at each frame's stamp, composed with the mount
-    tf_wait: 4.0                   # a /tf sample lost on the way comes again after the writer's next heartbeat (Fast DDS: 3 s)
+    tf_wait: 8.0                   # a /tf sample lost on the way comes again after the writer's next heartbeat (Fast DDS: 3 s),
+                                   # and a repair lost too after the one after: room for two
 skeleton:
   ros__parameters:
     pitch_min: 0.0                 # a fixed, level mount: the skeleton offers views at the mount's pitch only
