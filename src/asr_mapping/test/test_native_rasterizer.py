@@ -167,3 +167,20 @@ def test_without_a_compiler_auto_falls_back_to_the_reference_and_native_says_why
             rasterize(surfels, view, backend=NATIVE)
     finally:
         native._library.cache_clear()
+
+
+@pytest.mark.parametrize('count', [3, 300])  # below and above the size where the depth order is a radix sort
+def test_surfels_at_one_depth_composite_in_their_order(count: int) -> None:
+    """Equal depths keep the surfels' order (a stable sort): the first opaque one in the list is the one seen.
+    (The reference's torch.argsort does not promise a stable order, so it is not compared here.)"""
+    colours = torch.rand(count, 3, generator=torch.Generator().manual_seed(count))
+    colours[0], colours[1] = torch.tensor([1.0, 0.0, 0.0]), torch.tensor([0.0, 1.0, 0.0])
+    surfels = Surfels(torch.tensor([[0.0, 0.0, 2.0]]).repeat(count, 1), torch.tensor([[1.0, 0.0, 0.0, 0.0]]).repeat(
+        count, 1), torch.full((count, 2), 0.2), colours, torch.full((count,), 0.99), torch.ones(count))
+    for first in (0, 1):
+        order = torch.tensor([first, 1 - first, *range(2, count)])
+        with torch.no_grad():
+            ours = maps(rasterize_many(Surfels(*(field[order] for field in surfels)), cameras(24, 24)[:1],
+                                       backend=NATIVE))
+        centre = ours.reshape(24, 24, -1)[12, 12, :3]
+        assert centre[first] > 0.9 and centre[1 - first] < 0.1

@@ -9,7 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <numeric>
+#include <type_traits>
 #include <vector>
 
 #include "composite.h"
@@ -22,8 +25,15 @@ constexpr double kFrustumMargin = 1.3;  // 3DGS: surfels centred beyond 1.3 x th
 template <typename T>
 struct SurfelArrays {
   const T *means, *rotations, *scales, *colours, *opacities, *confidences;  // rotations: (N, 3, 3)
+  const T* reach;  // per surfel, reach_of(opacity): computed once, not once per camera
   int64_t count;
 };
+
+// How many standard deviations from its centre a splat of this opacity keeps alpha at kAlphaMin or above.
+template <typename T>
+T reach_of(T opacity) {
+  return std::sqrt(std::max(T(2) * std::log(opacity / T(kAlphaMin)), T(0)));
+}
 
 template <typename T>
 struct View {
@@ -101,8 +111,7 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
                       centre_y + radius > T(-0.5) && centre_y - radius < T(l.height) - T(0.5);
   if (!inside) return;
   const T sigma = radius / T(3);
-  const T reach = std::sqrt(std::max(T(2) * std::log(s.opacities[i] / T(kAlphaMin)), T(0)));
-  out.half.push_back(std::min<int64_t>(static_cast<int64_t>(std::ceil(sigma * reach)), l.width + l.height));
+  out.half.push_back(std::min<int64_t>(static_cast<int64_t>(std::ceil(sigma * s.reach[i])), l.width + l.height));
   out.centres.insert(out.centres.end(), {centre_x, centre_y});
   out.conics.insert(out.conics.end(), {c / det, -b / det, a / det});
   out.depths.push_back(z);
@@ -117,16 +126,60 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
   out.ids.push_back(i);
 }
 
+// Per surfel, whether its centre passes project_one's first tests (in front of the near plane, opaque enough,
+// inside the widened frustum), computed the same way in a tight loop without branches, so that project_one
+// runs only for the few surfels a camera can see.
+template <typename T>
+void frustum_mask(const SurfelArrays<T>& s, const View<T>& v, T near, std::vector<unsigned char>& mask) {
+  mask.resize(s.count);
+  const T* r = v.rotation;
+  for (int64_t i = 0; i < s.count; ++i) {
+    const T* m = s.means + 3 * i;
+    const T d0 = m[0] - v.position[0], d1 = m[1] - v.position[1], d2 = m[2] - v.position[2];
+    const T x = d0 * r[0] + d1 * r[3] + d2 * r[6], y = d0 * r[1] + d1 * r[4] + d2 * r[7];
+    const T z = d0 * r[2] + d1 * r[5] + d2 * r[8];
+    mask[i] = (z > near) & (s.opacities[i] >= T(kAlphaMin)) & (std::abs(x / z) <= v.limit_x) &
+              (std::abs(y / z) <= v.limit_y);
+  }
+}
+
+// The order of ``depths`` from near to far, equal depths in index order: std::stable_sort's, by a
+// least-significant-digit radix sort on the bits of a positive float (their order as integers is the
+// floats'), which takes a few passes over the splats instead of a merge sort's log n.
+template <typename T>
+std::vector<int64_t> depth_order(const std::vector<T>& depths) {
+  const int64_t n = static_cast<int64_t>(depths.size());
+  std::vector<int64_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  const bool positive = std::all_of(depths.begin(), depths.end(), [](T d) { return d > T(0); });
+  if (!std::is_same_v<T, float> || n < 256 || !positive) {
+    std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return depths[a] < depths[b]; });
+    return order;
+  }
+  std::vector<uint32_t> keys(n);
+  std::memcpy(keys.data(), depths.data(), n * sizeof(float));
+  std::vector<int64_t> sorted(n);
+  constexpr int kBits = 11, kBins = 1 << kBits;
+  for (int shift = 0; shift < 32; shift += kBits) {
+    std::vector<int64_t> start(kBins + 1, 0);
+    for (const int64_t i : order) ++start[((keys[i] >> shift) & (kBins - 1)) + 1];
+    for (int b = 0; b < kBins; ++b) start[b + 1] += start[b];
+    for (const int64_t i : order) sorted[start[(keys[i] >> shift) & (kBins - 1)]++] = i;
+    order.swap(sorted);
+  }
+  return order;
+}
+
 // One camera's splats (camera index k), in surfel order, and their front-to-back order.
 template <typename T>
 SplatList<T> project_camera(const SurfelArrays<T>& s, const View<T>& v, int64_t k, const Layout& l, T near,
                             T dilation) {
   SplatList<T> part;
-  for (int64_t i = 0; i < s.count; ++i) project_one(s, i, v, k, l, near, dilation, part);
-  part.order.resize(part.depths.size());
-  std::iota(part.order.begin(), part.order.end(), 0);
-  std::stable_sort(part.order.begin(), part.order.end(),
-                   [&](int64_t a, int64_t b) { return part.depths[a] < part.depths[b]; });
+  std::vector<unsigned char> mask;
+  frustum_mask(s, v, near, mask);
+  for (int64_t i = 0; i < s.count; ++i)
+    if (mask[i]) project_one(s, i, v, k, l, near, dilation, part);
+  part.order = depth_order(part.depths);
   return part;
 }
 

@@ -85,7 +85,7 @@ torch::Tensor from_vector(const std::vector<T>& values, std::vector<int64_t> sha
 }
 
 struct SurfelTensors {
-  torch::Tensor means, quaternions, scales, colours, opacities, confidences, axes;
+  torch::Tensor means, quaternions, scales, colours, opacities, confidences, axes, reach;
 };
 
 SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales,
@@ -98,9 +98,13 @@ SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, tor
   const auto dtype = means.scalar_type();
   auto contiguous = [&](const torch::Tensor& t) { return t.to(dtype).contiguous(); };
   SurfelTensors t{contiguous(means), contiguous(quaternions), contiguous(scales), contiguous(colours),
-                  contiguous(opacities), contiguous(confidences), torch::empty({n, 3, 3}, means.options())};
+                  contiguous(opacities), contiguous(confidences), torch::empty({n, 3, 3}, means.options()),
+                  torch::empty({n}, means.options())};
   AT_DISPATCH_FLOATING_TYPES(dtype, "asr_axes", [&] {
     quaternion_matrices(t.quaternions.data_ptr<scalar_t>(), n, t.axes.data_ptr<scalar_t>());
+    const scalar_t* opacity = t.opacities.data_ptr<scalar_t>();
+    scalar_t* reach = t.reach.data_ptr<scalar_t>();
+    for (int64_t i = 0; i < n; ++i) reach[i] = reach_of(opacity[i]);
   });
   return t;
 }
@@ -108,7 +112,7 @@ SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, tor
 template <typename T>
 SurfelArrays<T> arrays_of(const SurfelTensors& t) {
   return {t.means.data_ptr<T>(),   t.axes.data_ptr<T>(),      t.scales.data_ptr<T>(),        t.colours.data_ptr<T>(),
-          t.opacities.data_ptr<T>(), t.confidences.data_ptr<T>(), t.means.size(0)};
+          t.opacities.data_ptr<T>(), t.confidences.data_ptr<T>(), t.reach.data_ptr<T>(), t.means.size(0)};
 }
 
 // Views of C cameras: rotations (C, 3, 3) and positions (C, 3) in the surfels' type, intrinsics (C, 4) fx fy cx cy.
