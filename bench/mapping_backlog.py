@@ -37,10 +37,11 @@ Updates = list[tuple[float, MapUpdated]]  # (arrival time, message)
 FRAME_TOPICS = ('/rgb/image_raw', '/depth_to_rgb/image_raw', '/rgb/camera_info', '/camera_pose', '/episode_status')
 
 
-def play(bag: Path, rate: float, offered: list[float], *, timeout: float) -> tuple[Updates, float]:
+def play(bag: Path, rate: float, offered: list[float], *, timeout: float, log: Path) -> tuple[Updates, float]:
     """The map updates (arrival time, message) while the bag plays and its backlog drains, and when playing
-    ended; ``offered`` gets the arrival time of each frame's camera pose here, as the mapping node's would be."""
-    mapping = subprocess.Popen(['mapping'], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    ended; ``offered`` gets the arrival time of each frame's camera pose here, as the mapping node's would be.
+    The mapping node's log goes to ``log``."""
+    mapping = subprocess.Popen(['mapping'], stdout=log.open('w'), stderr=subprocess.STDOUT)
     node = rclpy.create_node('mapping_backlog_bench')
     updates: Updates = []
     node.create_subscription(MapUpdated, 'map_updated', lambda m: updates.append((time.monotonic(), m)),
@@ -79,11 +80,13 @@ def main() -> int:
     parser.add_argument('--rate', type=float, default=1.7, help="times the recorded pace (default 1.7)")
     parser.add_argument('--plot', type=Path, default=Path('bench/mapping_backlog.png'))
     parser.add_argument('--timeout', type=float, default=900.0)
+    parser.add_argument('--node-log', type=Path, default=Path('bench/mapping_backlog.log'),
+                        help="the mapping node's log (default bench/mapping_backlog.log)")
     args = parser.parse_args()
     rclpy.init()
     try:
         offered: list[float] = []
-        updates, ended = play(args.bag, args.rate, offered, timeout=args.timeout)
+        updates, ended = play(args.bag, args.rate, offered, timeout=args.timeout, log=args.node_log)
     finally:
         rclpy.shutdown()
     integrated, count = [], 0
