@@ -25,7 +25,7 @@ constexpr double kFrustumMargin = 1.3;  // 3DGS: surfels centred beyond 1.3 x th
 template <typename T>
 struct SurfelArrays {
   const T *means, *rotations, *scales, *colours, *opacities, *confidences;  // rotations: (N, 3, 3)
-  const T* reach;  // per surfel, reach_of(opacity): computed once, not once per camera
+  const T* reach;  // per surfel, reach_of(opacity), for a render of many cameras; null: computed per splat
   int64_t count;
 };
 
@@ -111,7 +111,8 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
                       centre_y + radius > T(-0.5) && centre_y - radius < T(l.height) - T(0.5);
   if (!inside) return;
   const T sigma = radius / T(3);
-  out.half.push_back(std::min<int64_t>(static_cast<int64_t>(std::ceil(sigma * s.reach[i])), l.width + l.height));
+  const T reach = s.reach ? s.reach[i] : reach_of(s.opacities[i]);
+  out.half.push_back(std::min<int64_t>(static_cast<int64_t>(std::ceil(sigma * reach)), l.width + l.height));
   out.centres.insert(out.centres.end(), {centre_x, centre_y});
   out.conics.insert(out.conics.end(), {c / det, -b / det, a / det});
   out.depths.push_back(z);

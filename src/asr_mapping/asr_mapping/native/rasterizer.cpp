@@ -88,8 +88,11 @@ struct SurfelTensors {
   torch::Tensor means, quaternions, scales, colours, opacities, confidences, axes, reach;
 };
 
+// ``with_reach``: each surfel's reach computed up front, for a render of many cameras; one camera's
+// projection computes it only for the splats it keeps.
 SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, torch::Tensor scales,
-                             torch::Tensor colours, torch::Tensor opacities, torch::Tensor confidences) {
+                             torch::Tensor colours, torch::Tensor opacities, torch::Tensor confidences,
+                             bool with_reach = false) {
   TORCH_CHECK(means.device().is_cpu(), "the native rasteriser runs on the CPU only");
   TORCH_CHECK(means.dim() == 2 && means.size(1) == 3, "means must be (N, 3)");
   const int64_t n = means.size(0);
@@ -99,12 +102,16 @@ SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, tor
   auto contiguous = [&](const torch::Tensor& t) { return t.to(dtype).contiguous(); };
   SurfelTensors t{contiguous(means), contiguous(quaternions), contiguous(scales), contiguous(colours),
                   contiguous(opacities), contiguous(confidences), torch::empty({n, 3, 3}, means.options()),
-                  torch::empty({n}, means.options())};
+                  torch::Tensor()};
   AT_DISPATCH_FLOATING_TYPES(dtype, "asr_axes", [&] {
     quaternion_matrices(t.quaternions.data_ptr<scalar_t>(), n, t.axes.data_ptr<scalar_t>());
+    if (!with_reach) return;
+    t.reach = torch::empty({n}, means.options());
     const scalar_t* opacity = t.opacities.data_ptr<scalar_t>();
     scalar_t* reach = t.reach.data_ptr<scalar_t>();
-    for (int64_t i = 0; i < n; ++i) reach[i] = reach_of(opacity[i]);
+    at::parallel_for(0, n, 4096, [&](int64_t begin, int64_t end) {
+      for (int64_t i = begin; i < end; ++i) reach[i] = reach_of(opacity[i]);
+    });
   });
   return t;
 }
@@ -112,7 +119,8 @@ SurfelTensors surfel_tensors(torch::Tensor means, torch::Tensor quaternions, tor
 template <typename T>
 SurfelArrays<T> arrays_of(const SurfelTensors& t) {
   return {t.means.data_ptr<T>(),   t.axes.data_ptr<T>(),      t.scales.data_ptr<T>(),        t.colours.data_ptr<T>(),
-          t.opacities.data_ptr<T>(), t.confidences.data_ptr<T>(), t.reach.data_ptr<T>(), t.means.size(0)};
+          t.opacities.data_ptr<T>(), t.confidences.data_ptr<T>(),
+          t.reach.defined() ? t.reach.data_ptr<T>() : nullptr, t.means.size(0)};
 }
 
 // Views of C cameras: rotations (C, 3, 3) and positions (C, 3) in the surfels' type, intrinsics (C, 4) fx fy cx cy.
@@ -148,8 +156,9 @@ torch::Tensor render(torch::Tensor means, torch::Tensor quaternions, torch::Tens
                      torch::Tensor opacities, torch::Tensor confidences, torch::Tensor rotations,
                      torch::Tensor positions, torch::Tensor intrinsics, int64_t width, int64_t height, double near,
                      double dilation) {
-  const SurfelTensors surfels = surfel_tensors(means, quaternions, scales, colours, opacities, confidences);
   const int64_t cameras = rotations.size(0);
+  const SurfelTensors surfels =
+      surfel_tensors(means, quaternions, scales, colours, opacities, confidences, /*with_reach=*/cameras > 1);
   const Layout l = layout_of(cameras, width, height);
   torch::Tensor out;
   AT_DISPATCH_FLOATING_TYPES(surfels.means.scalar_type(), "asr_render", [&] {
