@@ -82,16 +82,23 @@ void camera_axes(const SurfelArrays<T>& s, int64_t i, const View<T>& v, T rot[3]
       rot[a][b] = r[0 * 3 + a] * q[0 * 3 + b] + r[1 * 3 + a] * q[1 * 3 + b] + r[2 * 3 + a] * q[2 * 3 + b];
 }
 
+// Whether a surfel centred at p (camera frame) with this opacity can be seen: in front of the near plane,
+// opaque enough, inside the widened frustum. Without branches, so that a loop over every surfel stays tight.
+template <typename T>
+bool in_frustum(const T p[3], T opacity, const View<T>& v, T near) {
+  return (p[2] > near) & (opacity >= T(kAlphaMin)) & (std::abs(p[0] / p[2]) <= v.limit_x) &
+         (std::abs(p[1] / p[2]) <= v.limit_y);
+}
+
 // Appends the splats of surfel i seen by view v (camera index k) when it is visible.
 template <typename T>
 void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t k, const Layout& l, T near,
                  T dilation, SplatList<T>& out) {
   T p[3];
   camera_point(s, i, v, p);
-  if (!(p[2] > near) || !(s.opacities[i] >= T(kAlphaMin))) return;
+  if (!in_frustum(p, s.opacities[i], v, near)) return;
   const T z = p[2];
   const T ux = p[0] / z, uy = p[1] / z;
-  if (!(std::abs(ux) <= v.limit_x) || !(std::abs(uy) <= v.limit_y)) return;
   T rot[3][3];
   camera_axes(s, i, v, rot);
   const T* sc = s.scales + 2 * i;
@@ -127,20 +134,14 @@ void project_one(const SurfelArrays<T>& s, int64_t i, const View<T>& v, int64_t 
   out.ids.push_back(i);
 }
 
-// Per surfel, whether its centre passes project_one's first tests (in front of the near plane, opaque enough,
-// inside the widened frustum), computed the same way in a tight loop without branches, so that project_one
-// runs only for the few surfels a camera can see.
+// Per surfel, in_frustum, in a tight pass before project_one runs for the few surfels a camera can see.
 template <typename T>
 void frustum_mask(const SurfelArrays<T>& s, const View<T>& v, T near, std::vector<unsigned char>& mask) {
   mask.resize(s.count);
-  const T* r = v.rotation;
   for (int64_t i = 0; i < s.count; ++i) {
-    const T* m = s.means + 3 * i;
-    const T d0 = m[0] - v.position[0], d1 = m[1] - v.position[1], d2 = m[2] - v.position[2];
-    const T x = d0 * r[0] + d1 * r[3] + d2 * r[6], y = d0 * r[1] + d1 * r[4] + d2 * r[7];
-    const T z = d0 * r[2] + d1 * r[5] + d2 * r[8];
-    mask[i] = (z > near) & (s.opacities[i] >= T(kAlphaMin)) & (std::abs(x / z) <= v.limit_x) &
-              (std::abs(y / z) <= v.limit_y);
+    T p[3];
+    camera_point(s, i, v, p);
+    mask[i] = in_frustum(p, s.opacities[i], v, near);
   }
 }
 
