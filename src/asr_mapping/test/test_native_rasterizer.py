@@ -114,6 +114,29 @@ def test_a_stack_of_opaque_surfels_stops_before_the_transmittance_falls_below_1e
         assert float(render.colour[10, 12, 2]) == 0.0  # the third surfel (blue) is not composited
 
 
+
+def test_surfels_behind_a_tile_that_stopped_get_no_gradient_and_the_rest_match_the_reference() -> None:
+    # Five wide surfels, alpha about 0.95 over the whole 16x16 image (one tile): every pixel's
+    # transmittance is 1.4e-4 after three and would be 7e-6 after the fourth, so each stops there,
+    # the last two are never composited, and the backward pass skips them.
+    n = 5
+    surfels = Surfels(torch.tensor([[0.01 * k, -0.01 * k, 2.0 + 0.1 * k] for k in range(n)], dtype=torch.float64),
+                      torch.tensor([[1.0, 0.0, 0.0, 0.0]] * n, dtype=torch.float64),
+                      torch.full((n, 2), 10.0, dtype=torch.float64), torch.rand(n, 3, dtype=torch.float64),
+                      torch.full((n,), 0.95, dtype=torch.float64), torch.ones(n, dtype=torch.float64))
+    view = Camera(16, 16, 16.0, 16.0, 7.5, 7.5, torch.eye(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64))
+    weights = torch.rand(16, 16, 9, generator=torch.Generator().manual_seed(7), dtype=torch.float64)
+    grads = []
+    for backend in (REFERENCE, NATIVE):
+        leaves = [field.clone().requires_grad_(True) for field in surfels]
+        (maps(rasterize(Surfels(*leaves), view, backend=backend)) * weights).sum().backward()
+        grads.append([leaf.grad for leaf in leaves])
+    for reference, ours in zip(*grads):
+        assert torch.allclose(ours, reference, rtol=1e-7, atol=1e-9 * float(reference.abs().max()))
+    means, colours = grads[1][0], grads[1][3]
+    assert colours[:3].abs().min() > 0 and means[:3].abs().max() > 0
+    assert torch.count_nonzero(colours[3:]) == 0 and torch.count_nonzero(means[3:]) == 0
+
 def test_an_empty_map_renders_empty_on_both() -> None:
     empty = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),
                     torch.zeros(0))

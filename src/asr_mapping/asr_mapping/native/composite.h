@@ -210,6 +210,7 @@ void composite(const Splats<T>& s, const Layout& l, const int64_t* off, const in
 // Per tile-list entry, the gradient of the loss on that splat from its tile's pixels:
 // d centre (2), d conic (3), d opacity (1), d features (F). Back to front, each pixel's
 // transmittance before a splat recovered from the one after it (as 3DGS does).
+// ``grad_entries`` holds zeros on entry: entries after the last that any pixel took in stay so.
 template <typename T>
 void composite_backward(const Splats<T>& s, const Layout& l, const int64_t* off, const int64_t* list,
                         const double* final_transmittance, const int64_t* last, const T* grad_out,
@@ -223,12 +224,14 @@ void composite_backward(const Splats<T>& s, const Layout& l, const int64_t* off,
       const Tile t = tile_at(l, tile);
       const int64_t w = std::min(kTile, l.width - t.x), h = std::min(kTile, l.height - t.y);
       std::fill(later.begin(), later.end(), 0.0), std::fill(last_entry.begin(), last_entry.end(), -1);
+      int64_t newest = -1;  // the last entry any pixel of the tile took in
       for (int64_t y = 0; y < h; ++y)
         for (int64_t x = 0; x < w; ++x) {
           const int64_t p = y * kTile + x, pixel = pixel_of(l, t, x, y);
           pixels[p] = pixel, transmittance[p] = final_transmittance[pixel], last_entry[p] = last[pixel];
+          newest = std::max(newest, last_entry[p]);
         }
-      for (int64_t k = off[tile + 1] - 1; k >= off[tile]; --k) {
+      for (int64_t k = std::min(off[tile + 1] - 1, newest); k >= off[tile]; --k) {
         const int64_t i = list[k];
         const Span b = span_in(s, i, t, l);
         const T* f = s.features + i * s.channels;
