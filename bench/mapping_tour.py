@@ -6,7 +6,7 @@ and a blank map on test views sampled in free space away from the trajectory. Al
 prints the completeness of the frames' own depth points (at 128x128), the most any
 map made from these frames could reach.
 
-    source scripts/env.sh && python bench/mapping_tour.py --scene apartment --frames 60
+    source scripts/env.sh && python bench/mapping_tour.py --scene apartment --frames 60 [--idle-steps 5]
 """
 
 from __future__ import annotations
@@ -50,12 +50,17 @@ def main() -> int:
     parser.add_argument('--set', action='append', default=[], metavar='FIELD=VALUE',
                         help='a MapConfig field other than its default, e.g. train_width=128 iterations=10 '
                              '(repeatable); backend=reference maps with the PyTorch rasteriser')
+    parser.add_argument('--idle-steps', type=int, default=0,
+                        help="refinement steps on past keyframes after each frame: the mapping node's idle_steps when "
+                             'the robot leaves it time for all of them')
     parser.add_argument('--eval-size', type=int, default=0, help="test view size (default: the frames' 512)")
     args = parser.parse_args()
     try:
         config = map_config(args.set)
     except ValueError as error:
         parser.error(str(error))
+    if args.idle_steps < 0:
+        parser.error(f'--idle-steps must be 0 or more, not {args.idle_steps}')
     scene = builtin_scene(args.scene, 0)
     poses = tour_frames(scene, limit=args.frames)
     model = sim_camera()
@@ -70,6 +75,8 @@ def main() -> int:
         voxels.integrate(frame.depth, k, pose.rotation, pose.position)
         integrated = time.perf_counter()
         surfel_map.add_frame(frame.rgb, frame.depth, k, pose.rotation, pose.position)
+        if args.idle_steps:
+            surfel_map.refine(args.idle_steps)
         mapped_at = time.perf_counter()
         map_clouds(voxels, surfel_map.surfels())
         parts.append((integrated - start, mapped_at - integrated, time.perf_counter() - mapped_at))
@@ -81,7 +88,8 @@ def main() -> int:
     scored = evaluate_maps({'map': surfel_map.surfels(), 'blank map': blank_surfels()}, scene, views, **size)
     print(f'{args.scene}: {len(poses)} frames of {k.width}x{k.height}, '
           f'mapped at {config.train_width}x{config.train_height}, {config.iterations} Adam steps, '
-          f'{config.history} history frames, {config.backend.value} rasteriser, on {args.device}: '
+          f'{config.history} history frames, {args.idle_steps} idle steps, {config.backend.value} rasteriser, '
+          f'on {args.device}: '
           f'{len(surfel_map)} surfels; test views at {size["width"]}x{size["height"]}')
     print(f'mapping time per frame: median {np.median(times):.2f} s, mean {np.mean(times):.2f} s '
           f'({1 / np.mean(times):.2f} frames/s against the aim of 1); first 10 frames {np.mean(times[:10]):.2f} s, '

@@ -57,6 +57,10 @@ class Mapper:
         self.frames += 1
         self.camera = frame.intrinsics
 
+    def refine(self, *, steps: int) -> float:
+        """``steps`` Adam steps on the keyframes integrated so far (no new frame); the last step's loss."""
+        return self.surfels.refine(steps)
+
     def clouds(self) -> MapClouds:
         """The maps as clouds; the ROI ids of later scores refer to this call's rois cloud."""
         maps = map_clouds(self.voxels, self.surfels.surfels(), roi_max_views=self.config.roi_max_views)

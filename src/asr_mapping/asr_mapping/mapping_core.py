@@ -80,6 +80,8 @@ class MappingCore:
         self._seen = 0  # the newest frame taken in with none before it queued (newest_frame)
         self._skipped_queued = 0  # a frame skipped while keyframes before it wait: seen once they are integrated
         self._seen_published = 0
+        self._idle_left = 0  # idle steps still allowed since the last keyframe integrated
+        self.idle_steps = 0  # idle steps taken in this episode
 
     @property
     def frames(self) -> int:
@@ -181,8 +183,19 @@ class MappingCore:
         self._stamp = frame.stamp_ns
         self._seen = max(self._seen, frame.stamp_ns, 0 if self._queue else self._skipped_queued)
         self._first_stamp = frame.stamp_ns if self._first_stamp is None else self._first_stamp
+        self._idle_left = self.config.idle_steps
         return self._output(time.perf_counter() - start,
                             with_gaussians=publish_gaussians(self.frames, self.config.gaussians_every))
+
+    def idle_step(self) -> bool:
+        """One step of refinement on past keyframes if no frame is queued and ``idle_steps`` allow one since the
+        last keyframe; whether it ran. The clouds are not published again: the next keyframe's update has it."""
+        if self._idle_left <= 0 or self._queue:
+            return False
+        self.mapper.refine(steps=1)
+        self._idle_left -= 1
+        self.idle_steps += 1
+        return True
 
     def _output(self, seconds: float, *, with_gaussians: bool) -> MapOutput:
         clouds, self._updated = map_messages.map_messages(

@@ -65,7 +65,8 @@ class MappingNode(Node):
         self.create_timer(0.01, self._on_tick)
         surfels = f"{p['train_width']}x{p['train_height']}"
         self.get_logger().info(f"Mapping at {p['resolution']} m voxels, surfels at {surfels} "
-                               f'on {self.core.mapper.device} ({threads} threads)')
+                               f'on {self.core.mapper.device} ({threads} threads)'
+                               + (f", up to {p['idle_steps']} idle steps a keyframe" if p['idle_steps'] else ''))
 
     def on_stop(self, _executor) -> None:
         """The last maps still in flight to a slower subscriber (the recorder) are delivered before exit."""
@@ -93,6 +94,8 @@ class MappingNode(Node):
             self._report(self.core.expire(now_ns=time.monotonic_ns()))
         if self.core.ready:
             self._publish(self.core.integrate_next())
+        else:
+            self.core.idle_step()
 
     def _publish(self, output: MapOutput) -> None:
         for name, msg in output.clouds.items():
@@ -112,7 +115,8 @@ class MappingNode(Node):
             return response
         if output is not None:
             self._publish(output)  # the saved map is also the last one on the topics
-        self.get_logger().info(f"Saved the map: {', '.join(response.files)}")
+        idle = f' ({self.core.idle_steps} idle steps taken)' if self.p['idle_steps'] else ''
+        self.get_logger().info(f"Saved the map: {', '.join(response.files)}{idle}")
         return response
 
 

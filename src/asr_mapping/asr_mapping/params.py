@@ -39,6 +39,9 @@ PARAMS = {
     'pose_qos': Param('latched', "subscription of the camera pose: 'latched' (our camera_pose node and the simulator "
                       'publish it transient local, so that a pose sent before this node matched still arrives), '
                       "'reliable' or 'best_effort' (a pose publisher of your own that is volatile)"),
+    'idle_steps': Param(0, "while no frame waits, up to this many Adam steps on past keyframes after each one "
+                        "integrated (asr_map_refine's, one keyframe a step): what the time between keyframes buys on a "
+                        'fast device; 0: none, and the map depends on the frames alone, not on when they came'),
     'keyframe_step': Param(0.0, 'above 0: integrate a frame only once the camera moved this many metres or turned this '
                            'many radians since the last one taken (a real camera at 30 Hz); 0: every frame (the '
                            "simulator's, one per robot step)"),
@@ -81,6 +84,7 @@ class MappingConfig(NamedTuple):
     gaussians_every: int
     map_frame: str
     keyframe_step: float = 0.0
+    idle_steps: int = 0
 
 
 def _choice(enum: type[E], name: str, value: str) -> E:
@@ -104,8 +108,10 @@ def mapping_config(p: dict[str, Any]) -> MappingConfig:
     fisher = FisherConfig(probes=p['fisher_probes'], train_views=p['fisher_train_views'], damping=p['fisher_damping'])
     if min(fisher.probes, fisher.train_views) < 1 or not fisher.damping > 0:
         raise ConfigError('fisher_probes and fisher_train_views must be at least 1 and fisher_damping positive.')
+    if p['idle_steps'] < 0:
+        raise ConfigError(f"idle_steps must be 0 or more, not {p['idle_steps']}.")
     mapper = MapperConfig(resolution=p['resolution'], surfels=surfels, scoring=scoring, device=p['device'],
                           roi_max_views=p['roi_max_views'], fisher=fisher)
     return MappingConfig(mapper=mapper, max_pose_age=p['max_pose_age'], sync_slop=p['sync_slop'],
                          sync_timeout=p['sync_timeout'], gaussians_every=p['gaussians_every'], map_frame=p['map_frame'],
-                         keyframe_step=p['keyframe_step'])
+                         keyframe_step=p['keyframe_step'], idle_steps=p['idle_steps'])

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+import torch
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header
 
+from asr_common.errors import ConfigError
 from asr_common.geometry import Intrinsics, camera_pose
 from asr_common.rgbd_frames import Frame
 from asr_common.ros_convert import camera_info_msg, image_msg, pose_msg, stamp_at
@@ -79,3 +82,29 @@ def test_each_update_says_how_many_keyframes_wait_behind_it() -> None:
     send(core, 5.0, 2.0)
     send(core, 6.0, 2.5)
     assert core.drop_update().frames_waiting == 2  # every update says it, a drop's too
+
+
+def test_idle_steps_refine_past_keyframes_only_while_no_frame_waits_and_at_most_so_many_per_keyframe() -> None:
+    params = {name: p.default for name, p in PARAMS.items()}
+    core = MappingCore(mapping_config({**params, 'idle_steps': 2, 'device': 'cpu'}))
+    assert not core.idle_step()  # no keyframe yet
+    send(core, 1.0, 0.0)
+    send(core, 2.0, 0.3)
+    core.integrate_next()
+    before = core.mapper.surfels.colours.clone()
+    assert not core.idle_step()  # the second frame waits: it comes first
+    core.integrate_next()
+    integrated = core.mapper.surfels.colours.clone()
+    assert core.idle_step() and core.idle_step() and not core.idle_step()
+    assert core.idle_steps == 2 and core.frames == 2
+    assert not torch.equal(core.mapper.surfels.colours, integrated) and len(before) > 0
+    never = MappingCore(mapping_config({**params, 'device': 'cpu'}))
+    send(never, 1.0, 0.0)
+    never.integrate_next()
+    assert not never.idle_step() and never.idle_steps == 0
+
+
+def test_negative_idle_steps_are_refused_in_one_sentence() -> None:
+    params = {name: p.default for name, p in PARAMS.items()}
+    with pytest.raises(ConfigError, match='idle_steps must be 0 or more, not -1.'):
+        mapping_config({**params, 'idle_steps': -1})
