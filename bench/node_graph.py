@@ -11,16 +11,24 @@ the integration. With ``--headless`` the same scene, seed and budget run in the 
 wall times is printed (the aim: at most 1.3).
 
     source scripts/env.sh && python bench/node_graph.py bags/explore_X --headless
+    python bench/node_graph.py /tmp/episode --run    # runs the main job's episode, with each node's CPU time
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import re
+import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+import psutil
 from rosbags.highlevel import AnyReader, AnyReaderError
 
 from asr_common.bag.reading import read_topic
@@ -30,6 +38,7 @@ from asr_experiments.headless import load_settings, run_episode
 
 TOPICS = ('/decision_request', '/goal', '/decision_record', '/map_updated', '/episode_result', '/rgb/image_raw')
 AIM = 1.3
+STARTED = re.compile(r"started '(?P<name>[^']+)' \(pid (?P<pid>\d+)\)")  # the launcher's line for each node
 
 
 class Timeline(NamedTuple):
@@ -106,14 +115,58 @@ def headless_seconds(bag: Path) -> float:
     return summary.wall_seconds
 
 
+def run_launch(bag: Path, params: list[str]) -> dict[str, float]:
+    """Runs the main job's launch (explore.launch.yaml) recording into ``bag``, its output in ``<bag>_launch.log``;
+    each node's CPU seconds."""
+    command = ['asr_launch', 'asr_bringup', 'explore.launch.yaml', '--param', f'episode_recorder:output:={bag}',
+               '--param', f'policy:map_directory:={bag}_map', *[f for p in params for f in ('--param', p)]]
+    launch = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    nodes: dict[int, str] = {}
+    cpu: dict[str, float] = {}
+
+    def sample() -> None:  # the CPU a node has used so far, kept until it exits
+        for pid, name in nodes.items():
+            with contextlib.suppress(psutil.Error):
+                times = psutil.Process(pid).cpu_times()
+                cpu[name] = times.user + times.system
+
+    def read() -> None:  # the launch's output goes to <bag>_launch.log
+        with open(f'{bag}_launch.log', 'w') as log:
+            for line in launch.stdout:
+                log.write(line)
+                started = STARTED.search(line)
+                if started:
+                    nodes[int(started['pid'])] = started['name']
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    while launch.poll() is None:
+        sample()
+        time.sleep(0.5)  # a sampling period, not a wait for an event
+    reader.join()
+    if launch.returncode:
+        raise SystemExit(f'The launch failed with exit code {launch.returncode}.')
+    return cpu
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('bag', type=Path, help="a closed-loop episode's bag (the main job's)")
+    parser.add_argument('bag', type=Path, help="a closed-loop episode's bag (the main job's), or where --run records")
+    parser.add_argument('--run', action='store_true',
+                        help="run the main job's launch first, recording into BAG, and give each node's CPU time")
+    parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                        help='a parameter of the launch run by --run (repeatable)')
     parser.add_argument('--headless', action='store_true', help='also run the same episode headless and compare')
     parser.add_argument('--threads', type=int, default=0,
                         help="torch threads of the headless run (0: torch's default, every core)")
     args = parser.parse_args(argv)
+    if args.run:
+        if args.bag.exists():
+            parser.error(f"{args.bag} exists: --run records a new bag there")
+        cpu = run_launch(args.bag, args.param)
     span = report(read_timeline(args.bag))
+    if args.run:
+        print('CPU seconds a node: ' + ', '.join(f'{name} {seconds:.1f}' for name, seconds in cpu.items())
+              + f' (of {span * len(os.sched_getaffinity(0)):.0f} on {len(os.sched_getaffinity(0))} cores)')
     if args.headless:
         if args.threads > 0:
             limit_threads(args.threads)

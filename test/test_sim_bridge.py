@@ -217,3 +217,42 @@ def test_unreadable_mesh_or_bad_mesh_options_at_start_are_one_sentence(tmp_path:
     assert result.returncode == 2 and 'Traceback' not in text
     fatal = [line for line in text.splitlines() if '[FATAL]' in line]
     assert len(fatal) == 1 and phrase in fatal[0]
+
+
+def test_the_bridge_steps_only_while_it_has_frames_to_send() -> None:
+    """Its timer stops once the robot stands, so that an idle bridge leaves the CPU to the mapping; a goal and a
+    reset start it again, and the motion's frames all come."""
+    from asr_sim_bridge.sim_bridge_node import SimBridge  # noqa: PLC0415 - needs rclpy initialised with its args
+
+    rclpy.init(args=['--ros-args', '-p', 'scene:=two_room', '-p', 'width:=32', '-p', 'height:=32',
+                     '-p', 'publish_points:=false'])
+    try:
+        bridge, driver = SimBridge(), Driver()
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(bridge)
+        executor.add_node(driver.node)
+
+        def spin_until(predicate) -> None:
+            deadline = time.monotonic() + 60
+            while not predicate():
+                assert time.monotonic() < deadline, 'timed out'
+                executor.spin_once(timeout_sec=0.05)
+
+        spin_until(lambda: driver.statuses and bridge._timer.is_canceled())
+        assert driver.statuses[-1].frames_used == 1  # the first frame, then nothing to do
+        room = builtin_scene('two_room', 0).rooms[0]
+        spin_until(lambda: driver.goal.get_subscription_count() > 0)
+        driver.goal.publish(goal(room.centre[0], room.centre[1], 1.2))
+        spin_until(lambda: driver.statuses[-1].last_outcome == EpisodeStatus.OUTCOME_REACHED
+                   and bridge._timer.is_canceled())
+        reached = driver.statuses[-1]
+        assert reached.frames_used > 2 and reached.motion == EpisodeStatus.MOTION_IDLE
+        future = driver.reset.call_async(ResetEpisode.Request(scene='two_room', seed=1))
+        spin_until(future.done)
+        assert future.result().success
+        episode = future.result().status.episode_id
+        # Only the timer sends a first frame: the new episode's comes, and the timer stops again.
+        spin_until(lambda: driver.statuses[-1].episode_id == episode and driver.statuses[-1].frames_used == 1
+                   and bridge._timer.is_canceled())
+    finally:
+        rclpy.try_shutdown()

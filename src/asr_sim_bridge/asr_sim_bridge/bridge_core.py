@@ -97,6 +97,11 @@ class BridgeCore:
         return self._stop(MotionOutcome.REJECTED, f'rejected {kind}: {rejected}',
                           logs.error(f'Rejected {kind}: {rejected}.'))
 
+    @property
+    def moving(self) -> bool:
+        """Whether a motion has steps left (``tick`` then has a frame to give)."""
+        return self.motion.moving
+
     def tick(self) -> Output | None:
         """The next step of the motion and its frame; the status alone when it stops; None when idle."""
         tick = self.motion.tick()

@@ -44,15 +44,17 @@ class SimBridge(Node):
         sensor = node_runtime.reliable_latched(p['qos_depth'])
         self.outputs = {name: self.create_publisher(kind, p[f'{name}_topic'], sensor) for name, kind in OUTPUTS}
         self.outputs['clock'] = self.create_publisher(Clock, '/clock', sensor)
-        self.create_subscription(PoseStamped, p['goal_topic'], lambda m: self._publish(
+        self.create_subscription(PoseStamped, p['goal_topic'], lambda m: self._start(
             self.core.start([m.pose], 'goal', frame_id=m.header.frame_id)), 10)
-        self.create_subscription(Path, p['path_topic'], lambda m: self._publish(
+        self.create_subscription(Path, p['path_topic'], lambda m: self._start(
             self.core.start([s.pose for s in m.poses], 'path', frame_id=m.header.frame_id)), 10)
         self.create_service(ResetEpisode, p['reset_service'], self._on_reset)
         self.create_service(GetFrameBudget, p['budget_service'], self._on_budget)
         self._first_frame_due = True
         self._next_due = time.monotonic()
-        self.create_timer(0.002, self._on_tick)
+        # Steps while there is a frame to send: cancelled when the robot stands, so that an idle bridge (most
+        # of an episode, while the policy decides) leaves the CPU to the mapping; a goal or a reset restarts it.
+        self._timer = self.create_timer(0.002, self._on_tick)
         core = self.core
         self.get_logger().info(f"Scene '{core.scene.name}' (seed {p['seed']}), camera {core.camera.model.name}, "
                                f'{core.robot.mode.value} robot, {core.robot.frame_budget}-frame budget'
@@ -79,6 +81,7 @@ class SimBridge(Node):
             self.get_logger().error(f'Reset refused: {refused}')
             return response
         self._first_frame_due = True
+        self._timer.reset()
         response.success, response.message, response.status = True, 'episode reset', self.core.status()
         self.get_logger().info(f"Episode '{self.core.episode_id}' on '{self.core.scene.name}' seed {request.seed}")
         if self.core.scene is not scene:
@@ -91,6 +94,11 @@ class SimBridge(Node):
         response.frames_left = max(robot.budget_left, 0)
         return response
 
+    def _start(self, output: Output) -> None:
+        self._publish(output)
+        if self.core.moving:
+            self._timer.reset()
+
     def _on_tick(self) -> None:
         if time.monotonic() < self._next_due:
             return
@@ -98,13 +106,14 @@ class SimBridge(Node):
             if self._subscribers_ready():
                 self._first_frame_due = False
                 self._publish(self.core.frame())
-            return
-        output = self.core.tick()
-        if output is None:
-            return
-        if self.p['real_time_factor'] > 0 and output.duration:
-            self._next_due = time.monotonic() + output.duration / self.p['real_time_factor']
-        self._publish(output)
+        else:
+            output = self.core.tick()
+            if output is not None:
+                if self.p['real_time_factor'] > 0 and output.duration:
+                    self._next_due = time.monotonic() + output.duration / self.p['real_time_factor']
+                self._publish(output)
+        if not self._first_frame_due and not self.core.moving:
+            self._timer.cancel()
 
     def _subscribers_ready(self) -> bool:
         wanted = {name: self.p['wait_for_subscribers'] for name in FRAME_TOPICS}
