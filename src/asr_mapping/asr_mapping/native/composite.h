@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -147,40 +148,49 @@ int64_t pixel_of(const Layout& l, const Tile& t, int64_t x, int64_t y) {
   return (t.camera * l.height + t.y + y) * l.width + t.x + x;
 }
 
-// A tile's accumulators, reused from tile to tile.
+// A tile's accumulators, reused from tile to tile. ``open``: per tile row, a bit per pixel still
+// compositing (transmittance above kTransmittanceMin), so that a splat visits only those.
 struct TileScratch {
   std::vector<double> sum, transmittance;
   std::vector<int64_t> last_entry;
-  std::vector<char> done;
+  uint32_t open[kTile];
   explicit TileScratch(int64_t channels)
-      : sum(kTile * kTile * channels), transmittance(kTile * kTile), last_entry(kTile * kTile), done(kTile * kTile) {}
+      : sum(kTile * kTile * channels), transmittance(kTile * kTile), last_entry(kTile * kTile), open{} {}
 };
+
+static_assert(kTile <= 32, "a tile row's open pixels are the bits of a uint32_t");
+
+// The bits of columns [x0, x1) of a tile row.
+inline uint32_t columns(int64_t x0, int64_t x1) {
+  return x1 <= x0 ? 0u : static_cast<uint32_t>(((uint64_t{1} << (x1 - x0)) - 1) << x0);
+}
 
 // One tile's splats in depth order, each over the pixels of its box in the tile, so that
 // the work grows with the (pixel, splat) pairs in the boxes, not with list length x tile area.
 template <typename T>
 void composite_tile(const Splats<T>& s, const Layout& l, int64_t tile, const int64_t* off, const int64_t* list,
                     T* out, double* final_transmittance, int64_t* last, TileScratch& scratch) {
-  auto& [sum, transmittance, last_entry, done] = scratch;
+  auto& [sum, transmittance, last_entry, open_bits] = scratch;
   const Tile t = tile_at(l, tile);
   const int64_t w = std::min(kTile, l.width - t.x), h = std::min(kTile, l.height - t.y);
   std::fill(sum.begin(), sum.end(), 0.0), std::fill(transmittance.begin(), transmittance.end(), 1.0);
-  std::fill(last_entry.begin(), last_entry.end(), -1), std::fill(done.begin(), done.end(), 0);
+  std::fill(last_entry.begin(), last_entry.end(), -1);
+  for (int64_t y = 0; y < kTile; ++y) open_bits[y] = y < h ? columns(0, w) : 0u;
   int64_t open = w * h;
   for (int64_t k = off[tile]; k < off[tile + 1] && open > 0; ++k) {
     const int64_t i = list[k];
     const Span b = span_in(s, i, t, l);
     const T* f = s.features + i * s.channels;
     const T cut = alpha_cut(s.opacities[i]);
+    const uint32_t span_bits = columns(b.x0, b.x1);
     for (int64_t y = b.y0; y < b.y1; ++y)
-      for (int64_t x = b.x0; x < b.x1; ++x) {
-        const int64_t p = y * kTile + x;
-        if (done[p]) continue;
+      for (uint32_t left = open_bits[y] & span_bits; left; left &= left - 1) {  // open pixels, left to right
+        const int64_t x = __builtin_ctz(left), p = y * kTile + x;
         const Pair pair = pair_at(s, i, t.x + x, t.y + y, cut);
         if (pair.alpha == 0.0) continue;
         const double next = transmittance[p] * (1.0 - pair.alpha);
         if (next < kTransmittanceMin) {
-          done[p] = 1, --open;
+          open_bits[y] &= ~(1u << x), --open;
           continue;
         }
         const double weight = pair.alpha * transmittance[p];
