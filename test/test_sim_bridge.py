@@ -256,3 +256,29 @@ def test_the_bridge_steps_only_while_it_has_frames_to_send() -> None:
                    and bridge._timer.is_canceled())
     finally:
         rclpy.try_shutdown()
+
+
+def test_the_twin_steps_only_while_the_base_drives_and_a_standing_base_keeps_its_odometry() -> None:
+    """The twin's step timer stops once its first frame is out and the base stands; its standing odometry still
+    goes out (nav_monitor judges the base at rest by it)."""
+    from nav_msgs.msg import Odometry  # noqa: PLC0415
+
+    from asr_sim_bridge.robot_twin_node import RobotTwin  # noqa: PLC0415 - needs rclpy initialised with its args
+
+    rclpy.init(args=['--ros-args', '-p', 'scene:=two_room', '-p', 'publish_points:=false'])
+    try:
+        twin, listener = RobotTwin(), rclpy.create_node('twin_test_listener')
+        odometry: list[Odometry] = []
+        listener.create_subscription(Odometry, 'odom', odometry.append, 100)
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(twin)
+        executor.add_node(listener)
+        deadline = time.monotonic() + 60
+        while not (twin._timer.is_canceled() and len(odometry) >= 5):
+            assert time.monotonic() < deadline, 'timed out'
+            executor.spin_once(timeout_sec=0.05)
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in odometry]
+        assert all(a < b for a, b in zip(stamps, stamps[1:]))  # the standing base's clock moves on
+        assert twin._timer.is_canceled()
+    finally:
+        rclpy.try_shutdown()

@@ -83,7 +83,10 @@ class RobotTwin(Node):
         ActionServer(self, NavigateToPose, p['navigate_action'], execute_callback=self._execute,
                      goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
                      cancel_callback=self._on_cancel)
-        self.create_timer(0.002, self._on_tick)
+        # Steps while the base drives (or its first frame waits): cancelled while it stands, when the coarser
+        # timer sends the standing base's clock, odometry and late TF; an idle twin took 45 % of a core polling.
+        self._timer = self.create_timer(0.002, self._on_tick)
+        self.create_timer(0.01, self._on_standing)
         self.get_logger().info(
             f"Twin of '{bridge.scene.name}' (seed {p['seed']}): Azure Kinect 720P through a rational_polynomial lens, "
             f"mount {list(p['mount_xyz'])} tilted {p['mount_tilt']} rad, odometry at {p['odom_rate']} Hz, "
@@ -133,6 +136,7 @@ class RobotTwin(Node):
                 handle.succeed()
                 return NavigateToPose.Result()
             motion = self.core.motion
+            self._timer.reset()
         started = time.monotonic()
         while True:
             await self._changed
@@ -185,6 +189,7 @@ class RobotTwin(Node):
             return
         output = self.core.tick()
         if output is None:
+            self._timer.cancel()  # the base stands: _on_standing takes over until the next goal
             self._stand()
             return
         self._stood_at = time.monotonic()
@@ -193,6 +198,11 @@ class RobotTwin(Node):
         self._publish(output)
         self._last = output
         self._wake()
+
+    def _on_standing(self) -> None:
+        if self._timer.is_canceled():
+            self._release_late()
+            self._stand()
 
     def _stand(self) -> None:
         """Between goals the sim's clock follows the wall's, and the standing base's odometry goes out. Until the
