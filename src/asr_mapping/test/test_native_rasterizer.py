@@ -114,7 +114,6 @@ def test_a_stack_of_opaque_surfels_stops_before_the_transmittance_falls_below_1e
         assert float(render.colour[10, 12, 2]) == 0.0  # the third surfel (blue) is not composited
 
 
-
 def test_surfels_behind_a_tile_that_stopped_get_no_gradient_and_the_rest_match_the_reference() -> None:
     # Five wide surfels, alpha about 0.95 over the whole 16x16 image (one tile): every pixel's
     # transmittance is 1.4e-4 after three and would be 7e-6 after the fourth, so each stops there,
@@ -136,6 +135,7 @@ def test_surfels_behind_a_tile_that_stopped_get_no_gradient_and_the_rest_match_t
     means, colours = grads[1][0], grads[1][3]
     assert colours[:3].abs().min() > 0 and means[:3].abs().max() > 0
     assert torch.count_nonzero(colours[3:]) == 0 and torch.count_nonzero(means[3:]) == 0
+
 
 def test_an_empty_map_renders_empty_on_both() -> None:
     empty = Surfels(torch.zeros(0, 3), torch.zeros(0, 4), torch.zeros(0, 2), torch.zeros(0, 3), torch.zeros(0),

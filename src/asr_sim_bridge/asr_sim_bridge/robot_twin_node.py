@@ -84,7 +84,8 @@ class RobotTwin(Node):
                      goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
                      cancel_callback=self._on_cancel)
         # Steps while the base drives (or its first frame waits): cancelled while it stands, when the coarser
-        # timer sends the standing base's clock, odometry and late TF; an idle twin took 45 % of a core polling.
+        # timer sends the standing base's clock, odometry and late TF, so that a standing twin leaves the CPU
+        # to the nodes under test.
         self._timer = self.create_timer(0.002, self._on_tick)
         self.create_timer(0.01, self._on_standing)
         self.get_logger().info(
