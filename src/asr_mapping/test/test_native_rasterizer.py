@@ -35,6 +35,16 @@ def maps(render: Render) -> torch.Tensor:
                       render.confidence[..., None], render.normal], -1)
 
 
+def gradients(surfels: Surfels, views: list[Camera], weights: torch.Tensor) -> list[list[torch.Tensor]]:
+    """The gradients of each surfel field of a weighted sum of the renders' maps: the reference's, then ours."""
+    grads = []
+    for backend in (REFERENCE, NATIVE):
+        leaves = [field.clone().requires_grad_(True) for field in surfels]
+        (maps(rasterize_many(Surfels(*leaves), views, backend=backend)) * weights).sum().backward()
+        grads.append([leaf.grad for leaf in leaves])
+    return grads
+
+
 def both(surfels: Surfels, views: list[Camera]) -> tuple[torch.Tensor, torch.Tensor]:
     with torch.no_grad():
         return tuple(maps(rasterize_many(surfels, views, backend=b)) for b in (REFERENCE, NATIVE))
@@ -72,11 +82,7 @@ def test_the_native_gradients_match_the_reference_autograd() -> None:
     surfels = scene(400, seed=3, dtype=torch.float64)
     views = cameras(33, 27, dtype=torch.float64)
     weights = torch.rand(3, 27, 33, 9, generator=torch.Generator().manual_seed(4), dtype=torch.float64)
-    grads = []
-    for backend in (REFERENCE, NATIVE):
-        leaves = [field.clone().requires_grad_(True) for field in surfels]
-        (maps(rasterize_many(Surfels(*leaves), views, backend=backend)) * weights).sum().backward()
-        grads.append([leaf.grad for leaf in leaves])
+    grads = gradients(surfels, views, weights)
     for reference, ours in zip(*grads):
         assert reference.abs().max() > 0
         assert torch.allclose(ours, reference, rtol=1e-7, atol=1e-9 * float(reference.abs().max()))
@@ -124,12 +130,8 @@ def test_surfels_behind_a_tile_that_stopped_get_no_gradient_and_the_rest_match_t
                       torch.full((n, 2), 10.0, dtype=torch.float64), torch.rand(n, 3, dtype=torch.float64),
                       torch.full((n,), 0.95, dtype=torch.float64), torch.ones(n, dtype=torch.float64))
     view = Camera(16, 16, 16.0, 16.0, 7.5, 7.5, torch.eye(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64))
-    weights = torch.rand(16, 16, 9, generator=torch.Generator().manual_seed(7), dtype=torch.float64)
-    grads = []
-    for backend in (REFERENCE, NATIVE):
-        leaves = [field.clone().requires_grad_(True) for field in surfels]
-        (maps(rasterize(Surfels(*leaves), view, backend=backend)) * weights).sum().backward()
-        grads.append([leaf.grad for leaf in leaves])
+    weights = torch.rand(1, 16, 16, 9, generator=torch.Generator().manual_seed(7), dtype=torch.float64)
+    grads = gradients(surfels, [view], weights)
     for reference, ours in zip(*grads):
         assert torch.allclose(ours, reference, rtol=1e-7, atol=1e-9 * float(reference.abs().max()))
     means, colours = grads[1][0], grads[1][3]
