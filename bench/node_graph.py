@@ -46,7 +46,7 @@ class Timeline(NamedTuple):
 
     times: dict[str, np.ndarray]
     records: list  # DecisionRecord
-    updates: list  # MapUpdated
+    updates: list  # (receive time in ns, MapUpdated)
 
 
 def read_timeline(bag: Path) -> Timeline:
@@ -62,7 +62,7 @@ def read_timeline(bag: Path) -> Timeline:
                 if connection.topic == '/decision_record':
                     records.append(reader.deserialize(raw, connection.msgtype))
                 elif connection.topic == '/map_updated':
-                    updates.append(reader.deserialize(raw, connection.msgtype))
+                    updates.append((stamp - start, reader.deserialize(raw, connection.msgtype)))
     except (AnyReaderError, OSError) as error:
         raise SystemExit(f"Cannot read bag '{bag}': {error}.") from None
     missing = [topic for topic in TOPICS if not times[topic]]
@@ -92,8 +92,12 @@ def report(timeline: Timeline) -> float:
           f'({moving / span:.0%})')
     print(f'  before the first request {before:.1f} s; after the last goal (its motion, the map finishing, the '
           f'episode ending) {after:.1f} s')
-    integration = np.array([u.update_time for u in updates if u.frames_integrated > 0])
-    arrivals = t['/map_updated'][-len(integration):]
+    integrated, count = [], 0  # the updates that report a frame integrated (not a skip, a drop or a save)
+    for stamp, update in updates:
+        if update.frames_integrated > count:
+            integrated.append((stamp / 1e9, update.update_time))
+            count = update.frames_integrated
+    arrivals, integration = np.array(integrated).T
     beyond = np.diff(arrivals) - integration[1:]
     busy = beyond[beyond < np.percentile(beyond, 75)]  # updates that followed one another: the node was busy
     print(f'mapping: {len(integration)} updates, integration {integration.sum():.1f} s '
