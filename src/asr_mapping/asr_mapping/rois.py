@@ -59,14 +59,14 @@ def regions_of_interest(voxels: VoxelMap, *, means: np.ndarray, normals: np.ndar
     # Voxels as flat (C-order) indices: they sort as the rows (i, j, k) do, and far faster.
     flat, inverse, counts = np.unique(np.ravel_multi_index(tuple(cells.T), states.shape), return_inverse=True,
                                       return_counts=True)
-    unique = np.stack(np.unravel_index(flat, states.shape), axis=1).reshape(-1, 3)
+    unique = np.stack(np.unravel_index(flat, states.shape), axis=1)
     crowded = counts > min_surfels
     touches_free = ((_neighbour_states(states, unique) == VoxelState.FREE).any(axis=1) if len(unique)
                     else np.zeros(0, bool))
     fresh = voxels.views[tuple(unique.T)] < max_views if len(unique) else np.zeros(0, bool)
     chosen = crowded & touches_free & fresh
-    sums = np.stack([np.bincount(inverse.reshape(-1), weights=weak_normals[:, axis], minlength=len(unique))
-                     for axis in range(3)], axis=1).reshape(-1, 3)
+    sums = np.stack([np.bincount(inverse, weights=weak_normals[:, axis], minlength=len(unique)) for axis in range(3)],
+                    axis=1)
     low = unique[chosen]
     return Rois(
         np.vstack([frontier, low]).astype(np.int64),
